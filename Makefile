@@ -1,0 +1,51 @@
+# polyshade: `make render` renders every scene in scenes/ into out/, `make test` runs the tests.
+# Both create the virtual environment .venv and install what they need on first use.
+
+PYTHON ?= python3
+VENV := .venv
+BIN := $(VENV)/bin
+SOURCES := pyproject.toml $(wildcard polyshade_cli/*.py)
+SCENES := $(wildcard scenes/*.toml)
+RENDERS := $(patsubst scenes/%.toml,out/%.png,$(SCENES))
+
+.PHONY: render test bench lint clean docs
+.DELETE_ON_ERROR:
+
+render: $(RENDERS)
+
+$(BIN)/python:
+	$(PYTHON) -m venv $(VENV)
+	$(BIN)/python -m pip install --quiet --upgrade pip
+
+$(VENV)/.installed: $(BIN)/python pyproject.toml
+	$(BIN)/python -m pip install --quiet -e .
+	touch $@
+
+$(VENV)/.installed-test: $(VENV)/.installed
+	$(BIN)/python -m pip install --quiet -e '.[test]'
+	touch $@
+
+out:
+	mkdir -p out
+
+out/%.png: scenes/%.toml $(wildcard scenes/meshes/*) $(SOURCES) $(VENV)/.installed | out
+	$(BIN)/polyshade render $< -o $@ --quiet
+
+test: $(VENV)/.installed-test
+	$(BIN)/ruff check .
+	$(BIN)/python -m pytest
+
+bench: $(VENV)/.installed
+	$(BIN)/python benchmarks/bench.py
+
+lint: $(VENV)/.installed-test
+	$(BIN)/ruff check .
+
+clean:
+	rm -rf out .pytest_cache
+
+# Pictures in the docs, each made by a command anyone can rerun.
+docs: docs/still-life.png
+
+docs/still-life.png: scenes/still-life.toml $(wildcard scenes/meshes/*) $(SOURCES) $(VENV)/.installed
+	$(BIN)/polyshade render $< -o $@ --quiet

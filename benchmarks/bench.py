@@ -1,0 +1,79 @@
+"""Per-stage timings of whole in-process renders, for each shading method.
+
+Run with ``make bench``. Meshes: an 80k-triangle icosphere generated here and, when
+../shared/meshes is present, bunny.ply and igea_1m.ply. Each configuration is rendered
+``--repeats`` times; the table gives the median of each stage in seconds.
+"""
+
+from __future__ import annotations
+
+import argparse
+import platform
+import statistics
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+from polyshade_cli import shapes
+from polyshade_cli.render import render_scene
+from polyshade_cli.scene import RenderSettings, Scene, SceneObject
+from polyshade_cli.shade import KERNELS
+
+SHARED = Path(__file__).resolve().parents[2] / "shared" / "meshes"
+STAGES = ("load", "prepare", "raster", "shade")
+
+
+def write_ply(path: Path, vertices: np.ndarray, faces: np.ndarray) -> Path:
+    """A minimal binary PLY (float32 positions, int32 triangles)."""
+    header = (f"ply\nformat binary_little_endian 1.0\nelement vertex {len(vertices)}\n"
+              "property float x\nproperty float y\nproperty float z\n"
+              f"element face {len(faces)}\nproperty list uchar int vertex_indices\n"
+              "end_header\n").encode()
+    rows = np.empty(len(faces), dtype=[("n", "u1"), ("v", "<i4", (3,))])
+    rows["n"], rows["v"] = 3, faces
+    path.write_bytes(header + vertices.astype("<f4").tobytes() + rows.tobytes())
+    return path
+
+
+def bench_meshes(tmp: Path) -> list[tuple[str, Path]]:
+    v, f, _ = shapes.icosphere(6)
+    meshes = [(f"icosphere ({len(f) // 1000}k)", write_ply(tmp / "icosphere.ply", v, f))]
+    for name in ("bunny.ply", "igea_1m.ply"):
+        if (SHARED / name).is_file():
+            meshes.append((name, SHARED / name))
+    return meshes
+
+
+def time_render(mesh: Path, shading: str, size: tuple[int, int], repeats: int) -> dict:
+    scene = Scene(objects=(SceneObject(mesh=mesh),),
+                  render=RenderSettings(width=size[0], height=size[1], shading=shading))
+    runs = [render_scene(scene) for _ in range(repeats)]
+    out = {s: statistics.median(r.timings_s[s] for r in runs) for s in STAGES}
+    out["render"] = statistics.median(r.timings_s["raster"] + r.timings_s["shade"] for r in runs)
+    out["triangles"] = runs[0].triangles["input"]
+    out["pixels"] = int(np.isfinite(runs[0].depth).sum())
+    return out
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__)
+    parser.add_argument("--repeats", type=int, default=3)
+    parser.add_argument("--resolution", default="1024,1024")
+    args = parser.parse_args()
+    size = tuple(int(v) for v in args.resolution.split(","))
+    print(f"# polyshade benchmark: {platform.machine()}, {platform.python_version()}, "
+          f"numpy {np.__version__}, {size[0]}x{size[1]}, median of {args.repeats}")
+    print(f"{'mesh':<18} {'method':<8} {'tris':>8} {'pixels':>8} "
+          + " ".join(f"{s:>8}" for s in STAGES) + f" {'render':>8}")
+    with tempfile.TemporaryDirectory() as tmp:
+        for name, mesh in bench_meshes(Path(tmp)):
+            for shading in KERNELS:
+                t = time_render(mesh, shading, size, args.repeats)
+                print(f"{name:<18} {shading:<8} {t['triangles']:>8} {t['pixels']:>8} "
+                      + " ".join(f"{t[s]:>8.3f}" for s in STAGES) + f" {t['render']:>8.3f}",
+                      flush=True)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,3 @@
+from polyshade_cli.cli import main
+
+main()

@@ -1,0 +1,250 @@
+"""Camera and projection: from the user's camera settings and the scene bounds to screen space.
+
+Conventions
+-----------
+- Camera space: the camera sits at the origin looking down -Z, +X right, +Y up (OpenGL).
+- Screen space: pixels, x to the right and y down from the top-left corner of the image;
+  pixel (i, j) has its centre at (i + 0.5, j + 0.5).
+- Depth: the positive distance along the view axis, ``d = -z_camera``.
+- Projection output is homogeneous screen space ``(X, Y, W, Z)`` with screen position
+  ``(X / W, Y / W)``, ``W = d`` for perspective and ``W = 1`` for orthographic, and ``Z = d``.
+  Every component is affine in the world position, so clipping may interpolate it linearly.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from polyshade_cli.errors import InputError
+from polyshade_cli.scene import CameraSettings
+
+FRAMING_MARGIN = 1.05  # the bounding sphere fills 1/1.05 of the shorter image side
+UP_VECTORS = {
+    "+X": (1.0, 0.0, 0.0), "-X": (-1.0, 0.0, 0.0),
+    "+Y": (0.0, 1.0, 0.0), "-Y": (0.0, -1.0, 0.0),
+    "+Z": (0.0, 0.0, 1.0), "-Z": (0.0, 0.0, -1.0),
+}
+
+
+@dataclass(frozen=True)
+class Camera:
+    """A concrete camera for one image.
+
+    Attributes
+    ----------
+    position, focal_point : (3,) float64, world space.
+    forward, right, up : (3,) float64 orthonormal world-space basis; the camera looks along
+        ``forward``.
+    width, height : image size in pixels.
+    view_angle : vertical field of view in degrees (perspective).
+    orthographic : parallel projection if True.
+    ortho_height : world-space height of the view (orthographic).
+    near : near-plane depth (perspective); geometry closer than it is clipped away.
+    far : a depth beyond the whole scene (only used for the EXR ``worldToNDC`` matrix).
+    """
+
+    position: np.ndarray
+    focal_point: np.ndarray
+    forward: np.ndarray
+    right: np.ndarray
+    up: np.ndarray
+    width: int
+    height: int
+    view_angle: float
+    orthographic: bool
+    ortho_height: float
+    near: float
+    far: float
+
+    @property
+    def focal_px(self) -> float:
+        """Pixels per unit of ``x / d`` (perspective) at the image plane."""
+        return 0.5 * self.height / np.tan(np.radians(self.view_angle) / 2.0)
+
+    @property
+    def world_to_camera(self) -> np.ndarray:
+        """(4, 4) float64 matrix taking world points (column vectors) to camera space."""
+        m = np.eye(4)
+        m[0, :3], m[1, :3], m[2, :3] = self.right, self.up, -self.forward
+        m[:3, 3] = -m[:3, :3] @ self.position
+        return m
+
+    @property
+    def camera_to_ndc(self) -> np.ndarray:
+        """(4, 4) float64 OpenGL-style projection: x, y in [-1, 1] across the image (y up) and
+        z in [-1, 1] from ``near`` to ``far``, after the homogeneous divide."""
+        aspect = self.width / self.height
+        n, f = self.near, self.far
+        m = np.zeros((4, 4))
+        if self.orthographic:
+            half_h = 0.5 * self.ortho_height
+            m[0, 0], m[1, 1] = 1.0 / (half_h * aspect), 1.0 / half_h
+            m[2, 2], m[2, 3], m[3, 3] = -2.0 / (f - n), -(f + n) / (f - n), 1.0
+        else:
+            t = np.tan(np.radians(self.view_angle) / 2.0)
+            m[0, 0], m[1, 1] = 1.0 / (t * aspect), 1.0 / t
+            m[2, 2], m[2, 3], m[3, 2] = -(f + n) / (f - n), -2.0 * f * n / (f - n), -1.0
+        return m
+
+    def to_camera(self, points: np.ndarray) -> np.ndarray:
+        """World points (N, 3) -> camera-space points (N, 3) float64."""
+        rel = np.asarray(points, dtype=np.float64) - self.position
+        return np.stack([rel @ self.right, rel @ self.up, -(rel @ self.forward)], axis=-1)
+
+    def project(self, points: np.ndarray) -> np.ndarray:
+        """World points (N, 3) -> homogeneous screen coordinates (N, 4) float64 ``(X, Y, W, Z)``
+        (see the module docstring)."""
+        cam = self.to_camera(points)
+        depth = -cam[:, 2]
+        if self.orthographic:
+            scale = self.height / self.ortho_height
+            w = np.ones_like(depth)
+            x = 0.5 * self.width + scale * cam[:, 0]
+            y = 0.5 * self.height - scale * cam[:, 1]
+        else:
+            f = self.focal_px
+            w = depth
+            x = 0.5 * self.width * depth + f * cam[:, 0]
+            y = 0.5 * self.height * depth - f * cam[:, 1]
+        return np.stack([x, y, w, depth], axis=-1)
+
+    def to_viewer(self, points: np.ndarray) -> np.ndarray:
+        """Unit vectors V from world points (3, N) towards the viewer, component-major: (3, N)
+        float32 towards the eye for perspective, the constant (3,) ``-forward`` for
+        orthographic."""
+        if self.orthographic:
+            return (-self.forward).astype(np.float32)
+        v = (self.position[:, None] - points).astype(np.float32)
+        return v / np.maximum(np.sqrt((v * v).sum(axis=0)), np.float32(1e-30))
+
+    def unproject(self, pixel: np.ndarray, depth: np.ndarray,
+                  with_points: bool = True) -> tuple[np.ndarray | None, np.ndarray]:
+        """The surface points seen at the centres of flat pixel indices ``pixel`` (P,) at view
+        depths ``depth`` (P,), component-major: world points (3, P) float64 (None unless
+        ``with_points``), and the unit vectors V towards the viewer, (3, P) float32 for
+        perspective or (3,) for orthographic."""
+        x = (pixel % self.width).astype(np.float32) + np.float32(0.5 - 0.5 * self.width)
+        y = np.float32(0.5 * self.height - 0.5) - (pixel // self.width).astype(np.float32)
+        axes = np.stack([self.right, self.up, self.forward], axis=1).astype(np.float32)
+        if self.orthographic:
+            scale = np.float32(self.ortho_height / self.height)
+            offsets = (x * scale, y * scale, depth)
+            to_viewer = (-self.forward).astype(np.float32)
+        else:
+            a, b = x / np.float32(self.focal_px), y / np.float32(self.focal_px)
+            inv = np.float32(-1.0) / np.sqrt(1.0 + a * a + b * b)
+            to_viewer = np.stack([(axes[c, 0] * a + axes[c, 1] * b + axes[c, 2]) * inv
+                                  for c in range(3)])
+            offsets = (a * depth, b * depth, depth)
+        points = None
+        if with_points:
+            rel = [sum(np.float64(axes[c, k]) * offsets[k] for k in range(3)) for c in range(3)]
+            points = np.stack(rel) + self.position[:, None]
+        return points, to_viewer
+
+    def key_light_direction(self) -> np.ndarray:
+        """(3,) unit world direction towards the default key light: from the camera's upper
+        left, somewhat in front of the scene."""
+        d = -self.right + self.up - self.forward
+        return d / np.linalg.norm(d)
+
+    def describe(self) -> dict:
+        """The camera as plain numbers, for JSON reports and image metadata."""
+        return {
+            "position": [float(v) for v in self.position],
+            "focal_point": [float(v) for v in self.focal_point],
+            "view_up": [float(v) for v in self.up],
+            "view_angle": float(self.view_angle),
+            "orthographic": bool(self.orthographic),
+        }
+
+
+def _unit(v: np.ndarray, what: str) -> np.ndarray:
+    n = float(np.linalg.norm(v))
+    if not np.isfinite(n) or n == 0.0:
+        raise InputError(f"camera: {what} has zero length")
+    return v / n
+
+
+def _rotate(v: np.ndarray, axis: np.ndarray, degrees: float) -> np.ndarray:
+    """Rotate vector ``v`` (3,) about unit ``axis`` (3,) by ``degrees`` (Rodrigues)."""
+    a = np.radians(degrees)
+    return (v * np.cos(a) + np.cross(axis, v) * np.sin(a)
+            + axis * np.dot(axis, v) * (1.0 - np.cos(a)))
+
+
+def default_view_direction(up: np.ndarray) -> np.ndarray:
+    """Direction (3,) from the focal point towards the default camera position for a world up
+    axis: +Z for +Y up (the camera looks along -Z), -Y for +Z up, and in general
+    ``-(up x right)`` with right = +X (+Y when up is along X), as f3d does."""
+    right = np.array([0.0, 1.0, 0.0]) if abs(up[0]) > 0.5 else np.array([1.0, 0.0, 0.0])
+    return -np.cross(up, right)
+
+
+def build_camera(settings: CameraSettings, points: np.ndarray, width: int,
+                 height: int) -> Camera:
+    """Make the concrete camera for a scene.
+
+    Parameters
+    ----------
+    settings : the user's camera settings.
+    points : (N, 3) float64 world-space vertices of the whole scene (for framing and the near
+        plane); N >= 1.
+    width, height : image size in pixels.
+
+    Without a position the camera looks at the bounding-box centre (or the given focal point)
+    along the default direction, from the distance at which the bounding sphere about the
+    focal point fits the view with a small margin. Azimuth then turns the camera about the
+    view-up axis through the focal point, and elevation about its right axis.
+    """
+    lo, hi = points.min(axis=0), points.max(axis=0)
+    world_up = np.array(UP_VECTORS[settings.up])
+    focal = (np.array(settings.focal_point, dtype=np.float64) if settings.focal_point is not None
+             else 0.5 * (lo + hi))
+    view_up = (_unit(np.array(settings.view_up, dtype=np.float64), "view-up")
+               if settings.view_up is not None else world_up)
+    radius = float(np.sqrt(((points - focal) ** 2).sum(axis=1).max())) * FRAMING_MARGIN
+    radius = radius if radius > 0.0 else 1.0
+    half_v = np.radians(settings.view_angle) / 2.0
+    half_min = min(half_v, np.arctan(np.tan(half_v) * width / height))
+    if settings.position is not None:
+        position = np.array(settings.position, dtype=np.float64)
+    else:
+        distance = radius / np.sin(half_min)
+        position = focal + distance * default_view_direction(world_up)
+    offset = position - focal
+    if not np.linalg.norm(offset) > 0.0:
+        raise InputError("camera: the camera position equals the focal point")
+    if settings.azimuth:
+        offset = _rotate(offset, view_up, settings.azimuth)
+    if settings.elevation:
+        axis = _unit(np.cross(view_up, offset), "view-up (parallel to the view direction)")
+        offset, view_up = (_rotate(offset, axis, -settings.elevation),
+                           _rotate(view_up, axis, -settings.elevation))
+    position = focal + offset
+    forward = -offset / np.linalg.norm(offset)
+    right = np.cross(forward, view_up)
+    if np.linalg.norm(right) < 1e-9:
+        raise InputError("camera: the view-up vector is parallel to the view direction")
+    right /= np.linalg.norm(right)
+    up = np.cross(right, forward)
+    depth = (points - position) @ forward
+    aspect_fit = max(1.0, height / width)
+    ortho_height = 2.0 * radius * aspect_fit
+    near, far = _clip_range(depth, radius)
+    return Camera(position=position, focal_point=focal, forward=forward, right=right, up=up,
+                  width=width, height=height, view_angle=float(settings.view_angle),
+                  orthographic=settings.orthographic, ortho_height=ortho_height,
+                  near=near, far=far)
+
+
+def _clip_range(depth: np.ndarray, radius: float) -> tuple[float, float]:
+    """Near and far depths valid for vertices at ``depth`` (N,): the near plane sits in front
+    of every vertex when the whole scene is ahead of the camera, and otherwise at a small
+    fraction of the scene size, so that nothing in front of the camera is lost."""
+    far = max(float(depth.max()), radius) * 1.01
+    nearest = float(depth.min())
+    near = 0.5 * nearest if nearest > 0.0 else 1e-3 * far
+    return max(near, 1e-6 * far), far

@@ -1,0 +1,325 @@
+"""The command line: ``polyshade render INPUT... -o OUTPUT [options]``.
+
+Exit status: 0 on success, 2 for bad input or usage (one line on stderr naming the file or
+option and the problem; nothing written), 1 for an internal error (one line; the traceback
+too with ``--debug``), 130/143 when interrupted.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import sys
+import time
+import traceback
+from dataclasses import replace
+from pathlib import Path
+
+import click
+from click.core import ParameterSource
+
+from polyshade_cli import __version__
+from polyshade_cli.errors import InputError
+from polyshade_cli.scene import (
+    LIGHT_TYPES,
+    MAX_RESOLUTION,
+    SPECULAR_MODELS,
+    UP_AXES,
+    CameraSettings,
+    Light,
+    RenderSettings,
+    Scene,
+    SceneObject,
+)
+from polyshade_cli.shade import KERNELS
+
+
+class NumberList(click.ParamType):
+    """Comma-separated finite numbers, e.g. ``1,0.5,0``, with a count and a range."""
+
+    def __init__(self, count: int, lo: float = -math.inf, hi: float = math.inf,
+                 what: str = "X,Y,Z") -> None:
+        self.count, self.lo, self.hi, self.name = count, lo, hi, what
+
+    def convert(self, value, param, ctx):
+        if isinstance(value, tuple):
+            return value
+        try:
+            numbers = tuple(float(v) for v in str(value).split(","))
+        except ValueError:
+            self.fail(f"expected {self.name}, got {value!r}", param, ctx)
+        if len(numbers) != self.count or not all(math.isfinite(v) for v in numbers):
+            self.fail(f"expected {self.count} finite numbers {self.name}, got {value!r}",
+                      param, ctx)
+        if not all(self.lo <= v <= self.hi for v in numbers):
+            self.fail(f"values must lie in [{self.lo:g}, {self.hi:g}], got {value!r}", param, ctx)
+        return numbers
+
+
+class Resolution(click.ParamType):
+    """``W,H``: two positive integers."""
+
+    name = "W,H"
+
+    def convert(self, value, param, ctx):
+        if isinstance(value, tuple):
+            return value
+        parts = str(value).split(",")
+        if len(parts) != 2 or not all(p.strip().isdigit() for p in parts):
+            self.fail(f"expected W,H (two positive integers), got {value!r}", param, ctx)
+        w, h = int(parts[0]), int(parts[1])
+        if not (0 < w <= MAX_RESOLUTION and 0 < h <= MAX_RESOLUTION):
+            self.fail(f"width and height must be between 1 and {MAX_RESOLUTION}, got {value!r}",
+                      param, ctx)
+        return w, h
+
+
+class LightSpec(click.ParamType):
+    """``directional:X,Y,Z[:R,G,B]`` or ``point:X,Y,Z[:R,G,B]``."""
+
+    name = "TYPE:X,Y,Z[:R,G,B]"
+
+    def convert(self, value, param, ctx):
+        if isinstance(value, Light):
+            return value
+        parts = str(value).split(":")
+        if len(parts) not in (2, 3) or parts[0] not in LIGHT_TYPES:
+            self.fail(f"expected directional:X,Y,Z[:R,G,B] or point:X,Y,Z[:R,G,B], "
+                      f"got {value!r}", param, ctx)
+        vector = NumberList(3).convert(parts[1], param, ctx)
+        color = NumberList(3, 0.0, what="R,G,B").convert(parts[2], param, ctx) if len(
+            parts) == 3 else (1.0, 1.0, 1.0)
+        if parts[0] == "directional" and not any(vector):
+            self.fail(f"a light direction must not be zero, got {value!r}", param, ctx)
+        return Light(type=parts[0], vector=vector, color=color)
+
+
+class MaterialSpec(click.ParamType):
+    """``ka=..,kd=..,ks=..,ns=..`` (any subset), each a number >= 0."""
+
+    name = "ka=..,kd=..,ks=..,ns=.."
+    keys = ("ka", "kd", "ks", "ns")
+
+    def convert(self, value, param, ctx):
+        if isinstance(value, dict):
+            return value
+        out: dict[str, float] = {}
+        for item in str(value).split(","):
+            key, sep, number = item.partition("=")
+            key = key.strip()
+            if not sep or key not in self.keys:
+                self.fail(f"expected keys {', '.join(self.keys)} as key=value, got {item!r}",
+                          param, ctx)
+            try:
+                out[key] = float(number)
+            except ValueError:
+                self.fail(f"{key}: expected a number, got {number!r}", param, ctx)
+            if not (math.isfinite(out[key]) and out[key] >= 0.0):
+                self.fail(f"{key}: expected a finite number >= 0, got {number!r}", param, ctx)
+        return out
+
+
+XYZ = NumberList(3)
+RGB = NumberList(3, 0.0, 1.0, what="R,G,B")
+RGB_INTENSITY = NumberList(3, 0.0, what="R,G,B")
+
+EXAMPLES = """
+\b
+Examples:
+  polyshade render bunny.ply -o bunny.png
+  polyshade render bunny.ply -o bunny.exr --shading gouraud --resolution 1920,1080
+  polyshade render scenes/still-life.toml -o still-life.png --json
+  polyshade render a.obj b.ply -o 'out/{model}.png' --shading flat
+  polyshade render teapot.obj -o t.png --camera-azimuth-angle 30 \\
+      --light directional:1,1,1 --light point:0,3,0:1,0.8,0.6 --material ks=0.6,ns=80
+"""
+
+
+@click.group(context_settings={"help_option_names": ["-h", "--help"]})
+@click.version_option(__version__, prog_name="polyshade")
+def cli() -> None:
+    """polyshade: render polygon meshes from the command line with flat, Gouraud and Phong
+    shading."""
+
+
+@cli.command(epilog=EXAMPLES)
+@click.argument("inputs", metavar="INPUT...", nargs=-1, required=True)
+@click.option("-o", "--output", required=True,
+              help="Output image (.png or .exr). With several inputs it must contain {model}, "
+                   "replaced by each input's file name without extension.")
+@click.option("--shading", type=click.Choice(list(KERNELS)), help="Shading method [phong].")
+@click.option("--resolution", type=Resolution(), help="Image size in pixels [1024,768].")
+@click.option("--background", type=RGB, help="Background colour, linear RGB in [0, 1] [0,0,0].")
+@click.option("--no-background", is_flag=True, help="Transparent background (alpha 0).")
+@click.option("--camera-position", type=XYZ, help="Camera position (world).")
+@click.option("--camera-focal-point", type=XYZ, help="Point the camera looks at.")
+@click.option("--camera-view-up", type=XYZ, help="Camera view-up direction.")
+@click.option("--camera-view-angle", type=click.FloatRange(0, 180, min_open=True, max_open=True),
+              help="Vertical field of view in degrees [30].")
+@click.option("--camera-orthographic", is_flag=True, help="Parallel projection.")
+@click.option("--camera-azimuth-angle", type=float,
+              help="Turn the camera about the view-up axis through the focal point (degrees).")
+@click.option("--camera-elevation-angle", type=float,
+              help="Turn the camera up about its right axis through the focal point (degrees).")
+@click.option("--up", type=click.Choice(UP_AXES), help="World up axis [+Y].")
+@click.option("--light", "lights", type=LightSpec(), multiple=True,
+              help="directional:X,Y,Z[:R,G,B] (direction towards the light) or "
+                   "point:X,Y,Z[:R,G,B] (position). Repeatable. Replaces the scene's lights.")
+@click.option("--ambient", type=RGB_INTENSITY, help="Ambient intensity Ia [0.1,0.1,0.1].")
+@click.option("--color", type=RGB, help="Diffuse colour Od of every object.")
+@click.option("--material", type=MaterialSpec(), help="ka=..,kd=..,ks=..,ns=.. of every object.")
+@click.option("--specular-color", type=RGB, help="Specular colour Os of every object.")
+@click.option("--specular-model", type=click.Choice(SPECULAR_MODELS),
+              help="blinn: (N.H)^ns; phong: (R.V)^ns [blinn].")
+@click.option("--crease-angle", type=click.FloatRange(0, 180),
+              help="Split vertex normals where faces meet at more than this angle [60].")
+@click.option("--recompute-normals", is_flag=True, help="Ignore the normals stored in the file.")
+@click.option("--perspective-correct", is_flag=True,
+              help="Interpolate attributes perspective-correctly (default: in screen space).")
+@click.option("--backface-culling", is_flag=True, help="Do not draw back faces.")
+@click.option("--bit-depth", type=click.Choice(["8", "16"]), default="8", show_default=True,
+              help="PNG bits per channel.")
+@click.option("--json", "as_json", is_flag=True, help="Print a JSON report on stdout.")
+@click.option("--quiet", "-q", is_flag=True, help="Print nothing but errors.")
+@click.option("--debug", is_flag=True, help="Show tracebacks of internal errors.")
+@click.pass_context
+def render(ctx: click.Context, inputs: tuple[str, ...], output: str, **opts) -> None:
+    """Render INPUT (a mesh: .obj, .ply, .stl, .off; or a scene: .toml) into OUTPUT.
+    Options given here override the scene file."""
+    from polyshade_cli.write import check_output_path
+
+    given = {name: value for name, value in opts.items()
+             if ctx.get_parameter_source(name) == ParameterSource.COMMANDLINE}
+    jobs = plan_outputs(inputs, output)
+    for _, out in jobs:
+        check_output_path(out)
+    scenes = [apply_overrides(read_input(Path(src)), given) for src, _ in jobs]
+    reports = [render_one(scene, out, int(opts["bit_depth"])) for scene, (_, out) in
+               zip(scenes, jobs, strict=True)]
+    if not opts["quiet"]:
+        for r in reports:
+            click.echo(f"wrote {r['outputs'][0]} ({r['width']}x{r['height']}, {r['shading']}, "
+                       f"{r['triangles']['input']} triangles, {r['timings_s']['total']:.2f} s)",
+                       err=True)
+    if opts["as_json"]:
+        click.echo(json.dumps(reports[0] if len(reports) == 1 else merge_reports(reports)))
+
+
+def plan_outputs(inputs: tuple[str, ...], output: str) -> list[tuple[str, Path]]:
+    """Pair each input with its output path, expanding ``{model}`` in the output."""
+    if len(inputs) > 1 and "{model}" not in output:
+        raise InputError(f"{output}: several inputs need an output name containing {{model}}")
+    jobs = [(src, Path(output.replace("{model}", Path(src).stem))) for src in inputs]
+    outs = [out for _, out in jobs]
+    if len(set(outs)) != len(outs):
+        raise InputError(f"{output}: two inputs would write the same output file")
+    return jobs
+
+
+def read_input(path: Path) -> Scene:
+    """A scene file, or a bare mesh as a one-object scene."""
+    if path.suffix.lower() == ".toml":
+        from polyshade_cli.scenefile import load_scene
+
+        return load_scene(path)
+    return Scene(objects=(SceneObject(mesh=path),))
+
+
+def apply_overrides(scene: Scene, given: dict) -> Scene:
+    """The scene with the command-line options in ``given`` (only those actually given)
+    replacing its values."""
+    render_map = {"shading": "shading", "background": "background",
+                  "no_background": "transparent", "specular_model": "specular_model",
+                  "crease_angle": "crease_angle", "recompute_normals": "recompute_normals",
+                  "perspective_correct": "perspective_correct",
+                  "backface_culling": "backface_culling"}
+    camera_map = {"camera_position": "position", "camera_focal_point": "focal_point",
+                  "camera_view_up": "view_up", "camera_view_angle": "view_angle",
+                  "camera_orthographic": "orthographic", "camera_azimuth_angle": "azimuth",
+                  "camera_elevation_angle": "elevation", "up": "up"}
+    render_settings: RenderSettings = replace(
+        scene.render, **{render_map[k]: v for k, v in given.items() if k in render_map})
+    if "resolution" in given:
+        render_settings = replace(render_settings, width=given["resolution"][0],
+                                  height=given["resolution"][1])
+    camera: CameraSettings = replace(
+        scene.camera, **{camera_map[k]: v for k, v in given.items() if k in camera_map})
+    objects = tuple(override_object(obj, given) for obj in scene.objects)
+    return replace(scene, render=render_settings, camera=camera, objects=objects,
+                   lights=tuple(given["lights"]) if given.get("lights") else scene.lights,
+                   ambient=given.get("ambient", scene.ambient))
+
+
+def override_object(obj: SceneObject, given: dict) -> SceneObject:
+    """One object with the command-line material, shading and crease options applied."""
+    material = obj.material
+    if "color" in given:
+        material = replace(material, color=given["color"])
+    if "specular_color" in given:
+        material = replace(material, specular_color=given["specular_color"])
+    material = replace(material, **given.get("material", {}))
+    return replace(obj, material=material,
+                   shading=None if "shading" in given else obj.shading,
+                   crease_angle=None if "crease_angle" in given else obj.crease_angle)
+
+
+def render_one(scene: Scene, output: Path, bit_depth: int) -> dict:
+    """Render one scene to ``output``; return its JSON report."""
+    from polyshade_cli.render import render_scene
+    from polyshade_cli.write import write_image
+
+    start = time.perf_counter()
+    result = render_scene(scene)
+    t = time.perf_counter()
+    write_image(output, result.image, result.depth, result.camera, bit_depth=bit_depth,
+                alpha=scene.render.transparent)
+    timings = dict(result.timings_s, write=time.perf_counter() - t)
+    timings["total"] = time.perf_counter() - start
+    return {
+        "outputs": [str(output)],
+        "width": scene.render.width,
+        "height": scene.render.height,
+        "shading": scene.render.shading,
+        "triangles": result.triangles,
+        "camera": result.camera.describe(),
+        "timings_s": {k: round(v, 6) for k, v in timings.items()},
+    }
+
+
+def merge_reports(reports: list[dict]) -> dict:
+    """One report for several renders: the outputs and summed counts and timings, with each
+    render's own report under ``renders``."""
+    first = reports[0]
+    return {
+        "outputs": [o for r in reports for o in r["outputs"]],
+        "width": first["width"],
+        "height": first["height"],
+        "shading": first["shading"],
+        "triangles": {k: sum(r["triangles"][k] for r in reports) for k in first["triangles"]},
+        "timings_s": {k: round(sum(r["timings_s"][k] for r in reports), 6)
+                      for k in first["timings_s"]},
+        "renders": reports,
+    }
+
+
+def main(argv: list[str] | None = None) -> None:
+    """Entry point: run the command line and turn errors into exit statuses."""
+    args = sys.argv[1:] if argv is None else argv
+    try:
+        code = cli.main(args=args, prog_name="polyshade", standalone_mode=False)
+    except click.UsageError as exc:
+        hint = f" (try 'polyshade {exc.ctx.info_name} --help')" if exc.ctx else ""
+        click.echo(f"polyshade: error: {exc.format_message()}{hint}", err=True)
+        sys.exit(2)
+    except InputError as exc:
+        click.echo(f"polyshade: error: {exc}", err=True)
+        sys.exit(2)
+    except (KeyboardInterrupt, click.Abort):
+        click.echo("polyshade: interrupted", err=True)
+        sys.exit(130)
+    except Exception as exc:  # noqa: BLE001 - the last line of defence: one line, exit 1
+        click.echo(f"polyshade: internal error: {type(exc).__name__}: {exc}", err=True)
+        if "--debug" in args:
+            traceback.print_exc()
+        sys.exit(1)
+    sys.exit(code if isinstance(code, int) else 0)

@@ -1,0 +1,156 @@
+"""Clipping in homogeneous screen space, before the perspective divide.
+
+Triangles are clipped against the near plane (perspective only) and a guard band around the
+image that keeps every screen coordinate within the rasterizer's fixed-point range. A triangle
+crossing a plane is cut into a convex polygon (Sutherland-Hodgman, vectorized over all
+crossing triangles) and fanned back into triangles. Each piece remembers its source face and
+the barycentric coordinates of its corners in that face, so shading interpolates the source
+face's attributes exactly.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+GUARD_BAND_PX = 8192.0  # how far outside the image a screen coordinate may lie
+
+
+@dataclass(frozen=True)
+class ScreenTriangles:
+    """Triangles ready to rasterize.
+
+    Attributes
+    ----------
+    xy : (T, 3, 2) float64 screen positions of the corners (pixels, y down).
+    depth : (T, 3) float64 view depth of the corners.
+    inv_w : (T, 3) float64 perspective weights 1 / W of the corners (all 1 for orthographic).
+    face : (T,) int64 source face of each triangle.
+    n_whole : the first ``n_whole`` triangles are whole source faces whose corners are the
+        face's corners in order.
+    piece_bary : (T - n_whole, 3, 3) float64; row k holds the barycentric coordinates of corner
+        k of a clipped piece with respect to its source face's corners.
+    n_outside : source faces dropped entirely (behind the camera or outside the guard band).
+    n_clipped : source faces that were cut.
+    """
+
+    xy: np.ndarray
+    depth: np.ndarray
+    inv_w: np.ndarray
+    face: np.ndarray
+    n_whole: int
+    piece_bary: np.ndarray
+    n_outside: int
+    n_clipped: int
+
+
+def clip_planes(width: int, height: int, near: float | None) -> np.ndarray:
+    """(K, 3) plane coefficients p with ``p . (X, Y, W) >= 0`` inside: the guard band around a
+    ``width`` x ``height`` image and, if ``near`` is given, the near plane W >= near (as
+    ``p . (X, Y, W) - near >= 0``, handled by :func:`plane_distances`)."""
+    g = GUARD_BAND_PX
+    planes = [(1.0, 0.0, g), (-1.0, 0.0, width + g), (0.0, 1.0, g), (0.0, -1.0, height + g)]
+    if near is not None:
+        planes.insert(0, (0.0, 0.0, 1.0))
+    return np.array(planes)
+
+
+def plane_distances(xyw: np.ndarray, planes: np.ndarray, near: float | None) -> np.ndarray:
+    """Signed distances (..., K) of homogeneous points (..., 3) to the planes (K, 3)."""
+    d = xyw @ planes.T
+    if near is not None:
+        d[..., 0] -= near
+    return d
+
+
+def clip_triangles(hom: np.ndarray, faces: np.ndarray, width: int, height: int,
+                   near: float | None) -> ScreenTriangles:
+    """Clip triangles and project them to the screen.
+
+    Parameters
+    ----------
+    hom : (V, 4) float64 homogeneous screen coordinates ``(X, Y, W, Z)`` of the vertices
+        (see ``camera``).
+    faces : (F, 3) int64 vertex indices.
+    width, height : image size in pixels.
+    near : near-plane depth for a perspective camera, None for orthographic (no near clip).
+    """
+    planes = clip_planes(width, height, near)
+    corners = hom[faces]  # (F, 3, 4)
+    dist = plane_distances(corners[..., :3], planes, near)  # (F, 3, K)
+    inside = dist >= 0.0
+    outside_some_plane = (~inside).all(axis=1).any(axis=1)
+    whole = inside.all(axis=(1, 2))
+    crossing = ~whole & ~outside_some_plane
+    whole_idx = np.flatnonzero(whole)
+    cross_idx = np.flatnonzero(crossing)
+
+    poly, count = _clip_polygons(corners[cross_idx], planes, near)
+    piece_attr, piece_src = _fan(poly, count)
+    w_corners = corners[whole_idx]
+    attr = np.concatenate([w_corners[..., :4], piece_attr[..., :4]], axis=0)
+    w = attr[..., 2]
+    return ScreenTriangles(
+        xy=attr[..., :2] / w[..., None],
+        depth=attr[..., 3],
+        inv_w=1.0 / w,
+        face=np.concatenate([whole_idx, cross_idx[piece_src]]).astype(np.int64),
+        n_whole=len(whole_idx),
+        piece_bary=piece_attr[..., 4:7],
+        n_outside=int(outside_some_plane.sum()),
+        n_clipped=len(cross_idx),
+    )
+
+
+def _clip_polygons(corners: np.ndarray, planes: np.ndarray,
+                   near: float | None) -> tuple[np.ndarray, np.ndarray]:
+    """Sutherland-Hodgman on many triangles at once.
+
+    Parameters
+    ----------
+    corners : (N, 3, 4) homogeneous corners of the triangles to clip.
+
+    Returns
+    -------
+    poly : (N, M, 7) polygon vertices: (X, Y, W, Z) and barycentrics in the source triangle.
+    count : (N,) number of valid vertices of each polygon (0 when clipped away).
+    """
+    n = len(corners)
+    poly = np.concatenate([corners, np.broadcast_to(np.eye(3), (n, 3, 3))], axis=2)
+    count = np.full(n, 3)
+    for k in range(len(planes)):
+        m = poly.shape[1]
+        slot = np.arange(m)
+        valid = slot[None, :] < count[:, None]
+        nxt = np.where(slot[None, :] + 1 < count[:, None], slot[None, :] + 1, 0)
+        d = plane_distances(poly[..., :3], planes[k:k + 1], near if k == 0 else None)[..., 0]
+        d_next = np.take_along_axis(d, nxt, axis=1)
+        p_next = np.take_along_axis(poly, nxt[..., None], axis=1)
+        keep = valid & (d >= 0.0)
+        cut = valid & ((d >= 0.0) != (d_next >= 0.0))
+        with np.errstate(divide="ignore", invalid="ignore"):
+            t = np.where(cut, d / (d - d_next), 0.0)
+        cut_point = poly + t[..., None] * (p_next - poly)
+        emitted = np.stack([poly, cut_point], axis=2).reshape(n, 2 * m, 7)
+        mask = np.stack([keep, cut], axis=2).reshape(n, 2 * m)
+        order = np.argsort(~mask, axis=1, kind="stable")
+        poly = np.take_along_axis(emitted, order[..., None], axis=1)
+        count = mask.sum(axis=1)
+        poly = poly[:, :max(int(count.max(initial=0)), 3)]
+    return poly, count
+
+
+def _fan(poly: np.ndarray, count: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Fan convex polygons (N, M, 7) with ``count`` (N,) vertices into triangles.
+
+    Returns the triangles' corner attributes (P, 3, 7) and the polygon index (P,) of each.
+    """
+    tris, src = [], []
+    for j in range(1, poly.shape[1] - 1):
+        rows = np.flatnonzero(count > j + 1)
+        tris.append(poly[rows][:, [0, j, j + 1]])
+        src.append(rows)
+    if not tris:
+        return np.zeros((0, 3, 7)), np.zeros(0, dtype=np.int64)
+    return np.concatenate(tris), np.concatenate(src)

@@ -1,0 +1,134 @@
+"""The illumination model (ambient + diffuse + specular, several lights, RGB).
+
+Per RGB channel::
+
+    I = ka Ia Od + sum over lights of f_att Il [kd Od max(N.L, 0) + ks Os max(N.H, 0)^ns]
+
+with the Blinn halfway vector H = (L + V) / |L + V| by default, or (R.V)^ns with
+R = 2 (N.L) N - L for the Phong specular model. A light contributes nothing where N.L <= 0
+(no highlight on the unlit side). f_att = min(1, 1 / (a0 + a1 d + a2 d^2)) for point lights and
+1 for directional ones. The sum is clamped to [0, 1] per channel.
+
+Both specular cosines are computed from dot products alone, without forming H or R:
+N.H = (N.L + N.V) / sqrt(2 + 2 L.V) and R.V = 2 (N.L)(N.V) - L.V.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from polyshade_cli.scene import Light, Material
+
+
+@dataclass(frozen=True)
+class Lighting:
+    """The lights of a scene, ready for shading.
+
+    Attributes
+    ----------
+    lights : the lights; directional ``vector`` values are unit length.
+    ambient : (3,) float32 ambient intensity Ia.
+    specular_model : "blinn" or "phong".
+    """
+
+    lights: tuple[Light, ...]
+    ambient: np.ndarray
+    specular_model: str = "blinn"
+
+
+def dot(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Dot products (N,) of component-major vectors ``a`` and ``b``, each (3, N) or (3,)."""
+    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+
+
+def power(x: np.ndarray, exponent: float) -> np.ndarray:
+    """``x ** exponent`` for x >= 0; integer exponents up to 1024 by repeated squaring, which
+    is several times faster than ``np.power`` in float32."""
+    if exponent != int(exponent) or not 0 <= exponent <= 1024:
+        return np.power(x, np.float32(exponent))
+    n, result, base = int(exponent), np.ones_like(x), x
+    while n:
+        if n & 1:
+            result = result * base
+        n >>= 1
+        if n:
+            base = base * base
+    return result
+
+
+def light_geometry(light: Light, points: np.ndarray | None, normals: np.ndarray,
+                   to_viewer: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """N.L (N,), L.V (N,) or scalar, and the attenuation f_att (N,) or scalar, all float32,
+    for unit normals (3, N) and unit view vectors (3, N) or (3,) at world points (3, N)
+    (only needed for point lights)."""
+    if light.type == "directional":
+        direction = np.asarray(light.vector, dtype=np.float32)
+        return dot(normals, direction), dot(to_viewer, direction), np.float32(1.0)
+    to_light = (np.asarray(light.vector, dtype=np.float64)[:, None] - points).astype(np.float32)
+    dist = np.sqrt(dot(to_light, to_light))
+    inv = 1.0 / np.maximum(dist, np.float32(1e-30))
+    a0, a1, a2 = light.attenuation
+    with np.errstate(divide="ignore"):
+        f_att = np.minimum(np.float32(1.0), 1.0 / (a0 + a1 * dist + a2 * dist * dist))
+    return dot(normals, to_light) * inv, dot(to_light, to_viewer) * inv, f_att.astype(np.float32)
+
+
+def needs_points(lighting: Lighting) -> bool:
+    """Whether the surface points matter (only point lights use them)."""
+    return any(light.type == "point" for light in lighting.lights)
+
+
+def specular_cosine(n_dot_l: np.ndarray, n_dot_v: np.ndarray, l_dot_v: np.ndarray,
+                    model: str) -> np.ndarray:
+    """The cosine (N,) raised to ns, not clamped: N.H (Blinn) or R.V (Phong)."""
+    if model == "phong":
+        return 2.0 * n_dot_l * n_dot_v - l_dot_v
+    return (n_dot_l + n_dot_v) / np.sqrt(np.maximum(2.0 + 2.0 * l_dot_v, np.float32(1e-30)))
+
+
+def illuminate(points: np.ndarray | None, normals: np.ndarray, to_viewer: np.ndarray,
+               diffuse_color: np.ndarray, material: Material, lighting: Lighting) -> np.ndarray:
+    """Evaluate the illumination model. Arrays are component-major: (3, N).
+
+    Parameters
+    ----------
+    points : (3, N) world-space surface points; may be None if ``needs_points`` is False.
+    normals : (3, N) unit world-space normals, facing the side being shaded.
+    to_viewer : (3, N) or (3,) unit vectors V towards the viewer.
+    diffuse_color : (3, N) or (3,) diffuse colour Od (linear RGB).
+    material : ka, kd, ks, ns and the specular colour Os.
+    lighting : lights and ambient term.
+
+    Returns
+    -------
+    (3, N) float32 linear RGB intensities in [0, 1].
+    """
+    normals = np.asarray(normals, dtype=np.float32)
+    to_viewer = np.asarray(to_viewer, dtype=np.float32)
+    n = normals.shape[1]
+    diffuse = np.zeros((3, n), dtype=np.float32)
+    specular = np.zeros((3, n), dtype=np.float32)
+    n_dot_v = dot(normals, to_viewer)
+    for light in lighting.lights:
+        color = np.asarray(light.color, dtype=np.float32)
+        n_dot_l, l_dot_v, f_att = light_geometry(light, points, normals, to_viewer)
+        lit = n_dot_l > 0.0
+        weight = np.maximum(n_dot_l, 0.0) * f_att
+        for c in range(3):
+            diffuse[c] += weight * color[c]
+        if material.ks > 0.0:
+            cos = specular_cosine(n_dot_l, n_dot_v, l_dot_v, lighting.specular_model)
+            spec = power(np.maximum(cos, 0.0), material.ns) * lit * f_att
+            for c in range(3):
+                specular[c] += spec * color[c]
+    od = np.asarray(diffuse_color, dtype=np.float32).reshape(3, -1)
+    ambient = (material.ka * lighting.ambient).astype(np.float32)
+    os_ = material.ks * np.asarray(material.specular_color, dtype=np.float32)
+    total = np.empty((3, n), dtype=np.float32)
+    for c in range(3):
+        total[c] = od[c] * (material.kd * diffuse[c] + ambient[c])
+        if material.ks > 0.0:
+            total[c] += os_[c] * specular[c]
+    return np.clip(total, 0.0, 1.0, out=total)

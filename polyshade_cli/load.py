@@ -1,0 +1,278 @@
+"""Read a mesh file into plain arrays (the ``load`` stage).
+
+trimesh parses the formats; this module checks what it returns and reduces it to a
+``MeshData``: triangles (polygons fan-triangulated by trimesh), the file's own vertex normals
+and its 8-bit vertex colours decoded to linear RGB. Every problem with the file is reported as
+an ``InputError`` with one line naming the file.
+
+Only attributes the file stores are kept: trimesh is never asked to compute normals (its
+normal code needs scipy, which polyshade does not depend on).
+"""
+
+from __future__ import annotations
+
+import stat
+from dataclasses import dataclass
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from polyshade_cli.errors import InputError
+
+if TYPE_CHECKING:
+    import trimesh
+
+SUPPORTED_MESH_SUFFIXES = (".obj", ".ply", ".stl", ".off")
+
+
+@dataclass(frozen=True)
+class MeshData:
+    """A triangle mesh as read from a file, in object space.
+
+    Attributes
+    ----------
+    path : Path
+        The file it was read from.
+    vertices : (V, 3) float64
+        Positions.
+    faces : (F, 3) int64
+        Indices into ``vertices``, counter-clockwise (right-hand rule) when seen from outside.
+    normals : (V, 3) float64 or None
+        Per-vertex normals stored in the file (OBJ ``vn``, PLY ``nx ny nz``), as stored (not
+        renormalised; rows of vertices the file gave no normal are zero). None if the file
+        has none.
+    colors : (V, 3) float32 or None
+        Linear RGB in [0, 1], decoded from the file's 8-bit sRGB vertex colours (PLY
+        ``red green blue``; alpha is ignored). None if absent.
+    """
+
+    path: Path
+    vertices: np.ndarray
+    faces: np.ndarray
+    normals: np.ndarray | None
+    colors: np.ndarray | None
+
+
+def load_mesh(path: Path) -> MeshData:
+    """Read a mesh file.
+
+    Parameters
+    ----------
+    path : Path
+        A regular file with one of ``SUPPORTED_MESH_SUFFIXES`` (case-insensitive).
+
+    Returns
+    -------
+    MeshData
+
+    Raises
+    ------
+    InputError
+        The file is missing or not a regular file, the format is unsupported or unreadable,
+        the PLY data is shorter than its header, or the mesh has no faces, non-finite
+        coordinates or out-of-range face indices.
+    """
+    _check_regular_file(path)
+    suffix = path.suffix.lower()
+    if suffix not in SUPPORTED_MESH_SUFFIXES:
+        raise InputError(
+            f"{path}: unsupported mesh format '{path.suffix}' "
+            f"(supported: {', '.join(SUPPORTED_MESH_SUFFIXES)})"
+        )
+    meshes, ply_elements = _read_trimeshes(path, suffix[1:])
+    if ply_elements is not None:
+        _check_ply_elements(path, ply_elements)
+
+    data = _concatenate(path, meshes)
+    if suffix == ".stl":
+        data = _weld_stl(data)
+    _validate(data)
+    return data
+
+
+def _check_regular_file(path: Path) -> None:
+    """Refuse anything but an existing regular file (a FIFO would block ``open``)."""
+    try:
+        mode = path.stat().st_mode
+    except FileNotFoundError:
+        raise InputError(f"{path}: no such file") from None
+    except OSError as exc:
+        raise InputError(f"{path}: cannot access: {exc.strerror}") from None
+    if stat.S_ISDIR(mode):
+        raise InputError(f"{path}: is a directory")
+    if not stat.S_ISREG(mode):
+        raise InputError(f"{path}: not a regular file")
+
+
+def _read_trimeshes(path: Path, file_type: str) -> tuple[list[trimesh.Trimesh], dict | None]:
+    """Parse the file with trimesh.
+
+    Returns
+    -------
+    meshes : list of trimesh.Trimesh
+        One per part (OBJ files are split by material); empty if the file has no faces.
+    ply_elements : dict or None
+        trimesh's raw PLY structure ``{name: {"length": n, "data": ...}}`` (None for other
+        formats), where ``data`` is a structured array (binary) or a dict of per-property
+        arrays (ASCII).
+    """
+    import trimesh  # imported here so that importing this module stays cheap
+
+    # An open file rather than the path: then trimesh has no resolver and does not go
+    # looking for MTL files and textures.
+    try:
+        with path.open("rb") as file:
+            scene = trimesh.load_scene(file, file_type=file_type, process=False)
+    except OSError as exc:
+        raise InputError(f"{path}: cannot open: {exc.strerror}") from None
+    except Exception as exc:  # trimesh's parsers raise anything from ValueError to IndexError
+        raise InputError(f"{path}: cannot read mesh: {_one_line(exc)}") from None
+
+    # The parts of a scene loaded from these formats all sit at the identity transform.
+    geometries = list(scene.geometry.values())
+    meshes = [g for g in geometries if isinstance(g, trimesh.Trimesh)]
+    ply_elements = next(
+        (g.metadata["_ply_raw"] for g in geometries if "_ply_raw" in g.metadata),
+        scene.metadata.get("_ply_raw"),  # where trimesh puts it when the PLY is empty
+    )
+    return meshes, ply_elements
+
+
+def _one_line(exc: Exception) -> str:
+    """A one-line description of an exception raised by a parser."""
+    if isinstance(exc, ImportError):
+        return f"undecodable data (decoding it needs the missing module '{exc.name}')"
+    text = " ".join(str(exc).split())
+    return text or type(exc).__name__
+
+
+def _check_ply_elements(path: Path, elements: dict) -> None:
+    """Compare the element counts in a PLY header with the rows read, and refuse face
+    layouts trimesh ignores.
+
+    trimesh stops silently at the end of a truncated ASCII PLY (binary ones it rejects) and
+    skips ``tristrips`` elements.
+    """
+    for name, element in elements.items():
+        declared = element.get("length", 0)
+        read = _complete_rows(element.get("data"))
+        if read < declared:
+            noun = {"vertex": "vertices", "face": "faces"}.get(name, f"'{name}' elements")
+            raise InputError(f"{path}: header declares {declared} {noun}, file has {read}")
+    if "face" not in elements and elements.get("tristrips", {}).get("length", 0) > 0:
+        raise InputError(f"{path}: faces stored as triangle strips ('tristrips') are not supported")
+
+
+def _complete_rows(data: np.ndarray | dict | None) -> int:
+    """Rows of one PLY element that were read in full (a cut-off last line has empty lists)."""
+    if isinstance(data, np.ndarray):
+        return len(data)
+    if not data:
+        return 0
+    columns = list(data.values())
+    complete = np.ones(len(columns[0]), dtype=bool)
+    for column in columns:
+        if column.dtype == object:
+            complete &= np.array([len(row) > 0 for row in column], dtype=bool)
+    return int(complete.sum())
+
+
+def _concatenate(path: Path, meshes: list[trimesh.Trimesh]) -> MeshData:
+    """Join the parts into one ``MeshData``, keeping only attributes every part has
+    (normals: any part, zero rows for the others)."""
+    vertices = [np.asarray(m.vertices, dtype=np.float64) for m in meshes]
+    offsets = np.cumsum([0] + [len(v) for v in vertices])[:-1]
+    faces = [np.asarray(m.faces, dtype=np.int64) + o for m, o in zip(meshes, offsets, strict=True)]
+    normals = [_file_normals(m) for m in meshes]
+    colors = [_vertex_colors(m) for m in meshes]
+
+    def stack(parts: list[np.ndarray], width: int, dtype: type) -> np.ndarray:
+        return np.concatenate(parts) if parts else np.zeros((0, width), dtype=dtype)
+
+    has_normals = any(n is not None for n in normals)
+    has_colors = bool(meshes) and all(c is not None for c in colors)
+    return MeshData(
+        path=path,
+        vertices=stack(vertices, 3, np.float64),
+        faces=stack(faces, 3, np.int64),
+        normals=stack(
+            [np.zeros_like(v) if n is None else n for v, n in zip(vertices, normals, strict=True)],
+            3,
+            np.float64,
+        )
+        if has_normals
+        else None,
+        colors=_srgb_to_linear(np.concatenate(colors)) if has_colors else None,
+    )
+
+
+def _file_normals(mesh: trimesh.Trimesh) -> np.ndarray | None:
+    """The normals the loader stored, or None.
+
+    trimesh keeps loaded normals in its cache; ``mesh.vertex_normals`` would compute them
+    when absent (with scipy), so the cache is read directly.
+    """
+    normals = mesh._cache["vertex_normals"]
+    if normals is None or np.shape(normals) != np.shape(mesh.vertices):
+        return None
+    return np.asarray(normals, dtype=np.float64)
+
+
+def _vertex_colors(mesh: trimesh.Trimesh) -> np.ndarray | None:
+    """(V, 3) uint8 sRGB vertex colours stored in the file, or None."""
+    if getattr(mesh.visual, "kind", None) != "vertex":
+        return None
+    colors = np.asarray(mesh.visual.vertex_colors)
+    if colors.ndim != 2 or len(colors) != len(mesh.vertices) or colors.shape[1] < 3:
+        return None
+    return colors[:, :3].astype(np.uint8)
+
+
+def _srgb_to_linear(srgb8: np.ndarray) -> np.ndarray:
+    """Decode (..., 3) uint8 sRGB to float32 linear RGB with the sRGB transfer function."""
+    c = np.arange(256, dtype=np.float64) / 255.0
+    table = np.where(c <= 0.04045, c / 12.92, ((c + 0.055) / 1.055) ** 2.4).astype(np.float32)
+    return table[srgb8]
+
+
+def _weld_stl(data: MeshData) -> MeshData:
+    """Merge the exactly coincident corners of an STL triangle soup into shared vertices.
+
+    STL stores three positions per triangle and no connectivity; without welding every
+    triangle would be a separate patch and smooth shading would look flat.
+    """
+    # + 0.0 turns -0.0 into 0.0 so that the two compare equal
+    unique, inverse = np.unique(data.vertices + 0.0, axis=0, return_inverse=True)
+    return MeshData(
+        path=data.path,
+        vertices=unique,
+        faces=inverse.reshape(-1)[data.faces],
+        normals=None,
+        colors=None,
+    )
+
+
+def _validate(data: MeshData) -> None:
+    """Reject meshes that cannot be rendered: no faces, bad indices, non-finite positions."""
+    path, faces = data.path, data.faces
+    if len(faces) == 0:
+        raise InputError(f"{path}: mesh has no faces")
+    vertex_count = len(data.vertices)
+    bad_faces = int(np.count_nonzero(((faces < 0) | (faces >= vertex_count)).any(axis=1)))
+    if bad_faces:
+        raise InputError(
+            f"{path}: {_count(bad_faces, 'face', 'faces')} vertex indices out of range "
+            f"(the mesh has {vertex_count} vertices)"
+        )
+    bad_vertices = int(np.count_nonzero(~np.isfinite(data.vertices).all(axis=1)))
+    if bad_vertices:
+        raise InputError(
+            f"{path}: {_count(bad_vertices, 'vertex', 'vertices')} non-finite coordinates "
+            "(NaN or Inf)"
+        )
+
+
+def _count(n: int, singular: str, plural: str) -> str:
+    """'1 face has' or '3 faces have'."""
+    return f"1 {singular} has" if n == 1 else f"{n} {plural} have"

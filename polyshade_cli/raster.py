@@ -1,0 +1,347 @@
+"""Rasterization into a visibility buffer.
+
+Whole-triangle edge functions evaluated over each triangle's pixel box, vectorized with NumPy:
+
+- Corners are snapped to a fixed-point grid with ``SUBPIXEL_BITS`` fractional bits and the edge
+  functions are evaluated exactly in integers, so two triangles sharing an edge see exactly
+  opposite values along it. The top-left rule assigns a pixel centre lying exactly on an edge
+  to one triangle only: on a closed mesh every pixel is covered exactly once.
+- Boxes larger than ``TILE`` pixels are cut into tiles; a tile lying wholly outside one edge is
+  dropped before any pixel is tested. Tiles are grouped by their padded size and each group is
+  evaluated as (n, h, w) arrays, in chunks of at most ``CHUNK_ELEMENTS`` pixels, so memory
+  stays bounded whatever the triangle count. Triangles spanning at most ``SMALL_SPAN`` pixels
+  (most of them, in a large mesh) are evaluated in int32, which halves the memory traffic.
+- Visibility is resolved in one pass: per fragment a 64-bit key (depth bits << 32 | triangle)
+  is reduced with ``np.minimum.at``; the nearest fragment wins and equal depths go to the
+  lower triangle index, deterministically.
+
+Barycentrics are recomputed afterwards for the visible pixels only (deferred shading).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from polyshade_cli.clip import ScreenTriangles
+
+SUBPIXEL_BITS = 8
+SUBPIXEL = 1 << SUBPIXEL_BITS
+HALF = SUBPIXEL // 2  # a pixel centre's offset in fixed point
+TILE = 32
+PADDED_SIZES = np.array([1, 2, 3, 4, 6, 8, 12, 16, 24, 32])  # tile sizes are rounded up to these
+SMALL_SPAN = 32  # triangles at most this many pixels wide and high are evaluated in int32
+CHUNK_ELEMENTS = 1 << 20
+EMPTY_KEY = np.uint64(0xFFFF_FFFF_FFFF_FFFF)
+
+
+@dataclass(frozen=True)
+class Fragments:
+    """The visibility buffer, compacted to the covered pixels.
+
+    Attributes
+    ----------
+    width, height : image size in pixels.
+    pixel : (P,) int64 flat pixel index ``row * width + column``, ascending.
+    face : (P,) int64 visible source face.
+    bary_screen : (P, 3) float32 barycentric coordinates of the pixel centre in the source
+        face, interpolated linearly in screen space (classic Gouraud/Phong interpolation).
+    bary_persp : (P, 3) float32 perspective-correct barycentric coordinates: the true
+        position of the surface point on the face.
+    depth : (P,) float32 view depth of the surface point.
+    front : (P,) bool whether the face's winding is counter-clockwise on screen (its geometric
+        normal faces the viewer).
+    perspective_correct : whether attributes are interpolated with ``bary_persp``.
+    """
+
+    width: int
+    height: int
+    pixel: np.ndarray
+    face: np.ndarray
+    bary_screen: np.ndarray
+    bary_persp: np.ndarray
+    depth: np.ndarray
+    front: np.ndarray
+    perspective_correct: bool = False
+
+    @property
+    def bary(self) -> np.ndarray:
+        """(P, 3) float32 weights for interpolating vertex attributes."""
+        return self.bary_persp if self.perspective_correct else self.bary_screen
+
+    def select(self, mask: np.ndarray) -> Fragments:
+        """The fragments where ``mask`` (P,) bool is True."""
+        return replace(self, pixel=self.pixel[mask], face=self.face[mask],
+                       bary_screen=self.bary_screen[mask], bary_persp=self.bary_persp[mask],
+                       depth=self.depth[mask], front=self.front[mask])
+
+
+@dataclass(frozen=True)
+class RasterSetup:
+    """Per-triangle fixed-point set-up of the triangles that can produce pixels.
+
+    Attributes
+    ----------
+    source : (R,) int64 index into the ``ScreenTriangles``.
+    xy : (R, 3, 2) int64 snapped corners, in the source order.
+    area : (R,) int64 twice the unsigned area in fixed-point units (> 0).
+    front : (R,) bool the corners run clockwise in y-down pixels (counter-clockwise in a
+        y-up view): the geometric normal faces the viewer.
+    ax, ay, dx, dy : (R, 3) int64 edge functions (see ``edge_coefficients``).
+    bias : (R, 3) int64 top-left rule bias (see ``top_left_bias``).
+    depth, inv_w : (R, 3) float64 corner depth and perspective weight 1 / W.
+    n_degenerate : triangles dropped because their snapped area is zero.
+    n_culled : back-facing triangles dropped by back-face culling.
+    """
+
+    source: np.ndarray
+    xy: np.ndarray
+    area: np.ndarray
+    front: np.ndarray
+    ax: np.ndarray
+    ay: np.ndarray
+    dx: np.ndarray
+    dy: np.ndarray
+    bias: np.ndarray
+    depth: np.ndarray
+    inv_w: np.ndarray
+    n_degenerate: int
+    n_culled: int
+
+    def edges_at(self, r: np.ndarray, px: np.ndarray, py: np.ndarray) -> np.ndarray:
+        """Edge function values (N, 3) int64 of triangles ``r`` (N,) at the centres of pixels
+        ``(px, py)`` (N,), without the bias: the barycentrics times ``area``."""
+        cx = (px * SUBPIXEL + HALF)[:, None]
+        cy = (py * SUBPIXEL + HALF)[:, None]
+        return self.dx[r] * (cy - self.ay[r]) - self.dy[r] * (cx - self.ax[r])
+
+
+def setup_triangles(tris: ScreenTriangles, cull_back: bool) -> RasterSetup:
+    """Snap triangles to fixed point and set up their edge functions; drop degenerate ones
+    and, if ``cull_back``, back-facing ones."""
+    xy = np.rint(tris.xy * SUBPIXEL).astype(np.int64)
+    e1, e2 = xy[:, 1] - xy[:, 0], xy[:, 2] - xy[:, 0]
+    signed = e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0]
+    # Front faces (counter-clockwise in a y-up view) have negative area in y-down pixels.
+    front = signed < 0
+    degenerate = signed == 0
+    culled = (signed > 0) & cull_back
+    src = np.flatnonzero(~degenerate & ~culled)
+    xy, signed = xy[src], signed[src]
+    ax, ay, dx, dy = edge_coefficients(xy, np.sign(signed))
+    return RasterSetup(
+        source=src, xy=xy, area=np.abs(signed), front=front[src], ax=ax, ay=ay, dx=dx, dy=dy,
+        bias=top_left_bias(dx, dy), depth=tris.depth[src], inv_w=tris.inv_w[src],
+        n_degenerate=int(degenerate.sum()), n_culled=int(culled.sum()),
+    )
+
+
+def edge_coefficients(xy: np.ndarray, orientation: np.ndarray
+                      ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Edge functions of triangles with corners ``xy`` (R, 3, 2) int64 whose signed areas
+    have the signs ``orientation`` (R,) (+1 or -1).
+
+    Edge k is the edge opposite corner k, through corners k+1 and k+2, directed so that its
+    function ``E_k(P) = dx (Py - ay) - dy (Px - ax)`` is positive inside: it then equals the
+    unsigned area at corner k, and ``E_k / area`` is the barycentric coordinate of corner k.
+
+    Returns ``(ax, ay, dx, dy)``, each (R, 3) int64.
+    """
+    a = xy[:, [1, 2, 0]]
+    d = (xy[:, [2, 0, 1]] - a) * orientation[:, None, None]
+    return a[..., 0], a[..., 1], d[..., 0], d[..., 1]
+
+
+def top_left_bias(dx: np.ndarray, dy: np.ndarray) -> np.ndarray:
+    """0 for top and left edges, -1 for the others: a pixel centre exactly on an edge is
+    inside only if the edge is top or left (``E + bias >= 0``)."""
+    return np.where((dy < 0) | ((dy == 0) & (dx > 0)), 0, -1).astype(np.int64)
+
+
+def pixel_boxes(xy: np.ndarray, width: int, height: int) -> np.ndarray:
+    """(R, 4) int64 inclusive boxes ``(x0, y0, x1, y1)`` of the pixels whose centres may be
+    covered, clamped to the image; empty when x0 > x1 or y0 > y1."""
+    lo, hi = xy.min(axis=1), xy.max(axis=1)
+    x0 = np.maximum(-((HALF - lo[:, 0]) // SUBPIXEL), 0)
+    y0 = np.maximum(-((HALF - lo[:, 1]) // SUBPIXEL), 0)
+    x1 = np.minimum((hi[:, 0] - HALF) // SUBPIXEL, width - 1)
+    y1 = np.minimum((hi[:, 1] - HALF) // SUBPIXEL, height - 1)
+    return np.stack([x0, y0, x1, y1], axis=1)
+
+
+def split_tiles(boxes: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Cut boxes (R, 4) into tiles of at most ``TILE`` x ``TILE`` pixels.
+
+    Returns the triangle of each tile (N,) int64 and the tiles (N, 4) ``(x0, y0, w, h)``.
+    """
+    bw = boxes[:, 2] - boxes[:, 0] + 1
+    bh = boxes[:, 3] - boxes[:, 1] + 1
+    live = np.flatnonzero((bw > 0) & (bh > 0))
+    bw, bh, boxes = bw[live], bh[live], boxes[live]
+    nx, ny = -(-bw // TILE), -(-bh // TILE)
+    per = nx * ny
+    tri = np.repeat(live, per)
+    first = np.repeat(np.cumsum(per) - per, per)
+    k = np.arange(len(tri)) - first
+    nx_r = np.repeat(nx, per)
+    tx = np.repeat(boxes[:, 0], per) + TILE * (k % nx_r)
+    ty = np.repeat(boxes[:, 1], per) + TILE * (k // nx_r)
+    tw = np.minimum(TILE, np.repeat(boxes[:, 2], per) - tx + 1)
+    th = np.minimum(TILE, np.repeat(boxes[:, 3], per) - ty + 1)
+    return tri, np.stack([tx, ty, tw, th], axis=1)
+
+
+def _live_tiles(setup: RasterSetup, tri: np.ndarray, tiles: np.ndarray) -> np.ndarray:
+    """Mask (N,) of tiles not lying wholly outside one of their triangle's edges (an edge
+    function is affine, so its maximum over a tile is at one of the tile's corner pixels)."""
+    x0, y0 = tiles[:, 0], tiles[:, 1]
+    x1, y1 = x0 + tiles[:, 2] - 1, y0 + tiles[:, 3] - 1
+    best = np.maximum.reduce([setup.edges_at(tri, px, py)
+                              for px, py in ((x0, y0), (x1, y0), (x0, y1), (x1, y1))])
+    return (best + setup.bias[tri] >= 0).all(axis=1)
+
+
+def _depth_planes(setup: RasterSetup, tri: np.ndarray, x0: np.ndarray, y0: np.ndarray
+                  ) -> np.ndarray:
+    """Numerator and denominator of the perspective-correct depth, ``sum(E_k z_k / w_k)`` and
+    ``sum(E_k / w_k)``, as affine functions of the pixel offset (i, j) from each tile's
+    origin: (N, 6) float32 columns (numerator at the origin, its step in i, its step in j,
+    then the same for the denominator). Relative to the tile origin, float32 is ample."""
+    e0 = setup.edges_at(tri, x0, y0).astype(np.float64)
+    step_i = (-setup.dy[tri] * SUBPIXEL).astype(np.float64)
+    step_j = (setup.dx[tri] * SUBPIXEL).astype(np.float64)
+    iw = setup.inv_w[tri]
+    zw = setup.depth[tri] * iw
+    columns = [np.einsum("nk,nk->n", e, weight)
+               for weight in (zw, iw) for e in (e0, step_i, step_j)]
+    planes = np.stack(columns, axis=1)
+    # the scale of E is arbitrary (it cancels in the ratio): keep float32 in range
+    planes /= np.abs(planes[:, 3:4]) + np.abs(planes[:, 4:5]) + np.abs(planes[:, 5:6])
+    return planes.astype(np.float32)
+
+
+def iter_fragments(setup: RasterSetup, width: int,
+                   height: int) -> Iterator[tuple[np.ndarray, np.ndarray, np.ndarray]]:
+    """Yield every covered (pixel, triangle) pair, chunk by chunk.
+
+    Yields
+    ------
+    pixel : (n,) int64 flat pixel index.
+    tri : (n,) int64 index into ``setup``.
+    depth : (n,) float32 view depth of the fragment (perspective-correct).
+    """
+    tri, tiles = split_tiles(pixel_boxes(setup.xy, width, height))
+    extent = setup.xy.max(axis=1) - setup.xy.min(axis=1)
+    small = (extent <= SMALL_SPAN * SUBPIXEL).all(axis=1)
+    big = np.flatnonzero(~small[tri])
+    live = np.ones(len(tri), dtype=bool)
+    live[big] = _live_tiles(setup, tri[big], tiles[big])
+    tri, tiles = tri[live], tiles[live]
+    pw = PADDED_SIZES[np.searchsorted(PADDED_SIZES, tiles[:, 2])]
+    ph = PADDED_SIZES[np.searchsorted(PADDED_SIZES, tiles[:, 3])]
+    group_key = (pw * (TILE + 1) + ph) * 2 + small[tri]
+    order = np.argsort(group_key, kind="stable")
+    keys, starts = np.unique(group_key[order], return_index=True)
+    ends = np.append(starts[1:], len(order))[:len(starts)]
+    for key, start, end in zip(keys, starts, ends, strict=True):
+        size, is_small = divmod(int(key), 2)
+        gw, gh = divmod(size, TILE + 1)
+        step = max(1, CHUNK_ELEMENTS // (gw * gh))
+        for s in range(start, end, step):
+            sel = order[s:min(s + step, end)]
+            yield _cover_chunk(setup, tri[sel], tiles[sel], gw, gh,
+                               np.int32 if is_small else np.int64, width)
+
+
+def _cover_chunk(setup: RasterSetup, tri: np.ndarray, tiles: np.ndarray, gw: int, gh: int,
+                 dtype: type, width: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Covered pixels of ``n`` tiles padded to ``gh`` x ``gw``; see ``iter_fragments``.
+
+    ``dtype`` int32 is exact for triangles spanning at most ``SMALL_SPAN`` pixels: their edge
+    values over the padded tile stay below 2^29.
+    """
+    x0, y0 = tiles[:, 0], tiles[:, 1]
+    e0 = (setup.edges_at(tri, x0, y0) + setup.bias[tri]).astype(dtype)[:, :, None, None]
+    step_i = (-setup.dy[tri] * SUBPIXEL).astype(dtype)[:, :, None, None]
+    step_j = (setup.dx[tri] * SUBPIXEL).astype(dtype)[:, :, None, None]
+    ii = np.arange(gw, dtype=dtype)[None, None, :]
+    jj = np.arange(gh, dtype=dtype)[None, :, None]
+    inside = np.ones((len(tri), gh, gw), dtype=bool)
+    if gw > 1 or gh > 1:
+        inside &= (ii < tiles[:, 2, None, None]) & (jj < tiles[:, 3, None, None])
+    for k in range(3):
+        inside &= e0[:, k] + step_i[:, k] * ii + step_j[:, k] * jj >= 0
+    t, j, i = np.nonzero(inside)
+    p = np.take(_depth_planes(setup, tri, x0, y0), t, axis=0)  # (n, 6)
+    fi, fj = i.astype(np.float32), j.astype(np.float32)
+    depth = (p[:, 0] + p[:, 1] * fi + p[:, 2] * fj) / (p[:, 3] + p[:, 4] * fi + p[:, 5] * fj)
+    return (y0[t] + j) * width + x0[t] + i, tri[t], depth
+
+
+def depth_keys(depth: np.ndarray) -> np.ndarray:
+    """Order-preserving uint64 keys (N,) of float depths (N,), in the high 32 bits: float32
+    bits with the sign handled so that unsigned order equals numeric order."""
+    bits = depth.astype(np.float32).view(np.uint32)
+    flip = np.where(bits >> 31 == 1, np.uint32(0xFFFF_FFFF), np.uint32(0x8000_0000))
+    return (bits ^ flip).astype(np.uint64) << np.uint64(32)
+
+
+def key_depths(keys: np.ndarray) -> np.ndarray:
+    """The float32 depths (N,) held in keys (N,) made by ``depth_keys``."""
+    bits = (keys >> np.uint64(32)).astype(np.uint32)
+    flip = np.where(bits >> 31 == 1, np.uint32(0x8000_0000), np.uint32(0xFFFF_FFFF))
+    return (bits ^ flip).view(np.float32)
+
+
+def rasterize(tris: ScreenTriangles, width: int, height: int, cull_back: bool,
+              perspective_correct: bool) -> tuple[Fragments, RasterSetup]:
+    """Rasterize triangles into the visibility buffer.
+
+    Returns the fragments of the visible pixels and the raster set-up (for its counts).
+    """
+    setup = setup_triangles(tris, cull_back)
+    keys = np.full(width * height, EMPTY_KEY, dtype=np.uint64)
+    for pixel, tri, depth in iter_fragments(setup, width, height):
+        np.minimum.at(keys, pixel, depth_keys(depth) | tri.astype(np.uint64))
+    pixel = np.flatnonzero(keys != EMPTY_KEY)
+    key = keys[pixel]
+    r = (key & np.uint64(0xFFFF_FFFF)).astype(np.int64)
+    bary_screen, bary_persp = pixel_barycentrics(setup, r, pixel, width)
+    src = setup.source[r]
+    piece = src >= tris.n_whole
+    if piece.any():
+        basis = tris.piece_bary[src[piece] - tris.n_whole].astype(np.float32)  # (n, 3, 3)
+        bary_screen[piece] = np.einsum("nk,nkc->nc", bary_screen[piece], basis)
+        bary_persp[piece] = np.einsum("nk,nkc->nc", bary_persp[piece], basis)
+    frags = Fragments(
+        width=width, height=height, pixel=pixel, face=tris.face[src],
+        bary_screen=bary_screen, bary_persp=bary_persp, depth=key_depths(key),
+        front=setup.front[r], perspective_correct=perspective_correct,
+    )
+    return frags, setup
+
+
+def barycentric_planes(setup: RasterSetup) -> np.ndarray:
+    """Per triangle, (R, 11) float32: the screen-space barycentrics as affine functions of the
+    pixel centre relative to corner 0 (columns 0-2: d b_k / dx, 3-5: d b_k / dy, in pixels),
+    corner 0's position (6-7, pixels) and the corners' 1 / W (8-10)."""
+    area = setup.area[:, None].astype(np.float64)
+    return np.concatenate([
+        -setup.dy * (SUBPIXEL / area), setup.dx * (SUBPIXEL / area),
+        setup.xy[:, 0] / SUBPIXEL, setup.inv_w,
+    ], axis=1).astype(np.float32)
+
+
+def pixel_barycentrics(setup: RasterSetup, r: np.ndarray, pixel: np.ndarray,
+                       width: int) -> tuple[np.ndarray, np.ndarray]:
+    """Screen-space and perspective-correct barycentrics (P, 3) float32 at the centres of the
+    pixels ``pixel`` (P,) in their triangles ``r`` (P,)."""
+    plane = np.take(barycentric_planes(setup), r, axis=0)
+    u = (pixel % width).astype(np.float32) + np.float32(0.5) - plane[:, 6]
+    v = (pixel // width).astype(np.float32) + np.float32(0.5) - plane[:, 7]
+    b = plane[:, 0:3] * u[:, None] + plane[:, 3:6] * v[:, None]
+    b[:, 0] += 1.0
+    bw = b * plane[:, 8:11]
+    return b, bw / bw.sum(axis=1, keepdims=True)

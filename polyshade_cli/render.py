@@ -1,0 +1,147 @@
+"""The renderer: composes the pipeline stages for a whole scene.
+
+load -> prepare -> camera and projection -> clip -> rasterize -> shade -> resolve.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, replace
+from pathlib import Path
+
+import numpy as np
+
+from polyshade_cli.camera import Camera, build_camera
+from polyshade_cli.clip import clip_triangles
+from polyshade_cli.illumination import Lighting
+from polyshade_cli.load import MeshData, load_mesh
+from polyshade_cli.prepare import PreparedMesh, object_transform, prepare_mesh
+from polyshade_cli.raster import Fragments, rasterize
+from polyshade_cli.resolve import color_image, depth_image
+from polyshade_cli.scene import DEFAULT_AMBIENT, Light, Scene
+from polyshade_cli.shade import KERNELS
+
+
+@dataclass(frozen=True)
+class RenderResult:
+    """A rendered image with what was measured on the way.
+
+    Attributes
+    ----------
+    image : (H, W, 4) float32 linear RGBA.
+    depth : (H, W) float32 view depth, +inf where nothing is drawn.
+    camera : the camera used.
+    triangles : counts: ``input``, ``rasterized``, ``skipped_degenerate``, ``clipped``,
+        ``outside``, ``culled``.
+    timings_s : seconds per stage: ``load``, ``prepare``, ``raster`` (projection, clipping
+        and rasterization), ``shade`` (shading and resolve).
+    """
+
+    image: np.ndarray
+    depth: np.ndarray
+    camera: Camera
+    triangles: dict[str, int]
+    timings_s: dict[str, float]
+
+
+def load_meshes(scene: Scene) -> dict[Path, MeshData]:
+    """Each distinct mesh file of the scene, loaded once."""
+    meshes: dict[Path, MeshData] = {}
+    for obj in scene.objects:
+        if obj.mesh not in meshes:
+            meshes[obj.mesh] = load_mesh(obj.mesh)
+    return meshes
+
+
+def prepare_objects(scene: Scene, meshes: dict[Path, MeshData]) -> list[PreparedMesh]:
+    """The scene's objects in world space, with their crease-split vertex normals."""
+    prepared = []
+    for obj in scene.objects:
+        crease = obj.crease_angle if obj.crease_angle is not None else scene.render.crease_angle
+        transform = object_transform(obj.translate, obj.rotate, obj.scale)
+        prepared.append(prepare_mesh(meshes[obj.mesh], transform, crease,
+                                     scene.render.recompute_normals))
+    return prepared
+
+
+def scene_lighting(scene: Scene, camera: Camera) -> Lighting:
+    """The scene's lights with unit directions; the default key light if there are none."""
+    lights = []
+    for light in scene.lights:
+        if light.type == "directional":
+            v = np.asarray(light.vector, dtype=np.float64)
+            light = replace(light, vector=tuple(float(c) for c in v / np.linalg.norm(v)))
+        lights.append(light)
+    if not lights:
+        key = tuple(float(c) for c in camera.key_light_direction())
+        lights.append(Light(type="directional", vector=key))
+    ambient = scene.ambient if scene.ambient is not None else DEFAULT_AMBIENT
+    return Lighting(lights=tuple(lights), ambient=np.asarray(ambient, dtype=np.float32),
+                    specular_model=scene.render.specular_model)
+
+
+def rasterize_objects(objects: list[PreparedMesh], camera: Camera, scene: Scene
+                      ) -> tuple[Fragments, np.ndarray, dict[str, int]]:
+    """Project, clip and rasterize all objects into one visibility buffer.
+
+    Returns the fragments (faces numbered across all objects), the (n_objects + 1,) offsets
+    of each object's faces in that numbering, and the triangle counts.
+    """
+    hom = np.concatenate([camera.project(o.vertices) for o in objects])
+    vertex_offsets = np.cumsum([0] + [len(o.vertices) for o in objects])
+    face_offsets = np.cumsum([0] + [len(o.faces) for o in objects])
+    faces = np.concatenate([o.faces + off for o, off in zip(objects, vertex_offsets, strict=False)])
+    near = None if camera.orthographic else camera.near
+    tris = clip_triangles(hom, faces, camera.width, camera.height, near)
+    frags, setup = rasterize(tris, camera.width, camera.height,
+                             scene.render.backface_culling, scene.render.perspective_correct)
+    counts = {
+        "input": int(len(faces)),
+        "rasterized": int(len(setup.source)),
+        "skipped_degenerate": setup.n_degenerate,
+        "clipped": tris.n_clipped,
+        "outside": tris.n_outside,
+        "culled": setup.n_culled,
+    }
+    return frags, face_offsets, counts
+
+
+def shade_objects(frags: Fragments, face_offsets: np.ndarray, objects: list[PreparedMesh],
+                  scene: Scene, camera: Camera, lighting: Lighting) -> np.ndarray:
+    """Colours (3, P) float32 of the visible pixels, each object shaded by its own kernel and
+    material."""
+    colors = np.zeros((3, len(frags.face)), dtype=np.float32)
+    owner = np.searchsorted(face_offsets, frags.face, side="right") - 1
+    for k, (obj, mesh) in enumerate(zip(scene.objects, objects, strict=True)):
+        mask = owner == k
+        if not mask.any():
+            continue
+        sub = frags if mask.all() else frags.select(mask)
+        sub = replace(sub, face=sub.face - face_offsets[k])
+        kernel = KERNELS[obj.shading or scene.render.shading]
+        colors[:, mask] = kernel(sub, mesh, camera, lighting, obj.material)
+    return colors
+
+
+def render_scene(scene: Scene) -> RenderResult:
+    """Render a scene into linear RGBA and depth images."""
+    clock = time.perf_counter
+    timings: dict[str, float] = {}
+    t0 = clock()
+    meshes = load_meshes(scene)
+    t1 = clock()
+    objects = prepare_objects(scene, meshes)
+    t2 = clock()
+    settings = scene.render
+    camera = build_camera(scene.camera, np.concatenate([o.vertices for o in objects]),
+                          settings.width, settings.height)
+    frags, face_offsets, counts = rasterize_objects(objects, camera, scene)
+    t3 = clock()
+    lighting = scene_lighting(scene, camera)
+    colors = shade_objects(frags, face_offsets, objects, scene, camera, lighting)
+    image = color_image(frags, colors, settings.background, settings.transparent)
+    depth = depth_image(frags)
+    t4 = clock()
+    timings.update(load=t1 - t0, prepare=t2 - t1, raster=t3 - t2, shade=t4 - t3)
+    return RenderResult(image=image, depth=depth, camera=camera, triangles=counts,
+                        timings_s=timings)

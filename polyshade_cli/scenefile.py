@@ -1,0 +1,580 @@
+"""Scene files: read a TOML scene description into a validated ``scene.Scene``.
+
+The format is documented in ``docs/scene-format.md``. Loading never executes anything and
+reads no file but the scene file itself: mesh files are only checked with ``stat``.
+
+Every problem raises ``InputError`` with one line naming the file and the key, e.g.
+``scenes/a.toml: object[2].material.ns: expected a number >= 0, got -1``. Arrays are numbered
+from 1 in messages.
+"""
+
+from __future__ import annotations
+
+import difflib
+import json
+import math
+import os
+import re
+import stat
+import tomllib
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass
+from functools import partial
+from pathlib import Path
+from typing import Any, NoReturn
+
+from polyshade_cli import scene, shade
+from polyshade_cli.errors import InputError
+from polyshade_cli.scene import (
+    LIGHT_TYPES,
+    MAX_RESOLUTION,
+    CameraSettings,
+    Light,
+    Material,
+    RenderSettings,
+    Scene,
+    SceneObject,
+    Vec3,
+)
+
+_TOP_LEVEL_KEYS = ("render", "camera", "ambient", "light", "object")
+_LIGHT_KEYS_BY_TYPE = {
+    "directional": ("type", "color", "direction"),
+    "point": ("type", "color", "position", "attenuation"),
+}
+_LIGHT_VECTOR_KEY = {"directional": "direction", "point": "position"}
+_PARALLEL_TOLERANCE = 1e-9  # |sin| of the angle below which two directions count as parallel
+_BARE_KEY = re.compile(r"[A-Za-z0-9_-]+")
+_MAX_SHOWN_CHARS = 60
+
+Reader = Callable[[object, str], Any]
+"""A field reader: takes the raw TOML value and its label, returns the converted value or
+raises ``_Invalid``."""
+
+
+class _Invalid(Exception):
+    """A problem in the scene's contents; the message lacks only the file name."""
+
+
+@dataclass(frozen=True)
+class Range:
+    """An accepted set of finite numbers: ``text`` describes it, ``test`` checks it."""
+
+    text: str
+    test: Callable[[float], bool]
+
+
+ANY = Range("a finite number", lambda x: True)
+NONZERO = Range("a nonzero number", lambda x: x != 0)
+NON_NEGATIVE = Range("a number >= 0", lambda x: x >= 0)
+UNIT = Range("a number in [0, 1]", lambda x: 0 <= x <= 1)
+ANGLE = Range("a number in [0, 180]", lambda x: 0 <= x <= 180)
+FIELD_OF_VIEW = Range("a number in (0, 180)", lambda x: 0 < x < 180)
+
+
+# --- message helpers ---------------------------------------------------------------------------
+
+
+def _quote(text: str) -> str:
+    """Quote a string for a one-line message, escaping anything that is not printable.
+
+    Parameters
+    ----------
+    text : str
+        Any string from the scene file.
+
+    Returns
+    -------
+    str
+        ``text`` in double quotes, shortened if long.
+    """
+    if len(text) > _MAX_SHOWN_CHARS:
+        text = text[: _MAX_SHOWN_CHARS - 3] + "..."
+    return json.dumps(text, ensure_ascii=not text.isprintable())
+
+
+def _show_key(key: str) -> str:
+    """Spell a key as TOML would: bare if it can be, quoted otherwise."""
+    return key if _BARE_KEY.fullmatch(key) else _quote(key)
+
+
+def _show_path(path: Path) -> str:
+    """Spell a path for a one-line message."""
+    text = str(path)
+    return text if text.isprintable() else _quote(text)
+
+
+def _describe(value: object) -> str:
+    """Describe a TOML value briefly, as it would be written in the file.
+
+    Parameters
+    ----------
+    value : object
+        A value produced by ``tomllib``.
+
+    Returns
+    -------
+    str
+        E.g. ``200``, ``"phong"``, ``true``, ``[0, 0, 0]``, ``an array of 5 items``,
+        ``a table``.
+    """
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, str):
+        return _quote(value)
+    if isinstance(value, int | float):
+        text = repr(value)
+        return text if len(text) <= _MAX_SHOWN_CHARS else text[: _MAX_SHOWN_CHARS - 3] + "..."
+    if isinstance(value, dict):
+        return "a table"
+    if isinstance(value, list):
+        if len(value) <= 4 and not any(isinstance(item, list | dict) for item in value):
+            return "[" + ", ".join(_describe(item) for item in value) + "]"
+        return f"an array of {len(value)} items"
+    return f"a date/time {value}"
+
+
+def _child(where: str, key: str) -> str:
+    """The label of ``key`` inside the table labelled ``where``.
+
+    ``"[render]"`` and ``"resolution"`` give ``"[render] resolution"``; ``"object[2]"`` and
+    ``"mesh"`` give ``"object[2].mesh"``; ``""`` (the top level) and ``"light"`` give
+    ``"light"``.
+    """
+    shown = _show_key(key)
+    if not where:
+        return shown
+    if where.startswith("["):
+        return f"{where} {shown}"
+    return f"{where}.{shown}"
+
+
+def _fail(label: str, expected: str, value: object) -> NoReturn:
+    """Raise the standard "expected ..., got ..." problem for ``label``."""
+    raise _Invalid(f"{label}: expected {expected}, got {_describe(value)}")
+
+
+# --- field readers -----------------------------------------------------------------------------
+
+
+def _is_number(value: object) -> bool:
+    """Whether ``value`` is a TOML integer or float (booleans are not numbers)."""
+    return isinstance(value, int | float) and not isinstance(value, bool)
+
+
+def read_number(value: object, label: str, rng: Range = ANY) -> float:
+    """Read a finite number (TOML integer or float) within ``rng``.
+
+    Parameters
+    ----------
+    value : object
+        The raw TOML value.
+    label : str
+        The key's label for messages.
+    rng : Range
+        The accepted numbers.
+
+    Returns
+    -------
+    float
+        The number.
+    """
+    if not _is_number(value):
+        _fail(label, rng.text, value)
+    try:
+        number = float(value)
+    except OverflowError:
+        _fail(label, rng.text, value)
+    if not math.isfinite(number) or not rng.test(number):
+        _fail(label, rng.text, value)
+    return number
+
+
+def read_vec3(value: object, label: str, rng: Range = ANY) -> Vec3:
+    """Read an array of exactly three numbers, each within ``rng``.
+
+    Parameters
+    ----------
+    value : object
+        The raw TOML value.
+    label : str
+        The key's label for messages; elements are labelled ``label[1]`` to ``label[3]``.
+    rng : Range
+        The accepted numbers.
+
+    Returns
+    -------
+    Vec3
+        The three numbers as floats.
+    """
+    if not isinstance(value, list) or len(value) != 3:
+        _fail(label, f"an array of 3 items, each {rng.text}", value)
+    x, y, z = (read_number(item, f"{label}[{i}]", rng) for i, item in enumerate(value, 1))
+    return (x, y, z)
+
+
+def read_nonzero_vec3(value: object, label: str, rng: Range = ANY) -> Vec3:
+    """Read three numbers within ``rng`` that are not all zero (see ``read_vec3``)."""
+    vector = read_vec3(value, label, rng)
+    if not any(vector):
+        _fail(label, "a vector that is not all zeros", value)
+    return vector
+
+
+def read_bool(value: object, label: str) -> bool:
+    """Read a TOML boolean (``true`` or ``false``)."""
+    if not isinstance(value, bool):
+        _fail(label, "true or false", value)
+    return value
+
+
+def read_choice(value: object, label: str, options: Sequence[str]) -> str:
+    """Read a string that is exactly one of ``options`` (case-sensitive)."""
+    if not isinstance(value, str) or value not in options:
+        _fail(label, "one of " + ", ".join(_quote(option) for option in options), value)
+    return value
+
+
+def read_up(value: object, label: str) -> str:
+    """Read an up axis, one of ``scene.UP_AXES``; a missing sign means ``+`` (``"Y"``)."""
+    if isinstance(value, str):
+        axis = value if value.startswith(("+", "-")) else "+" + value
+        if axis in scene.UP_AXES:
+            return axis
+    _fail(label, "one of " + ", ".join(_quote(axis) for axis in scene.UP_AXES), value)
+
+
+def read_string(value: object, label: str) -> str:
+    """Read a non-empty string."""
+    if not isinstance(value, str) or not value:
+        _fail(label, "a non-empty string", value)
+    return value
+
+
+def read_table(value: object, label: str) -> dict[str, object]:
+    """Check that ``value`` is a TOML table and return it."""
+    if not isinstance(value, dict):
+        _fail(label, "a table", value)
+    return value
+
+
+def read_resolution(value: object, label: str) -> tuple[int, int]:
+    """Read ``[width, height]``: two integers in [1, ``MAX_RESOLUTION``]."""
+    expected = f"an integer in [1, {MAX_RESOLUTION}]"
+    if not isinstance(value, list) or len(value) != 2:
+        _fail(label, f"an array of 2 items, each {expected}", value)
+    for i, size in enumerate(value, 1):
+        if not isinstance(size, int) or isinstance(size, bool) or not 1 <= size <= MAX_RESOLUTION:
+            _fail(f"{label}[{i}]", expected, size)
+    width, height = value
+    return width, height
+
+
+def read_scale(value: object, label: str) -> Vec3:
+    """Read a scale: one nonzero number (uniform) or an array of three nonzero numbers."""
+    if isinstance(value, list):
+        return read_vec3(value, label, NONZERO)
+    if not _is_number(value):
+        _fail(label, "a nonzero number or an array of 3 nonzero numbers", value)
+    factor = read_number(value, label, NONZERO)
+    return (factor, factor, factor)
+
+
+def reject_unknown(table: Mapping[str, object], where: str, known: Sequence[str]) -> None:
+    """Raise for the first key of ``table`` that is not in ``known``, suggesting a close one."""
+    for key in table:
+        if key not in known:
+            close = difflib.get_close_matches(key, known, n=1)
+            hint = f" (did you mean {close[0]}?)" if close else ""
+            raise _Invalid(f"unknown key {_child(where, key)}{hint}")
+
+
+def read_fields(value: object, where: str, fields: Mapping[str, Reader]) -> dict[str, Any]:
+    """Read a table whose keys are all optional, each with its own reader.
+
+    Parameters
+    ----------
+    value : object
+        The raw TOML value, which must be a table.
+    where : str
+        The table's label, e.g. ``"[render]"`` or ``"object[2].material"``.
+    fields : Mapping[str, Reader]
+        The accepted keys and their readers.
+
+    Returns
+    -------
+    dict[str, Any]
+        The converted values of the keys present, by key.
+    """
+    table = read_table(value, where)
+    reject_unknown(table, where, tuple(fields))
+    return {key: fields[key](item, _child(where, key)) for key, item in table.items()}
+
+
+def _read_array(value: object, label: str, read_item: Reader) -> tuple[Any, ...]:
+    """Read an array of tables (``[[label]]``); a missing array is empty."""
+    if value is None:
+        return ()
+    if not isinstance(value, list):
+        _fail(label, f"an array of tables [[{label}]]", value)
+    return tuple(read_item(item, f"{label}[{i}]") for i, item in enumerate(value, 1))
+
+
+# --- sections ----------------------------------------------------------------------------------
+
+
+def _render_fields() -> dict[str, Reader]:
+    """Readers of ``[render]``; the choices are looked up at call time (shading methods are the
+    keys of ``shade.KERNELS``)."""
+    return {
+        "resolution": read_resolution,
+        "shading": partial(read_choice, options=tuple(shade.KERNELS)),
+        "background": partial(read_vec3, rng=UNIT),
+        "no_background": read_bool,
+        "specular_model": partial(read_choice, options=scene.SPECULAR_MODELS),
+        "perspective_correct": read_bool,
+        "backface_culling": read_bool,
+        "crease_angle": partial(read_number, rng=ANGLE),
+        "recompute_normals": read_bool,
+    }
+
+
+def _read_render(value: object, where: str) -> RenderSettings:
+    """Read ``[render]`` into ``RenderSettings``."""
+    got = read_fields(value, where, _render_fields())
+    if "resolution" in got:
+        got["width"], got["height"] = got.pop("resolution")
+    if "no_background" in got:
+        got["transparent"] = got.pop("no_background")
+    return RenderSettings(**got)
+
+
+_CAMERA_FIELDS: dict[str, Reader] = {
+    "position": read_vec3,
+    "focal_point": read_vec3,
+    "view_up": read_nonzero_vec3,
+    "view_angle": partial(read_number, rng=FIELD_OF_VIEW),
+    "orthographic": read_bool,
+    "azimuth": read_number,
+    "elevation": read_number,
+    "up": read_up,
+}
+
+
+def _direction(vector: Vec3) -> Vec3 | None:
+    """``vector`` normalised to unit length without overflow, or None if it is zero."""
+    largest = max(abs(c) for c in vector)
+    if largest == 0:
+        return None
+    scaled = [c / largest for c in vector]
+    length = math.hypot(*scaled)
+    x, y, z = (c / length for c in scaled)
+    return (x, y, z)
+
+
+def _read_camera(value: object, where: str) -> CameraSettings:
+    """Read ``[camera]`` into ``CameraSettings``, checking position, focal point and view up
+    against each other."""
+    camera = CameraSettings(**read_fields(value, where, _CAMERA_FIELDS))
+    if camera.position is None or camera.focal_point is None:
+        return camera
+    # Halving first keeps the difference finite for any finite inputs.
+    sight = _direction(
+        tuple(f / 2 - p / 2 for f, p in zip(camera.focal_point, camera.position, strict=True))
+    )
+    if sight is None:
+        raise _Invalid(f"{_child(where, 'position')}: must differ from focal_point")
+    up = None if camera.view_up is None else _direction(camera.view_up)
+    if up is not None:
+        sx, sy, sz = sight
+        ux, uy, uz = up
+        sine = math.hypot(sy * uz - sz * uy, sz * ux - sx * uz, sx * uy - sy * ux)
+        if sine <= _PARALLEL_TOLERANCE:
+            raise _Invalid(
+                f"{_child(where, 'view_up')}: must not be parallel to focal_point - position"
+            )
+    return camera
+
+
+def _read_ambient(value: object, where: str) -> Vec3 | None:
+    """Read ``[ambient]``: its colour, or None (the default) if it gives none."""
+    got = read_fields(value, where, {"color": partial(read_vec3, rng=NON_NEGATIVE)})
+    return got.get("color")
+
+
+_LIGHT_FIELDS: dict[str, Reader] = {
+    "type": partial(read_choice, options=LIGHT_TYPES),
+    "color": partial(read_vec3, rng=NON_NEGATIVE),
+    "direction": read_nonzero_vec3,
+    "position": read_vec3,
+    "attenuation": partial(read_nonzero_vec3, rng=NON_NEGATIVE),
+}
+
+
+def _read_light(value: object, where: str) -> Light:
+    """Read one ``[[light]]`` into a ``Light``."""
+    table = read_table(value, where)
+    reject_unknown(table, where, tuple(_LIGHT_FIELDS))
+    if "type" not in table:
+        types = " or ".join(_quote(kind) for kind in LIGHT_TYPES)
+        raise _Invalid(f"{_child(where, 'type')}: missing, expected {types}")
+    kind = read_choice(table["type"], _child(where, "type"), LIGHT_TYPES)
+    allowed = _LIGHT_KEYS_BY_TYPE[kind]
+    for key in table:
+        if key not in allowed:
+            raise _Invalid(f"{_child(where, key)}: not allowed for a {kind} light")
+    got = read_fields(table, where, _LIGHT_FIELDS)
+    vector_key = _LIGHT_VECTOR_KEY[kind]
+    if vector_key not in got:
+        raise _Invalid(f"{_child(where, vector_key)}: missing, required for a {kind} light")
+    got["vector"] = got.pop(vector_key)
+    return Light(**got)
+
+
+_MATERIAL_FIELDS: dict[str, Reader] = {
+    "color": partial(read_vec3, rng=UNIT),
+    "ka": partial(read_number, rng=NON_NEGATIVE),
+    "kd": partial(read_number, rng=NON_NEGATIVE),
+    "ks": partial(read_number, rng=NON_NEGATIVE),
+    "ns": partial(read_number, rng=NON_NEGATIVE),
+    "specular_color": partial(read_vec3, rng=UNIT),
+}
+
+
+def _read_material(value: object, where: str) -> Material:
+    """Read an object's ``material`` table into a ``Material``."""
+    return Material(**read_fields(value, where, _MATERIAL_FIELDS))
+
+
+def _object_fields() -> dict[str, Reader]:
+    """Readers of ``[[object]]``; the shading choice is looked up in ``scene`` at call time."""
+    return {
+        "mesh": read_string,
+        "translate": read_vec3,
+        "rotate": read_vec3,
+        "scale": read_scale,
+        "shading": partial(read_choice, options=tuple(shade.KERNELS)),
+        "crease_angle": partial(read_number, rng=ANGLE),
+        "material": _read_material,
+    }
+
+
+def resolve_mesh(mesh: str, folder: Path, label: str) -> Path:
+    """Resolve a mesh path against the scene's folder and check it is a regular file.
+
+    Parameters
+    ----------
+    mesh : str
+        The path as written in the scene file, relative to ``folder`` or absolute.
+    folder : Path
+        The folder holding the scene file.
+    label : str
+        The key's label for messages.
+
+    Returns
+    -------
+    Path
+        The absolute path (symbolic links are kept, so the file name and its extension are
+        the ones the user wrote).
+    """
+    path = (folder / mesh).absolute()
+    try:
+        mode = os.stat(path).st_mode
+    except FileNotFoundError:
+        raise _Invalid(f"{label}: mesh file not found: {_show_path(path)}") from None
+    except OSError as error:
+        reason = error.strerror or type(error).__name__
+        raise _Invalid(f"{label}: cannot access mesh file {_show_path(path)}: {reason}") from None
+    except ValueError as error:  # e.g. an embedded NUL character
+        raise _Invalid(f"{label}: invalid mesh path {_quote(mesh)}: {error}") from None
+    if not stat.S_ISREG(mode):
+        raise _Invalid(f"{label}: mesh is not a regular file: {_show_path(path)}")
+    return path
+
+
+def _read_object(value: object, where: str, folder: Path) -> SceneObject:
+    """Read one ``[[object]]`` into a ``SceneObject``, resolving its mesh against ``folder``."""
+    got = read_fields(value, where, _object_fields())
+    if "mesh" not in got:
+        raise _Invalid(f"{_child(where, 'mesh')}: missing, every [[object]] needs a mesh file")
+    got["mesh"] = resolve_mesh(got["mesh"], folder, _child(where, "mesh"))
+    return SceneObject(**got)
+
+
+def _read_scene(data: dict[str, object], source: Path) -> Scene:
+    """Turn the parsed TOML document of ``source`` into a ``Scene``."""
+    reject_unknown(data, "", _TOP_LEVEL_KEYS)
+    render = _read_render(data.get("render", {}), "[render]")
+    camera = _read_camera(data.get("camera", {}), "[camera]")
+    ambient = _read_ambient(data.get("ambient", {}), "[ambient]")
+    lights = _read_array(data.get("light"), "light", _read_light)
+    read_object = partial(_read_object, folder=source.parent)
+    objects = _read_array(data.get("object"), "object", read_object)
+    if not objects:
+        raise _Invalid("no [[object]]: a scene needs at least one [[object]] with a mesh")
+    return Scene(
+        objects=objects,
+        render=render,
+        camera=camera,
+        lights=lights,
+        ambient=ambient,
+        source=source,
+    )
+
+
+# --- file --------------------------------------------------------------------------------------
+
+
+def _read_text(path: Path) -> str:
+    """Read the scene file as UTF-8 text, refusing anything but a regular file."""
+    try:
+        if not stat.S_ISREG(os.stat(path).st_mode):
+            raise InputError(f"{path}: cannot read scene file: not a regular file")
+        data = Path(path).read_bytes()
+    except FileNotFoundError:
+        raise InputError(f"{path}: cannot read scene file: no such file") from None
+    except OSError as error:
+        reason = error.strerror or type(error).__name__
+        raise InputError(f"{path}: cannot read scene file: {reason}") from None
+    except ValueError as error:  # e.g. an embedded NUL character
+        raise InputError(f"{path}: cannot read scene file: {error}") from None
+    try:
+        return data.decode("utf-8")
+    except UnicodeDecodeError as error:
+        raise InputError(
+            f"{path}: invalid TOML: not UTF-8 text (bad byte at offset {error.start})"
+        ) from None
+
+
+def load_scene(path: Path) -> Scene:
+    """Read and validate a TOML scene file.
+
+    Parameters
+    ----------
+    path : Path
+        The scene file. Mesh paths in it are relative to its folder (or absolute).
+
+    Returns
+    -------
+    Scene
+        The scene, with absolute mesh paths and ``source=path``.
+
+    Raises
+    ------
+    InputError
+        For any problem with the file or its contents, with a one-line message that names
+        the file (``str(path)``) and the key.
+    """
+    text = _read_text(path)
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as error:
+        raise InputError(f"{path}: invalid TOML: {error}") from None
+    except ValueError:  # int() refusing a literal over sys.get_int_max_str_digits()
+        raise InputError(f"{path}: invalid TOML: an integer has too many digits") from None
+    except RecursionError:
+        raise InputError(f"{path}: invalid TOML: arrays or tables nested too deeply") from None
+    try:
+        return _read_scene(data, Path(path))
+    except _Invalid as problem:
+        raise InputError(f"{path}: {problem}") from None

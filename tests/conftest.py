@@ -1,0 +1,30 @@
+"""Shared helpers: small mesh files written into a test's temporary folder."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+SHARED_MESHES = Path(__file__).resolve().parents[2] / "shared" / "meshes"
+
+
+def write_obj(path: Path, vertices, faces, normals=None) -> Path:
+    """Write an OBJ with 0-based ``faces`` (F, k); with ``normals`` (V, 3) as ``vn``."""
+    lines = [f"v {x!r} {y!r} {z!r}" for x, y, z in np.asarray(vertices, dtype=float).tolist()]
+    if normals is not None:
+        lines += [f"vn {x!r} {y!r} {z!r}" for x, y, z in np.asarray(normals, dtype=float).tolist()]
+    for face in faces:
+        refs = [f"{i + 1}//{i + 1}" if normals is not None else str(i + 1) for i in face]
+        lines.append("f " + " ".join(refs))
+    path.write_text("\n".join(lines) + "\n")
+    return path
+
+
+@pytest.fixture
+def shared_meshes() -> Path:
+    """../shared/meshes, or skip the test when it is absent."""
+    if not SHARED_MESHES.is_dir():
+        pytest.skip("../shared/meshes is not present")
+    return SHARED_MESHES

@@ -1,0 +1,185 @@
+"""The command line: success paths, JSON report, outputs, and every error path."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import OpenImageIO as oiio
+import pytest
+from conftest import write_obj
+
+from polyshade_cli import shapes
+from polyshade_cli.write import png_pixels
+
+REPO = Path(__file__).resolve().parents[1]
+SCENES = REPO / "scenes"
+
+
+def run(*args: str, cwd: Path | None = None) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "polyshade_cli", *args], capture_output=True,
+                          text=True, cwd=cwd, timeout=120)
+
+
+@pytest.fixture(scope="module")
+def sphere(tmp_path_factory) -> Path:
+    v, f, _ = shapes.icosphere(3)
+    return write_obj(tmp_path_factory.mktemp("mesh") / "sphere.obj", v, f)
+
+
+def read(path: Path) -> tuple[np.ndarray, oiio.ImageSpec]:
+    inp = oiio.ImageInput.open(str(path))
+    spec = inp.spec()
+    pixels = inp.read_image(format=spec.format)
+    inp.close()
+    return pixels, spec
+
+
+def test_render_png_with_json_report(tmp_path, sphere):
+    out = tmp_path / "s.png"
+    proc = run("render", str(sphere), "-o", str(out), "--resolution", "120,90", "--json",
+               "--quiet")
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stderr == ""
+    report = json.loads(proc.stdout)
+    assert report["outputs"] == [str(out)]
+    assert (report["width"], report["height"], report["shading"]) == (120, 90, "phong")
+    assert report["triangles"]["input"] == 1280
+    assert report["triangles"]["rasterized"] <= 1280
+    assert set(report["timings_s"]) >= {"load", "prepare", "raster", "shade", "write", "total"}
+    pixels, spec = read(out)
+    assert pixels.shape == (90, 120, 3) and spec.format == oiio.UINT8
+
+
+def test_outputs_are_byte_identical_across_runs(tmp_path, sphere):
+    for name in ("a.png", "b.png", "a.exr", "b.exr"):
+        assert run("render", str(sphere), "-o", str(tmp_path / name), "--resolution", "64,48",
+                   "--quiet").returncode == 0
+    assert (tmp_path / "a.png").read_bytes() == (tmp_path / "b.png").read_bytes()
+    assert (tmp_path / "a.exr").read_bytes() == (tmp_path / "b.exr").read_bytes()
+    assert not list(tmp_path.glob(".*"))  # no temporary files left behind
+
+
+def test_exr_channels_and_camera_matrices(tmp_path, sphere):
+    out = tmp_path / "s.exr"
+    assert run("render", str(sphere), "-o", str(out), "--resolution", "64,48",
+               "--no-background", "--quiet").returncode == 0
+    pixels, spec = read(out)
+    assert spec.channelnames == ("R", "G", "B", "A", "Z")
+    assert spec.format == oiio.FLOAT
+    alpha, z = pixels[..., 3], pixels[..., 4]
+    assert set(np.unique(alpha)) == {0.0, 1.0}
+    assert np.isinf(z[alpha == 0]).all() and (z[alpha == 1] > 0).all()
+    # the default camera looks down -Z at the unit sphere from distance d: depth >= d - 1
+    w2c = np.array(spec.getattribute("worldToCamera")).reshape(4, 4).T
+    d = -w2c[2, 3]
+    assert z[alpha == 1].min() >= d - 1.0 - 1e-3
+    w2ndc = np.array(spec.getattribute("worldToNDC")).reshape(4, 4).T
+    centre = w2ndc @ np.array([0.0, 0.0, 0.0, 1.0])
+    np.testing.assert_allclose(centre[:2] / centre[3], [0.0, 0.0], atol=1e-6)
+
+
+def test_png_is_srgb_encoded_and_16_bit_on_request(tmp_path, sphere):
+    out8, out16 = tmp_path / "a.png", tmp_path / "b.png"
+    base = ("render", str(sphere), "--resolution", "64,48", "--quiet", "--background",
+            "0.5,0.5,0.5")
+    assert run(*base, "-o", str(out8)).returncode == 0
+    assert run(*base, "-o", str(out16), "--bit-depth", "16").returncode == 0
+    p8, _ = read(out8)
+    p16, spec16 = read(out16)
+    assert spec16.format == oiio.UINT16
+    # linear 0.5 background -> sRGB 0.7354 -> 188 of 255
+    assert tuple(p8[0, 0]) == (188, 188, 188)
+    np.testing.assert_allclose(p16[0, 0] / 65535.0, 0.735357, atol=2e-5)
+    q = png_pixels(np.array([[[0.0, 0.0031308, 0.5, 1.0]]], np.float32), 8, alpha=True)
+    assert q.tolist() == [[[0, 10, 188, 255]]]
+
+
+def test_scene_file_and_command_line_overrides(tmp_path):
+    out = tmp_path / "s.png"
+    proc = run("render", str(SCENES / "icosahedron-flat.toml"), "-o", str(out),
+               "--resolution", "80,60", "--shading", "gouraud", "--json", "--quiet")
+    assert proc.returncode == 0, proc.stderr
+    report = json.loads(proc.stdout)
+    assert (report["width"], report["shading"]) == (80, "gouraud")
+
+
+def test_several_inputs_expand_the_model_template(tmp_path, sphere):
+    cube = write_obj(tmp_path / "cube.obj", *shapes.cube())
+    proc = run("render", str(sphere), str(cube), "-o", str(tmp_path / "{model}.png"),
+               "--resolution", "32,24", "--json", "--quiet")
+    assert proc.returncode == 0, proc.stderr
+    assert json.loads(proc.stdout)["outputs"] == [str(tmp_path / "sphere.png"),
+                                                  str(tmp_path / "cube.png")]
+    assert (tmp_path / "sphere.png").is_file() and (tmp_path / "cube.png").is_file()
+
+
+def test_version_and_help():
+    assert run("--version").stdout.strip().startswith("polyshade")
+    help_text = run("render", "--help").stdout
+    assert "Examples:" in help_text and "--shading" in help_text
+
+
+BAD_CALLS = [
+    (["missing.ply"], "missing.ply"),
+    (["{dir}"], "directory"),
+    (["{sphere}", "--resolution", "0,10"], "--resolution"),
+    (["{sphere}", "--resolution", "abc"], "--resolution"),
+    (["{sphere}", "--background", "2,0,0"], "--background"),
+    (["{sphere}", "--light", "spot:1,1,1"], "--light"),
+    (["{sphere}", "--light", "directional:0,0,0"], "--light"),
+    (["{sphere}", "--material", "ka=-1"], "--material"),
+    (["{sphere}", "--material", "shiny=3"], "--material"),
+    (["{sphere}", "--shading", "toon"], "--shading"),
+    (["{sphere}", "--camera-view-angle", "180"], "--camera-view-angle"),
+    (["{sphere}", "--camera-position", "0,0,0", "--camera-focal-point", "0,0,0"], "focal"),
+    (["{sphere}", "--camera-view-up", "0,0,1"], "view-up"),
+    (["{sphere}", "--crease-angle", "200"], "--crease-angle"),
+    (["{bad_scene}"], "resolutoin"),
+    (["{garbage}"], "garbage.ply"),
+    (["{sphere}", "{sphere}"], "{model}"),
+]
+
+
+@pytest.mark.parametrize("args, needle", BAD_CALLS)
+@pytest.mark.parametrize("suffix", [".png"])
+def test_bad_input_exits_2_with_one_line_and_writes_nothing(tmp_path, sphere, args, needle,
+                                                            suffix):
+    (tmp_path / "d").mkdir()
+    bad_scene = tmp_path / "bad.toml"
+    bad_scene.write_text(f'[render]\nresolutoin = [4, 4]\n[[object]]\nmesh = "{sphere}"\n')
+    garbage = tmp_path / "garbage.ply"
+    garbage.write_bytes(b"ply\nformat binary_little_endian 1.0\n\x00\xff\x13garbage")
+    names = {"dir": str(tmp_path / "d"), "sphere": str(sphere), "bad_scene": str(bad_scene),
+             "garbage": str(garbage)}
+    out = tmp_path / f"out{suffix}"
+    out.write_bytes(b"previous")
+    argv = [a.format(**names) if a.startswith("{") and a != "{model}" else a for a in args]
+    proc = run("render", *argv, "-o", str(out))
+    assert proc.returncode == 2, proc.stderr
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1 and needle in lines[0], proc.stderr
+    assert "Traceback" not in proc.stderr
+    assert out.read_bytes() == b"previous"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["bad.toml", "d", "garbage.ply",
+                                                          out.name]
+
+
+@pytest.mark.parametrize("output", ["x.jpg", "nofolder/x.png", "d"])
+def test_bad_output_path_exits_2(tmp_path, sphere, output):
+    (tmp_path / "d").mkdir()
+    proc = run("render", str(sphere), "-o", output, cwd=tmp_path)
+    assert proc.returncode == 2
+    assert len(proc.stderr.strip().splitlines()) == 1
+    assert output in proc.stderr
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["d"]
+
+
+def test_missing_arguments_are_usage_errors(tmp_path):
+    proc = run("render", "-o", str(tmp_path / "x.png"))
+    assert proc.returncode == 2 and len(proc.stderr.strip().splitlines()) == 1
+    proc = run("render", "x.ply")
+    assert proc.returncode == 2 and "--output" in proc.stderr

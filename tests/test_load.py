@@ -1,0 +1,293 @@
+"""Tests of polyshade_cli.load: reading meshes, their normals and colours, and refusing bad
+files with one-line messages."""
+
+from __future__ import annotations
+
+import os
+import struct
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from polyshade_cli.errors import InputError
+from polyshade_cli.load import SUPPORTED_MESH_SUFFIXES, MeshData, load_mesh
+
+MESHES = Path(__file__).resolve().parents[1].parent / "shared" / "meshes"  # ../shared/meshes
+
+
+def shared(name: str) -> Path:
+    """A file of the shared test meshes; skips the test when the folder is absent."""
+    if not MESHES.is_dir():
+        pytest.skip(f"test meshes not found at {MESHES}")
+    return MESHES / name
+
+
+def load_error(path: Path) -> str:
+    """The message of the InputError that loading ``path`` raises."""
+    with pytest.raises(InputError) as caught:
+        load_mesh(path)
+    message = str(caught.value)
+    assert "\n" not in message
+    assert message.startswith(f"{path}: ")
+    return message
+
+
+def write_ply(path: Path, vertices: list[str], faces: list[str], properties: str) -> Path:
+    """An ASCII PLY with the given vertex property lines and data rows."""
+    header = [
+        "ply",
+        "format ascii 1.0",
+        f"element vertex {len(vertices)}",
+        *properties.strip().splitlines(),
+        f"element face {len(faces)}",
+        "property list uchar int vertex_indices",
+        "end_header",
+    ]
+    path.write_text("\n".join(header + vertices + faces) + "\n")
+    return path
+
+
+XYZ = "property float x\nproperty float y\nproperty float z"
+
+
+def check_arrays(mesh: MeshData) -> None:
+    """The dtypes and shapes MeshData promises."""
+    assert mesh.vertices.dtype == np.float64 and mesh.vertices.shape[1] == 3
+    assert mesh.faces.dtype == np.int64 and mesh.faces.shape[1] == 3
+    assert mesh.faces.min() >= 0 and mesh.faces.max() < len(mesh.vertices)
+    if mesh.normals is not None:
+        assert mesh.normals.dtype == np.float64 and mesh.normals.shape == mesh.vertices.shape
+    if mesh.colors is not None:
+        assert mesh.colors.dtype == np.float32 and mesh.colors.shape == mesh.vertices.shape
+
+
+# --- normals from the file ---------------------------------------------------------------
+
+
+def test_obj_vn_normals_are_the_files() -> None:
+    path = shared("suzanne.obj")
+    mesh = load_mesh(path)
+    check_arrays(mesh)
+    lines = path.read_text().splitlines()
+    v = np.array([line.split()[1:4] for line in lines if line.startswith("v ")], dtype=float)
+    vn = np.array([line.split()[1:4] for line in lines if line.startswith("vn ")], dtype=float)
+    # suzanne's faces are `f a//a`, so trimesh keeps vertex i with normal i
+    np.testing.assert_array_equal(mesh.vertices, v)
+    np.testing.assert_array_equal(mesh.normals, vn)
+    assert len(mesh.faces) == 968  # 468 quads and 32 triangles, fan-triangulated
+    assert mesh.colors is None
+
+
+def test_ply_normals_are_the_files() -> None:
+    path = shared("horse.ply")
+    mesh = load_mesh(path)
+    check_arrays(mesh)
+    data = path.read_bytes()
+    start = data.index(b"end_header\n") + len(b"end_header\n")
+    # binary little-endian, vertex properties x y z nx ny nz as float32
+    raw = np.frombuffer(data, dtype="<f4", count=48485 * 6, offset=start).reshape(-1, 6)
+    np.testing.assert_array_equal(mesh.vertices, raw[:, :3])
+    np.testing.assert_array_equal(mesh.normals, raw[:, 3:])
+    assert mesh.faces.shape == (96966, 3)
+
+
+def test_mesh_without_normals_or_colours() -> None:
+    mesh = load_mesh(shared("bunny.ply"))
+    check_arrays(mesh)
+    assert mesh.vertices.shape == (35947, 3)
+    assert mesh.faces.shape == (69451, 3)
+    assert mesh.normals is None
+    assert mesh.colors is None
+
+
+def test_obj_parts_without_vn_get_zero_normals(tmp_path: Path) -> None:
+    path = tmp_path / "mixed.obj"
+    path.write_text(
+        "v 0 0 0\nv 1 0 0\nv 0 1 0\nv 0 0 1\nvn 0 0 1\n"
+        "usemtl a\nf 1//1 2//1 3//1\nusemtl b\nf 1 2 4\n"
+    )
+    mesh = load_mesh(path)
+    check_arrays(mesh)
+    with_normal = mesh.normals.any(axis=1)
+    # trimesh splits the parts by material, each with its own copies of the vertices
+    assert with_normal.sum() == 3
+    np.testing.assert_array_equal(mesh.normals[with_normal], [[0, 0, 1]] * 3)
+    corners = mesh.vertices[mesh.faces]
+    assert {tuple(map(tuple, c)) for c in corners} == {
+        ((0, 0, 0), (1, 0, 0), (0, 1, 0)),
+        ((0, 0, 0), (1, 0, 0), (0, 0, 1)),
+    }
+
+
+# --- colours -------------------------------------------------------------------------------
+
+
+def test_vertex_colours_decoded_from_srgb(tmp_path: Path) -> None:
+    props = XYZ + "\nproperty uchar red\nproperty uchar green\nproperty uchar blue"
+    path = write_ply(
+        tmp_path / "c.ply",
+        ["0 0 0 255 128 0", "1 0 0 10 11 200", "0 1 0 1 2 3"],
+        ["3 0 1 2"],
+        props,
+    )
+    colors = load_mesh(path).colors
+    assert colors.dtype == np.float32
+    assert colors[0, 0] == 1.0
+    assert colors[0, 1] == pytest.approx(0.21586, abs=1e-5)  # ((128/255 + .055) / 1.055)^2.4
+    assert colors[0, 2] == 0.0
+    assert colors[1, 0] == pytest.approx(10 / 255 / 12.92, rel=1e-6)  # linear segment
+    assert colors[2, 2] == pytest.approx(3 / 255 / 12.92, rel=1e-6)
+
+
+def test_colour_ply_binary_and_ascii_agree() -> None:
+    binary = load_mesh(shared("vertex_colors_binary.ply"))
+    ascii_ = load_mesh(shared("vertex_colors_ascii.ply"))
+    check_arrays(binary)
+    np.testing.assert_allclose(binary.vertices, ascii_.vertices, atol=1e-6)  # ASCII: 6 digits
+    np.testing.assert_array_equal(binary.faces, ascii_.faces)
+    np.testing.assert_array_equal(binary.colors, ascii_.colors)
+    assert len(np.unique(binary.colors, axis=0)) == 20
+    assert binary.colors.min() >= 0.0 and binary.colors.max() <= 1.0
+
+
+# --- other formats -------------------------------------------------------------------------
+
+
+def write_binary_stl(path: Path, triangles: np.ndarray) -> Path:
+    """A binary STL of (n, 3, 3) corner positions (facet normals left zero)."""
+    records = b"".join(
+        struct.pack("<12fH", 0, 0, 0, *tri.reshape(-1).tolist(), 0) for tri in triangles
+    )
+    path.write_bytes(b"\0" * 80 + struct.pack("<I", len(triangles)) + records)
+    return path
+
+
+def test_stl_soup_is_welded(tmp_path: Path) -> None:
+    square = np.array([[[0, 0, 0], [1, 0, 0], [1, 1, 0]], [[0, 0, 0], [1, 1, 0], [0, 1, 0]]])
+    mesh = load_mesh(write_binary_stl(tmp_path / "square.stl", square))
+    check_arrays(mesh)
+    assert len(mesh.vertices) == 4
+    np.testing.assert_array_equal(mesh.vertices[mesh.faces], square)
+
+
+def test_off_and_uppercase_suffix(tmp_path: Path) -> None:
+    path = tmp_path / "TRI.OFF"
+    path.write_text("OFF\n3 1 0\n0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n")
+    mesh = load_mesh(path)
+    np.testing.assert_array_equal(mesh.faces, [[0, 1, 2]])
+    assert mesh.normals is None and mesh.colors is None
+
+
+@pytest.mark.parametrize(
+    "name, vertices, faces",
+    [
+        ("cow_binary_be.ply", 2903, 5804),
+        ("negative_indices.obj", 24, 12),
+        ("spot_quads.obj", 3225, 5856),
+        ("concave_polygon.obj", 64, 64),
+        ("pentagon_nonplanar.obj", 5, 3),
+        # valid but awkward: these must load
+        ("bad_degenerate_faces.obj", 5, 4),
+        ("bad_flipped_faces.obj", 2903, 5804),
+        ("bad_nonmanifold_bunny_res4.ply", 453, 948),
+    ],
+)
+def test_loads(name: str, vertices: int, faces: int) -> None:
+    mesh = load_mesh(shared(name))
+    check_arrays(mesh)
+    assert mesh.vertices.shape == (vertices, 3)
+    assert mesh.faces.shape == (faces, 3)
+    assert np.isfinite(mesh.vertices).all()
+
+
+# --- errors --------------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize(
+    "name, expected",
+    [
+        ("bad_empty.ply", "cannot read mesh: Not a ply file!"),
+        ("bad_empty.obj", "mesh has no faces"),
+        ("empty_header_only.ply", "mesh has no faces"),
+        ("bad_nan_coords.obj", "5 vertices have non-finite coordinates (NaN or Inf)"),
+        ("bad_truncated_ascii.ply", "header declares 224 faces, file has 117"),
+        ("bad_truncated_binary.ply", "cannot read mesh: PLY is unexpected length!"),
+        ("igea_tristrips.ply", "faces stored as triangle strips ('tristrips') are not supported"),
+        ("box.mtl", "unsupported mesh format '.mtl' (supported: .obj, .ply, .stl, .off)"),
+    ],
+)
+def test_bad_shared_files(name: str, expected: str) -> None:
+    path = shared(name)
+    assert load_error(path) == f"{path}: {expected}"
+
+
+def test_every_bad_shared_file_is_refused_or_loads() -> None:
+    awkward = {
+        "bad_degenerate_faces.obj",
+        "bad_flipped_faces.obj",
+        "bad_nonmanifold_bunny_res4.ply",
+    }
+    bad = sorted(p for p in shared("").glob("bad_*") if p.name not in awkward)
+    assert len(bad) == 5
+    for path in bad:
+        load_error(path)
+
+
+def test_missing_file(tmp_path: Path) -> None:
+    path = tmp_path / "bunny.ply"
+    assert load_error(path) == f"{path}: no such file"
+
+
+def test_directory(tmp_path: Path) -> None:
+    path = tmp_path / "x.ply"
+    path.mkdir()
+    assert load_error(path) == f"{path}: is a directory"
+
+
+@pytest.mark.skipif(not hasattr(os, "mkfifo"), reason="needs FIFOs")
+def test_fifo_is_not_opened(tmp_path: Path) -> None:
+    path = tmp_path / "x.obj"
+    os.mkfifo(path)
+    assert load_error(path) == f"{path}: not a regular file"  # and does not block
+
+
+def test_unsupported_suffix(tmp_path: Path) -> None:
+    path = tmp_path / "x.xyz"
+    path.write_text("0 0 0\n")
+    supported = ", ".join(SUPPORTED_MESH_SUFFIXES)
+    assert load_error(path) == f"{path}: unsupported mesh format '.xyz' (supported: {supported})"
+
+
+def test_face_index_out_of_range(tmp_path: Path) -> None:
+    path = write_ply(tmp_path / "x.ply", ["0 0 0", "1 0 0", "0 1 0"], ["3 0 1 7", "3 0 1 2"], XYZ)
+    message = load_error(path)
+    assert message == f"{path}: 1 face has vertex indices out of range (the mesh has 3 vertices)"
+
+
+def test_obj_index_out_of_range_is_wrapped(tmp_path: Path) -> None:
+    path = tmp_path / "x.obj"
+    path.write_text("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 4\n")
+    assert load_error(path).startswith(f"{path}: cannot read mesh: ")
+
+
+def test_garbage_stl(tmp_path: Path) -> None:
+    path = tmp_path / "x.stl"
+    path.write_bytes(b"garbage\0\xff\n")
+    assert load_error(path).startswith(f"{path}: cannot read mesh: ")
+
+
+def test_truncated_vertex_list(tmp_path: Path) -> None:
+    path = tmp_path / "x.ply"
+    path.write_text(
+        "ply\nformat ascii 1.0\nelement vertex 4\n"
+        + XYZ
+        + "\nelement face 1\nproperty list uchar int vertex_indices\nend_header\n0 0 0\n1 0 0\n"
+    )
+    assert load_error(path) == f"{path}: header declares 4 vertices, file has 2"
+
+
+def test_directory_without_suffix(tmp_path: Path) -> None:
+    path = tmp_path / "d"
+    path.mkdir()
+    assert load_error(path) == f"{path}: is a directory"
