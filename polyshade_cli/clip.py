@@ -77,28 +77,30 @@ def clip_triangles(hom: np.ndarray, faces: np.ndarray, width: int, height: int,
     near : near-plane depth for a perspective camera, None for orthographic (no near clip).
     """
     planes = clip_planes(width, height, near)
-    corners = hom[faces]  # (F, 3, 4)
-    dist = plane_distances(corners[..., :3], planes, near)  # (F, 3, K)
-    inside = dist >= 0.0
-    outside_some_plane = (~inside).all(axis=1).any(axis=1)
-    whole = inside.all(axis=(1, 2))
-    crossing = ~whole & ~outside_some_plane
-    whole_idx = np.flatnonzero(whole)
-    cross_idx = np.flatnonzero(crossing)
+    # Each vertex's side of each plane as bits; a face is whole if all its corners are inside
+    # every plane, and outside if its corners share an outside plane.
+    outside_bits = ((plane_distances(hom[:, :3], planes, near) < 0.0)
+                    @ (1 << np.arange(len(planes)))).astype(np.int64)
+    corner_bits = outside_bits[faces]
+    any_out = corner_bits[:, 0] | corner_bits[:, 1] | corner_bits[:, 2]
+    all_out = corner_bits[:, 0] & corner_bits[:, 1] & corner_bits[:, 2]
+    whole_idx = np.flatnonzero(any_out == 0)
+    cross_idx = np.flatnonzero((any_out != 0) & (all_out == 0))
 
-    poly, count = _clip_polygons(corners[cross_idx], planes, near)
+    poly, count = _clip_polygons(hom[faces[cross_idx]], planes, near)
     piece_attr, piece_src = _fan(poly, count)
-    w_corners = corners[whole_idx]
-    attr = np.concatenate([w_corners[..., :4], piece_attr[..., :4]], axis=0)
-    w = attr[..., 2]
+    w = piece_attr[..., 2]
+    with np.errstate(divide="ignore", invalid="ignore"):  # vertices behind the eye are unused
+        vertex_xy, vertex_inv_w = hom[:, :2] / hom[:, 2:3], 1.0 / hom[:, 2]
+    whole = faces[whole_idx]
     return ScreenTriangles(
-        xy=attr[..., :2] / w[..., None],
-        depth=attr[..., 3],
-        inv_w=1.0 / w,
+        xy=np.concatenate([vertex_xy[whole], piece_attr[..., :2] / w[..., None]]),
+        depth=np.concatenate([hom[:, 3][whole], piece_attr[..., 3]]),
+        inv_w=np.concatenate([vertex_inv_w[whole], 1.0 / w]),
         face=np.concatenate([whole_idx, cross_idx[piece_src]]).astype(np.int64),
         n_whole=len(whole_idx),
         piece_bary=piece_attr[..., 4:7],
-        n_outside=int(outside_some_plane.sum()),
+        n_outside=int((all_out != 0).sum()),
         n_clipped=len(cross_idx),
     )
 

@@ -160,10 +160,16 @@ def top_left_bias(dx: np.ndarray, dy: np.ndarray) -> np.ndarray:
     return np.where((dy < 0) | ((dy == 0) & (dx > 0)), 0, -1).astype(np.int64)
 
 
-def pixel_boxes(xy: np.ndarray, width: int, height: int) -> np.ndarray:
+def corner_bounds(xy: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Lowest and highest corner coordinates (R, 2) of triangles (R, 3, 2)."""
+    a, b, c = xy[:, 0], xy[:, 1], xy[:, 2]
+    return np.minimum(np.minimum(a, b), c), np.maximum(np.maximum(a, b), c)
+
+
+def pixel_boxes(lo: np.ndarray, hi: np.ndarray, width: int, height: int) -> np.ndarray:
     """(R, 4) int64 inclusive boxes ``(x0, y0, x1, y1)`` of the pixels whose centres may be
-    covered, clamped to the image; empty when x0 > x1 or y0 > y1."""
-    lo, hi = xy.min(axis=1), xy.max(axis=1)
+    covered by triangles with fixed-point corner bounds ``lo``, ``hi`` (R, 2), clamped to the
+    image; empty when x0 > x1 or y0 > y1."""
     x0 = np.maximum(-((HALF - lo[:, 0]) // SUBPIXEL), 0)
     y0 = np.maximum(-((HALF - lo[:, 1]) // SUBPIXEL), 0)
     x1 = np.minimum((hi[:, 0] - HALF) // SUBPIXEL, width - 1)
@@ -232,9 +238,10 @@ def iter_fragments(setup: RasterSetup, width: int,
     tri : (n,) int64 index into ``setup``.
     depth : (n,) float32 view depth of the fragment (perspective-correct).
     """
-    tri, tiles = split_tiles(pixel_boxes(setup.xy, width, height))
-    extent = setup.xy.max(axis=1) - setup.xy.min(axis=1)
-    small = (extent <= SMALL_SPAN * SUBPIXEL).all(axis=1)
+    lo, hi = corner_bounds(setup.xy)
+    tri, tiles = split_tiles(pixel_boxes(lo, hi, width, height))
+    extent = hi - lo
+    small = (extent[:, 0] <= SMALL_SPAN * SUBPIXEL) & (extent[:, 1] <= SMALL_SPAN * SUBPIXEL)
     big = np.flatnonzero(~small[tri])
     live = np.ones(len(tri), dtype=bool)
     live[big] = _live_tiles(setup, tri[big], tiles[big])
@@ -344,4 +351,4 @@ def pixel_barycentrics(setup: RasterSetup, r: np.ndarray, pixel: np.ndarray,
     b = plane[:, 0:3] * u[:, None] + plane[:, 3:6] * v[:, None]
     b[:, 0] += 1.0
     bw = b * plane[:, 8:11]
-    return b, bw / bw.sum(axis=1, keepdims=True)
+    return b, bw / (bw[:, 0] + bw[:, 1] + bw[:, 2])[:, None]
