@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import json
 import math
+import signal
 import sys
 import time
 import traceback
@@ -302,9 +303,18 @@ def merge_reports(reports: list[dict]) -> dict:
     }
 
 
+class Terminated(Exception):
+    """SIGTERM arrived: unwind (removing any temporary output) and exit 143."""
+
+
+def _on_sigterm(signum, frame) -> None:
+    raise Terminated
+
+
 def main(argv: list[str] | None = None) -> None:
     """Entry point: run the command line and turn errors into exit statuses."""
     args = sys.argv[1:] if argv is None else argv
+    signal.signal(signal.SIGTERM, _on_sigterm)
     try:
         code = cli.main(args=args, prog_name="polyshade", standalone_mode=False)
     except click.UsageError as exc:
@@ -317,6 +327,9 @@ def main(argv: list[str] | None = None) -> None:
     except (KeyboardInterrupt, click.Abort):
         click.echo("polyshade: interrupted", err=True)
         sys.exit(130)
+    except Terminated:
+        click.echo("polyshade: terminated", err=True)
+        sys.exit(143)
     except Exception as exc:  # noqa: BLE001 - the last line of defence: one line, exit 1
         click.echo(f"polyshade: internal error: {type(exc).__name__}: {exc}", err=True)
         if "--debug" in args:

@@ -183,3 +183,27 @@ def test_missing_arguments_are_usage_errors(tmp_path):
     assert proc.returncode == 2 and len(proc.stderr.strip().splitlines()) == 1
     proc = run("render", "x.ply")
     assert proc.returncode == 2 and "--output" in proc.stderr
+
+
+def test_sigterm_leaves_only_complete_outputs(tmp_path, sphere):
+    """SIGTERM in the middle of a batch: exit 143, no temporary file, and every output that
+    exists is a complete image."""
+    import signal
+    import time
+
+    inputs = []
+    for k in range(40):
+        link = tmp_path / f"m{k:02d}.obj"
+        link.symlink_to(sphere)
+        inputs.append(str(link))
+    proc = subprocess.Popen([sys.executable, "-m", "polyshade_cli", "render", *inputs, "-o",
+                             str(tmp_path / "{model}.png"), "--resolution", "1024,1024",
+                             "--quiet"], stderr=subprocess.PIPE, text=True)
+    time.sleep(2.5)
+    proc.send_signal(signal.SIGTERM)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 143, err
+    assert err.strip() == "polyshade: terminated"
+    assert not [p for p in tmp_path.iterdir() if p.name.startswith(".")]
+    for png in tmp_path.glob("*.png"):
+        assert read(png)[0].shape == (1024, 1024, 3)

@@ -1,0 +1,74 @@
+"""Image output: exact round trips through OpenImageIO, atomic replacement, sRGB encoding."""
+
+from __future__ import annotations
+
+import numpy as np
+import OpenImageIO as oiio
+import pytest
+
+from polyshade_cli.camera import build_camera
+from polyshade_cli.errors import InputError
+from polyshade_cli.scene import CameraSettings
+from polyshade_cli.write import png_pixels, srgb_encode, write_image
+
+
+@pytest.fixture
+def camera():
+    return build_camera(CameraSettings(), np.array([[-1.0, -1, -1], [1, 1, 1]]), 5, 4)
+
+
+def random_image(seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
+    rng = np.random.default_rng(seed)
+    image = rng.random((4, 5, 4), dtype=np.float32)
+    image[..., 3] = rng.integers(0, 2, (4, 5))
+    depth = np.where(image[..., 3] == 1, rng.random((4, 5)) + 2, np.inf).astype(np.float32)
+    return image, depth
+
+
+def read(path):
+    config = oiio.ImageSpec()
+    config.attribute("oiio:UnassociatedAlpha", 1)  # the PNG bytes as stored
+    inp = oiio.ImageInput.open(str(path), config)
+    spec = inp.spec()
+    pixels = inp.read_image(format=spec.format)
+    inp.close()
+    return pixels, spec
+
+
+def test_exr_round_trip_is_exact(tmp_path, camera):
+    image, depth = random_image()
+    write_image(tmp_path / "a.exr", image, depth, camera)
+    pixels, spec = read(tmp_path / "a.exr")
+    np.testing.assert_array_equal(pixels[..., :4], image)
+    np.testing.assert_array_equal(pixels[..., 4], depth)
+    w2c = np.array(spec.getattribute("worldToCamera")).reshape(4, 4).T
+    np.testing.assert_allclose(w2c, camera.world_to_camera, rtol=1e-6, atol=1e-6)
+
+
+@pytest.mark.parametrize("bits, alpha", [(8, False), (8, True), (16, False), (16, True)])
+def test_png_round_trip_equals_the_quantized_srgb_image(tmp_path, camera, bits, alpha):
+    image, depth = random_image(1)
+    write_image(tmp_path / "a.png", image, depth, camera, bit_depth=bits, alpha=alpha)
+    pixels, spec = read(tmp_path / "a.png")
+    assert spec.nchannels == (4 if alpha else 3)
+    np.testing.assert_array_equal(pixels, png_pixels(image, bits, alpha))
+
+
+def test_srgb_transfer_function_matches_its_definition():
+    x = np.array([0.0, 0.001, 0.0031308, 0.2, 0.5, 1.0, 2.0, -1.0])
+    expected = [0.0, 0.01292, 0.04045, 0.484529, 0.735357, 1.0, 1.0, 0.0]
+    np.testing.assert_allclose(srgb_encode(x), expected, atol=2e-6)
+
+
+def test_existing_file_is_replaced_atomically_and_no_temporary_remains(tmp_path, camera):
+    out = tmp_path / "a.png"
+    out.write_bytes(b"old")
+    write_image(out, *random_image(), camera)
+    assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert [p.name for p in tmp_path.iterdir()] == ["a.png"]
+
+
+def test_unsupported_extension_is_refused_before_writing(tmp_path, camera):
+    with pytest.raises(InputError, match=r"unsupported output format '\.tif'.*\.png, \.exr"):
+        write_image(tmp_path / "a.tif", *random_image(), camera)
+    assert list(tmp_path.iterdir()) == []
