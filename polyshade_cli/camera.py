@@ -20,7 +20,7 @@ import numpy as np
 from polyshade_cli.errors import InputError
 from polyshade_cli.scene import CameraSettings
 
-FRAMING_MARGIN = 1.05  # the bounding sphere fills 1/1.05 of the shorter image side
+FRAMING_MARGIN = 1.1  # the bounding sphere fills 1/1.1 of the shorter image side
 UP_VECTORS = {
     "+X": (1.0, 0.0, 0.0), "-X": (-1.0, 0.0, 0.0),
     "+Y": (0.0, 1.0, 0.0), "-Y": (0.0, -1.0, 0.0),
