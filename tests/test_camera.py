@@ -1,0 +1,102 @@
+"""Camera: default framing, f3d-style azimuth/elevation, up axes, projection, near plane."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from polyshade_cli.camera import FRAMING_MARGIN, build_camera
+from polyshade_cli.errors import InputError
+from polyshade_cli.scene import CameraSettings
+
+CUBE = np.array([[x, y, z] for x in (-1, 1) for y in (-1, 1) for z in (-1, 1)], dtype=float)
+
+
+def test_default_camera_looks_down_minus_z_and_fits_the_bounding_sphere():
+    cam = build_camera(CameraSettings(), CUBE + [1.0, 2.0, 3.0], 400, 300)
+    np.testing.assert_allclose(cam.focal_point, [1.0, 2.0, 3.0])
+    np.testing.assert_allclose(cam.forward, [0, 0, -1], atol=1e-12)
+    np.testing.assert_allclose(cam.up, [0, 1, 0], atol=1e-12)
+    radius = np.sqrt(3.0) * FRAMING_MARGIN
+    distance = np.linalg.norm(cam.position - cam.focal_point)
+    np.testing.assert_allclose(distance, radius / np.sin(np.radians(15.0)))
+    # the bounding sphere's silhouette fits the shorter (vertical) side
+    xy = cam.project(CUBE + [1.0, 2.0, 3.0])
+    screen = xy[:, :2] / xy[:, 2:3]
+    assert (screen >= 0).all() and (screen[:, 0] <= 400).all() and (screen[:, 1] <= 300).all()
+
+
+def test_portrait_images_fit_the_horizontal_field_of_view():
+    cam = build_camera(CameraSettings(), CUBE, 100, 400)
+    xy = cam.project(CUBE)
+    screen = xy[:, :2] / xy[:, 2:3]
+    assert (screen[:, 0] >= 0).all() and (screen[:, 0] <= 100).all()
+
+
+@pytest.mark.parametrize("azimuth, elevation, expected_dir", [
+    (90.0, 0.0, [1.0, 0.0, 0.0]),    # azimuth turns the camera to the right about view-up
+    (0.0, 90.0, [0.0, 1.0, 0.0]),    # elevation raises it over the object
+    (180.0, 0.0, [0.0, 0.0, -1.0]),
+    (0.0, -45.0, [0.0, -np.sqrt(0.5), np.sqrt(0.5)]),
+])
+def test_azimuth_and_elevation_turn_about_the_focal_point(azimuth, elevation, expected_dir):
+    cam = build_camera(CameraSettings(azimuth=azimuth, elevation=elevation), CUBE, 64, 64)
+    offset = cam.position - cam.focal_point
+    np.testing.assert_allclose(offset / np.linalg.norm(offset), expected_dir, atol=1e-12)
+    assert abs(np.dot(cam.up, cam.forward)) < 1e-12
+
+
+@pytest.mark.parametrize("up, direction", [("+Y", [0, 0, 1]), ("+Z", [0, -1, 0]),
+                                           ("-Y", [0, 0, -1]), ("+X", [0, 0, -1])])
+def test_up_axis_sets_the_default_direction_and_view_up(up, direction):
+    cam = build_camera(CameraSettings(up=up), CUBE, 64, 64)
+    offset = cam.position - cam.focal_point
+    np.testing.assert_allclose(offset / np.linalg.norm(offset), direction, atol=1e-12)
+    axis = {"+X": [1, 0, 0], "+Y": [0, 1, 0], "-Y": [0, -1, 0], "+Z": [0, 0, 1]}[up]
+    np.testing.assert_allclose(cam.up, axis, atol=1e-12)
+
+
+def test_projection_maps_the_focal_point_to_the_image_centre_and_depth_along_the_axis():
+    cam = build_camera(CameraSettings(position=(0, 0, 10), focal_point=(0, 0, 0),
+                                      view_angle=90), CUBE, 200, 100)
+    hom = cam.project(np.array([[0.0, 0.0, 0.0], [1.0, 0.5, 8.0]]))
+    screen = hom[:, :2] / hom[:, 2:3]
+    np.testing.assert_allclose(screen[0], [100, 50])
+    # focal length: 50 px per unit of x/d at 90 degrees over 100 pixels
+    np.testing.assert_allclose(screen[1], [100 + 50 * 1 / 2, 50 - 50 * 0.5 / 2])
+    np.testing.assert_allclose(hom[:, 3], [10, 2])
+
+
+def test_unproject_inverts_project():
+    cam = build_camera(CameraSettings(azimuth=30, elevation=20), CUBE, 80, 60)
+    points = np.random.default_rng(0).uniform(-1, 1, (50, 3))
+    hom = cam.project(points)
+    x, y = hom[:, 0] / hom[:, 2], hom[:, 1] / hom[:, 2]
+    # unproject works at pixel centres: place points exactly on them
+    px, py = np.floor(x).astype(int), np.floor(y).astype(int)
+    ok = (px >= 0) & (px < 80) & (py >= 0) & (py < 60)
+    pixel = (py * 80 + px)[ok]
+    back, to_viewer = cam.unproject(pixel, hom[ok, 3].astype(np.float32))
+    reproj = cam.project(back.T)
+    np.testing.assert_allclose(reproj[:, 0] / reproj[:, 2], px[ok] + 0.5, atol=1e-3)
+    np.testing.assert_allclose(reproj[:, 3], hom[ok, 3], rtol=1e-6)
+    np.testing.assert_allclose(np.linalg.norm(to_viewer, axis=0), 1.0, rtol=1e-6)
+
+
+def test_near_plane_is_in_front_of_the_scene_or_small_inside_it():
+    outside = build_camera(CameraSettings(), CUBE, 64, 64)
+    depth = (CUBE - outside.position) @ outside.forward
+    assert 0 < outside.near < depth.min()
+    inside = build_camera(CameraSettings(position=(0, 0, 0), focal_point=(0, 0, -1)),
+                          CUBE, 64, 64)
+    assert 0 < inside.near < 0.01
+
+
+@pytest.mark.parametrize("settings, message", [
+    (CameraSettings(position=(1, 2, 3), focal_point=(1, 2, 3)), "equals the focal point"),
+    (CameraSettings(view_up=(0, 0, 1)), "parallel"),
+    (CameraSettings(view_up=(0, 0, 0)), "zero length"),
+])
+def test_impossible_cameras_are_input_errors(settings, message):
+    with pytest.raises(InputError, match=message):
+        build_camera(settings, CUBE, 64, 64)
