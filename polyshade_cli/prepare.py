@@ -430,6 +430,43 @@ def prepare_mesh(
     )
 
 
+def coincident_vertices(vertices: np.ndarray) -> tuple[np.ndarray, int]:
+    """Label vertices (V, 3) that share a position exactly: (V,) int64 labels in
+    ``range(count)`` and ``count``.
+
+    Files often repeat a position (patch seams, vertices split by trimesh at UV or normal
+    seams); normals must be averaged across such seams. One sort of a 64-bit hash of the
+    coordinates' bits, then an exact comparison of neighbours: a hash collision can at worst
+    leave two copies unmerged, never merge different positions.
+    """
+    bits = (np.ascontiguousarray(vertices, dtype=np.float64) + 0.0).view(np.uint64)
+    order = np.argsort(_mix(_mix(_mix(bits[:, 0]) ^ bits[:, 1]) ^ bits[:, 2]))
+    ordered = bits[order]
+    new = np.ones(len(order), dtype=bool)
+    new[1:] = (ordered[1:] != ordered[:-1]).any(axis=1)
+    labels = np.empty(len(order), dtype=np.int64)
+    labels[order] = np.cumsum(new) - 1
+    return labels, int(new.sum())
+
+
+def welded_crease_normals(positions: np.ndarray, faces: np.ndarray, geometric: np.ndarray,
+                          crease_angle: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``crease_normals`` computed as if vertices at one position were one vertex, so seams
+    (copies of a vertex) get the same normals on both sides; the copies stay separate
+    vertices (they may differ in colour). Same triple as ``crease_normals``: (V',) original
+    vertex of each output vertex, (F, 3) faces, (V', 3) normals."""
+    labels, count = coincident_vertices(positions)
+    if count == len(positions):
+        return crease_normals(positions, faces, geometric, crease_angle)
+    _, welded_faces, welded_normals = crease_normals(
+        np.empty((count, 3)), labels[faces], geometric, crease_angle)
+    # one output vertex per distinct (original vertex, welded normal) of the corners
+    key = faces.reshape(-1) * len(welded_normals) + welded_faces.reshape(-1)
+    unique, inverse = np.unique(key, return_inverse=True)
+    return (unique // len(welded_normals), inverse.reshape(faces.shape),
+            welded_normals[unique % len(welded_normals)])
+
+
 def _choose_normals(
     positions: np.ndarray,
     faces: np.ndarray,
@@ -444,12 +481,12 @@ def _choose_normals(
     ``crease_normals``'s triple: (V',) original vertex index, (F, 3) faces, (V', 3) normals.
     """
     if file_normals is None:
-        return crease_normals(positions, faces, geometric, crease_angle)
+        return welded_crease_normals(positions, faces, geometric, crease_angle)
     usable = file_normals.any(axis=1)
     if usable.all():
         return np.arange(len(positions)), faces, file_normals
 
-    split_index, split_faces, split_normals = crease_normals(
+    split_index, split_faces, split_normals = welded_crease_normals(
         positions, faces, geometric, crease_angle
     )
     kept = np.flatnonzero(usable)

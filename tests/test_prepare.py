@@ -202,6 +202,31 @@ def test_icosphere_smooth_normals_are_radial(angle: float) -> None:
     assert np.abs(prepared.vertex_normals - radial).max() < 1e-2
 
 
+def test_normals_are_averaged_across_seams_of_duplicated_vertices() -> None:
+    """Copies of a vertex (patch or UV seams) get the normal of the welded mesh, and stay
+    separate vertices with their own colours."""
+    mesh = icosphere()
+    seam = np.flatnonzero(mesh.vertices[:, 0] > 0.3)
+    copies = len(mesh.vertices) + np.arange(len(seam))
+    remap = np.arange(len(mesh.vertices))
+    remap[seam] = copies
+    faces = mesh.faces.copy()
+    right = (mesh.vertices[faces].mean(axis=1)[:, 2] > 0)  # half of the faces use the copies
+    faces[right] = remap[faces[right]]
+    colors = np.zeros((len(mesh.vertices) + len(seam), 3), dtype=np.float32)
+    colors[copies] = 1.0
+    split = mesh_data(np.concatenate([mesh.vertices, mesh.vertices[seam]]), faces,
+                      colors=colors)
+    welded = prepare_mesh(mesh, IDENTITY, 60.0, recompute_normals=True)
+    prepared = prepare_mesh(split, IDENTITY, 60.0, recompute_normals=True)
+    assert len(prepared.vertices) == len(np.unique(faces))  # every used copy kept
+    by_position = {tuple(v): n for v, n in zip(welded.vertices, welded.vertex_normals,
+                                              strict=True)}
+    for v, n in zip(prepared.vertices, prepared.vertex_normals, strict=True):
+        np.testing.assert_allclose(n, by_position[tuple(v)], atol=1e-12)
+    assert {tuple(c) for c in prepared.colors} == {(0.0, 0.0, 0.0), (1.0, 1.0, 1.0)}
+
+
 def test_icosphere_rotated_and_scaled() -> None:
     mesh = icosphere()
     matrix = object_transform((1, 2, 3), (10, 20, 30), (2, 2, 2))
