@@ -42,7 +42,6 @@ class Camera:
     orthographic : parallel projection if True.
     ortho_height : world-space height of the view (orthographic).
     near : near-plane depth (perspective); geometry closer than it is clipped away.
-    far : a depth beyond the whole scene (only used for the EXR ``worldToNDC`` matrix).
     """
 
     position: np.ndarray
@@ -56,7 +55,6 @@ class Camera:
     orthographic: bool
     ortho_height: float
     near: float
-    far: float
 
     @property
     def focal_px(self) -> float:
@@ -72,43 +70,42 @@ class Camera:
         return m
 
     @property
-    def camera_to_ndc(self) -> np.ndarray:
-        """(4, 4) float64 OpenGL-style projection: x, y in [-1, 1] across the image (y up) and
-        z in [-1, 1] from ``near`` to ``far``, after the homogeneous divide."""
-        aspect = self.width / self.height
-        n, f = self.near, self.far
-        m = np.zeros((4, 4))
+    def world_to_screen(self) -> np.ndarray:
+        """(4, 4) float64 matrix taking homogeneous world points (column vectors) to
+        ``(X, Y, Z, W)``: pixel position ``(X / W, Y / W)`` (y down) and view depth Z, the
+        matrix form of ``project``."""
+        m = self.world_to_camera
+        e3 = np.array([0.0, 0.0, 0.0, 1.0])
         if self.orthographic:
-            half_h = 0.5 * self.ortho_height
-            m[0, 0], m[1, 1] = 1.0 / (half_h * aspect), 1.0 / half_h
-            m[2, 2], m[2, 3], m[3, 3] = -2.0 / (f - n), -(f + n) / (f - n), 1.0
+            s = self.height / self.ortho_height
+            rows = (s * m[0] + 0.5 * self.width * e3, -s * m[1] + 0.5 * self.height * e3,
+                    -m[2], e3)
         else:
-            t = np.tan(np.radians(self.view_angle) / 2.0)
-            m[0, 0], m[1, 1] = 1.0 / (t * aspect), 1.0 / t
-            m[2, 2], m[2, 3], m[3, 2] = -(f + n) / (f - n), -2.0 * f * n / (f - n), -1.0
-        return m
+            f = self.focal_px
+            rows = (f * m[0] - 0.5 * self.width * m[2], -f * m[1] - 0.5 * self.height * m[2],
+                    -m[2], -m[2])
+        return np.stack(rows)
 
-    def to_camera(self, points: np.ndarray) -> np.ndarray:
-        """World points (N, 3) -> camera-space points (N, 3) float64."""
-        rel = np.asarray(points, dtype=np.float64) - self.position
-        return np.stack([rel @ self.right, rel @ self.up, -(rel @ self.forward)], axis=-1)
+    @property
+    def exr_world_to_camera(self) -> np.ndarray:
+        """(4, 4) world-to-camera matrix in OpenEXR's convention (left-handed camera space,
+        +z along the view direction, as RenderMan): ``world_to_camera`` with z negated."""
+        return np.diag([1.0, 1.0, -1.0, 1.0]) @ self.world_to_camera
+
+    @property
+    def exr_world_to_ndc(self) -> np.ndarray:
+        """(4, 4) world-to-NDC matrix in OpenEXR's convention: after the homogeneous divide,
+        (0, 0) is the image's upper-left corner and (1, 1) its lower-right (y down); z is the
+        view depth divided by W (discarded by readers)."""
+        return np.diag([1.0 / self.width, 1.0 / self.height, 1.0, 1.0]) @ self.world_to_screen
 
     def project(self, points: np.ndarray) -> np.ndarray:
         """World points (N, 3) -> homogeneous screen coordinates (N, 4) float64 ``(X, Y, W, Z)``
         (see the module docstring)."""
-        cam = self.to_camera(points)
-        depth = -cam[:, 2]
-        if self.orthographic:
-            scale = self.height / self.ortho_height
-            w = np.ones_like(depth)
-            x = 0.5 * self.width + scale * cam[:, 0]
-            y = 0.5 * self.height - scale * cam[:, 1]
-        else:
-            f = self.focal_px
-            w = depth
-            x = 0.5 * self.width * depth + f * cam[:, 0]
-            y = 0.5 * self.height * depth - f * cam[:, 1]
-        return np.stack([x, y, w, depth], axis=-1)
+        m = self.world_to_screen
+        p = np.asarray(points, dtype=np.float64)
+        x, y, z, w = (p @ m[k, :3] + m[k, 3] for k in range(4))
+        return np.stack([x, y, w, z], axis=-1)
 
     def to_viewer(self, points: np.ndarray) -> np.ndarray:
         """Unit vectors V from world points (3, N) towards the viewer, component-major: (3, N)
@@ -233,18 +230,18 @@ def build_camera(settings: CameraSettings, points: np.ndarray, width: int,
     depth = (points - position) @ forward
     aspect_fit = max(1.0, height / width)
     ortho_height = 2.0 * radius * aspect_fit
-    near, far = _clip_range(depth, radius)
+    near = _near_plane(depth, radius)
     return Camera(position=position, focal_point=focal, forward=forward, right=right, up=up,
                   width=width, height=height, view_angle=float(settings.view_angle),
                   orthographic=settings.orthographic, ortho_height=ortho_height,
-                  near=near, far=far)
+                  near=near)
 
 
-def _clip_range(depth: np.ndarray, radius: float) -> tuple[float, float]:
-    """Near and far depths valid for vertices at ``depth`` (N,): the near plane sits in front
-    of every vertex when the whole scene is ahead of the camera, and otherwise at a small
-    fraction of the scene size, so that nothing in front of the camera is lost."""
-    far = max(float(depth.max()), radius) * 1.01
+def _near_plane(depth: np.ndarray, radius: float) -> float:
+    """A near-plane depth valid for vertices at ``depth`` (N,): in front of every vertex when
+    the whole scene is ahead of the camera, and otherwise at a small fraction of the scene's
+    depth, so that nothing in front of the camera is lost."""
+    far = max(float(depth.max()), radius)
     nearest = float(depth.min())
     near = 0.5 * nearest if nearest > 0.0 else 1e-3 * far
-    return max(near, 1e-6 * far), far
+    return max(near, 1e-6 * far)

@@ -1,6 +1,6 @@
 """Clipping in homogeneous screen space, before the perspective divide.
 
-Triangles are clipped against the near plane (perspective only) and a guard band around the
+Triangles are clipped against the near plane (both projections) and a guard band around the
 image that keeps every screen coordinate within the rasterizer's fixed-point range. A triangle
 crossing a plane is cut into a convex polygon (Sutherland-Hodgman, vectorized over all
 crossing triangles) and fanned back into triangles. Each piece remembers its source face and
@@ -45,27 +45,25 @@ class ScreenTriangles:
     n_clipped: int
 
 
-def clip_planes(width: int, height: int, near: float | None) -> np.ndarray:
-    """(K, 3) plane coefficients p with ``p . (X, Y, W) >= 0`` inside: the guard band around a
-    ``width`` x ``height`` image and, if ``near`` is given, the near plane W >= near (as
-    ``p . (X, Y, W) - near >= 0``, handled by :func:`plane_distances`)."""
+def clip_planes(width: int, height: int, near: float) -> np.ndarray:
+    """(K, 5) planes p, a point ``(X, Y, W, Z)`` being inside where
+    ``p . (X, Y, W, Z, 1) >= 0``: the near plane Z >= near (Z is the view depth, so this holds
+    for both projections), then the guard band around a ``width`` x ``height`` image."""
     g = GUARD_BAND_PX
-    planes = [(1.0, 0.0, g), (-1.0, 0.0, width + g), (0.0, 1.0, g), (0.0, -1.0, height + g)]
-    if near is not None:
-        planes.insert(0, (0.0, 0.0, 1.0))
-    return np.array(planes)
+    return np.array([
+        (0.0, 0.0, 0.0, 1.0, -near),
+        (1.0, 0.0, g, 0.0, 0.0), (-1.0, 0.0, width + g, 0.0, 0.0),
+        (0.0, 1.0, g, 0.0, 0.0), (0.0, -1.0, height + g, 0.0, 0.0),
+    ])
 
 
-def plane_distances(xyw: np.ndarray, planes: np.ndarray, near: float | None) -> np.ndarray:
-    """Signed distances (..., K) of homogeneous points (..., 3) to the planes (K, 3)."""
-    d = xyw @ planes.T
-    if near is not None:
-        d[..., 0] -= near
-    return d
+def plane_distances(hom: np.ndarray, planes: np.ndarray) -> np.ndarray:
+    """Signed distances (..., K) of homogeneous points (..., 4) to the planes (K, 5)."""
+    return hom @ planes[:, :4].T + planes[:, 4]
 
 
 def clip_triangles(hom: np.ndarray, faces: np.ndarray, width: int, height: int,
-                   near: float | None) -> ScreenTriangles:
+                   near: float) -> ScreenTriangles:
     """Clip triangles and project them to the screen.
 
     Parameters
@@ -74,12 +72,12 @@ def clip_triangles(hom: np.ndarray, faces: np.ndarray, width: int, height: int,
         (see ``camera``).
     faces : (F, 3) int64 vertex indices.
     width, height : image size in pixels.
-    near : near-plane depth for a perspective camera, None for orthographic (no near clip).
+    near : near-plane depth: geometry closer to the camera (or behind it) is cut away.
     """
     planes = clip_planes(width, height, near)
     # Each vertex's side of each plane as bits; a face is whole if all its corners are inside
     # every plane, and outside if its corners share an outside plane.
-    outside_bits = ((plane_distances(hom[:, :3], planes, near) < 0.0)
+    outside_bits = ((plane_distances(hom, planes) < 0.0)
                     @ (1 << np.arange(len(planes)))).astype(np.int64)
     corner_bits = outside_bits[faces]
     any_out = corner_bits[:, 0] | corner_bits[:, 1] | corner_bits[:, 2]
@@ -87,7 +85,7 @@ def clip_triangles(hom: np.ndarray, faces: np.ndarray, width: int, height: int,
     whole_idx = np.flatnonzero(any_out == 0)
     cross_idx = np.flatnonzero((any_out != 0) & (all_out == 0))
 
-    poly, count = _clip_polygons(hom[faces[cross_idx]], planes, near)
+    poly, count = _clip_polygons(hom[faces[cross_idx]], planes)
     piece_attr, piece_src = _fan(poly, count)
     w = piece_attr[..., 2]
     with np.errstate(divide="ignore", invalid="ignore"):  # vertices behind the eye are unused
@@ -105,8 +103,7 @@ def clip_triangles(hom: np.ndarray, faces: np.ndarray, width: int, height: int,
     )
 
 
-def _clip_polygons(corners: np.ndarray, planes: np.ndarray,
-                   near: float | None) -> tuple[np.ndarray, np.ndarray]:
+def _clip_polygons(corners: np.ndarray, planes: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Sutherland-Hodgman on many triangles at once.
 
     Parameters
@@ -126,7 +123,7 @@ def _clip_polygons(corners: np.ndarray, planes: np.ndarray,
         slot = np.arange(m)
         valid = slot[None, :] < count[:, None]
         nxt = np.where(slot[None, :] + 1 < count[:, None], slot[None, :] + 1, 0)
-        d = plane_distances(poly[..., :3], planes[k:k + 1], near if k == 0 else None)[..., 0]
+        d = plane_distances(poly[..., :4], planes[k:k + 1])[..., 0]
         d_next = np.take_along_axis(d, nxt, axis=1)
         p_next = np.take_along_axis(poly, nxt[..., None], axis=1)
         keep = valid & (d >= 0.0)

@@ -91,8 +91,7 @@ def rasterize_objects(objects: list[PreparedMesh], camera: Camera, scene: Scene
     vertex_offsets = np.cumsum([0] + [len(o.vertices) for o in objects])
     face_offsets = np.cumsum([0] + [len(o.faces) for o in objects])
     faces = np.concatenate([o.faces + off for o, off in zip(objects, vertex_offsets, strict=False)])
-    near = None if camera.orthographic else camera.near
-    tris = clip_triangles(hom, faces, camera.width, camera.height, near)
+    tris = clip_triangles(hom, faces, camera.width, camera.height, camera.near)
     frags, setup = rasterize(tris, camera.width, camera.height,
                              scene.render.backface_culling, scene.render.perspective_correct)
     counts = {

@@ -62,7 +62,8 @@ def write_image(path: Path, image: np.ndarray, depth: np.ndarray, camera: Camera
     ----------
     image : (H, W, 4) float32 linear RGBA.
     depth : (H, W) float32 view depth (EXR channel Z; +inf where nothing is drawn).
-    camera : the camera, stored as metadata (EXR: worldToCamera and worldToNDC matrices).
+    camera : the camera, stored as metadata (EXR: the standard worldToCamera and worldToNDC
+        matrices, in OpenEXR's conventions).
     bit_depth : 8 or 16, PNG only.
     alpha : PNG only: write RGBA instead of RGB.
     """
@@ -77,9 +78,8 @@ def write_image(path: Path, image: np.ndarray, depth: np.ndarray, camera: Camera
         spec.alpha_channel, spec.z_channel = 3, 4
         spec.attribute("compression", "zip")
         spec.attribute("worldtocamera", oiio.TypeDesc("matrix"),
-                       imath_matrix(camera.world_to_camera))
-        spec.attribute("worldToNDC", oiio.TypeDesc("matrix"),
-                       imath_matrix(camera.camera_to_ndc @ camera.world_to_camera))
+                       imath_matrix(camera.exr_world_to_camera))
+        spec.attribute("worldToNDC", oiio.TypeDesc("matrix"), imath_matrix(camera.exr_world_to_ndc))
     else:
         pixels = png_pixels(image, bit_depth, alpha)
         spec = oiio.ImageSpec(width, height, pixels.shape[2],

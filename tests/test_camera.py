@@ -100,3 +100,21 @@ def test_near_plane_is_in_front_of_the_scene_or_small_inside_it():
 def test_impossible_cameras_are_input_errors(settings, message):
     with pytest.raises(InputError, match=message):
         build_camera(settings, CUBE, 64, 64)
+
+
+@pytest.mark.parametrize("orthographic", [False, True])
+def test_exr_matrices_follow_openexr_conventions(orthographic):
+    """worldToCamera: left-handed, +z forward; worldToNDC: (0, 0) top-left, (1, 1)
+    bottom-right, matching the pixel positions of ``project``."""
+    cam = build_camera(CameraSettings(azimuth=40, elevation=25, orthographic=orthographic),
+                       CUBE, 160, 90)
+    points = np.random.default_rng(1).uniform(-1, 1, (20, 3))
+    homogeneous = np.column_stack([points, np.ones(20)])
+    camera_space = homogeneous @ cam.exr_world_to_camera.T
+    depth = (points - cam.position) @ cam.forward
+    np.testing.assert_allclose(camera_space[:, 2], depth)
+    np.testing.assert_allclose(camera_space[:, 0], (points - cam.position) @ cam.right)
+    ndc = homogeneous @ cam.exr_world_to_ndc.T
+    hom = cam.project(points)
+    np.testing.assert_allclose(ndc[:, 0] / ndc[:, 3], hom[:, 0] / hom[:, 2] / 160)
+    np.testing.assert_allclose(ndc[:, 1] / ndc[:, 3], hom[:, 1] / hom[:, 2] / 90)

@@ -73,13 +73,15 @@ def test_exr_channels_and_camera_matrices(tmp_path, sphere):
     alpha, z = pixels[..., 3], pixels[..., 4]
     assert set(np.unique(alpha)) == {0.0, 1.0}
     assert np.isinf(z[alpha == 0]).all() and (z[alpha == 1] > 0).all()
-    # the default camera looks down -Z at the unit sphere from distance d: depth >= d - 1
+    # OpenEXR conventions: camera space has +z along the view direction, so the sphere's
+    # centre sits at z = d in front of the camera, and its depth is at least d - 1
     w2c = np.array(spec.getattribute("worldToCamera")).reshape(4, 4).T
-    d = -w2c[2, 3]
-    assert z[alpha == 1].min() >= d - 1.0 - 1e-3
+    d = (w2c @ [0.0, 0.0, 0.0, 1.0])[2]
+    assert d > 1.0 and z[alpha == 1].min() >= d - 1.0 - 1e-3
+    # NDC: (0, 0) top-left, (1, 1) bottom-right; the sphere's centre is the image centre
     w2ndc = np.array(spec.getattribute("worldToNDC")).reshape(4, 4).T
     centre = w2ndc @ np.array([0.0, 0.0, 0.0, 1.0])
-    np.testing.assert_allclose(centre[:2] / centre[3], [0.0, 0.0], atol=1e-6)
+    np.testing.assert_allclose(centre[:2] / centre[3], [0.5, 0.5], atol=1e-6)
 
 
 def test_png_is_srgb_encoded_and_16_bit_on_request(tmp_path, sphere):

@@ -13,7 +13,7 @@ def screen_triangles(points: np.ndarray, faces: np.ndarray, width: int, height: 
     """Triangles given directly in screen space (orthographic: W = 1)."""
     z = np.ones(len(points)) if depth is None else depth
     hom = np.column_stack([points[:, 0], points[:, 1], np.ones(len(points)), z])
-    return clip_triangles(hom, np.asarray(faces), width, height, None)
+    return clip_triangles(hom, np.asarray(faces), width, height, near=0.0)
 
 
 def write_counts(points, faces, width, height) -> np.ndarray:

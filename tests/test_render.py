@@ -154,6 +154,19 @@ def test_camera_inside_a_box_sees_every_wall_at_its_true_depth(tmp_path):
     assert (result.image[..., :3] > AMBIENT.min() * MATERIAL.ka * 0.5).all()
 
 
+def test_orthographic_camera_inside_a_box_draws_nothing_behind_it(tmp_path):
+    """An orthographic camera also clips at its near plane: from the box's centre it sees the
+    far wall at depth 1 and nothing behind the camera."""
+    v, quads = shapes.cube(2.0)
+    mesh = write_obj(tmp_path / "box.obj", v, quads)
+    camera = CameraSettings(position=(0.0, 0.0, 0.0), focal_point=(0.0, 0.0, -1.0),
+                            orthographic=True)
+    result = render_scene(one_object_scene(mesh, "flat", camera, size=(40, 40)))
+    drawn = np.isfinite(result.depth)
+    assert drawn.sum() > 100
+    np.testing.assert_allclose(result.depth[drawn], 1.0, rtol=1e-6)
+
+
 def test_perspective_correct_interpolation_follows_the_surface(tmp_path):
     """A deep quad with a colour ramp along its depth: screen-space interpolation puts the
     midpoint colour at the screen midpoint, perspective-correct interpolation at the true

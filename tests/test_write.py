@@ -42,7 +42,7 @@ def test_exr_round_trip_is_exact(tmp_path, camera):
     np.testing.assert_array_equal(pixels[..., :4], image)
     np.testing.assert_array_equal(pixels[..., 4], depth)
     w2c = np.array(spec.getattribute("worldToCamera")).reshape(4, 4).T
-    np.testing.assert_allclose(w2c, camera.world_to_camera, rtol=1e-6, atol=1e-6)
+    np.testing.assert_allclose(w2c, camera.exr_world_to_camera, rtol=1e-6, atol=1e-6)
 
 
 @pytest.mark.parametrize("bits, alpha", [(8, False), (8, True), (16, False), (16, True)])
