@@ -20,6 +20,9 @@ import numpy as np
 from polyshade_cli.errors import InputError
 from polyshade_cli.scene import CameraSettings
 
+# How camera problems are named: the option and the scene-file key.
+POSITION = "--camera-position / [camera] position"
+VIEW_UP = "--camera-view-up / [camera] view_up"
 FRAMING_MARGIN = 1.1  # the bounding sphere fills 1/1.1 of the shorter image side
 UP_VECTORS = {
     "+X": (1.0, 0.0, 0.0), "-X": (-1.0, 0.0, 0.0),
@@ -159,10 +162,13 @@ class Camera:
 
 
 def _unit(v: np.ndarray, what: str) -> np.ndarray:
-    n = float(np.linalg.norm(v))
-    if not np.isfinite(n) or n == 0.0:
-        raise InputError(f"camera: {what} has zero length")
-    return v / n
+    """``v`` (3,) scaled to unit length (without underflow), or an InputError naming
+    ``what``."""
+    largest = float(np.abs(v).max())
+    if not np.isfinite(largest) or largest == 0.0:
+        raise InputError(f"{what} has zero length")
+    v = v / largest
+    return v / np.linalg.norm(v)
 
 
 def _rotate(v: np.ndarray, axis: np.ndarray, degrees: float) -> np.ndarray:
@@ -194,13 +200,14 @@ def build_camera(settings: CameraSettings, points: np.ndarray, width: int,
     Without a position the camera looks at the bounding-box centre (or the given focal point)
     along the default direction, from the distance at which the bounding sphere about the
     focal point fits the view with a small margin. Azimuth then turns the camera about the
-    view-up axis through the focal point, and elevation about its right axis.
+    view-up axis through the focal point, and elevation about its right axis (as VTK's
+    ``Azimuth`` and ``Elevation``, view-up kept and re-orthogonalized).
     """
     lo, hi = points.min(axis=0), points.max(axis=0)
     world_up = np.array(UP_VECTORS[settings.up])
     focal = (np.array(settings.focal_point, dtype=np.float64) if settings.focal_point is not None
              else 0.5 * (lo + hi))
-    view_up = (_unit(np.array(settings.view_up, dtype=np.float64), "view-up")
+    view_up = (_unit(np.array(settings.view_up, dtype=np.float64), VIEW_UP)
                if settings.view_up is not None else world_up)
     radius = float(np.sqrt(((points - focal) ** 2).sum(axis=1).max())) * FRAMING_MARGIN
     radius = radius if radius > 0.0 else 1.0
@@ -213,18 +220,23 @@ def build_camera(settings: CameraSettings, points: np.ndarray, width: int,
         position = focal + distance * default_view_direction(world_up)
     offset = position - focal
     if not np.linalg.norm(offset) > 0.0:
-        raise InputError("camera: the camera position equals the focal point")
+        raise InputError(f"{POSITION}: equals the focal point")
     if settings.azimuth:
         offset = _rotate(offset, view_up, settings.azimuth)
+    fallback_up = view_up
     if settings.elevation:
-        axis = _unit(np.cross(view_up, offset), "view-up (parallel to the view direction)")
-        offset, view_up = (_rotate(offset, axis, -settings.elevation),
-                           _rotate(view_up, axis, -settings.elevation))
+        axis = _unit(np.cross(view_up, offset), f"{VIEW_UP} (parallel to the view direction)")
+        offset = _rotate(offset, axis, -settings.elevation)
+        fallback_up = _rotate(view_up, axis, -settings.elevation)
     position = focal + offset
     forward = -offset / np.linalg.norm(offset)
+    # As VTK (f3d): elevation keeps the view-up, which is then made orthogonal to the view
+    # direction; only when they end parallel (elevation +-90) is the turned view-up used.
     right = np.cross(forward, view_up)
     if np.linalg.norm(right) < 1e-9:
-        raise InputError("camera: the view-up vector is parallel to the view direction")
+        right = np.cross(forward, fallback_up)
+    if np.linalg.norm(right) < 1e-9:
+        raise InputError(f"{VIEW_UP}: is parallel to the view direction")
     right /= np.linalg.norm(right)
     up = np.cross(right, forward)
     depth = (points - position) @ forward

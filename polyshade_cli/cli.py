@@ -21,11 +21,15 @@ from click.core import ParameterSource
 
 from polyshade_cli import __version__
 from polyshade_cli.errors import InputError
+from polyshade_cli.load import MeshData
 from polyshade_cli.scene import (
     LIGHT_TYPES,
+    MAX_COORDINATE,
+    MAX_INTENSITY,
     MAX_RESOLUTION,
     SPECULAR_MODELS,
     UP_AXES,
+    VIEW_ANGLE_RANGE,
     CameraSettings,
     Light,
     RenderSettings,
@@ -66,7 +70,8 @@ class Resolution(click.ParamType):
         if isinstance(value, tuple):
             return value
         parts = str(value).split(",")
-        if len(parts) != 2 or not all(p.strip().isdigit() for p in parts):
+        if len(parts) != 2 or not all(p.strip().isascii() and p.strip().isdigit()
+                                      for p in parts):
             self.fail(f"expected W,H (two positive integers), got {value!r}", param, ctx)
         w, h = int(parts[0]), int(parts[1])
         if not (0 < w <= MAX_RESOLUTION and 0 < h <= MAX_RESOLUTION):
@@ -87,16 +92,16 @@ class LightSpec(click.ParamType):
         if len(parts) not in (2, 3) or parts[0] not in LIGHT_TYPES:
             self.fail(f"expected directional:X,Y,Z[:R,G,B] or point:X,Y,Z[:R,G,B], "
                       f"got {value!r}", param, ctx)
-        vector = NumberList(3).convert(parts[1], param, ctx)
-        color = NumberList(3, 0.0, what="R,G,B").convert(parts[2], param, ctx) if len(
-            parts) == 3 else (1.0, 1.0, 1.0)
+        vector = XYZ.convert(parts[1], param, ctx)
+        color = RGB_INTENSITY.convert(parts[2], param, ctx) if len(parts) == 3 else (1.0,) * 3
         if parts[0] == "directional" and not any(vector):
             self.fail(f"a light direction must not be zero, got {value!r}", param, ctx)
         return Light(type=parts[0], vector=vector, color=color)
 
 
 class MaterialSpec(click.ParamType):
-    """``ka=..,kd=..,ks=..,ns=..`` (any subset), each a number >= 0."""
+    """``ka=..,kd=..,ks=..,ns=..`` (any subset), each a number >= 0 (ka, kd, ks at most
+    ``MAX_INTENSITY``)."""
 
     name = "ka=..,kd=..,ks=..,ns=.."
     keys = ("ka", "kd", "ks", "ns")
@@ -115,14 +120,16 @@ class MaterialSpec(click.ParamType):
                 out[key] = float(number)
             except ValueError:
                 self.fail(f"{key}: expected a number, got {number!r}", param, ctx)
-            if not (math.isfinite(out[key]) and out[key] >= 0.0):
-                self.fail(f"{key}: expected a finite number >= 0, got {number!r}", param, ctx)
+            top = math.inf if key == "ns" else MAX_INTENSITY
+            if not (math.isfinite(out[key]) and 0.0 <= out[key] <= top):
+                self.fail(f"{key}: expected a finite number in [0, {top:g}], got {number!r}",
+                          param, ctx)
         return out
 
 
-XYZ = NumberList(3)
+XYZ = NumberList(3, -MAX_COORDINATE, MAX_COORDINATE)
 RGB = NumberList(3, 0.0, 1.0, what="R,G,B")
-RGB_INTENSITY = NumberList(3, 0.0, what="R,G,B")
+RGB_INTENSITY = NumberList(3, 0.0, MAX_INTENSITY, what="R,G,B")
 
 EXAMPLES = """
 \b
@@ -155,7 +162,7 @@ def cli() -> None:
 @click.option("--camera-position", type=XYZ, help="Camera position (world).")
 @click.option("--camera-focal-point", type=XYZ, help="Point the camera looks at.")
 @click.option("--camera-view-up", type=XYZ, help="Camera view-up direction.")
-@click.option("--camera-view-angle", type=click.FloatRange(0, 180, min_open=True, max_open=True),
+@click.option("--camera-view-angle", type=click.FloatRange(*VIEW_ANGLE_RANGE),
               help="Vertical field of view in degrees [30].")
 @click.option("--camera-orthographic", is_flag=True, help="Parallel projection.")
 @click.option("--camera-azimuth-angle", type=float,
@@ -195,8 +202,11 @@ def render(ctx: click.Context, inputs: tuple[str, ...], output: str, **opts) -> 
     for _, out in jobs:
         check_output_path(out)
     scenes = [apply_overrides(read_input(Path(src)), given) for src, _ in jobs]
-    reports = [render_one(scene, out, int(opts["bit_depth"])) for scene, (_, out) in
-               zip(scenes, jobs, strict=True)]
+    # Every input is read before any output is written: a bad input writes nothing.
+    meshes: dict[Path, MeshData] = {}
+    load_s = [load_new_meshes(scene, meshes) for scene in scenes]
+    reports = [render_one(scene, meshes, seconds, out, int(opts["bit_depth"]))
+               for scene, seconds, (_, out) in zip(scenes, load_s, jobs, strict=True)]
     if not opts["quiet"]:
         for r in reports:
             click.echo(f"wrote {r['outputs'][0]} ({r['width']}x{r['height']}, {r['shading']}, "
@@ -264,18 +274,32 @@ def override_object(obj: SceneObject, given: dict) -> SceneObject:
                    crease_angle=None if "crease_angle" in given else obj.crease_angle)
 
 
-def render_one(scene: Scene, output: Path, bit_depth: int) -> dict:
-    """Render one scene to ``output``; return its JSON report."""
+def load_new_meshes(scene: Scene, meshes: dict[Path, MeshData]) -> float:
+    """Load the scene's meshes that are not in ``meshes`` yet into it; return the seconds
+    it took."""
+    from polyshade_cli.load import load_mesh
+
+    start = time.perf_counter()
+    for obj in scene.objects:
+        if obj.mesh not in meshes:
+            meshes[obj.mesh] = load_mesh(obj.mesh)
+    return time.perf_counter() - start
+
+
+def render_one(scene: Scene, meshes: dict[Path, MeshData], load_s: float, output: Path,
+               bit_depth: int) -> dict:
+    """Render one scene, whose meshes are in ``meshes`` (loaded in ``load_s`` seconds), to
+    ``output``; return its JSON report."""
     from polyshade_cli.render import render_scene
     from polyshade_cli.write import write_image
 
     start = time.perf_counter()
-    result = render_scene(scene)
+    result = render_scene(scene, meshes)
     t = time.perf_counter()
     write_image(output, result.image, result.depth, result.camera, bit_depth=bit_depth,
                 alpha=scene.render.transparent)
-    timings = dict(result.timings_s, write=time.perf_counter() - t)
-    timings["total"] = time.perf_counter() - start
+    timings = dict(result.timings_s, load=load_s, write=time.perf_counter() - t)
+    timings["total"] = time.perf_counter() - start + load_s
     return {
         "outputs": [str(output)],
         "width": scene.render.width,
@@ -318,8 +342,10 @@ def main(argv: list[str] | None = None) -> None:
     try:
         code = cli.main(args=args, prog_name="polyshade", standalone_mode=False)
     except click.UsageError as exc:
-        hint = f" (try 'polyshade {exc.ctx.info_name} --help')" if exc.ctx else ""
-        click.echo(f"polyshade: error: {exc.format_message()}{hint}", err=True)
+        path = exc.ctx.command_path if exc.ctx else "polyshade"
+        message = ("missing command" if isinstance(exc, click.exceptions.NoArgsIsHelpError)
+                   else exc.format_message())
+        click.echo(f"polyshade: error: {message} (try '{path} --help')", err=True)
         sys.exit(2)
     except InputError as exc:
         click.echo(f"polyshade: error: {exc}", err=True)

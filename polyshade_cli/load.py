@@ -19,6 +19,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from polyshade_cli.errors import InputError
+from polyshade_cli.scene import MAX_COORDINATE
 
 if TYPE_CHECKING:
     import trimesh
@@ -254,7 +255,8 @@ def _weld_stl(data: MeshData) -> MeshData:
 
 
 def _validate(data: MeshData) -> None:
-    """Reject meshes that cannot be rendered: no faces, bad indices, non-finite positions."""
+    """Reject meshes that cannot be rendered: no faces, bad indices, non-finite or huge
+    positions."""
     path, faces = data.path, data.faces
     if len(faces) == 0:
         raise InputError(f"{path}: mesh has no faces")
@@ -270,6 +272,12 @@ def _validate(data: MeshData) -> None:
         raise InputError(
             f"{path}: {_count(bad_vertices, 'vertex', 'vertices')} non-finite coordinates "
             "(NaN or Inf)"
+        )
+    huge = int(np.count_nonzero((np.abs(data.vertices) > MAX_COORDINATE).any(axis=1)))
+    if huge:
+        raise InputError(
+            f"{path}: {_count(huge, 'vertex', 'vertices')} coordinates beyond "
+            f"+-{MAX_COORDINATE:g}"
         )
 
 

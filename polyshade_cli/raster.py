@@ -333,11 +333,12 @@ def rasterize(tris: ScreenTriangles, width: int, height: int, cull_back: bool,
 def barycentric_planes(setup: RasterSetup) -> np.ndarray:
     """Per triangle, (R, 11) float32: the screen-space barycentrics as affine functions of the
     pixel centre relative to corner 0 (columns 0-2: d b_k / dx, 3-5: d b_k / dy, in pixels),
-    corner 0's position (6-7, pixels) and the corners' 1 / W (8-10)."""
+    corner 0's position (6-7, pixels) and the corners' 1 / W scaled to a maximum of 1 (8-10)."""
     area = setup.area[:, None].astype(np.float64)
+    inv_w = setup.inv_w / setup.inv_w.max(axis=1, keepdims=True)  # only ratios matter
     return np.concatenate([
         -setup.dy * (SUBPIXEL / area), setup.dx * (SUBPIXEL / area),
-        setup.xy[:, 0] / SUBPIXEL, setup.inv_w,
+        setup.xy[:, 0] / SUBPIXEL, inv_w,
     ], axis=1).astype(np.float32)
 
 

@@ -31,8 +31,11 @@ class RenderResult:
     image : (H, W, 4) float32 linear RGBA.
     depth : (H, W) float32 view depth, +inf where nothing is drawn.
     camera : the camera used.
-    triangles : counts: ``input``, ``rasterized``, ``skipped_degenerate``, ``clipped``,
-        ``outside``, ``culled``.
+    triangles : counts of input faces: ``input``; ``rasterized`` (reached the rasterizer);
+        ``skipped_degenerate`` (zero area); ``clipped`` (cut by the near plane or the guard
+        band); ``outside`` (wholly behind the camera or beyond the guard band); and of the
+        triangles after clipping: ``skipped_subpixel`` (snapped to zero area: smaller than the
+        1/256-pixel grid or edge-on) and ``culled`` (back faces, with back-face culling).
     timings_s : seconds per stage: ``load``, ``prepare``, ``raster`` (projection, clipping
         and rasterization), ``shade`` (shading and resolve).
     """
@@ -70,6 +73,7 @@ def scene_lighting(scene: Scene, camera: Camera) -> Lighting:
     for light in scene.lights:
         if light.type == "directional":
             v = np.asarray(light.vector, dtype=np.float64)
+            v /= np.abs(v).max()  # no underflow for tiny vectors
             light = replace(light, vector=tuple(float(c) for c in v / np.linalg.norm(v)))
         lights.append(light)
     if not lights:
@@ -90,14 +94,21 @@ def rasterize_objects(objects: list[PreparedMesh], camera: Camera, scene: Scene
     hom = np.concatenate([camera.project(o.vertices) for o in objects])
     vertex_offsets = np.cumsum([0] + [len(o.vertices) for o in objects])
     face_offsets = np.cumsum([0] + [len(o.faces) for o in objects])
-    faces = np.concatenate([o.faces + off for o, off in zip(objects, vertex_offsets, strict=False)])
-    tris = clip_triangles(hom, faces, camera.width, camera.height, camera.near)
+    faces = np.concatenate([o.faces + off
+                            for o, off in zip(objects, vertex_offsets[:-1], strict=True)])
+    # zero-area faces (no face normal) are dropped here, before any work is spent on them
+    drawable = np.flatnonzero(np.concatenate([o.face_normals.any(axis=1) for o in objects]))
+    tris = clip_triangles(hom, faces[drawable], camera.width, camera.height, camera.near)
+    tris = replace(tris, face=drawable[tris.face])
     frags, setup = rasterize(tris, camera.width, camera.height,
                              scene.render.backface_culling, scene.render.perspective_correct)
+    rasterized = np.zeros(len(faces), dtype=bool)
+    rasterized[tris.face[setup.source]] = True
     counts = {
         "input": int(len(faces)),
-        "rasterized": int(len(setup.source)),
-        "skipped_degenerate": setup.n_degenerate,
+        "rasterized": int(rasterized.sum()),
+        "skipped_degenerate": int(len(faces) - len(drawable)),
+        "skipped_subpixel": setup.n_degenerate,
         "clipped": tris.n_clipped,
         "outside": tris.n_outside,
         "culled": setup.n_culled,
@@ -122,12 +133,13 @@ def shade_objects(frags: Fragments, face_offsets: np.ndarray, objects: list[Prep
     return colors
 
 
-def render_scene(scene: Scene) -> RenderResult:
-    """Render a scene into linear RGBA and depth images."""
+def render_scene(scene: Scene, meshes: dict[Path, MeshData] | None = None) -> RenderResult:
+    """Render a scene into linear RGBA and depth images; ``meshes`` holds its meshes already
+    loaded (by path), or None to load them here."""
     clock = time.perf_counter
     timings: dict[str, float] = {}
     t0 = clock()
-    meshes = load_meshes(scene)
+    meshes = load_meshes(scene) if meshes is None else meshes
     t1 = clock()
     objects = prepare_objects(scene, meshes)
     t2 = clock()
@@ -138,6 +150,9 @@ def render_scene(scene: Scene) -> RenderResult:
     t3 = clock()
     lighting = scene_lighting(scene, camera)
     colors = shade_objects(frags, face_offsets, objects, scene, camera, lighting)
+    if not np.isfinite(colors).all():
+        raise RuntimeError(f"{int((~np.isfinite(colors)).any(axis=0).sum())} pixels have "
+                           "non-finite colours")
     image = color_image(frags, colors, settings.background, settings.transparent)
     depth = depth_image(frags)
     t4 = clock()

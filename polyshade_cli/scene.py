@@ -17,6 +17,11 @@ SPECULAR_MODELS = ("blinn", "phong")
 UP_AXES = ("+X", "-X", "+Y", "-Y", "+Z", "-Z")
 LIGHT_TYPES = ("directional", "point")
 MAX_RESOLUTION = 16384  # largest accepted image width or height, in pixels
+# Bounds that keep every intermediate finite in float32 (|x| < 3e38):
+MAX_COORDINATE = 1e9  # positions, directions, translations
+MAX_INTENSITY = 1e6  # light and ambient colours, ka, kd, ks, attenuation coefficients
+SCALE_RANGE = (1e-6, 1e6)  # |scale| of an object
+VIEW_ANGLE_RANGE = (0.1, 179.0)  # degrees; narrower fields of view run out of depth precision
 
 
 @dataclass(frozen=True)

@@ -27,7 +27,11 @@ from polyshade_cli import scene, shade
 from polyshade_cli.errors import InputError
 from polyshade_cli.scene import (
     LIGHT_TYPES,
+    MAX_COORDINATE,
+    MAX_INTENSITY,
     MAX_RESOLUTION,
+    SCALE_RANGE,
+    VIEW_ANGLE_RANGE,
     CameraSettings,
     Light,
     Material,
@@ -65,11 +69,16 @@ class Range:
 
 
 ANY = Range("a finite number", lambda x: True)
-NONZERO = Range("a nonzero number", lambda x: x != 0)
+COORDINATE = Range(f"a number in [-{MAX_COORDINATE:g}, {MAX_COORDINATE:g}]",
+                   lambda x: abs(x) <= MAX_COORDINATE)
+SCALE = Range(f"a number whose magnitude is in [{SCALE_RANGE[0]:g}, {SCALE_RANGE[1]:g}]",
+              lambda x: SCALE_RANGE[0] <= abs(x) <= SCALE_RANGE[1])
 NON_NEGATIVE = Range("a number >= 0", lambda x: x >= 0)
+INTENSITY = Range(f"a number in [0, {MAX_INTENSITY:g}]", lambda x: 0 <= x <= MAX_INTENSITY)
 UNIT = Range("a number in [0, 1]", lambda x: 0 <= x <= 1)
 ANGLE = Range("a number in [0, 180]", lambda x: 0 <= x <= 180)
-FIELD_OF_VIEW = Range("a number in (0, 180)", lambda x: 0 < x < 180)
+FIELD_OF_VIEW = Range(f"a number in [{VIEW_ANGLE_RANGE[0]:g}, {VIEW_ANGLE_RANGE[1]:g}]",
+                      lambda x: VIEW_ANGLE_RANGE[0] <= x <= VIEW_ANGLE_RANGE[1])
 
 
 # --- message helpers ---------------------------------------------------------------------------
@@ -271,12 +280,12 @@ def read_resolution(value: object, label: str) -> tuple[int, int]:
 
 
 def read_scale(value: object, label: str) -> Vec3:
-    """Read a scale: one nonzero number (uniform) or an array of three nonzero numbers."""
+    """Read a scale: one number (uniform) or an array of three, each ``SCALE``."""
     if isinstance(value, list):
-        return read_vec3(value, label, NONZERO)
+        return read_vec3(value, label, SCALE)
     if not _is_number(value):
-        _fail(label, "a nonzero number or an array of 3 nonzero numbers", value)
-    factor = read_number(value, label, NONZERO)
+        _fail(label, "a number or an array of 3 numbers", value)
+    factor = read_number(value, label, SCALE)
     return (factor, factor, factor)
 
 
@@ -350,9 +359,9 @@ def _read_render(value: object, where: str) -> RenderSettings:
 
 
 _CAMERA_FIELDS: dict[str, Reader] = {
-    "position": read_vec3,
-    "focal_point": read_vec3,
-    "view_up": read_nonzero_vec3,
+    "position": partial(read_vec3, rng=COORDINATE),
+    "focal_point": partial(read_vec3, rng=COORDINATE),
+    "view_up": partial(read_nonzero_vec3, rng=COORDINATE),
     "view_angle": partial(read_number, rng=FIELD_OF_VIEW),
     "orthographic": read_bool,
     "azimuth": read_number,
@@ -398,16 +407,16 @@ def _read_camera(value: object, where: str) -> CameraSettings:
 
 def _read_ambient(value: object, where: str) -> Vec3 | None:
     """Read ``[ambient]``: its colour, or None (the default) if it gives none."""
-    got = read_fields(value, where, {"color": partial(read_vec3, rng=NON_NEGATIVE)})
+    got = read_fields(value, where, {"color": partial(read_vec3, rng=INTENSITY)})
     return got.get("color")
 
 
 _LIGHT_FIELDS: dict[str, Reader] = {
     "type": partial(read_choice, options=LIGHT_TYPES),
-    "color": partial(read_vec3, rng=NON_NEGATIVE),
-    "direction": read_nonzero_vec3,
-    "position": read_vec3,
-    "attenuation": partial(read_nonzero_vec3, rng=NON_NEGATIVE),
+    "color": partial(read_vec3, rng=INTENSITY),
+    "direction": partial(read_nonzero_vec3, rng=COORDINATE),
+    "position": partial(read_vec3, rng=COORDINATE),
+    "attenuation": partial(read_nonzero_vec3, rng=INTENSITY),
 }
 
 
@@ -433,9 +442,9 @@ def _read_light(value: object, where: str) -> Light:
 
 _MATERIAL_FIELDS: dict[str, Reader] = {
     "color": partial(read_vec3, rng=UNIT),
-    "ka": partial(read_number, rng=NON_NEGATIVE),
-    "kd": partial(read_number, rng=NON_NEGATIVE),
-    "ks": partial(read_number, rng=NON_NEGATIVE),
+    "ka": partial(read_number, rng=INTENSITY),
+    "kd": partial(read_number, rng=INTENSITY),
+    "ks": partial(read_number, rng=INTENSITY),
     "ns": partial(read_number, rng=NON_NEGATIVE),
     "specular_color": partial(read_vec3, rng=UNIT),
 }
@@ -450,7 +459,7 @@ def _object_fields() -> dict[str, Reader]:
     """Readers of ``[[object]]``; the shading choice is looked up in ``scene`` at call time."""
     return {
         "mesh": read_string,
-        "translate": read_vec3,
+        "translate": partial(read_vec3, rng=COORDINATE),
         "rotate": read_vec3,
         "scale": read_scale,
         "shading": partial(read_choice, options=tuple(shade.KERNELS)),

@@ -46,6 +46,15 @@ def test_azimuth_and_elevation_turn_about_the_focal_point(azimuth, elevation, ex
     assert abs(np.dot(cam.up, cam.forward)) < 1e-12
 
 
+def test_elevation_past_the_pole_keeps_the_view_up_as_vtk_does():
+    cam = build_camera(CameraSettings(elevation=120.0), CUBE, 64, 64)
+    offset = cam.position - cam.focal_point
+    np.testing.assert_allclose(offset / np.linalg.norm(offset),
+                               [0.0, np.sin(np.radians(120)), np.cos(np.radians(120))],
+                               atol=1e-12)
+    assert cam.up[1] > 0  # still upright: view-up +Y, made orthogonal to the view direction
+
+
 @pytest.mark.parametrize("up, direction", [("+Y", [0, 0, 1]), ("+Z", [0, -1, 0]),
                                            ("-Y", [0, 0, -1]), ("+X", [0, 0, -1])])
 def test_up_axis_sets_the_default_direction_and_view_up(up, direction):

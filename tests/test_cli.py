@@ -143,6 +143,13 @@ BAD_CALLS = [
     (["{bad_scene}"], "resolutoin"),
     (["{garbage}"], "garbage.ply"),
     (["{sphere}", "{sphere}"], "{model}"),
+    (["{sphere}", "--resolution", "\u00b2,72"], "--resolution"),
+    (["{sphere}", "--light", "point:1e39,0,0"], "--light"),
+    (["{sphere}", "--ambient", "1e39,1e39,1e39"], "--ambient"),
+    (["{sphere}", "--material", "kd=1e39"], "--material"),
+    (["{sphere}", "--camera-position", "1e300,0,0"], "--camera-position"),
+    (["{sphere}", "--camera-view-angle", "1e-6"], "--camera-view-angle"),
+    (["{sphere}", "{garbage}", "-o", "{model}.png"], "garbage.ply"),
 ]
 
 
@@ -159,8 +166,10 @@ def test_bad_input_exits_2_with_one_line_and_writes_nothing(tmp_path, sphere, ar
              "garbage": str(garbage)}
     out = tmp_path / f"out{suffix}"
     out.write_bytes(b"previous")
-    argv = [a.format(**names) if a.startswith("{") and a != "{model}" else a for a in args]
-    proc = run("render", *argv, "-o", str(out))
+    argv = [a.format(**names) if a.startswith("{") and "model" not in a else a for a in args]
+    if "-o" in argv:  # a batch: its outputs go next to the inputs' names
+        argv[argv.index("-o") + 1] = str(tmp_path / argv[argv.index("-o") + 1])
+    proc = run("render", *argv, *([] if "-o" in argv else ["-o", str(out)]))
     assert proc.returncode == 2, proc.stderr
     lines = proc.stderr.strip().splitlines()
     assert len(lines) == 1 and needle in lines[0], proc.stderr
@@ -178,6 +187,20 @@ def test_bad_output_path_exits_2(tmp_path, sphere, output):
     assert len(proc.stderr.strip().splitlines()) == 1
     assert output in proc.stderr
     assert sorted(p.name for p in tmp_path.iterdir()) == ["d"]
+
+
+def test_tiny_light_direction_is_normalised_without_underflow(tmp_path, sphere):
+    out = tmp_path / "s.exr"
+    assert run("render", str(sphere), "-o", str(out), "--resolution", "48,36",
+               "--light", "directional:1e-200,0,1e-200", "--quiet").returncode == 0
+    pixels, _ = read(out)
+    assert np.isfinite(pixels[..., :4]).all() and pixels[..., 0].max() > 0.1
+
+
+def test_no_command_is_a_one_line_usage_error():
+    proc = run()
+    assert proc.returncode == 2
+    assert proc.stderr.strip() == "polyshade: error: missing command (try 'polyshade --help')"
 
 
 def test_missing_arguments_are_usage_errors(tmp_path):

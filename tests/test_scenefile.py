@@ -6,6 +6,7 @@ import copy
 import datetime
 import math
 import os
+import re
 import tomllib
 from collections.abc import Iterator
 from pathlib import Path
@@ -295,13 +296,26 @@ def test_camera_cross_checks_need_all_fields(tmp_path: Path) -> None:
     assert load_scene(write(tmp_path / "a.toml", text)).camera.view_up == (0.0, 0.0, 1.0)
 
 
-def test_extreme_but_finite_camera_is_accepted(tmp_path: Path) -> None:
+def test_extreme_but_bounded_camera_is_accepted(tmp_path: Path) -> None:
     touch(tmp_path / "m.ply")
     text = (
-        "[camera]\nposition = [-1e308, 0, 0]\nfocal_point = [1e308, 0, 0]\n"
+        "[camera]\nposition = [-1e9, 0, 0]\nfocal_point = [1e9, 0, 0]\n"
         'view_up = [0, 1e-300, 0]\n[[object]]\nmesh = "m.ply"\n'
     )
     assert load_scene(write(tmp_path / "a.toml", text)).camera.view_up == (0.0, 1e-300, 0.0)
+
+
+@pytest.mark.parametrize("line, key", [
+    ("[camera]\nposition = [-1e308, 0, 0]", "[camera] position[1]"),
+    ("[camera]\nview_angle = 0.01", "[camera] view_angle"),
+    ("[ambient]\ncolor = [1e39, 0, 0]", "[ambient] color[1]"),
+])
+def test_values_that_would_overflow_float32_are_refused(tmp_path: Path, line: str,
+                                                        key: str) -> None:
+    touch(tmp_path / "m.ply")
+    path = write(tmp_path / "a.toml", line + '\n[[object]]\nmesh = "m.ply"\n')
+    with pytest.raises(InputError, match=re.escape(key)):
+        load_scene(path)
 
 
 # --- broken scenes -----------------------------------------------------------------------------
@@ -322,7 +336,8 @@ BROKEN_SCENES = [
     ('[render]\nspecular_model = "cook-torrance"\n' + OBJECT, "[render] specular_model"),
     ("[render]\ncrease_angle = 181\n" + OBJECT, "[render] crease_angle"),
     ("render = 3\n" + OBJECT, "[render]: expected a table"),
-    ("[camera]\nview_angle = 200\n" + OBJECT, "[camera] view_angle: expected a number in (0, 180)"),
+    ("[camera]\nview_angle = 200\n" + OBJECT,
+     "[camera] view_angle: expected a number in [0.1, 179]"),
     ("[camera]\nview_angle = 0\n" + OBJECT, "[camera] view_angle"),
     ("[camera]\nview_angle = 180.0\n" + OBJECT, "[camera] view_angle"),
     ("[camera]\nview_angle = true\n" + OBJECT, "[camera] view_angle"),
@@ -435,7 +450,7 @@ def test_error_names_the_path_as_given(tmp_path: Path, monkeypatch: pytest.Monke
     with pytest.raises(InputError) as caught:
         load_scene(Path("scenes/a.toml"))
     assert str(caught.value) == (
-        "scenes/a.toml: [camera] view_angle: expected a number in (0, 180), got 200"
+        "scenes/a.toml: [camera] view_angle: expected a number in [0.1, 179], got 200"
     )
 
 
