@@ -46,9 +46,10 @@ class Fragments:
     width, height : image size in pixels.
     pixel : (P,) int64 flat pixel index ``row * width + column``, ascending.
     face : (P,) int64 visible source face.
-    bary_screen : (P, 3) float32 barycentric coordinates of the pixel centre in the source
-        face, interpolated linearly in screen space (classic Gouraud/Phong interpolation).
-    bary_persp : (P, 3) float32 perspective-correct barycentric coordinates: the true
+    bary_screen : (3, P) float32 barycentric coordinates of the pixel centre in the source
+        face (row k for corner k), interpolated linearly in screen space (classic
+        Gouraud/Phong interpolation).
+    bary_persp : (3, P) float32 perspective-correct barycentric coordinates: the true
         position of the surface point on the face.
     depth : (P,) float32 view depth of the surface point.
     front : (P,) bool whether the face's winding is counter-clockwise on screen (its geometric
@@ -68,13 +69,13 @@ class Fragments:
 
     @property
     def bary(self) -> np.ndarray:
-        """(P, 3) float32 weights for interpolating vertex attributes."""
+        """(3, P) float32 weights for interpolating vertex attributes."""
         return self.bary_persp if self.perspective_correct else self.bary_screen
 
     def select(self, mask: np.ndarray) -> Fragments:
         """The fragments where ``mask`` (P,) bool is True."""
         return replace(self, pixel=self.pixel[mask], face=self.face[mask],
-                       bary_screen=self.bary_screen[mask], bary_persp=self.bary_persp[mask],
+                       bary_screen=self.bary_screen[:, mask], bary_persp=self.bary_persp[:, mask],
                        depth=self.depth[mask], front=self.front[mask])
 
 
@@ -92,6 +93,8 @@ class RasterSetup:
     ax, ay, dx, dy : (R, 3) int64 edge functions (see ``edge_coefficients``).
     bias : (R, 3) int64 top-left rule bias (see ``top_left_bias``).
     depth, inv_w : (R, 3) float64 corner depth and perspective weight 1 / W.
+    perspective : a perspective camera (1 / depth is affine in screen space) or orthographic
+        (depth is).
     n_degenerate : triangles dropped because their snapped area is zero.
     n_culled : back-facing triangles dropped by back-face culling.
     """
@@ -107,6 +110,7 @@ class RasterSetup:
     bias: np.ndarray
     depth: np.ndarray
     inv_w: np.ndarray
+    perspective: bool
     n_degenerate: int
     n_culled: int
 
@@ -134,7 +138,8 @@ def setup_triangles(tris: ScreenTriangles, cull_back: bool) -> RasterSetup:
     return RasterSetup(
         source=src, xy=xy, area=np.abs(signed), front=front[src], ax=ax, ay=ay, dx=dx, dy=dy,
         bias=top_left_bias(dx, dy), depth=tris.depth[src], inv_w=tris.inv_w[src],
-        n_degenerate=int(degenerate.sum()), n_culled=int(culled.sum()),
+        perspective=tris.perspective, n_degenerate=int(degenerate.sum()),
+        n_culled=int(culled.sum()),
     )
 
 
@@ -209,23 +214,19 @@ def _live_tiles(setup: RasterSetup, tri: np.ndarray, tiles: np.ndarray) -> np.nd
     return (best + setup.bias[tri] >= 0).all(axis=1)
 
 
-def _depth_planes(setup: RasterSetup, tri: np.ndarray, x0: np.ndarray, y0: np.ndarray
-                  ) -> np.ndarray:
-    """Numerator and denominator of the perspective-correct depth, ``sum(E_k z_k / w_k)`` and
-    ``sum(E_k / w_k)``, as affine functions of the pixel offset (i, j) from each tile's
-    origin: (N, 6) float32 columns (numerator at the origin, its step in i, its step in j,
-    then the same for the denominator). Relative to the tile origin, float32 is ample."""
-    e0 = setup.edges_at(tri, x0, y0).astype(np.float64)
+def _depth_planes(setup: RasterSetup, tri: np.ndarray, e0: np.ndarray) -> np.ndarray:
+    """The depth measure ``q`` of ``depth_measure_keys`` as an affine function of the pixel
+    offset (i, j) from each tile's origin: (3, N) float32 rows (q at the origin, step in i,
+    step in j). ``q = sum(E_k w_k) / area`` with w_k = 1 / W_k (perspective: q = 1 / depth)
+    or the corner depths (orthographic: q = depth). Relative to the tile origin, float32 is
+    ample."""
+    weight = (setup.inv_w if setup.perspective else setup.depth)[tri]
+    weight = weight / setup.area[tri, None]
+    e0 = e0.astype(np.float64)
     step_i = (-setup.dy[tri] * SUBPIXEL).astype(np.float64)
     step_j = (setup.dx[tri] * SUBPIXEL).astype(np.float64)
-    iw = setup.inv_w[tri]
-    zw = setup.depth[tri] * iw
-    columns = [np.einsum("nk,nk->n", e, weight)
-               for weight in (zw, iw) for e in (e0, step_i, step_j)]
-    planes = np.stack(columns, axis=1)
-    # the scale of E is arbitrary (it cancels in the ratio): keep float32 in range
-    planes /= np.abs(planes[:, 3:4]) + np.abs(planes[:, 4:5]) + np.abs(planes[:, 5:6])
-    return planes.astype(np.float32)
+    return np.stack([np.einsum("nk,nk->n", e, weight) for e in (e0, step_i, step_j)]
+                    ).astype(np.float32)
 
 
 def iter_fragments(setup: RasterSetup, width: int,
@@ -236,7 +237,7 @@ def iter_fragments(setup: RasterSetup, width: int,
     ------
     pixel : (n,) int64 flat pixel index.
     tri : (n,) int64 index into ``setup``.
-    depth : (n,) float32 view depth of the fragment (perspective-correct).
+    key : (n,) uint64 depth key of the fragment in the high 32 bits (``depth_measure_keys``).
     """
     lo, hi = corner_bounds(setup.xy)
     tri, tiles = split_tiles(pixel_boxes(lo, hi, width, height))
@@ -266,40 +267,52 @@ def _cover_chunk(setup: RasterSetup, tri: np.ndarray, tiles: np.ndarray, gw: int
                  dtype: type, width: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Covered pixels of ``n`` tiles padded to ``gh`` x ``gw``; see ``iter_fragments``.
 
-    ``dtype`` int32 is exact for triangles spanning at most ``SMALL_SPAN`` pixels: their edge
-    values over the padded tile stay below 2^29.
+    The edge functions are evaluated as (gh gw, n) arrays, pixel offset by triangle, so that
+    NumPy's inner loops run along the long triangle axis. ``dtype`` int32 is exact for
+    triangles spanning at most ``SMALL_SPAN`` pixels: their edge values over the padded tile
+    stay below 2^29.
     """
     x0, y0 = tiles[:, 0], tiles[:, 1]
-    e0 = (setup.edges_at(tri, x0, y0) + setup.bias[tri]).astype(dtype)[:, :, None, None]
-    step_i = (-setup.dy[tri] * SUBPIXEL).astype(dtype)[:, :, None, None]
-    step_j = (setup.dx[tri] * SUBPIXEL).astype(dtype)[:, :, None, None]
-    ii = np.arange(gw, dtype=dtype)[None, None, :]
-    jj = np.arange(gh, dtype=dtype)[None, :, None]
-    inside = np.ones((len(tri), gh, gw), dtype=bool)
-    if gw > 1 or gh > 1:
-        inside &= (ii < tiles[:, 2, None, None]) & (jj < tiles[:, 3, None, None])
+    e_origin = setup.edges_at(tri, x0, y0)  # (n, 3) int64
+    e0 = (e_origin + setup.bias[tri]).T.astype(dtype)  # (3, n)
+    step_i = (setup.dy[tri] * -SUBPIXEL).T.astype(dtype)
+    step_j = (setup.dx[tri] * SUBPIXEL).T.astype(dtype)
+    ii = np.tile(np.arange(gw, dtype=dtype), gh)[:, None]  # (gh gw, 1)
+    jj = np.repeat(np.arange(gh, dtype=dtype), gw)[:, None]
+    inside = None
+    if gw > 1 or gh > 1:  # offsets beyond a tile's own size are padding
+        inside = (ii < tiles[:, 2].astype(dtype)) & (jj < tiles[:, 3].astype(dtype))
     for k in range(3):
-        inside &= e0[:, k] + step_i[:, k] * ii + step_j[:, k] * jj >= 0
-    t, j, i = np.nonzero(inside)
-    p = np.take(_depth_planes(setup, tri, x0, y0), t, axis=0)  # (n, 6)
-    fi, fj = i.astype(np.float32), j.astype(np.float32)
-    depth = (p[:, 0] + p[:, 1] * fi + p[:, 2] * fj) / (p[:, 3] + p[:, 4] * fi + p[:, 5] * fj)
-    return (y0[t] + j) * width + x0[t] + i, tri[t], depth
+        e = step_i[k] * ii
+        e += step_j[k] * jj
+        e += e0[k]
+        test = e >= 0
+        inside = test if inside is None else np.logical_and(inside, test, out=inside)
+    offset, t = np.nonzero(inside)
+    q0, qi, qj = _depth_planes(setup, tri, e_origin)
+    fi, fj = ii[:, 0].astype(np.float32), jj[:, 0].astype(np.float32)
+    q = q0[t] + qi[t] * fi[offset] + qj[t] * fj[offset]
+    pixel = (y0 * width + x0)[t] + (jj[:, 0].astype(np.int64) * width + ii[:, 0])[offset]
+    return pixel, tri[t], depth_measure_keys(q, setup.perspective)
 
 
-def depth_keys(depth: np.ndarray) -> np.ndarray:
-    """Order-preserving uint64 keys (N,) of float depths (N,), in the high 32 bits: float32
-    bits with the sign handled so that unsigned order equals numeric order."""
-    bits = depth.astype(np.float32).view(np.uint32)
-    flip = np.where(bits >> 31 == 1, np.uint32(0xFFFF_FFFF), np.uint32(0x8000_0000))
-    return (bits ^ flip).astype(np.uint64) << np.uint64(32)
+def depth_measure_keys(q: np.ndarray, perspective: bool) -> np.ndarray:
+    """uint64 keys (N,) whose high 32 bits order fragments from near to far, from the depth
+    measure ``q`` (N,) > 0: 1 / depth (perspective, affine in screen space) or the depth
+    (orthographic). Positive float32 bits keep their order as unsigned integers; 1 / depth is
+    inverted bitwise so that nearer (larger) comes first."""
+    bits = q.astype(np.float32).view(np.uint32)
+    if perspective:
+        bits = ~bits
+    return bits.astype(np.uint64) << np.uint64(32)
 
 
-def key_depths(keys: np.ndarray) -> np.ndarray:
-    """The float32 depths (N,) held in keys (N,) made by ``depth_keys``."""
+def key_depths(keys: np.ndarray, perspective: bool) -> np.ndarray:
+    """The float32 view depths (N,) held in keys (N,) made by ``depth_measure_keys``."""
     bits = (keys >> np.uint64(32)).astype(np.uint32)
-    flip = np.where(bits >> 31 == 1, np.uint32(0x8000_0000), np.uint32(0xFFFF_FFFF))
-    return (bits ^ flip).view(np.float32)
+    if perspective:
+        return np.float32(1.0) / (~bits).view(np.float32)
+    return bits.view(np.float32)
 
 
 def rasterize(tris: ScreenTriangles, width: int, height: int, cull_back: bool,
@@ -310,8 +323,8 @@ def rasterize(tris: ScreenTriangles, width: int, height: int, cull_back: bool,
     """
     setup = setup_triangles(tris, cull_back)
     keys = np.full(width * height, EMPTY_KEY, dtype=np.uint64)
-    for pixel, tri, depth in iter_fragments(setup, width, height):
-        np.minimum.at(keys, pixel, depth_keys(depth) | tri.astype(np.uint64))
+    for pixel, tri, key in iter_fragments(setup, width, height):
+        np.minimum.at(keys, pixel, key | tri.astype(np.uint64))
     pixel = np.flatnonzero(keys != EMPTY_KEY)
     key = keys[pixel]
     r = (key & np.uint64(0xFFFF_FFFF)).astype(np.int64)
@@ -320,36 +333,36 @@ def rasterize(tris: ScreenTriangles, width: int, height: int, cull_back: bool,
     piece = src >= tris.n_whole
     if piece.any():
         basis = tris.piece_bary[src[piece] - tris.n_whole].astype(np.float32)  # (n, 3, 3)
-        bary_screen[piece] = np.einsum("nk,nkc->nc", bary_screen[piece], basis)
-        bary_persp[piece] = np.einsum("nk,nkc->nc", bary_persp[piece], basis)
+        bary_screen[:, piece] = np.einsum("kn,nkc->cn", bary_screen[:, piece], basis)
+        bary_persp[:, piece] = np.einsum("kn,nkc->cn", bary_persp[:, piece], basis)
     frags = Fragments(
         width=width, height=height, pixel=pixel, face=tris.face[src],
-        bary_screen=bary_screen, bary_persp=bary_persp, depth=key_depths(key),
+        bary_screen=bary_screen, bary_persp=bary_persp, depth=key_depths(key, setup.perspective),
         front=setup.front[r], perspective_correct=perspective_correct,
     )
     return frags, setup
 
 
 def barycentric_planes(setup: RasterSetup) -> np.ndarray:
-    """Per triangle, (R, 11) float32: the screen-space barycentrics as affine functions of the
-    pixel centre relative to corner 0 (columns 0-2: d b_k / dx, 3-5: d b_k / dy, in pixels),
+    """Per triangle, (11, R) float32: the screen-space barycentrics as affine functions of the
+    pixel centre relative to corner 0 (rows 0-2: d b_k / dx, 3-5: d b_k / dy, in pixels),
     corner 0's position (6-7, pixels) and the corners' 1 / W scaled to a maximum of 1 (8-10)."""
     area = setup.area[:, None].astype(np.float64)
     inv_w = setup.inv_w / setup.inv_w.max(axis=1, keepdims=True)  # only ratios matter
-    return np.concatenate([
+    return np.ascontiguousarray(np.concatenate([
         -setup.dy * (SUBPIXEL / area), setup.dx * (SUBPIXEL / area),
         setup.xy[:, 0] / SUBPIXEL, inv_w,
-    ], axis=1).astype(np.float32)
+    ], axis=1).T, dtype=np.float32)
 
 
 def pixel_barycentrics(setup: RasterSetup, r: np.ndarray, pixel: np.ndarray,
                        width: int) -> tuple[np.ndarray, np.ndarray]:
-    """Screen-space and perspective-correct barycentrics (P, 3) float32 at the centres of the
+    """Screen-space and perspective-correct barycentrics (3, P) float32 at the centres of the
     pixels ``pixel`` (P,) in their triangles ``r`` (P,)."""
-    plane = np.take(barycentric_planes(setup), r, axis=0)
-    u = (pixel % width).astype(np.float32) + np.float32(0.5) - plane[:, 6]
-    v = (pixel // width).astype(np.float32) + np.float32(0.5) - plane[:, 7]
-    b = plane[:, 0:3] * u[:, None] + plane[:, 3:6] * v[:, None]
-    b[:, 0] += 1.0
-    bw = b * plane[:, 8:11]
-    return b, bw / (bw[:, 0] + bw[:, 1] + bw[:, 2])[:, None]
+    plane = np.take(barycentric_planes(setup), r, axis=1)
+    u = (pixel % width).astype(np.float32) + np.float32(0.5) - plane[6]
+    v = (pixel // width).astype(np.float32) + np.float32(0.5) - plane[7]
+    b = plane[0:3] * u + plane[3:6] * v
+    b[0] += 1.0
+    bw = b * plane[8:11]
+    return b, bw / (bw[0] + bw[1] + bw[2])

@@ -98,7 +98,8 @@ def rasterize_objects(objects: list[PreparedMesh], camera: Camera, scene: Scene
                             for o, off in zip(objects, vertex_offsets[:-1], strict=True)])
     # zero-area faces (no face normal) are dropped here, before any work is spent on them
     drawable = np.flatnonzero(np.concatenate([o.face_normals.any(axis=1) for o in objects]))
-    tris = clip_triangles(hom, faces[drawable], camera.width, camera.height, camera.near)
+    tris = clip_triangles(hom, faces[drawable], camera.width, camera.height, camera.near,
+                          perspective=not camera.orthographic)
     tris = replace(tris, face=drawable[tris.face])
     frags, setup = rasterize(tris, camera.width, camera.height,
                              scene.render.backface_culling, scene.render.perspective_correct)

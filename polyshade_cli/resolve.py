@@ -11,13 +11,14 @@ def color_image(frags: Fragments, colors: np.ndarray, background: tuple[float, f
                 transparent: bool) -> np.ndarray:
     """The (H, W, 4) float32 linear RGBA image: ``colors`` (3, P) at the covered pixels with
     alpha 1, and elsewhere the background colour with alpha 1, or alpha 0 (and black) if
-    ``transparent``."""
+    ``transparent``. Built channel by channel (1-D scatters are fast) and returned as a
+    view."""
     fill = (0.0, 0.0, 0.0, 0.0) if transparent else (*background, 1.0)
-    image = np.empty((frags.height * frags.width, 4), dtype=np.float32)
-    image[:] = fill
-    image[frags.pixel, :3] = colors.T
-    image[frags.pixel, 3] = 1.0
-    return image.reshape(frags.height, frags.width, 4)
+    planes = np.empty((4, frags.height * frags.width), dtype=np.float32)
+    for c, value in enumerate(fill):
+        planes[c].fill(value)
+        np.put(planes[c], frags.pixel, colors[c] if c < 3 else np.float32(1.0))
+    return planes.T.reshape(frags.height, frags.width, 4)
 
 
 def depth_image(frags: Fragments) -> np.ndarray:

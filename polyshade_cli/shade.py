@@ -35,13 +35,18 @@ def diffuse_colors(mesh: PreparedMesh, material: Material) -> np.ndarray:
 
 def interpolate(values: np.ndarray, corners: np.ndarray, bary: np.ndarray) -> np.ndarray:
     """Interpolate per-vertex ``values`` (V, C) over the pixels, component-major: (C, P)
-    float32, from the vertex indices ``corners`` (P, 3) of each pixel's face and its
-    barycentrics (P, 3)."""
+    float32, from the vertex indices ``corners`` (3, P) of each pixel's face and its
+    barycentrics (3, P)."""
     by_component = np.ascontiguousarray(values.T, dtype=np.float32)
-    out = np.take(by_component, corners[:, 0], axis=1) * bary[:, 0]
+    out = np.take(by_component, corners[0], axis=1) * bary[0]
     for k in (1, 2):
-        out += np.take(by_component, corners[:, k], axis=1) * bary[:, k]
+        out += np.take(by_component, corners[k], axis=1) * bary[k]
     return out
+
+
+def face_corners(mesh: PreparedMesh, frags: Fragments) -> np.ndarray:
+    """The vertex indices (3, P) of each pixel's face."""
+    return np.take(np.ascontiguousarray(mesh.faces.T), frags.face, axis=1)
 
 
 def present(indices: np.ndarray, size: int) -> tuple[np.ndarray, np.ndarray]:
@@ -76,7 +81,7 @@ def shade_gouraud(frags: Fragments, mesh: PreparedMesh, camera: Camera, lighting
                   material: Material) -> np.ndarray:
     """Intensity interpolation: the illumination model at the vertices (vertex normal, L and
     V at the vertex), intensities interpolated over the face."""
-    corners = np.take(mesh.faces, frags.face, axis=0)
+    corners = face_corners(mesh, frags)
     used, lookup = present(corners, len(mesh.vertices))
     points = mesh.vertices[used].T
     to_viewer = camera.to_viewer(points)
@@ -88,7 +93,7 @@ def shade_gouraud(frags: Fragments, mesh: PreparedMesh, camera: Camera, lighting
     for side, sign in ((frags.front, 1.0), (~frags.front, -1.0)):
         if side.any():
             intensity = illuminate(points, sign * normals, to_viewer, od, material, lighting)
-            out[:, side] = interpolate(intensity.T, local[side], frags.bary[side])
+            out[:, side] = interpolate(intensity.T, local[:, side], frags.bary[:, side])
     return out
 
 
@@ -98,7 +103,7 @@ def shade_phong(frags: Fragments, mesh: PreparedMesh, camera: Camera, lighting: 
     the illumination model at the pixel's surface point (the point under the pixel centre at
     its depth, so V and L are exact there). Where the interpolated normal vanishes (opposed
     vertex normals) the face normal is used."""
-    corners = np.take(mesh.faces, frags.face, axis=0)
+    corners = face_corners(mesh, frags)
     normals = interpolate(mesh.vertex_normals, corners, frags.bary)
     length = np.sqrt((normals * normals).sum(axis=0))
     degenerate = length < 1e-6

@@ -13,7 +13,7 @@ def screen_triangles(points: np.ndarray, faces: np.ndarray, width: int, height: 
     """Triangles given directly in screen space (orthographic: W = 1)."""
     z = np.ones(len(points)) if depth is None else depth
     hom = np.column_stack([points[:, 0], points[:, 1], np.ones(len(points)), z])
-    return clip_triangles(hom, np.asarray(faces), width, height, near=0.0)
+    return clip_triangles(hom, np.asarray(faces), width, height, near=0.0, perspective=False)
 
 
 def write_counts(points, faces, width, height) -> np.ndarray:
@@ -117,8 +117,8 @@ def test_barycentrics_reproduce_the_pixel_centre():
     frags, _ = rasterize(tris, 32, 24, cull_back=False, perspective_correct=False)
     centre = np.stack([frags.pixel % 32 + 0.5, frags.pixel // 32 + 0.5], axis=1)
     snapped = np.round(pts * 256) / 256
-    np.testing.assert_allclose(frags.bary_screen @ snapped, centre, atol=1e-4)
-    np.testing.assert_allclose(frags.bary_screen.sum(axis=1), 1.0, atol=1e-6)
+    np.testing.assert_allclose(frags.bary_screen.T @ snapped, centre, atol=1e-4)
+    np.testing.assert_allclose(frags.bary_screen.sum(axis=0), 1.0, atol=1e-6)
     assert (frags.bary_screen >= -1e-6).all()
 
 
