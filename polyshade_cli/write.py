@@ -94,7 +94,7 @@ def write_image(path: Path, image: np.ndarray, depth: np.ndarray, camera: Camera
         out = oiio.ImageOutput.create(str(tmp))
         if out is None or not out.open(str(tmp), spec):
             raise OSError(oiio.geterror() or "cannot create file")
-        ok = out.write_image(pixels)
+        ok = out.write_image(np.ascontiguousarray(pixels))
         error = out.geterror()
         out.close()
         if not ok:
