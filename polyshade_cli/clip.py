@@ -60,8 +60,10 @@ def clip_planes(width: int, height: int, near: float) -> np.ndarray:
 
 
 def plane_distances(hom: np.ndarray, planes: np.ndarray) -> np.ndarray:
-    """Signed distances (..., K) of homogeneous points (..., 4) to the planes (K, 5)."""
-    return hom @ planes[:, :4].T + planes[:, 4]
+    """Signed distances (..., K) of homogeneous points (..., 4) to the planes (K, 5).
+    Written out: a matrix product this thin is several times slower in BLAS."""
+    return np.stack([sum(hom[..., c] * p[c] for c in range(4) if p[c]) + p[4] for p in planes],
+                    axis=-1)
 
 
 def clip_triangles(hom: np.ndarray, faces: np.ndarray, width: int, height: int,
@@ -80,8 +82,8 @@ def clip_triangles(hom: np.ndarray, faces: np.ndarray, width: int, height: int,
     planes = clip_planes(width, height, near)
     # Each vertex's side of each plane as bits; a face is whole if all its corners are inside
     # every plane, and outside if its corners share an outside plane.
-    outside_bits = ((plane_distances(hom, planes) < 0.0)
-                    @ (1 << np.arange(len(planes)))).astype(np.int64)
+    outside = plane_distances(hom, planes) < 0.0
+    outside_bits = sum(outside[:, k].astype(np.int64) << k for k in range(len(planes)))
     corner_bits = outside_bits[faces]
     any_out = corner_bits[:, 0] | corner_bits[:, 1] | corner_bits[:, 2]
     all_out = corner_bits[:, 0] & corner_bits[:, 1] & corner_bits[:, 2]
