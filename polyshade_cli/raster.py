@@ -343,15 +343,28 @@ def rasterize(tris: ScreenTriangles, width: int, height: int, cull_back: bool,
     return frags, setup
 
 
-def barycentric_planes(setup: RasterSetup) -> np.ndarray:
-    """Per triangle, (11, R) float32: the screen-space barycentrics as affine functions of the
-    pixel centre relative to corner 0 (rows 0-2: d b_k / dx, 3-5: d b_k / dy, in pixels),
-    corner 0's position (6-7, pixels) and the corners' 1 / W scaled to a maximum of 1 (8-10)."""
-    area = setup.area[:, None].astype(np.float64)
-    inv_w = setup.inv_w / setup.inv_w.max(axis=1, keepdims=True)  # only ratios matter
+def present(indices: np.ndarray, size: int) -> tuple[np.ndarray, np.ndarray]:
+    """The distinct values of ``indices`` (any shape) in ``range(size)``, ascending, and a
+    (size,) int64 lookup from value to its position among them (-1 where absent)."""
+    mask = np.zeros(size, dtype=bool)
+    mask[indices.ravel()] = True
+    used = np.flatnonzero(mask)
+    lookup = np.full(size, -1, dtype=np.int64)
+    lookup[used] = np.arange(len(used))
+    return used, lookup
+
+
+def barycentric_planes(setup: RasterSetup, r: np.ndarray) -> np.ndarray:
+    """For triangles ``r`` (U,), (11, U) float32: the screen-space barycentrics as affine
+    functions of the pixel centre relative to corner 0 (rows 0-2: d b_k / dx, 3-5: d b_k / dy,
+    in pixels), corner 0's position (6-7, pixels) and the corners' 1 / W scaled to a maximum
+    of 1 (8-10)."""
+    area = setup.area[r, None].astype(np.float64)
+    inv_w = setup.inv_w[r]
+    inv_w = inv_w / inv_w.max(axis=1, keepdims=True)  # only ratios matter
     return np.ascontiguousarray(np.concatenate([
-        -setup.dy * (SUBPIXEL / area), setup.dx * (SUBPIXEL / area),
-        setup.xy[:, 0] / SUBPIXEL, inv_w,
+        -setup.dy[r] * (SUBPIXEL / area), setup.dx[r] * (SUBPIXEL / area),
+        setup.xy[r, 0] / SUBPIXEL, inv_w,
     ], axis=1).T, dtype=np.float32)
 
 
@@ -359,7 +372,8 @@ def pixel_barycentrics(setup: RasterSetup, r: np.ndarray, pixel: np.ndarray,
                        width: int) -> tuple[np.ndarray, np.ndarray]:
     """Screen-space and perspective-correct barycentrics (3, P) float32 at the centres of the
     pixels ``pixel`` (P,) in their triangles ``r`` (P,)."""
-    plane = np.take(barycentric_planes(setup), r, axis=1)
+    used, lookup = present(r, len(setup.area))
+    plane = np.take(barycentric_planes(setup, used), lookup[r], axis=1)
     u = (pixel % width).astype(np.float32) + np.float32(0.5) - plane[6]
     v = (pixel // width).astype(np.float32) + np.float32(0.5) - plane[7]
     b = plane[0:3] * u + plane[3:6] * v

@@ -20,7 +20,7 @@ import numpy as np
 from polyshade_cli.camera import Camera
 from polyshade_cli.illumination import Lighting, illuminate, needs_points
 from polyshade_cli.prepare import PreparedMesh
-from polyshade_cli.raster import Fragments
+from polyshade_cli.raster import Fragments, present
 from polyshade_cli.scene import Material
 
 Kernel = Callable[[Fragments, PreparedMesh, Camera, Lighting, Material], np.ndarray]
@@ -47,17 +47,6 @@ def interpolate(values: np.ndarray, corners: np.ndarray, bary: np.ndarray) -> np
 def face_corners(mesh: PreparedMesh, frags: Fragments) -> np.ndarray:
     """The vertex indices (3, P) of each pixel's face."""
     return np.take(np.ascontiguousarray(mesh.faces.T), frags.face, axis=1)
-
-
-def present(indices: np.ndarray, size: int) -> tuple[np.ndarray, np.ndarray]:
-    """The distinct values of ``indices`` (any shape) in ``range(size)``, ascending, and a
-    (size,) int64 lookup from value to its position among them (-1 where absent)."""
-    mask = np.zeros(size, dtype=bool)
-    mask[indices.ravel()] = True
-    used = np.flatnonzero(mask)
-    lookup = np.full(size, -1, dtype=np.int64)
-    lookup[used] = np.arange(len(used))
-    return used, lookup
 
 
 def shade_flat(frags: Fragments, mesh: PreparedMesh, camera: Camera, lighting: Lighting,
