@@ -154,9 +154,10 @@ def edge_coefficients(xy: np.ndarray, orientation: np.ndarray
 
     Returns ``(ax, ay, dx, dy)``, each (R, 3) int64.
     """
-    a = xy[:, [1, 2, 0]]
-    d = (xy[:, [2, 0, 1]] - a) * orientation[:, None, None]
-    return a[..., 0], a[..., 1], d[..., 0], d[..., 1]
+    x, y = xy[..., 0], xy[..., 1]
+    ax, ay = np.roll(x, -1, axis=1), np.roll(y, -1, axis=1)  # corner k + 1
+    sign = orientation[:, None]
+    return ax, ay, (np.roll(x, -2, axis=1) - ax) * sign, (np.roll(y, -2, axis=1) - ay) * sign
 
 
 def top_left_bias(dx: np.ndarray, dy: np.ndarray) -> np.ndarray:
