@@ -44,7 +44,7 @@ class Camera:
     view_angle : vertical field of view in degrees (perspective).
     orthographic : parallel projection if True.
     ortho_height : world-space height of the view (orthographic).
-    near : near-plane depth (perspective); geometry closer than it is clipped away.
+    near : near-plane depth (both projections); geometry closer than it is clipped away.
     """
 
     position: np.ndarray

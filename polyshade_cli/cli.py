@@ -277,12 +277,10 @@ def override_object(obj: SceneObject, given: dict) -> SceneObject:
 def load_new_meshes(scene: Scene, meshes: dict[Path, MeshData]) -> float:
     """Load the scene's meshes that are not in ``meshes`` yet into it; return the seconds
     it took."""
-    from polyshade_cli.load import load_mesh
+    from polyshade_cli.render import load_meshes
 
     start = time.perf_counter()
-    for obj in scene.objects:
-        if obj.mesh not in meshes:
-            meshes[obj.mesh] = load_mesh(obj.mesh)
+    load_meshes(scene, meshes)
     return time.perf_counter() - start
 
 
@@ -305,6 +303,8 @@ def render_one(scene: Scene, meshes: dict[Path, MeshData], load_s: float, output
         "width": scene.render.width,
         "height": scene.render.height,
         "shading": scene.render.shading,
+        "shading_by_object": [obj.shading or scene.render.shading for obj in scene.objects],
+        "input": str(scene.source or scene.objects[0].mesh),
         "triangles": result.triangles,
         "camera": result.camera.describe(),
         "timings_s": {k: round(v, 6) for k, v in timings.items()},

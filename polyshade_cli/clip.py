@@ -33,7 +33,6 @@ class ScreenTriangles:
         k of a clipped piece with respect to its source face's corners.
     n_outside : source faces dropped entirely (behind the camera or outside the guard band).
     n_clipped : source faces that were cut.
-    perspective : whether W varies (a perspective camera) or is 1 (orthographic).
     """
 
     xy: np.ndarray
@@ -44,7 +43,6 @@ class ScreenTriangles:
     piece_bary: np.ndarray
     n_outside: int
     n_clipped: int
-    perspective: bool
 
 
 def clip_planes(width: int, height: int, near: float) -> np.ndarray:
@@ -67,7 +65,7 @@ def plane_distances(hom: np.ndarray, planes: np.ndarray) -> np.ndarray:
 
 
 def clip_triangles(hom: np.ndarray, faces: np.ndarray, width: int, height: int,
-                   near: float, perspective: bool) -> ScreenTriangles:
+                   near: float) -> ScreenTriangles:
     """Clip triangles and project them to the screen.
 
     Parameters
@@ -77,7 +75,6 @@ def clip_triangles(hom: np.ndarray, faces: np.ndarray, width: int, height: int,
     faces : (F, 3) int64 vertex indices.
     width, height : image size in pixels.
     near : near-plane depth: geometry closer to the camera (or behind it) is cut away.
-    perspective : whether ``hom`` comes from a perspective camera.
     """
     planes = clip_planes(width, height, near)
     # Each vertex's side of each plane as bits; a face is whole if all its corners are inside
@@ -105,7 +102,6 @@ def clip_triangles(hom: np.ndarray, faces: np.ndarray, width: int, height: int,
         piece_bary=piece_attr[..., 4:7],
         n_outside=int((all_out != 0).sum()),
         n_clipped=len(cross_idx),
-        perspective=perspective,
     )
 
 

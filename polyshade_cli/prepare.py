@@ -379,10 +379,15 @@ def _cluster_order(vertex: np.ndarray, normals: np.ndarray) -> np.ndarray:
     worst separate equal normals, costing a redundant copy of a vertex, never a wrong normal.
     """
     width = max(int(vertex.max()).bit_length(), 1) if len(vertex) else 1
-    bits = (normals + 0.0).view(np.uint64)  # + 0.0 turns -0.0 into 0.0
-    digest = _mix(_mix(_mix(bits[:, 0]) ^ bits[:, 1]) ^ bits[:, 2])
+    digest = row_hash(normals)
     key = (vertex.astype(np.uint64) << np.uint64(64 - width)) | (digest >> np.uint64(width))
     return np.argsort(key)
+
+
+def row_hash(rows: np.ndarray) -> np.ndarray:
+    """A 64-bit hash (N,) uint64 of the exact bits of float rows (N, 3) (-0.0 as 0.0)."""
+    bits = (np.ascontiguousarray(rows, dtype=np.float64) + 0.0).view(np.uint64)
+    return _mix(_mix(_mix(bits[:, 0]) ^ bits[:, 1]) ^ bits[:, 2])
 
 
 def _mix(x: np.ndarray) -> np.ndarray:
@@ -440,7 +445,7 @@ def coincident_vertices(vertices: np.ndarray) -> tuple[np.ndarray, int]:
     leave two copies unmerged, never merge different positions.
     """
     bits = (np.ascontiguousarray(vertices, dtype=np.float64) + 0.0).view(np.uint64)
-    order = np.argsort(_mix(_mix(_mix(bits[:, 0]) ^ bits[:, 1]) ^ bits[:, 2]))
+    order = np.argsort(row_hash(vertices))
     ordered = bits[order]
     new = np.ones(len(order), dtype=bool)
     new[1:] = (ordered[1:] != ordered[:-1]).any(axis=1)
@@ -500,13 +505,6 @@ def _choose_normals(
     index = np.concatenate([kept, split_index[taken]])
     normals = np.concatenate([file_normals[kept], split_normals[taken]])
     return index, new_faces, normals
-
-
-def _segment_sum(index: np.ndarray, values: np.ndarray, length: int) -> np.ndarray:
-    """(length, 3) sums of the rows of ``values`` (n, 3) grouped by ``index`` (n,)."""
-    return np.column_stack(
-        [np.bincount(index, weights=values[:, k], minlength=length) for k in range(3)]
-    )
 
 
 def _plane_norms(planes: np.ndarray) -> np.ndarray:

@@ -8,8 +8,8 @@ Whole-triangle edge functions evaluated over each triangle's pixel box, vectoriz
   to one triangle only: on a closed mesh every pixel is covered exactly once.
 - Boxes larger than ``TILE`` pixels are cut into tiles; a tile lying wholly outside one edge is
   dropped before any pixel is tested. Tiles are grouped by their padded size and each group is
-  evaluated as (n, h, w) arrays, in chunks of at most ``CHUNK_ELEMENTS`` pixels, so memory
-  stays bounded whatever the triangle count. Triangles spanning at most ``SMALL_SPAN`` pixels
+  evaluated as (pixel offset, tile) arrays, in chunks of at most ``CHUNK_ELEMENTS`` pixels, so
+  memory stays bounded whatever the triangle count. Triangles spanning at most ``SMALL_SPAN`` pixels
   (most of them, in a large mesh) are evaluated in int32, which halves the memory traffic.
 - Visibility is resolved in one pass: per fragment a 64-bit key (depth bits << 32 | triangle)
   is reduced with ``np.minimum.at``; the nearest fragment wins and equal depths go to the
@@ -122,9 +122,10 @@ class RasterSetup:
         return self.dx[r] * (cy - self.ay[r]) - self.dy[r] * (cx - self.ax[r])
 
 
-def setup_triangles(tris: ScreenTriangles, cull_back: bool) -> RasterSetup:
+def setup_triangles(tris: ScreenTriangles, cull_back: bool, perspective: bool) -> RasterSetup:
     """Snap triangles to fixed point and set up their edge functions; drop degenerate ones
-    and, if ``cull_back``, back-facing ones."""
+    and, if ``cull_back``, back-facing ones. ``perspective`` tells whether ``tris`` come from a
+    perspective camera (it decides the depth measure, see ``depth_measure_keys``)."""
     xy = np.rint(tris.xy * SUBPIXEL).astype(np.int64)
     e1, e2 = xy[:, 1] - xy[:, 0], xy[:, 2] - xy[:, 0]
     signed = e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0]
@@ -138,7 +139,7 @@ def setup_triangles(tris: ScreenTriangles, cull_back: bool) -> RasterSetup:
     return RasterSetup(
         source=src, xy=xy, area=np.abs(signed), front=front[src], ax=ax, ay=ay, dx=dx, dy=dy,
         bias=top_left_bias(dx, dy), depth=tris.depth[src], inv_w=tris.inv_w[src],
-        perspective=tris.perspective, n_degenerate=int(degenerate.sum()),
+        perspective=perspective, n_degenerate=int(degenerate.sum()),
         n_culled=int(culled.sum()),
     )
 
@@ -316,13 +317,16 @@ def key_depths(keys: np.ndarray, perspective: bool) -> np.ndarray:
     return bits.view(np.float32)
 
 
-def rasterize(tris: ScreenTriangles, width: int, height: int, cull_back: bool,
-              perspective_correct: bool) -> tuple[Fragments, RasterSetup]:
+def rasterize(tris: ScreenTriangles, width: int, height: int, *, perspective: bool,
+              cull_back: bool = False, perspective_correct: bool = False
+              ) -> tuple[Fragments, RasterSetup]:
     """Rasterize triangles into the visibility buffer.
 
+    ``perspective`` tells whether ``tris`` come from a perspective camera; ``cull_back`` drops
+    back faces; ``perspective_correct`` selects the barycentrics kernels interpolate with.
     Returns the fragments of the visible pixels and the raster set-up (for its counts).
     """
-    setup = setup_triangles(tris, cull_back)
+    setup = setup_triangles(tris, cull_back, perspective)
     keys = np.full(width * height, EMPTY_KEY, dtype=np.uint64)
     for pixel, tri, key in iter_fragments(setup, width, height):
         np.minimum.at(keys, pixel, key | tri.astype(np.uint64))

@@ -47,9 +47,11 @@ class RenderResult:
     timings_s: dict[str, float]
 
 
-def load_meshes(scene: Scene) -> dict[Path, MeshData]:
-    """Each distinct mesh file of the scene, loaded once."""
-    meshes: dict[Path, MeshData] = {}
+def load_meshes(scene: Scene, meshes: dict[Path, MeshData] | None = None
+                ) -> dict[Path, MeshData]:
+    """Each distinct mesh file of the scene, loaded once: added to ``meshes`` (a cache shared
+    by several scenes, by path) unless already there; returns the cache."""
+    meshes = {} if meshes is None else meshes
     for obj in scene.objects:
         if obj.mesh not in meshes:
             meshes[obj.mesh] = load_mesh(obj.mesh)
@@ -98,11 +100,12 @@ def rasterize_objects(objects: list[PreparedMesh], camera: Camera, scene: Scene
                             for o, off in zip(objects, vertex_offsets[:-1], strict=True)])
     # zero-area faces (no face normal) are dropped here, before any work is spent on them
     drawable = np.flatnonzero(np.concatenate([o.face_normals.any(axis=1) for o in objects]))
-    tris = clip_triangles(hom, faces[drawable], camera.width, camera.height, camera.near,
-                          perspective=not camera.orthographic)
+    tris = clip_triangles(hom, faces[drawable], camera.width, camera.height, camera.near)
     tris = replace(tris, face=drawable[tris.face])
     frags, setup = rasterize(tris, camera.width, camera.height,
-                             scene.render.backface_culling, scene.render.perspective_correct)
+                             perspective=not camera.orthographic,
+                             cull_back=scene.render.backface_culling,
+                             perspective_correct=scene.render.perspective_correct)
     rasterized = np.zeros(len(faces), dtype=bool)
     rasterized[tris.face[setup.source]] = True
     counts = {

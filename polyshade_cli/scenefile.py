@@ -456,7 +456,8 @@ def _read_material(value: object, where: str) -> Material:
 
 
 def _object_fields() -> dict[str, Reader]:
-    """Readers of ``[[object]]``; the shading choice is looked up in ``scene`` at call time."""
+    """Readers of ``[[object]]``; the shading choices (``shade.KERNELS``) are looked up at call
+    time."""
     return {
         "mesh": read_string,
         "translate": partial(read_vec3, rng=COORDINATE),

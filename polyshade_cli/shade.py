@@ -34,10 +34,10 @@ def diffuse_colors(mesh: PreparedMesh, material: Material) -> np.ndarray:
 
 
 def interpolate(values: np.ndarray, corners: np.ndarray, bary: np.ndarray) -> np.ndarray:
-    """Interpolate per-vertex ``values`` (V, C) over the pixels, component-major: (C, P)
+    """Interpolate per-vertex ``values`` (C, V), component-major, over the pixels: (C, P)
     float32, from the vertex indices ``corners`` (3, P) of each pixel's face and its
     barycentrics (3, P)."""
-    by_component = np.ascontiguousarray(values.T, dtype=np.float32)
+    by_component = np.ascontiguousarray(values, dtype=np.float32)
     out = np.take(by_component, corners[0], axis=1) * bary[0]
     for k in (1, 2):
         out += np.take(by_component, corners[k], axis=1) * bary[k]
@@ -82,7 +82,7 @@ def shade_gouraud(frags: Fragments, mesh: PreparedMesh, camera: Camera, lighting
     for side, sign in ((frags.front, 1.0), (~frags.front, -1.0)):
         if side.any():
             intensity = illuminate(points, sign * normals, to_viewer, od, material, lighting)
-            out[:, side] = interpolate(intensity.T, local[:, side], frags.bary[:, side])
+            out[:, side] = interpolate(intensity, local[:, side], frags.bary[:, side])
     return out
 
 
@@ -93,7 +93,7 @@ def shade_phong(frags: Fragments, mesh: PreparedMesh, camera: Camera, lighting: 
     its depth, so V and L are exact there). Where the interpolated normal vanishes (opposed
     vertex normals) the face normal is used."""
     corners = face_corners(mesh, frags)
-    normals = interpolate(mesh.vertex_normals, corners, frags.bary)
+    normals = interpolate(mesh.vertex_normals.T, corners, frags.bary)
     length = np.sqrt((normals * normals).sum(axis=0))
     degenerate = length < 1e-6
     normals[:, degenerate] = mesh.face_normals[frags.face[degenerate]].T
@@ -101,7 +101,7 @@ def shade_phong(frags: Fragments, mesh: PreparedMesh, camera: Camera, lighting: 
     normals *= np.where(frags.front, 1.0, -1.0).astype(np.float32) / length
     points, to_viewer = camera.unproject(frags.pixel, frags.depth, needs_points(lighting))
     od = diffuse_colors(mesh, material)
-    od = od if od.ndim == 1 else interpolate(od, corners, frags.bary)
+    od = od if od.ndim == 1 else interpolate(od.T, corners, frags.bary)
     return illuminate(points, normals, to_viewer, od, material, lighting)
 
 

@@ -13,12 +13,13 @@ def screen_triangles(points: np.ndarray, faces: np.ndarray, width: int, height: 
     """Triangles given directly in screen space (orthographic: W = 1)."""
     z = np.ones(len(points)) if depth is None else depth
     hom = np.column_stack([points[:, 0], points[:, 1], np.ones(len(points)), z])
-    return clip_triangles(hom, np.asarray(faces), width, height, near=0.0, perspective=False)
+    return clip_triangles(hom, np.asarray(faces), width, height, near=0.0)
 
 
 def write_counts(points, faces, width, height) -> np.ndarray:
     """How many fragments each pixel receives, (H * W,)."""
-    setup = setup_triangles(screen_triangles(points, faces, width, height), cull_back=False)
+    setup = setup_triangles(screen_triangles(points, faces, width, height), cull_back=False,
+                            perspective=False)
     pix = [p for p, _, _ in iter_fragments(setup, width, height)]
     pix = np.concatenate(pix) if pix else np.zeros(0, dtype=np.int64)
     return np.bincount(pix, minlength=width * height)
@@ -103,7 +104,7 @@ def test_nearest_fragment_wins_and_ties_go_to_the_lower_index():
     faces = np.array([[0, 2, 1], [3, 5, 4], [6, 8, 7]])
     depth = np.array([5.0] * 3 + [2.0] * 3 + [2.0] * 3)
     tris = screen_triangles(pts, faces, 8, 8, depth)
-    frags, _ = rasterize(tris, 8, 8, cull_back=False, perspective_correct=False)
+    frags, _ = rasterize(tris, 8, 8, perspective=False, cull_back=False)
     # centres (i + 0.5, j + 0.5) with i + j <= 6; those on the hypotenuse (a bottom-right
     # edge) are not drawn
     assert len(frags.pixel) == 28
@@ -114,7 +115,7 @@ def test_nearest_fragment_wins_and_ties_go_to_the_lower_index():
 def test_barycentrics_reproduce_the_pixel_centre():
     pts = np.array([[1.2, 0.7], [30.4, 5.1], [9.9, 22.6]])
     tris = screen_triangles(pts, [[0, 1, 2]], 32, 24)
-    frags, _ = rasterize(tris, 32, 24, cull_back=False, perspective_correct=False)
+    frags, _ = rasterize(tris, 32, 24, perspective=False, cull_back=False)
     centre = np.stack([frags.pixel % 32 + 0.5, frags.pixel // 32 + 0.5], axis=1)
     snapped = np.round(pts * 256) / 256
     np.testing.assert_allclose(frags.bary_screen.T @ snapped, centre, atol=1e-4)
@@ -127,18 +128,18 @@ def test_winding_sets_front_and_culling_drops_back_faces():
     pts = np.array([[1.0, 1.0], [1.0, 9.0], [9.0, 1.0]])  # y-down: down, then right
     front = screen_triangles(pts, [[0, 1, 2]], 10, 10)
     back = screen_triangles(pts, [[0, 2, 1]], 10, 10)
-    f, _ = rasterize(front, 10, 10, cull_back=True, perspective_correct=False)
-    b, setup = rasterize(back, 10, 10, cull_back=True, perspective_correct=False)
+    f, _ = rasterize(front, 10, 10, perspective=False, cull_back=True)
+    b, setup = rasterize(back, 10, 10, perspective=False, cull_back=True)
     assert len(f.pixel) > 0 and f.front.all()
     assert len(b.pixel) == 0 and setup.n_culled == 1
-    b2, _ = rasterize(back, 10, 10, cull_back=False, perspective_correct=False)
+    b2, _ = rasterize(back, 10, 10, perspective=False, cull_back=False)
     assert len(b2.pixel) == len(f.pixel) and not b2.front.any()
 
 
 def test_degenerate_triangles_are_counted_and_draw_nothing():
     pts = np.array([[1.0, 1.0], [5.0, 5.0], [9.0, 9.0], [3.0, 3.0]])
     tris = screen_triangles(pts, [[0, 1, 2], [0, 3, 3]], 10, 10)
-    frags, setup = rasterize(tris, 10, 10, cull_back=False, perspective_correct=False)
+    frags, setup = rasterize(tris, 10, 10, perspective=False, cull_back=False)
     assert setup.n_degenerate == 2 and len(frags.pixel) == 0
 
 

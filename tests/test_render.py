@@ -203,9 +203,8 @@ def test_perspective_correct_interpolation_follows_the_surface(tmp_path):
 def closed_mesh_write_counts(vertices, faces, camera) -> tuple[np.ndarray, np.ndarray]:
     """Per-pixel counts of front and of back fragments of a mesh under ``camera``."""
     hom = camera.project(vertices)
-    tris = clip_triangles(hom, faces, camera.width, camera.height, camera.near,
-                          perspective=True)
-    setup = setup_triangles(tris, cull_back=False)
+    tris = clip_triangles(hom, faces, camera.width, camera.height, camera.near)
+    setup = setup_triangles(tris, cull_back=False, perspective=not camera.orthographic)
     front = np.zeros(camera.width * camera.height, dtype=np.int64)
     back = np.zeros_like(front)
     for pixel, tri, _ in iter_fragments(setup, camera.width, camera.height):
