@@ -22,9 +22,9 @@ def write_obj(path: Path, vertices, faces, normals=None) -> Path:
     return path
 
 
-@pytest.fixture
-def shared_meshes() -> Path:
-    """../shared/meshes, or skip the test when it is absent."""
+def shared(name: str) -> Path:
+    """A file of ../shared/meshes; skips the test when the folder is absent (a user's clone
+    of the repository does not have it)."""
     if not SHARED_MESHES.is_dir():
-        pytest.skip("../shared/meshes is not present")
-    return SHARED_MESHES
+        pytest.skip(f"test meshes not found at {SHARED_MESHES}")
+    return SHARED_MESHES / name

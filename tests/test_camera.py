@@ -76,20 +76,34 @@ def test_projection_maps_the_focal_point_to_the_image_centre_and_depth_along_the
     np.testing.assert_allclose(hom[:, 3], [10, 2])
 
 
-def test_unproject_inverts_project():
-    cam = build_camera(CameraSettings(azimuth=30, elevation=20), CUBE, 80, 60)
-    points = np.random.default_rng(0).uniform(-1, 1, (50, 3))
-    hom = cam.project(points)
-    x, y = hom[:, 0] / hom[:, 2], hom[:, 1] / hom[:, 2]
-    # unproject works at pixel centres: place points exactly on them
-    px, py = np.floor(x).astype(int), np.floor(y).astype(int)
-    ok = (px >= 0) & (px < 80) & (py >= 0) & (py < 60)
-    pixel = (py * 80 + px)[ok]
-    back, to_viewer = cam.unproject(pixel, hom[ok, 3].astype(np.float32))
-    reproj = cam.project(back.T)
-    np.testing.assert_allclose(reproj[:, 0] / reproj[:, 2], px[ok] + 0.5, atol=1e-3)
-    np.testing.assert_allclose(reproj[:, 3], hom[ok, 3], rtol=1e-6)
-    np.testing.assert_allclose(np.linalg.norm(to_viewer, axis=0), 1.0, rtol=1e-6)
+@pytest.mark.parametrize("orthographic", [False, True])
+def test_unproject_inverts_project(orthographic):
+    """The surface point unprojected from a pixel centre and a depth projects back onto that
+    pixel centre at that depth; V is unit and points back along the ray."""
+    cam = build_camera(CameraSettings(azimuth=30, elevation=20, orthographic=orthographic),
+                       CUBE, 80, 60)
+    rng = np.random.default_rng(0)
+    pixel = rng.integers(0, 80 * 60, 50)
+    depth = rng.uniform(2.0, 9.0, 50).astype(np.float32)
+    points, to_viewer = cam.unproject(pixel, depth)
+    hom = cam.project(points.T)
+    np.testing.assert_allclose(hom[:, 0] / hom[:, 2], pixel % 80 + 0.5, atol=1e-3)
+    np.testing.assert_allclose(hom[:, 1] / hom[:, 2], pixel // 80 + 0.5, atol=1e-3)
+    np.testing.assert_allclose(hom[:, 3], depth, rtol=1e-5)
+    view = to_viewer.reshape(3, -1)
+    np.testing.assert_allclose(np.linalg.norm(view, axis=0), 1.0, rtol=1e-6)
+    if not orthographic:
+        towards_eye = cam.position[:, None] - points
+        towards_eye /= np.linalg.norm(towards_eye, axis=0)
+        np.testing.assert_allclose(view, towards_eye, atol=1e-5)
+
+
+def test_default_key_light_comes_from_the_upper_left_in_front():
+    cam = build_camera(CameraSettings(azimuth=70, elevation=10), CUBE, 64, 48)
+    key = cam.key_light_direction()
+    np.testing.assert_allclose(np.linalg.norm(key), 1.0)
+    np.testing.assert_allclose([key @ cam.right, key @ cam.up, key @ -cam.forward],
+                               np.array([-1.0, 1.0, 1.0]) / np.sqrt(3.0))
 
 
 def test_near_plane_is_in_front_of_the_scene_or_small_inside_it():

@@ -119,6 +119,25 @@ def test_several_inputs_expand_the_model_template(tmp_path, sphere):
     assert (tmp_path / "sphere.png").is_file() and (tmp_path / "cube.png").is_file()
 
 
+def test_command_line_options_override_every_object(tmp_path):
+    """--shading replaces per-object methods, --color every object's colour, and
+    --crease-angle every per-object crease angle."""
+    from polyshade_cli.cli import apply_overrides
+    from polyshade_cli.scene import Scene, SceneObject
+
+    scene = Scene(objects=(SceneObject(mesh=Path("a.ply"), shading="flat", crease_angle=10.0),
+                           SceneObject(mesh=Path("b.ply"))))
+    out = apply_overrides(scene, {"shading": "gouraud", "color": (0.1, 0.2, 0.3),
+                                  "crease_angle": 90.0, "material": {"ks": 0.0}})
+    assert out.render.shading == "gouraud" and out.render.crease_angle == 90.0
+    assert [o.shading for o in out.objects] == [None, None]
+    assert [o.crease_angle for o in out.objects] == [None, None]
+    assert {o.material.color for o in out.objects} == {(0.1, 0.2, 0.3)}
+    assert {o.material.ks for o in out.objects} == {0.0}
+    untouched = apply_overrides(scene, {})
+    assert untouched == scene
+
+
 def test_version_and_help():
     assert run("--version").stdout.strip().startswith("polyshade")
     help_text = run("render", "--help").stdout
@@ -154,7 +173,7 @@ BAD_CALLS = [
 
 
 @pytest.mark.parametrize("args, needle", BAD_CALLS)
-@pytest.mark.parametrize("suffix", [".png"])
+@pytest.mark.parametrize("suffix", [".png", ".exr"])
 def test_bad_input_exits_2_with_one_line_and_writes_nothing(tmp_path, sphere, args, needle,
                                                             suffix):
     (tmp_path / "d").mkdir()

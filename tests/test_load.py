@@ -9,18 +9,10 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import shared
 
 from polyshade_cli.errors import InputError
 from polyshade_cli.load import SUPPORTED_MESH_SUFFIXES, MeshData, load_mesh
-
-MESHES = Path(__file__).resolve().parents[1].parent / "shared" / "meshes"  # ../shared/meshes
-
-
-def shared(name: str) -> Path:
-    """A file of the shared test meshes; skips the test when the folder is absent."""
-    if not MESHES.is_dir():
-        pytest.skip(f"test meshes not found at {MESHES}")
-    return MESHES / name
 
 
 def load_error(path: Path) -> str:
@@ -222,7 +214,7 @@ def test_bad_shared_files(name: str, expected: str) -> None:
     assert load_error(path) == f"{path}: {expected}"
 
 
-def test_every_bad_shared_file_is_refused_or_loads() -> None:
+def test_every_bad_shared_file_is_refused_and_the_awkward_ones_load() -> None:
     awkward = {
         "bad_degenerate_faces.obj",
         "bad_flipped_faces.obj",
@@ -232,6 +224,8 @@ def test_every_bad_shared_file_is_refused_or_loads() -> None:
     assert len(bad) == 5
     for path in bad:
         load_error(path)
+    for name in sorted(awkward):
+        assert len(load_mesh(shared(name)).faces) > 0
 
 
 def test_missing_file(tmp_path: Path) -> None:

@@ -8,6 +8,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import SHARED_MESHES as MESHES
+from conftest import shared
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -23,16 +25,9 @@ from polyshade_cli.prepare import (
     transform_mesh,
 )
 
-MESHES = Path(__file__).resolve().parents[1].parent / "shared" / "meshes"  # ../shared/meshes
 REPO = Path(__file__).resolve().parents[1]
 IDENTITY = np.eye(4)
 
-
-def shared(name: str) -> Path:
-    """A file of the shared test meshes; skips the test when the folder is absent."""
-    if not MESHES.is_dir():
-        pytest.skip(f"test meshes not found at {MESHES}")
-    return MESHES / name
 
 
 def mesh_data(vertices, faces, normals=None, colors=None) -> MeshData:

@@ -112,6 +112,22 @@ def test_nearest_fragment_wins_and_ties_go_to_the_lower_index():
     np.testing.assert_allclose(frags.depth, 2.0)
 
 
+def test_perspective_depth_test_prefers_the_nearer_surface():
+    """Under a perspective camera the depth key is 1 / depth: nearer still wins, and the
+    visible depth is recovered exactly from the key."""
+    pts = np.array([[0.0, 0.0], [8.0, 0.0], [0.0, 8.0]] * 2)
+    faces = np.array([[0, 2, 1], [3, 5, 4]])
+    w = np.array([7.0] * 3 + [3.0] * 3)  # screen-space points of depth 7, then 3
+    hom = np.column_stack([pts[:, 0] * w, pts[:, 1] * w, w, w])
+    tris = clip_triangles(hom, faces, 8, 8, near=0.1)
+    frags, _ = rasterize(tris, 8, 8, perspective=True)
+    assert set(frags.face.tolist()) == {1}
+    np.testing.assert_allclose(frags.depth, 3.0, rtol=1e-6)
+    far_first = clip_triangles(hom, faces[::-1], 8, 8, near=0.1)
+    frags, _ = rasterize(far_first, 8, 8, perspective=True)
+    assert set(frags.face.tolist()) == {0}  # face 0 of this list is the near one
+
+
 def test_barycentrics_reproduce_the_pixel_centre():
     pts = np.array([[1.2, 0.7], [30.4, 5.1], [9.9, 22.6]])
     tris = screen_triangles(pts, [[0, 1, 2]], 32, 24)

@@ -248,3 +248,102 @@ def test_every_method_renders_finite_values_for_awkward_triangles(tmp_path, shad
     result = render_scene(one_object_scene(mesh, shading, CameraSettings()))
     assert np.isfinite(result.image).all()
     assert result.triangles["skipped_degenerate"] >= 1
+
+
+@pytest.mark.parametrize("shading", ["flat", "gouraud", "phong"])
+def test_two_sided_lighting_lights_the_inside_of_a_box(tmp_path, shading):
+    """From inside a box, the far wall's outward normal points away from the light behind
+    the camera; two-sided lighting turns it around, so the wall gets the full diffuse term
+    (without it, only the ambient term)."""
+    v, quads = shapes.cube(2.0)
+    mesh = write_obj(tmp_path / "box.obj", v, quads)
+    camera = CameraSettings(position=(0.0, 0.0, 0.0), focal_point=(0.0, 0.0, -1.0),
+                            view_angle=100.0)
+    matte = replace(MATERIAL, ks=0.0)
+    scene = one_object_scene(mesh, shading, camera, size=(48, 48))
+    scene = replace(scene, objects=(replace(scene.objects[0], material=matte),),
+                    lights=(Light("directional", (0.0, 0.0, 1.0)),))
+    result = render_scene(scene)
+    far_wall = np.abs(result.depth - 1.0) < 1e-5
+    assert far_wall.sum() > 300
+    od = np.asarray(matte.color)
+    expected = matte.ka * AMBIENT * od + matte.kd * od
+    np.testing.assert_allclose(result.image[far_wall][:, :3], np.broadcast_to(
+        expected, (far_wall.sum(), 3)), atol=1e-6)
+
+
+def write_colored_ply(path: Path, vertices, faces, colors8) -> Path:
+    """An ASCII PLY with 8-bit vertex colours."""
+    lines = ["ply", "format ascii 1.0", f"element vertex {len(vertices)}", "property float x",
+             "property float y", "property float z", "property uchar red",
+             "property uchar green", "property uchar blue", f"element face {len(faces)}",
+             "property list uchar int vertex_indices", "end_header"]
+    lines += [f"{x} {y} {z} {r} {g} {b}" for (x, y, z), (r, g, b) in zip(vertices, colors8,
+                                                                         strict=True)]
+    lines += ["3 " + " ".join(str(i) for i in f) for f in faces]
+    path.write_text("\n".join(lines) + "\n")
+    return path
+
+
+@pytest.mark.parametrize("shading", ["flat", "gouraud", "phong"])
+def test_a_triangle_cut_by_the_near_plane_keeps_its_attributes(tmp_path, shading):
+    """One large floor triangle with red, green and blue corners reaching behind the camera:
+    the near plane cuts it into pieces, and every pixel still shows the perspective-correct
+    interpolation of the corner colours at the surface point under it (flat: their mean)."""
+    vertices = np.array([[-3.0, -1.0, -6.0], [3.0, -1.0, -6.0], [0.0, -1.0, 4.0]])
+    mesh = write_colored_ply(tmp_path / "floor.ply", vertices, [[0, 1, 2]],
+                             [(255, 0, 0), (0, 255, 0), (0, 0, 255)])
+    emissive = Material(color=(1.0, 1.0, 1.0), ka=1.0, kd=0.0, ks=0.0)
+    camera = CameraSettings(position=(0.0, 0.0, 0.0), focal_point=(0.0, -0.4, -1.0),
+                            view_angle=70.0)
+    scene = Scene(objects=(SceneObject(mesh=mesh, material=emissive),),
+                  render=RenderSettings(width=64, height=48, shading=shading,
+                                        perspective_correct=True, transparent=True),
+                  camera=camera, lights=(Light("directional", (0.0, 1.0, 0.0)),),
+                  ambient=(1.0, 1.0, 1.0))
+    result = render_scene(scene)
+    assert result.triangles["clipped"] == 1
+    cam = result.camera
+    rows, cols = np.nonzero(np.isfinite(result.depth))
+    assert len(rows) > 500
+    ray = (cam.forward[None] + ((cols + 0.5 - 32) / cam.focal_px)[:, None] * cam.right
+           - ((rows + 0.5 - 24) / cam.focal_px)[:, None] * cam.up)
+    hit = cam.position + ray * ((-1.0 - cam.position[1]) / ray[:, 1])[:, None]
+    # barycentrics of the hit points in the triangle (it lies in the plane y = -1)
+    t = np.column_stack([vertices[1, [0, 2]] - vertices[0, [0, 2]],
+                         vertices[2, [0, 2]] - vertices[0, [0, 2]]])
+    b12 = np.linalg.solve(t, (hit[:, [0, 2]] - vertices[0, [0, 2]]).T).T
+    expected = np.column_stack([1.0 - b12.sum(axis=1), b12])  # red, green, blue weights
+    if shading == "flat":
+        expected = np.full_like(expected, 1.0 / 3.0)
+    np.testing.assert_allclose(result.image[rows, cols, :3], expected, atol=2e-3)
+
+
+def test_objects_keep_their_own_material_shading_and_creases(tmp_path):
+    """Two objects side by side: each pixel takes its own object's material and method."""
+    v, quads = shapes.cube(1.0)
+    cube = write_obj(tmp_path / "cube.obj", v, quads)
+    red = replace(MATERIAL, color=(0.9, 0.1, 0.1), ks=0.0)
+    blue = replace(MATERIAL, color=(0.1, 0.2, 0.9), ks=0.0)
+    scene = Scene(
+        objects=(SceneObject(mesh=cube, translate=(-1.0, 0.0, 0.0), material=red,
+                             shading="flat"),
+                 SceneObject(mesh=cube, translate=(1.0, 0.0, 0.0), material=blue,
+                             crease_angle=180.0)),
+        render=RenderSettings(width=96, height=48, shading="gouraud", transparent=True),
+        camera=CameraSettings(orthographic=True), lights=(Light("directional", LIGHT),),
+        ambient=tuple(AMBIENT))
+    result = render_scene(scene)
+    drawn = np.isfinite(result.depth)
+    left, right = drawn.copy(), drawn.copy()
+    left[:, 48:] = False
+    right[:, :48] = False
+    # the left cube, flat-shaded, shows only its front face (+Z) at the formula's value
+    flat = blinn(np.array([[0.0, 0.0, 1.0]]), LIGHT, np.array([0.0, 0.0, 1.0]), material=red)
+    np.testing.assert_allclose(result.image[left][:, :3], np.broadcast_to(
+        flat, (left.sum(), 3)), atol=1e-6)
+    # the right cube, Gouraud with averaged normals (crease 180), varies over its face and
+    # stays blue
+    colors = result.image[right][:, :3]
+    assert colors.std(axis=0).max() > 0.01
+    assert (colors[:, 2] > colors[:, 0]).all()
