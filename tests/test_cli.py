@@ -251,3 +251,24 @@ def test_sigterm_leaves_only_complete_outputs(tmp_path, sphere):
     assert not [p for p in tmp_path.iterdir() if p.name.startswith(".")]
     for png in tmp_path.glob("*.png"):
         assert read(png)[0].shape == (1024, 1024, 3)
+
+
+@pytest.mark.parametrize("debug", [False, True])
+def test_internal_errors_exit_1_with_one_line_and_a_traceback_only_with_debug(
+        tmp_path, sphere, monkeypatch, capsys, debug):
+    import polyshade_cli.render as render_module
+    from polyshade_cli.cli import main
+
+    def broken(*args, **kwargs):
+        raise ZeroDivisionError("simulated bug")
+
+    monkeypatch.setattr(render_module, "render_scene", broken)
+    out = tmp_path / "x.png"
+    with pytest.raises(SystemExit) as exit_info:
+        main(["render", str(sphere), "-o", str(out), *(["--debug"] if debug else [])])
+    err = capsys.readouterr().err
+    assert exit_info.value.code == 1
+    assert err.splitlines()[0] == "polyshade: internal error: ZeroDivisionError: simulated bug"
+    assert ("Traceback" in err) == debug
+    assert len(err.splitlines()) == 1 or debug
+    assert not out.exists()
