@@ -78,11 +78,13 @@ def shade_gouraud(frags: Fragments, mesh: PreparedMesh, camera: Camera, lighting
     od = diffuse_colors(mesh, material)
     od = od if od.ndim == 1 else od[used].T
     local = lookup[corners]
+    front = illuminate(points, normals, to_viewer, od, material, lighting)
+    if frags.front.all():  # the usual case: no back face visible
+        return interpolate(front, local, frags.bary)
+    back = illuminate(points, -normals, to_viewer, od, material, lighting)
     out = np.empty((3, len(frags.face)), dtype=np.float32)
-    for side, sign in ((frags.front, 1.0), (~frags.front, -1.0)):
-        if side.any():
-            intensity = illuminate(points, sign * normals, to_viewer, od, material, lighting)
-            out[:, side] = interpolate(intensity, local[:, side], frags.bary[:, side])
+    for side, intensity in ((frags.front, front), (~frags.front, back)):
+        out[:, side] = interpolate(intensity, local[:, side], frags.bary[:, side])
     return out
 
 
