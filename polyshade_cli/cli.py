@@ -23,6 +23,7 @@ from polyshade_cli import __version__
 from polyshade_cli.errors import InputError
 from polyshade_cli.load import MeshData
 from polyshade_cli.scene import (
+    FPS_EVALUATIONS,
     LIGHT_TYPES,
     MAX_COORDINATE,
     MAX_INTENSITY,
@@ -185,6 +186,13 @@ def cli() -> None:
 @click.option("--perspective-correct", is_flag=True,
               help="Interpolate attributes perspective-correctly (default: in screen space).")
 @click.option("--backface-culling", is_flag=True, help="Do not draw back faces.")
+@click.option("--fps-tolerance", type=click.FloatRange(min=0.0),
+              help="fast-phong: shade a triangle with exact Phong where its estimated error "
+                   "exceeds this fraction of full intensity; inf shows the raw method "
+                   "[1/255].")
+@click.option("--fps-eval", type=click.Choice(FPS_EVALUATIONS),
+              help="fast-phong: evaluate the quadratics directly, or by forward differences "
+                   "along scan lines (two float32 additions per pixel) [direct].")
 @click.option("--bit-depth", type=click.Choice(["8", "16"]), default="8", show_default=True,
               help="PNG bits per channel.")
 @click.option("--json", "as_json", is_flag=True, help="Print a JSON report on stdout.")
@@ -243,7 +251,8 @@ def apply_overrides(scene: Scene, given: dict) -> Scene:
                   "no_background": "transparent", "specular_model": "specular_model",
                   "crease_angle": "crease_angle", "recompute_normals": "recompute_normals",
                   "perspective_correct": "perspective_correct",
-                  "backface_culling": "backface_culling"}
+                  "backface_culling": "backface_culling", "fps_tolerance": "fps_tolerance",
+                  "fps_eval": "fps_eval"}
     camera_map = {"camera_position": "position", "camera_focal_point": "focal_point",
                   "camera_view_up": "view_up", "camera_view_angle": "view_angle",
                   "camera_orthographic": "orthographic", "camera_azimuth_angle": "azimuth",
@@ -306,6 +315,7 @@ def render_one(scene: Scene, meshes: dict[Path, MeshData], load_s: float, output
         "shading_by_object": [obj.shading or scene.render.shading for obj in scene.objects],
         "input": str(scene.source or scene.objects[0].mesh),
         "triangles": result.triangles,
+        **({"fast_phong": result.shading_report} if result.shading_report else {}),
         "camera": result.camera.describe(),
         "timings_s": {k: round(v, 6) for k, v in timings.items()},
     }

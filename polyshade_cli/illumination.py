@@ -69,10 +69,15 @@ def light_geometry(light: Light, points: np.ndarray | None, normals: np.ndarray,
     to_light = (np.asarray(light.vector, dtype=np.float64)[:, None] - points).astype(np.float32)
     dist = np.sqrt(dot(to_light, to_light))
     inv = 1.0 / np.maximum(dist, np.float32(1e-30))
+    f_att = attenuation(light, dist).astype(np.float32)
+    return dot(normals, to_light) * inv, dot(to_light, to_viewer) * inv, f_att
+
+
+def attenuation(light: Light, dist: np.ndarray) -> np.ndarray:
+    """f_att = min(1, 1 / (a0 + a1 d + a2 d^2)) of a point light at distances ``dist``."""
     a0, a1, a2 = light.attenuation
     with np.errstate(divide="ignore"):
-        f_att = np.minimum(np.float32(1.0), 1.0 / (a0 + a1 * dist + a2 * dist * dist))
-    return dot(normals, to_light) * inv, dot(to_light, to_viewer) * inv, f_att.astype(np.float32)
+        return np.minimum(1.0, 1.0 / (a0 + a1 * dist + a2 * dist * dist))
 
 
 def needs_points(lighting: Lighting) -> bool:

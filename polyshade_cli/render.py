@@ -19,7 +19,7 @@ from polyshade_cli.prepare import PreparedMesh, object_transform, prepare_mesh
 from polyshade_cli.raster import Fragments, rasterize
 from polyshade_cli.resolve import color_image, depth_image
 from polyshade_cli.scene import DEFAULT_AMBIENT, Light, Scene
-from polyshade_cli.shade import KERNELS
+from polyshade_cli.shade import KERNELS, ShadingOptions
 
 
 @dataclass(frozen=True)
@@ -38,6 +38,7 @@ class RenderResult:
         1/256-pixel grid or edge-on) and ``culled`` (back faces, with back-face culling).
     timings_s : seconds per stage: ``load``, ``prepare``, ``raster`` (projection, clipping
         and rasterization), ``shade`` (shading and resolve).
+    shading_report : counts the kernels reported (fast-phong: triangles and fallbacks).
     """
 
     image: np.ndarray
@@ -45,6 +46,7 @@ class RenderResult:
     camera: Camera
     triangles: dict[str, int]
     timings_s: dict[str, float]
+    shading_report: dict[str, int]
 
 
 def load_meshes(scene: Scene, meshes: dict[Path, MeshData] | None = None
@@ -121,7 +123,8 @@ def rasterize_objects(objects: list[PreparedMesh], camera: Camera, scene: Scene
 
 
 def shade_objects(frags: Fragments, face_offsets: np.ndarray, objects: list[PreparedMesh],
-                  scene: Scene, camera: Camera, lighting: Lighting) -> np.ndarray:
+                  scene: Scene, camera: Camera, lighting: Lighting,
+                  options: ShadingOptions) -> np.ndarray:
     """Colours (3, P) float32 of the visible pixels, each object shaded by its own kernel and
     material."""
     colors = np.zeros((3, len(frags.face)), dtype=np.float32)
@@ -133,7 +136,7 @@ def shade_objects(frags: Fragments, face_offsets: np.ndarray, objects: list[Prep
         sub = frags if mask.all() else frags.select(mask)
         sub = replace(sub, face=sub.face - face_offsets[k])
         kernel = KERNELS[obj.shading or scene.render.shading]
-        colors[:, mask] = kernel(sub, mesh, camera, lighting, obj.material)
+        colors[:, mask] = kernel(sub, mesh, camera, lighting, obj.material, options)
     return colors
 
 
@@ -153,7 +156,8 @@ def render_scene(scene: Scene, meshes: dict[Path, MeshData] | None = None) -> Re
     frags, face_offsets, counts = rasterize_objects(objects, camera, scene)
     t3 = clock()
     lighting = scene_lighting(scene, camera)
-    colors = shade_objects(frags, face_offsets, objects, scene, camera, lighting)
+    options = ShadingOptions(fps_tolerance=settings.fps_tolerance, fps_eval=settings.fps_eval)
+    colors = shade_objects(frags, face_offsets, objects, scene, camera, lighting, options)
     if not np.isfinite(colors).all():
         raise RuntimeError(f"{int((~np.isfinite(colors)).any(axis=0).sum())} pixels have "
                            "non-finite colours")
@@ -162,4 +166,4 @@ def render_scene(scene: Scene, meshes: dict[Path, MeshData] | None = None) -> Re
     t4 = clock()
     timings.update(load=t1 - t0, prepare=t2 - t1, raster=t3 - t2, shade=t4 - t3)
     return RenderResult(image=image, depth=depth, camera=camera, triangles=counts,
-                        timings_s=timings)
+                        timings_s=timings, shading_report=dict(options.report))

@@ -26,6 +26,7 @@ from typing import Any, NoReturn
 from polyshade_cli import scene, shade
 from polyshade_cli.errors import InputError
 from polyshade_cli.scene import (
+    FPS_EVALUATIONS,
     LIGHT_TYPES,
     MAX_COORDINATE,
     MAX_INTENSITY,
@@ -345,6 +346,8 @@ def _render_fields() -> dict[str, Reader]:
         "backface_culling": read_bool,
         "crease_angle": partial(read_number, rng=ANGLE),
         "recompute_normals": read_bool,
+        "fps_tolerance": partial(read_number, rng=NON_NEGATIVE),
+        "fps_eval": partial(read_choice, options=FPS_EVALUATIONS),
     }
 
 

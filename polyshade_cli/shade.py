@@ -1,9 +1,10 @@
 """Shading kernels: one per method, one shared signature.
 
-Every kernel is a pure function ``kernel(frags, mesh, camera, lighting, material)`` that
+Every kernel is a function ``kernel(frags, mesh, camera, lighting, material, options)`` that
 returns the linear RGB colour (3, P) float32 (component-major) of the P visible pixels in
-``frags``; ``frags`` refers to faces of ``mesh`` only. Adding a method means adding its
-function to ``KERNELS``.
+``frags``; ``frags`` refers to faces of ``mesh`` only. Kernels are pure but for the counts a
+method may add to ``options.report``. Adding a method means adding its function to
+``KERNELS``.
 
 Two-sided lighting: a pixel of a back-facing face (``frags.front`` False) is shaded with its
 normals negated, so open and inconsistently wound meshes show their inner side lit correctly.
@@ -13,17 +14,41 @@ Gathers use ``np.take``, several times faster than fancy indexing for these shap
 
 from __future__ import annotations
 
+from collections import Counter
 from collections.abc import Callable
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
+from polyshade_cli import fastphong
 from polyshade_cli.camera import Camera
-from polyshade_cli.illumination import Lighting, illuminate, needs_points
+from polyshade_cli.errors import InputError
+from polyshade_cli.illumination import Lighting, attenuation, illuminate, needs_points, power
 from polyshade_cli.prepare import PreparedMesh
 from polyshade_cli.raster import Fragments, present
 from polyshade_cli.scene import Material
 
-Kernel = Callable[[Fragments, PreparedMesh, Camera, Lighting, Material], np.ndarray]
+
+@dataclass(frozen=True)
+class ShadingOptions:
+    """Method options and the kernels' report.
+
+    Attributes
+    ----------
+    fps_tolerance : fast-phong: largest estimated error (of full intensity) a triangle may
+        have before it is shaded with exact Phong instead; ``inf`` turns the fallback off.
+    fps_eval : fast-phong: "direct" evaluation of the quadratics, or "forward-difference"
+        (the text's incremental scan-line evaluation, in float32).
+    report : counts the kernels add (fast-phong: triangles and fallbacks by reason).
+    """
+
+    fps_tolerance: float = 1.0 / 255.0
+    fps_eval: str = "direct"
+    report: Counter = field(default_factory=Counter)
+
+
+Kernel = Callable[[Fragments, PreparedMesh, Camera, Lighting, Material, ShadingOptions],
+                  np.ndarray]
 
 
 def diffuse_colors(mesh: PreparedMesh, material: Material) -> np.ndarray:
@@ -50,7 +75,7 @@ def face_corners(mesh: PreparedMesh, frags: Fragments) -> np.ndarray:
 
 
 def shade_flat(frags: Fragments, mesh: PreparedMesh, camera: Camera, lighting: Lighting,
-               material: Material) -> np.ndarray:
+               material: Material, options: ShadingOptions) -> np.ndarray:
     """Constant-intensity shading: one intensity per face, evaluated at its centroid with the
     geometric face normal (turned towards the viewer), L and V at the centroid, and the mean
     of its corners' diffuse colours."""
@@ -67,7 +92,7 @@ def shade_flat(frags: Fragments, mesh: PreparedMesh, camera: Camera, lighting: L
 
 
 def shade_gouraud(frags: Fragments, mesh: PreparedMesh, camera: Camera, lighting: Lighting,
-                  material: Material) -> np.ndarray:
+                  material: Material, options: ShadingOptions) -> np.ndarray:
     """Intensity interpolation: the illumination model at the vertices (vertex normal, L and
     V at the vertex), intensities interpolated over the face."""
     corners = face_corners(mesh, frags)
@@ -89,7 +114,7 @@ def shade_gouraud(frags: Fragments, mesh: PreparedMesh, camera: Camera, lighting
 
 
 def shade_phong(frags: Fragments, mesh: PreparedMesh, camera: Camera, lighting: Lighting,
-                material: Material) -> np.ndarray:
+                material: Material, options: ShadingOptions) -> np.ndarray:
     """Normal-vector interpolation: vertex normals interpolated and renormalized per pixel,
     the illumination model at the pixel's surface point (the point under the pixel centre at
     its depth, so V and L are exact there). Where the interpolated normal vanishes (opposed
@@ -107,8 +132,239 @@ def shade_phong(frags: Fragments, mesh: PreparedMesh, camera: Camera, lighting: 
     return illuminate(points, normals, to_viewer, od, material, lighting)
 
 
+def shade_fast_phong(frags: Fragments, mesh: PreparedMesh, camera: Camera,
+                     lighting: Lighting, material: Material,
+                     options: ShadingOptions) -> np.ndarray:
+    """Fast Phong shading (Bishop & Weimer): per triangle, the diffuse cosine N.L/|N| and the
+    specular cosine N.H/|N| of the screen-space affine normal expanded to second degree about
+    the centroid (``fastphong``), evaluated per pixel as two quadratics per light.
+
+    Local effects the method does not model are evaluated at the triangle's centroid: L and
+    the attenuation of point lights, and V (so H) of a perspective viewer. Normals are
+    interpolated in screen space whatever ``frags.perspective_correct`` says (the method is
+    affine in screen space). Triangles whose estimated Taylor error exceeds
+    ``options.fps_tolerance``, degenerate ones, ones whose normal at the centroid vanishes and
+    ones cut by the near plane are shaded with exact Phong from the same screen-space
+    normals; ``options.report`` counts them by reason.
+    """
+    if lighting.specular_model != "blinn" and material.ks > 0.0:
+        raise InputError("--shading fast-phong needs --specular-model blinn (its specular "
+                         "term is a quadratic in N.H)")
+    frags = replace(frags, perspective_correct=False)
+    setup = _fast_phong_setup(frags, mesh, camera, lighting, material, options)
+    exact = setup.fallback[setup.lookup[frags.face]]
+    out = np.empty((3, len(frags.face)), dtype=np.float32)
+    if exact.any():
+        sub = frags.select(exact)
+        out[:, exact] = shade_phong(sub, mesh, camera, lighting, material, options)
+    fast = ~exact
+    if fast.any():
+        out[:, fast] = _evaluate_fast_phong(frags.select(fast), setup, mesh, material,
+                                            lighting, options)
+    return out
+
+
+@dataclass(frozen=True)
+class _FastPhongSetup:
+    """Per-triangle set-up of fast-phong for the faces present in the fragments.
+
+    lookup : (F,) position of each mesh face among the present ones (-1 if absent).
+    origin : (n, 2) screen centroids; diffuse, specular : (L, n, 6) quadratics per light;
+    weight : (L, n) attenuation at the centroid; fallback : (n,) exact Phong instead.
+    """
+
+    lookup: np.ndarray
+    origin: np.ndarray
+    diffuse: np.ndarray
+    specular: np.ndarray
+    weight: np.ndarray
+    fallback: np.ndarray
+
+
+def _fast_phong_setup(frags: Fragments, mesh: PreparedMesh, camera: Camera,
+                      lighting: Lighting, material: Material,
+                      options: ShadingOptions) -> _FastPhongSetup:
+    """Affine normals, Taylor quadratics and the error estimate of every present face."""
+    faces, lookup = present(frags.face, len(mesh.faces))
+    corners = mesh.faces[faces]
+    hom = camera.project(mesh.vertices[corners].reshape(-1, 3)).reshape(-1, 3, 4)
+    clipped = (hom[..., 3] < camera.near).any(axis=1)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        xy = np.where(clipped[:, None, None], 0.0, hom[..., :2] / hom[..., 2:3])
+    side = np.ones(len(faces))
+    side[lookup[frags.face[~frags.front]]] = -1.0  # two-sided: back faces turn their normals
+    normals = mesh.vertex_normals[corners] * side[:, None, None]
+    a, b, c, origin, area2 = fastphong.affine_normals(xy, normals)
+    radicand = fastphong.radicand(a, b, c)
+    degenerate = np.abs(area2) <= fastphong.MIN_AREA_PX2
+    vanishing = radicand[:, 5] <= fastphong.MIN_NORMAL_LENGTH2
+    usable = ~(clipped | degenerate | vanishing)
+    radicand[~usable, 5] = 1.0  # placeholders, never evaluated
+    centroid = mesh.vertices[corners].mean(axis=1).T  # (3, n) world
+    to_viewer = camera.to_viewer(centroid).reshape(3, -1)
+    diffuse, specular, weight = [], [], []
+    max_od = float(np.max(diffuse_colors(mesh, material)))
+    error = np.zeros(len(faces))
+    sx, sy = fastphong.sample_offsets(xy, origin)
+    for light in lighting.lights:
+        to_light, f = _light_at(light, centroid)  # (3, n), (n,)
+        half = to_light + to_viewer
+        half /= np.maximum(np.linalg.norm(half, axis=0), 1e-30)
+        t_d, t_s = [fastphong.taylor_coefficients(np.stack(
+            [np.einsum("kn,nk->n", u, m) for m in (a, b, c)], axis=1), radicand)
+            for u in (to_light, half)]
+        intensity = float(np.max(light.color)) * f
+        error = np.maximum(error, _taylor_error(t_d, t_s, a, b, c, to_light, half, radicand,
+                                                sx, sy, material, max_od * intensity,
+                                                intensity))
+        diffuse.append(t_d)
+        specular.append(t_s)
+        weight.append(f)
+    taylor = usable & (error > options.fps_tolerance)
+    fallback = ~usable | taylor
+    options.report.update(triangles=len(faces), fallback_clipped=int(clipped.sum()),
+                          fallback_degenerate=int((degenerate & ~clipped).sum()),
+                          fallback_vanishing_normal=int((vanishing & ~degenerate
+                                                         & ~clipped).sum()),
+                          fallback_taylor_error=int(taylor.sum()))
+    empty = np.zeros((0, len(faces), 6))
+    return _FastPhongSetup(lookup=lookup, origin=origin,
+                           diffuse=np.array(diffuse) if diffuse else empty,
+                           specular=np.array(specular) if specular else empty,
+                           weight=np.array(weight) if weight else np.zeros((0, len(faces))),
+                           fallback=fallback)
+
+
+def _light_at(light, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Unit vectors (3, n) towards ``light`` from world points (3, n), and the attenuation
+    (n,) there."""
+    if light.type == "directional":
+        direction = np.asarray(light.vector, dtype=np.float64)[:, None]
+        return np.broadcast_to(direction, points.shape).copy(), np.ones(points.shape[1])
+    v = np.asarray(light.vector, dtype=np.float64)[:, None] - points
+    dist = np.linalg.norm(v, axis=0)
+    return v / np.maximum(dist, 1e-30), attenuation(light, dist)
+
+
+def _taylor_error(t_d, t_s, a, b, c, to_light, half, radicand, sx, sy, material,
+                  diffuse_scale, specular_scale) -> np.ndarray:
+    """Estimated error (n,) of one light's fast-phong terms, in units of full intensity: the
+    largest difference between the quadratics and the exact cosines at the sample points,
+    through the clamps and the power, scaled by kd Od Il and ks Os Il."""
+    def numerator(u):
+        return np.stack([np.einsum("kn,nk->n", u, m) for m in (a, b, c)], axis=1)
+
+    exact_d = fastphong.exact_cosine(numerator(to_light), radicand, sx, sy)
+    exact_s = fastphong.exact_cosine(numerator(half), radicand, sx, sy)
+    quad_d = fastphong.evaluate(t_d, sx, sy)
+    quad_s = fastphong.evaluate(t_s, sx, sy)
+    err = material.kd * diffuse_scale[:, None] * np.abs(
+        np.maximum(quad_d, 0.0) - np.maximum(exact_d, 0.0))
+    if material.ks > 0.0:
+        os_ = float(np.max(material.specular_color))
+
+        def spec(cos, gate):
+            return (gate > 0) * np.clip(cos, 0.0, 1.0) ** material.ns
+
+        err += material.ks * os_ * specular_scale[:, None] * np.abs(
+            spec(quad_s, quad_d) - spec(exact_s, exact_d))
+    return err.max(axis=1)
+
+
+def _evaluate_fast_phong(frags: Fragments, setup: _FastPhongSetup, mesh: PreparedMesh,
+                         material: Material, lighting: Lighting,
+                         options: ShadingOptions) -> np.ndarray:
+    """Colours (3, P) of pixels of non-fallback triangles, from the per-light quadratics."""
+    local = setup.lookup[frags.face]
+    width = frags.width
+    x = ((frags.pixel % width) + 0.5 - setup.origin[local, 0]).astype(np.float32)
+    y = ((frags.pixel // width) + 0.5 - setup.origin[local, 1]).astype(np.float32)
+    n = len(frags.face)
+    diffuse = np.zeros((3, n), dtype=np.float32)
+    specular = np.zeros((3, n), dtype=np.float32)
+    for k, light in enumerate(lighting.lights):
+        color = np.asarray(light.color, dtype=np.float32)
+        t_d = np.take(setup.diffuse[k], local, axis=0).astype(np.float32)
+        cos_d = _quadratic_at_pixels(t_d, x, y, frags, setup, local, options)
+        f = np.take(setup.weight[k], local).astype(np.float32)
+        lit = cos_d > 0.0
+        w = np.maximum(cos_d, 0.0) * f
+        for ch in range(3):
+            diffuse[ch] += w * color[ch]
+        if material.ks > 0.0:
+            t_s = np.take(setup.specular[k], local, axis=0).astype(np.float32)
+            cos_s = _quadratic_at_pixels(t_s, x, y, frags, setup, local, options)
+            s = power(np.clip(cos_s, 0.0, 1.0), material.ns) * lit * f
+            for ch in range(3):
+                specular[ch] += s * color[ch]
+    od = diffuse_colors(mesh, material)
+    od = (od if od.ndim == 1 else interpolate(od.T, face_corners(mesh, frags), frags.bary))
+    od = np.asarray(od, dtype=np.float32).reshape(3, -1)
+    ambient = (material.ka * lighting.ambient).astype(np.float32)
+    os_ = material.ks * np.asarray(material.specular_color, dtype=np.float32)
+    total = np.empty((3, n), dtype=np.float32)
+    for ch in range(3):
+        total[ch] = od[ch] * (material.kd * diffuse[ch] + ambient[ch]) + os_[ch] * specular[ch]
+    return np.clip(total, 0.0, 1.0, out=total)
+
+
+def _quadratic_at_pixels(t: np.ndarray, x: np.ndarray, y: np.ndarray, frags: Fragments,
+                         setup: _FastPhongSetup, local: np.ndarray,
+                         options: ShadingOptions) -> np.ndarray:
+    """The quadratics ``t`` (P, 6) float32 at the pixels' offsets ``x``, ``y`` (P,): directly,
+    or by forward differences along each triangle's scan-line span."""
+    if options.fps_eval == "direct":
+        return fastphong.evaluate(t, x, y)
+    return _forward_difference_at_pixels(t, x, y, frags, local)
+
+
+def _forward_difference_at_pixels(t: np.ndarray, x: np.ndarray, y: np.ndarray,
+                                  frags: Fragments, local: np.ndarray) -> np.ndarray:
+    """Each pixel's value reached by stepping along its span with two float32 additions per
+    pixel (I += dI; dI += 2 T5), the span being the triangle's visible pixels in that row,
+    initialised directly at its leftmost one (re-anchored at every scan line)."""
+    row = frags.pixel // frags.width
+    order = np.argsort(local.astype(np.int64) * (frags.height + 1) + row, kind="stable")
+    key = (local.astype(np.int64) * (frags.height + 1) + row)[order]
+    first = np.ones(len(order), dtype=bool)
+    first[1:] = key[1:] != key[:-1]
+    span = np.cumsum(first) - 1
+    start_at = np.flatnonzero(first)
+    xo, yo, to = x[order], y[order], t[order]
+    steps = np.rint(xo - xo[start_at][span]).astype(np.int64)  # pixels are sorted by x
+    last_at = np.append(start_at[1:], len(order)) - 1
+    extent = steps[last_at] + 1
+    xs, ys, ts = xo[start_at], yo[start_at], to[start_at]
+    start = fastphong.evaluate(ts, xs, ys)
+    step = ts[:, 5] * (2 * xs + 1) + ts[:, 4] * ys + ts[:, 2]
+    values = np.empty(len(order), dtype=np.float32)
+    for lo, hi in _length_buckets(int(extent.max(initial=1))):
+        in_bucket = (extent >= lo) & (extent < hi)
+        if not in_bucket.any():
+            continue
+        sel = np.flatnonzero(in_bucket)
+        walked = fastphong.forward_difference(start[sel], step[sel], 2 * ts[sel, 5], hi)
+        rank = np.cumsum(in_bucket) - 1
+        mine = in_bucket[span]
+        values[mine] = walked[rank[span[mine]], steps[mine]]
+    out = np.empty_like(values)
+    out[order] = values
+    return out
+
+
+def _length_buckets(longest: int) -> list[tuple[int, int]]:
+    """Half-open span-length ranges [lo, hi) doubling up to ``longest``: spans are walked in
+    (n, hi) arrays, so padding stays below 2x."""
+    buckets, lo = [], 1
+    while lo <= longest:
+        buckets.append((lo, 2 * lo))
+        lo *= 2
+    return buckets
+
+
 KERNELS: dict[str, Kernel] = {
     "flat": shade_flat,
     "gouraud": shade_gouraud,
     "phong": shade_phong,
+    "fast-phong": shade_fast_phong,
 }
