@@ -56,7 +56,8 @@ def affine_normals(xy: np.ndarray, normals: np.ndarray
     (x1, y1), (x2, y2), (x3, y3) = (xy[:, k].T for k in range(3))
     n1, n2, n3 = normals[:, 0], normals[:, 1], normals[:, 2]
     area2 = (x2 - x1) * (y3 - y1) - (x3 - x1) * (y2 - y1)
-    inv = np.where(np.abs(area2) > MIN_AREA_PX2, 1.0 / np.where(area2 == 0, 1.0, area2), 0.0)
+    usable = np.abs(area2) > MIN_AREA_PX2
+    inv = np.where(usable, 1.0 / np.where(usable, area2, 1.0), 0.0)
     a = ((y2 - y3)[:, None] * n1 + (y3 - y1)[:, None] * n2 + (y1 - y2)[:, None] * n3)
     b = ((x3 - x2)[:, None] * n1 + (x1 - x3)[:, None] * n2 + (x2 - x1)[:, None] * n3)
     return a * inv[:, None], b * inv[:, None], normals.mean(axis=1), origin, area2
@@ -132,7 +133,8 @@ def forward_difference(start: np.ndarray, step: np.ndarray, second: np.ndarray, 
     (S, length) values along the spans, in ``dtype``.
     """
     increments = np.empty((len(start), length), dtype=dtype)
-    increments[:, 0] = 0
+    if length == 0:
+        return increments
     if length > 1:
         increments[:, 1] = step
         increments[:, 2:] = second[:, None]
@@ -153,7 +155,7 @@ def drift_bound(start: np.ndarray, step: np.ndarray, second: np.ndarray, length:
     k^2 |second| / 2)``.
     """
     u = np.finfo(dtype).eps / 2
-    k = length - 1
+    k = max(length - 1, 0)
     d_max = np.abs(step) + k * np.abs(second)
     i_max = np.abs(start) + k * np.abs(step) + k * k * np.abs(second) / 2
     return u * (k * k * d_max + 2 * k * i_max + i_max) * 1.01

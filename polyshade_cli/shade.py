@@ -205,6 +205,7 @@ def _fast_phong_setup(frags: Fragments, mesh: PreparedMesh, camera: Camera,
     diffuse, specular, weight = [], [], []
     max_od = float(np.max(diffuse_colors(mesh, material)))
     error = np.zeros(len(faces))
+    terminator = np.zeros(len(faces), dtype=bool)
     sx, sy = fastphong.sample_offsets(xy, origin)
     for light in lighting.lights:
         to_light, f = _light_at(light, centroid)  # (3, n), (n,)
@@ -214,19 +215,24 @@ def _fast_phong_setup(frags: Fragments, mesh: PreparedMesh, camera: Camera,
             [np.einsum("kn,nk->n", u, m) for m in (a, b, c)], axis=1), radicand)
             for u in (to_light, half)]
         intensity = float(np.max(light.color)) * f
-        error = np.maximum(error, _taylor_error(t_d, t_s, a, b, c, to_light, half, radicand,
-                                                sx, sy, material, max_od * intensity,
-                                                intensity))
+        light_error, crossing = _taylor_error(t_d, t_s, a, b, c, to_light, half, radicand,
+                                              sx, sy, material, max_od * intensity, intensity)
+        error = np.maximum(error, light_error)
+        terminator |= crossing
         diffuse.append(t_d)
         specular.append(t_s)
         weight.append(f)
-    taylor = usable & (error > options.fps_tolerance)
-    fallback = ~usable | taylor
+    # Where N.L changes sign the specular term (gated by N.L > 0) jumps; both methods place
+    # the jump slightly differently, so a highlight cut by the terminator is shaded exactly.
+    terminator &= usable & np.isfinite(options.fps_tolerance) & (material.ks > 0.0)
+    taylor = usable & ~terminator & (error > options.fps_tolerance)
+    fallback = ~usable | taylor | terminator
     options.report.update(triangles=len(faces), fallback_clipped=int(clipped.sum()),
                           fallback_degenerate=int((degenerate & ~clipped).sum()),
                           fallback_vanishing_normal=int((vanishing & ~degenerate
                                                          & ~clipped).sum()),
-                          fallback_taylor_error=int(taylor.sum()))
+                          fallback_taylor_error=int(taylor.sum()),
+                          fallback_terminator=int(terminator.sum()))
     empty = np.zeros((0, len(faces), 6))
     return _FastPhongSetup(lookup=lookup, origin=origin,
                            diffuse=np.array(diffuse) if diffuse else empty,
@@ -247,10 +253,11 @@ def _light_at(light, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 
 def _taylor_error(t_d, t_s, a, b, c, to_light, half, radicand, sx, sy, material,
-                  diffuse_scale, specular_scale) -> np.ndarray:
+                  diffuse_scale, specular_scale) -> tuple[np.ndarray, np.ndarray]:
     """Estimated error (n,) of one light's fast-phong terms, in units of full intensity: the
     largest difference between the quadratics and the exact cosines at the sample points,
-    through the clamps and the power, scaled by kd Od Il and ks Os Il."""
+    through the clamps and the power, scaled by kd Od Il and ks Os Il; and whether N.L
+    changes sign over the samples (n,) bool (the terminator crosses the triangle)."""
     def numerator(u):
         return np.stack([np.einsum("kn,nk->n", u, m) for m in (a, b, c)], axis=1)
 
@@ -268,7 +275,8 @@ def _taylor_error(t_d, t_s, a, b, c, to_light, half, radicand, sx, sy, material,
 
         err += material.ks * os_ * specular_scale[:, None] * np.abs(
             spec(quad_s, quad_d) - spec(exact_s, exact_d))
-    return err.max(axis=1)
+    signs = np.concatenate([exact_d, quad_d], axis=1) > 0.0
+    return err.max(axis=1), signs.any(axis=1) & ~signs.all(axis=1)
 
 
 def _evaluate_fast_phong(frags: Fragments, setup: _FastPhongSetup, mesh: PreparedMesh,

@@ -25,6 +25,7 @@ from polyshade_cli.scene import (
     Scene,
     SceneObject,
 )
+from polyshade_cli.shade import KERNELS
 from polyshade_cli.write import write_image
 
 LIGHT = (0.3, 0.5, 0.8)  # towards the light, not unit on purpose
@@ -236,7 +237,7 @@ def test_closed_meshes_are_watertight_from_any_camera(azimuth, elevation, distan
         assert front.max() <= 1 and front.sum() > 0
 
 
-@pytest.mark.parametrize("shading", ["flat", "gouraud", "phong"])
+@pytest.mark.parametrize("shading", list(KERNELS))
 def test_every_method_renders_finite_values_for_awkward_triangles(tmp_path, shading):
     """Degenerate, sliver and opposed-normal triangles give finite pixels for every method."""
     vertices = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0], [2, 2, 0], [2, 2, 0], [3, 2, 0],
@@ -250,7 +251,7 @@ def test_every_method_renders_finite_values_for_awkward_triangles(tmp_path, shad
     assert result.triangles["skipped_degenerate"] >= 1
 
 
-@pytest.mark.parametrize("shading", ["flat", "gouraud", "phong"])
+@pytest.mark.parametrize("shading", list(KERNELS))
 def test_two_sided_lighting_lights_the_inside_of_a_box(tmp_path, shading):
     """From inside a box, the far wall's outward normal points away from the light behind
     the camera; two-sided lighting turns it around, so the wall gets the full diffuse term
@@ -285,6 +286,8 @@ def write_colored_ply(path: Path, vertices, faces, colors8) -> Path:
     return path
 
 
+# fast-phong is left out: the method is affine in screen space and ignores
+# --perspective-correct (see docs/methods.md)
 @pytest.mark.parametrize("shading", ["flat", "gouraud", "phong"])
 def test_a_triangle_cut_by_the_near_plane_keeps_its_attributes(tmp_path, shading):
     """One large floor triangle with red, green and blue corners reaching behind the camera:

@@ -1,0 +1,265 @@
+"""Fast Phong mathematics (polyshade_cli.fastphong) against independent references.
+
+Reference numbers are from ../shared/notes/fast-phong-and-illumination.md, sections 1.2, 2.1 and 4.
+"""
+
+from __future__ import annotations
+
+from decimal import Decimal, localcontext
+
+import numpy as np
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from polyshade_cli import fastphong as fp
+
+EIGHT_BIT = 1 / 255
+
+
+def unit(v: np.ndarray) -> np.ndarray:
+    """``v`` (..., 3) scaled to unit length along the last axis."""
+    return v / np.linalg.norm(v, axis=-1, keepdims=True)
+
+
+def cosine_coefficients(a, b, c, u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Numerator (N, 3) ``U.A, U.B, U.C`` and radicand (N, 6) of ``U.N / |N|``."""
+    numerator = np.stack([np.einsum("nk,nk->n", m, u) for m in (a, b, c)], axis=1)
+    return numerator, fp.radicand(a, b, c)
+
+
+def decimal_taylor(numerator: np.ndarray, radicand: np.ndarray, digits: int = 50) -> np.ndarray:
+    """T0..T5 of ``(ax + by + c) / sqrt(dx^2 + exy + fy^2 + gx + hy + i)`` at (0, 0), by central
+    finite differences carried out in ``decimal`` at ``digits`` significant digits.
+
+    Parameters
+    ----------
+    numerator : (3,) a, b, c; converted to ``Decimal`` exactly.
+    radicand : (6,) d, e, f, g, h, i.
+
+    Returns
+    -------
+    (6,) float64 F, dF/dy, dF/dx, d2F/dy2 / 2, d2F/dxdy, d2F/dx2 / 2. Step 1e-15 leaves a
+    truncation error ~1e-30 and a rounding error ~1e-20, far below float64 resolution.
+    """
+    with localcontext() as ctx:
+        ctx.prec = digits
+        a, b, c = (Decimal(float(v)) for v in numerator)
+        d, e, f, g, h, i = (Decimal(float(v)) for v in radicand)
+
+        def big_f(x, y):
+            return (a * x + b * y + c) / (d * x * x + e * x * y + f * y * y + g * x + h * y + i
+                                          ).sqrt()
+
+        s, z = Decimal("1e-15"), Decimal(0)
+        f0 = big_f(z, z)
+        fxp, fxm, fyp, fym = big_f(s, z), big_f(-s, z), big_f(z, s), big_f(z, -s)
+        fxy = big_f(s, s) - big_f(s, -s) - big_f(-s, s) + big_f(-s, -s)
+        t = (f0, (fyp - fym) / (2 * s), (fxp - fxm) / (2 * s), (fyp - 2 * f0 + fym) / (2 * s * s),
+             fxy / (4 * s * s), (fxp - 2 * f0 + fxm) / (2 * s * s))
+    return np.array([float(v) for v in t])
+
+
+def random_cosines(rng: np.random.Generator, n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Random A, B (per-pixel rates 1e-3..1 relative to |C|), C (|C| in [0.5, 2]) and unit U.
+
+    Returns
+    -------
+    numerator (N, 3), radicand (N, 6), rate (N,) ``(|A| + |B|) / |C|``.
+    """
+    c = unit(rng.normal(size=(n, 3))) * rng.uniform(0.5, 2.0, (n, 1))
+    a, b = (rng.normal(size=(n, 3)) * 10.0 ** rng.uniform(-3, 0, (n, 1)) for _ in range(2))
+    numerator, radicand = cosine_coefficients(a, b, c, unit(rng.normal(size=(n, 3))))
+    rate = (np.linalg.norm(a, axis=1) + np.linalg.norm(b, axis=1)) / np.linalg.norm(c, axis=1)
+    return numerator, radicand, rate
+
+
+def taylor_matches(t: np.ndarray, reference: np.ndarray, rate: np.ndarray) -> np.ndarray:
+    """(N, 6) bool: ``t`` within 1e-12 relative, or 1e-12 rate^degree absolute (|F| <= 1, so a
+    degree-p coefficient is of order rate^p), of ``reference``."""
+    degree = np.array([0, 1, 1, 2, 2, 2])
+    return np.abs(t - reference) <= 1e-12 * (np.abs(reference) + rate[:, None] ** degree)
+
+
+def test_taylor_coefficients_match_a_high_precision_numerical_expansion():
+    numerator, radicand, rate = random_cosines(np.random.default_rng(1986), 300)
+    reference = np.array([decimal_taylor(p, q) for p, q in zip(numerator, radicand, strict=True)])
+    t = fp.taylor_coefficients(numerator, radicand)
+    assert taylor_matches(t, reference, rate).all()
+    # measured: worst |t - reference| / max(|reference|, rate^p) = 1.1e-14
+
+    # The widely copied SWAG T5 (3 i g^2 instead of 3 c g^2) fails the same check.
+    a, b, c = numerator.T
+    d, e, f, g, h, i = radicand.T
+    swag = t.copy()
+    swag[:, 5] = (3 * i * g * g - 4 * c * d * i - 4 * a * g * i) / (8 * i * i * np.sqrt(i))
+    wrong = ~taylor_matches(swag, reference, rate)[:, 5]
+    assert wrong.mean() > 0.95  # measured: all 300 wrong, median relative error 1.7
+
+
+def random_triangles(rng: np.random.Generator, n: int, spread: float = 0.2):
+    """Random screen triangles (N, 3, 2) in a 100 px box with unit corner normals (N, 3, 3)
+    scattered about +z by ``spread`` (roughly radians)."""
+    xy = rng.uniform(0, 100, (n, 3, 2))
+    return xy, unit(np.array([0.0, 0.0, 1.0]) + rng.normal(scale=spread, size=(n, 3, 3)))
+
+
+def test_affine_normals_reproduce_corners_centroid_and_area():
+    xy, normals = random_triangles(np.random.default_rng(7), 500)
+    a, b, c, origin, area2 = fp.affine_normals(xy, normals)
+    assert (np.abs(area2) > 1e-6).all()
+    local = xy - origin[:, None, :]
+    at_corners = a[:, None] * local[..., :1] + b[:, None] * local[..., 1:] + c[:, None]
+    np.testing.assert_allclose(at_corners, normals, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(c, normals.mean(axis=1), rtol=0, atol=1e-15)
+    np.testing.assert_allclose(origin, xy.mean(axis=1), rtol=1e-15)
+    x, y = xy[..., 0], xy[..., 1]
+    shoelace = (x * np.roll(y, -1, axis=1) - np.roll(x, -1, axis=1) * y).sum(axis=1)
+    np.testing.assert_allclose(area2, shoelace, rtol=1e-9)
+    # y down: (0, 0), (1, 0), (0, 1) has D = +1
+    assert fp.affine_normals(np.array([[[0.0, 0], [1, 0], [0, 1]]]), normals[:1])[4][0] == 1.0
+
+
+def test_degenerate_triangles_give_zero_gradients():
+    xy = np.array([[[0.0, 0], [1, 2], [3, 6]],          # collinear, D exactly 0
+                   [[5.0, 5], [5, 5], [9, 1]],          # two corners coincide
+                   [[2.0, 3], [2, 3], [2, 3]],          # a point
+                   [[0.0, 0], [1, 0], [0.5, 1e-12]]])   # D = 1e-12 < MIN_AREA_PX2
+    normals = unit(np.random.default_rng(3).normal(size=(4, 3, 3)))
+    a, b, c, _, area2 = fp.affine_normals(xy, normals)
+    assert (np.abs(area2) <= fp.MIN_AREA_PX2).all()
+    assert (a == 0).all() and (b == 0).all()
+    np.testing.assert_allclose(c, normals.mean(axis=1), atol=1e-15)
+
+
+def test_taylor_error_is_third_order_about_the_centroid():
+    xy, normals = random_triangles(np.random.default_rng(11), 200)
+    a, b, c, _, _ = fp.affine_normals(xy, normals)
+    u = unit(np.random.default_rng(12).normal(size=(200, 3)))
+    numerator, radicand = cosine_coefficients(a, b, c, u)
+    t = fp.taylor_coefficients(numerator, radicand)
+    angle = np.linspace(0, 2 * np.pi, 32, endpoint=False)
+    # radius |A x + B y| ~ 0.05 / 64 against / 128; error = max over a circle (the cubic
+    # term is homogeneous, so it cannot vanish on the whole circle)
+    base = 0.05 / (np.linalg.norm(a, axis=1) + np.linalg.norm(b, axis=1))
+    x, y = (r := base[:, None] * 2.0 ** -7) * np.cos(angle), r * np.sin(angle)
+    errors = [np.abs(fp.evaluate(t, x * h, y * h) - fp.exact_cosine(numerator, radicand, x * h,
+                                                                   y * h)).max(axis=1)
+              for h in (2.0, 1.0)]
+    ratio = errors[-2] / errors[-1]  # measured 8.000..8.151, median 8.001
+    assert ((ratio > 7.5) & (ratio < 8.5)).all()
+    assert abs(np.median(ratio) - 8) < 0.05
+
+
+def table_2_1_error(theta_deg: float, size: float = 10.0, m: int = 60) -> tuple[float, float]:
+    """The note's section 2.1 set-up: unit normals tilted theta/2 from +z towards directions 120
+    degrees apart, L = N2, expansion about the centroid, both clamped to [0, 1].
+
+    Returns
+    -------
+    spread (degrees, the largest pairwise angle) and the max abs diffuse error over the
+    (m + 1)(m + 2)/2 barycentric grid points (1891 for m = 60).
+    """
+    half, phi = np.radians(theta_deg) / 2, np.radians([90.0, 210.0, 330.0])
+    normals = np.stack([np.sin(half) * np.cos(phi), np.sin(half) * np.sin(phi),
+                        np.full(3, np.cos(half))], axis=1)
+    xy = size * np.array([[0.0, 0.0], [1.0, 0.2], [0.3, 1.1]])
+    a, b, c, origin, _ = fp.affine_normals(xy[None], normals[None])
+    numerator, radicand = cosine_coefficients(a, b, c, normals[1][None])
+    t = fp.taylor_coefficients(numerator, radicand)
+    bary = np.array([(p, q, m - p - q) for p in range(m + 1) for q in range(m + 1 - p)]) / m
+    points = bary @ xy - origin[0]
+    x, y = points[None, :, 0], points[None, :, 1]
+    approx, exact = fp.evaluate(t, x, y), fp.exact_cosine(numerator, radicand, x, y)
+    error = np.abs(np.clip(approx, 0, 1) - np.clip(exact, 0, 1)).max()
+    return float(np.degrees(np.arccos(normals[0] @ normals[1]))), float(error)
+
+
+def test_taylor_error_grows_with_normal_spread_as_in_the_note():
+    # measured: 8.7 deg 3.6e-5, 17.3 deg 5.8e-4, 25.9 deg 2.9e-3, 51.3 deg 0.0476
+    # (note: 0.0000, 0.0006, 0.0029, 0.048)
+    results = {theta: table_2_1_error(theta) for theta in (10, 20, 30, 60)}
+    np.testing.assert_allclose([s for s, _ in results.values()], [8.66, 17.30, 25.91, 51.32],
+                               atol=0.01)
+    errors = [e for _, e in results.values()]
+    assert errors[0] < EIGHT_BIT and errors[1] < EIGHT_BIT and errors[3] > 0.03
+    assert errors == sorted(errors)
+    np.testing.assert_allclose(errors, [0.0000, 0.0006, 0.0029, 0.048], atol=6e-5, rtol=0.02)
+    for theta in (20, 60):  # independent of the triangle's screen size
+        assert abs(table_2_1_error(theta, 10.0)[1] - table_2_1_error(theta, 1000.0)[1]) < 1e-9
+
+
+def span_quadratics(rng: np.random.Generator, count: int, length: int):
+    """Random quadratics I_k = s + p k + q k^2 normalised to [0, 1] over k = 0..length-1.
+
+    Returns
+    -------
+    start, step, second (count,) float64: I_0, I_1 - I_0 and 2 q.
+    """
+    r = rng.normal(size=(3, count, 1))
+    k = np.arange(length) / (length - 1)
+    v = r[0] + r[1] * k + r[2] * k * k
+    low, span = v.min(axis=1), np.ptp(v, axis=1)
+    s, p, q = (r[0, :, 0] - low) / span, r[1, :, 0] / span, r[2, :, 0] / span
+    p, q = p / (length - 1), q / (length - 1) ** 2
+    return s, p + q, 2 * q
+
+
+def closed_form(start, step, second, length):
+    """``start + k step + second k (k - 1) / 2`` (S, length) in float64."""
+    k = np.arange(length, dtype=np.float64)
+    start, step, second = (np.asarray(v, dtype=np.float64)[:, None] for v in (start, step, second))
+    return start + k * step + second * k * (k - 1) / 2
+
+
+def test_forward_difference_float64_equals_the_closed_form():
+    rng = np.random.default_rng(4)
+    for length in (1, 2, 3, 64, 1024, 4096):
+        start, step, second = span_quadratics(rng, 50, max(length, 2))
+        got = fp.forward_difference(start, step, second, length, dtype=np.float64)
+        assert got.dtype == np.float64 and got.shape == (50, length)
+        np.testing.assert_allclose(got, closed_form(start, step, second, length),
+                                   rtol=1e-9, atol=1e-12)
+
+
+def test_forward_difference_float32_drift_is_real_and_bounded():
+    # worst of 50, measured (note section 4): 64 px 1.7e-6 (1.0e-6), 1024 px 2.7e-5 (1.6e-5),
+    # 4096 px 6.2e-5 (7.0e-5); drift_bound is 11..23x (median 54..87x) the measured drift
+    rng, worst = np.random.default_rng(5), []
+    for length in (64, 1024, 4096):
+        start, step, second = (v.astype(np.float32) for v in span_quadratics(rng, 50, length))
+        got = fp.forward_difference(start, step, second, length, dtype=np.float32)
+        assert got.dtype == np.float32
+        drift = np.abs(got - closed_form(start, step, second, length)).max(axis=1)
+        assert (drift <= fp.drift_bound(start, step, second, length)).all()
+        worst.append(drift.max())
+    assert 0 < worst[0] < worst[1] < worst[2]
+    assert worst[1] > 1e-6 and worst[2] < EIGHT_BIT
+    # the drift is that of two float32 additions per pixel: bit-identical to the scalar loop
+    i_k, d_k, expected = start.copy(), step.copy(), np.empty_like(got)
+    for k in range(length):
+        expected[:, k] = i_k
+        i_k, d_k = i_k + d_k, d_k + second
+    np.testing.assert_array_equal(got, expected)
+
+
+finite = st.floats(-1e4, 1e4, allow_nan=False, allow_infinity=False)
+
+
+@settings(max_examples=300, deadline=None)
+@given(corners=st.lists(st.tuples(finite, finite), min_size=3, max_size=3),
+       normals=st.lists(st.tuples(finite, finite, finite), min_size=3, max_size=3),
+       kind=st.sampled_from(["any", "repeat", "collinear", "opposed"]),
+       t=st.floats(-2, 2))
+def test_affine_normals_are_finite_for_any_finite_triangle(corners, normals, kind, t):
+    xy, n = np.array([corners], dtype=float), np.array([normals], dtype=float)
+    if kind == "repeat":
+        xy[0, 2] = xy[0, 0]
+    elif kind == "collinear":
+        xy[0, 2] = xy[0, 0] + t * (xy[0, 1] - xy[0, 0])
+    elif kind == "opposed":
+        n[0, 1] = -n[0, 0]
+    with np.errstate(over="ignore"):  # 1 / D overflows (then discarded) for subnormal D
+        outputs = fp.affine_normals(xy, n)
+    assert all(np.isfinite(v).all() for v in outputs)
+    if kind == "repeat":
+        assert (outputs[0] == 0).all() and (outputs[1] == 0).all()
