@@ -111,8 +111,9 @@ def exact_cosine(numerator: np.ndarray, radicand_coeffs: np.ndarray, x: np.ndarr
 def sample_offsets(xy: np.ndarray, origin: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Offsets (N, S) from the centroid of the ``SAMPLE_BARYCENTRICS`` points of triangles
     ``xy`` (N, 3, 2)."""
-    points = np.einsum("sk,nkc->nsc", SAMPLE_BARYCENTRICS, xy) - origin[:, None, :]
-    return points[..., 0], points[..., 1]
+    rel = xy - origin[:, None, :]  # corners relative to the centroid, (N, 3, 2)
+    w = SAMPLE_BARYCENTRICS
+    return (rel[:, None, :, 0] * w).sum(axis=2), (rel[:, None, :, 1] * w).sum(axis=2)
 
 
 def forward_difference(start: np.ndarray, step: np.ndarray, second: np.ndarray, length: int,

@@ -152,15 +152,13 @@ def shade_fast_phong(frags: Fragments, mesh: PreparedMesh, camera: Camera,
                          "term is a quadratic in N.H)")
     frags = replace(frags, perspective_correct=False)
     setup = _fast_phong_setup(frags, mesh, camera, lighting, material, options)
+    # every pixel through the quadratics (finite placeholders for fallback triangles), then
+    # the few fallback pixels overwritten: cheaper than splitting the fragments in two
+    out = _evaluate_fast_phong(frags, setup, mesh, material, lighting, options)
     exact = setup.fallback[setup.lookup[frags.face]]
-    out = np.empty((3, len(frags.face)), dtype=np.float32)
     if exact.any():
-        sub = frags.select(exact)
-        out[:, exact] = shade_phong(sub, mesh, camera, lighting, material, options)
-    fast = ~exact
-    if fast.any():
-        out[:, fast] = _evaluate_fast_phong(frags.select(fast), setup, mesh, material,
-                                            lighting, options)
+        out[:, exact] = shade_phong(frags.select(exact), mesh, camera, lighting, material,
+                                    options)
     return out
 
 
@@ -169,8 +167,9 @@ class _FastPhongSetup:
     """Per-triangle set-up of fast-phong for the faces present in the fragments.
 
     lookup : (F,) position of each mesh face among the present ones (-1 if absent).
-    origin : (n, 2) screen centroids; diffuse, specular : (L, n, 6) quadratics per light;
-    weight : (L, n) attenuation at the centroid; fallback : (n,) exact Phong instead.
+    origin : (n, 2) screen centroids; diffuse, specular : (L, 6, n) float32 quadratics per
+    light, T0..T5 by rows; weight : (L, n) float32 attenuation at the centroid;
+    fallback : (n,) exact Phong instead.
     """
 
     lookup: np.ndarray
@@ -233,11 +232,13 @@ def _fast_phong_setup(frags: Fragments, mesh: PreparedMesh, camera: Camera,
                                                          & ~clipped).sum()),
                           fallback_taylor_error=int(taylor.sum()),
                           fallback_terminator=int(terminator.sum()))
-    empty = np.zeros((0, len(faces), 6))
-    return _FastPhongSetup(lookup=lookup, origin=origin,
-                           diffuse=np.array(diffuse) if diffuse else empty,
-                           specular=np.array(specular) if specular else empty,
-                           weight=np.array(weight) if weight else np.zeros((0, len(faces))),
+    def by_rows(quadratics):
+        return (np.ascontiguousarray(np.transpose(quadratics, (0, 2, 1)), dtype=np.float32)
+                if quadratics else np.zeros((0, 6, len(faces)), dtype=np.float32))
+
+    return _FastPhongSetup(lookup=lookup, origin=origin, diffuse=by_rows(diffuse),
+                           specular=by_rows(specular),
+                           weight=np.array(weight, dtype=np.float32).reshape(-1, len(faces)),
                            fallback=fallback)
 
 
@@ -292,15 +293,15 @@ def _evaluate_fast_phong(frags: Fragments, setup: _FastPhongSetup, mesh: Prepare
     specular = np.zeros((3, n), dtype=np.float32)
     for k, light in enumerate(lighting.lights):
         color = np.asarray(light.color, dtype=np.float32)
-        t_d = np.take(setup.diffuse[k], local, axis=0).astype(np.float32)
+        t_d = np.take(setup.diffuse[k], local, axis=1).T  # (P, 6) view of contiguous rows
         cos_d = _quadratic_at_pixels(t_d, x, y, frags, setup, local, options)
-        f = np.take(setup.weight[k], local).astype(np.float32)
+        f = np.take(setup.weight[k], local)
         lit = cos_d > 0.0
         w = np.maximum(cos_d, 0.0) * f
         for ch in range(3):
             diffuse[ch] += w * color[ch]
         if material.ks > 0.0:
-            t_s = np.take(setup.specular[k], local, axis=0).astype(np.float32)
+            t_s = np.take(setup.specular[k], local, axis=1).T
             cos_s = _quadratic_at_pixels(t_s, x, y, frags, setup, local, options)
             s = power(np.clip(cos_s, 0.0, 1.0), material.ns) * lit * f
             for ch in range(3):
