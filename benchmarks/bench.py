@@ -1,4 +1,4 @@
-"""Per-stage timings of whole in-process renders, for each shading method.
+"""Per-stage timings of whole in-process renders, and of each shading kernel alone.
 
 Run with ``make bench``. Meshes: an 80k-triangle icosphere generated here and, when
 ../shared/meshes is present, bunny.ply and igea_1m.ply. Each configuration is rendered
@@ -11,14 +11,22 @@ import argparse
 import platform
 import statistics
 import tempfile
+import time
 from pathlib import Path
 
 import numpy as np
 
 from polyshade_cli import shapes
-from polyshade_cli.render import render_scene
+from polyshade_cli.camera import build_camera
+from polyshade_cli.render import (
+    load_meshes,
+    prepare_objects,
+    rasterize_objects,
+    render_scene,
+    scene_lighting,
+)
 from polyshade_cli.scene import RenderSettings, Scene, SceneObject
-from polyshade_cli.shade import KERNELS
+from polyshade_cli.shade import KERNELS, ShadingOptions
 
 SHARED = Path(__file__).resolve().parents[2] / "shared" / "meshes"
 STAGES = ("load", "prepare", "raster", "shade")
@@ -46,6 +54,7 @@ def bench_meshes(tmp: Path) -> list[tuple[str, Path]]:
 
 
 def time_render(mesh: Path, shading: str, size: tuple[int, int], repeats: int) -> dict:
+    """Median stage timings of whole in-process renders of ``mesh``."""
     scene = Scene(objects=(SceneObject(mesh=mesh),),
                   render=RenderSettings(width=size[0], height=size[1], shading=shading))
     runs = [render_scene(scene) for _ in range(repeats)]
@@ -53,7 +62,29 @@ def time_render(mesh: Path, shading: str, size: tuple[int, int], repeats: int) -
     out["render"] = statistics.median(r.timings_s["raster"] + r.timings_s["shade"] for r in runs)
     out["triangles"] = runs[0].triangles["input"]
     out["pixels"] = int(np.isfinite(runs[0].depth).sum())
+    report = runs[0].shading_report
+    out["fallback"] = sum(v for k, v in report.items() if k.startswith("fallback_"))
     return out
+
+
+def time_kernels(mesh: Path, size: tuple[int, int], repeats: int) -> dict[str, float]:
+    """Median time of each shading kernel alone on one visibility buffer of ``mesh``."""
+    scene = Scene(objects=(SceneObject(mesh=mesh),),
+                  render=RenderSettings(width=size[0], height=size[1]))
+    objects = prepare_objects(scene, load_meshes(scene))
+    camera = build_camera(scene.camera, objects[0].vertices, size[0], size[1])
+    frags, _, _ = rasterize_objects(objects, camera, scene)
+    lighting = scene_lighting(scene, camera)
+    material = scene.objects[0].material
+    times = {}
+    for name, kernel in KERNELS.items():
+        samples = []
+        for _ in range(repeats):
+            start = time.perf_counter()
+            kernel(frags, objects[0], camera, lighting, material, ShadingOptions())
+            samples.append(time.perf_counter() - start)
+        times[name] = statistics.median(samples)
+    return times
 
 
 def main() -> None:
@@ -64,15 +95,22 @@ def main() -> None:
     size = tuple(int(v) for v in args.resolution.split(","))
     print(f"# polyshade benchmark: {platform.machine()}, {platform.python_version()}, "
           f"numpy {np.__version__}, {size[0]}x{size[1]}, median of {args.repeats}")
-    print(f"{'mesh':<18} {'method':<8} {'tris':>8} {'pixels':>8} "
-          + " ".join(f"{s:>8}" for s in STAGES) + f" {'render':>8}")
+    print(f"{'mesh':<18} {'method':<10} {'tris':>8} {'pixels':>8} "
+          + " ".join(f"{s:>8}" for s in STAGES) + f" {'render':>8} {'kernel':>8} "
+          f"{'xGouraud':>8} {'fallback':>8}")
     with tempfile.TemporaryDirectory() as tmp:
         for name, mesh in bench_meshes(Path(tmp)):
+            kernels = time_kernels(mesh, size, args.repeats)
             for shading in KERNELS:
                 t = time_render(mesh, shading, size, args.repeats)
-                print(f"{name:<18} {shading:<8} {t['triangles']:>8} {t['pixels']:>8} "
-                      + " ".join(f"{t[s]:>8.3f}" for s in STAGES) + f" {t['render']:>8.3f}",
-                      flush=True)
+                ratio = kernels[shading] / kernels["gouraud"]
+                print(f"{name:<18} {shading:<10} {t['triangles']:>8} {t['pixels']:>8} "
+                      + " ".join(f"{t[s]:>8.3f}" for s in STAGES)
+                      + f" {t['render']:>8.3f} {kernels[shading]:>8.3f} {ratio:>8.2f}"
+                      f" {t['fallback'] if shading == 'fast-phong' else '':>8}", flush=True)
+    print("# kernel: shading alone on one visibility buffer; xGouraud: kernel time over "
+          "Gouraud's.\n# The text claims Fast Phong about 2x Gouraud and Phong 6-7x Gouraud "
+          "(1980s scalar code).")
 
 
 if __name__ == "__main__":

@@ -147,8 +147,8 @@ Examples:
 @click.group(context_settings={"help_option_names": ["-h", "--help"]})
 @click.version_option(__version__, prog_name="polyshade")
 def cli() -> None:
-    """polyshade: render polygon meshes from the command line with flat, Gouraud and Phong
-    shading."""
+    """polyshade: render polygon meshes from the command line with flat, Gouraud, Phong and
+    Fast Phong shading."""
 
 
 @cli.command(epilog=EXAMPLES)
