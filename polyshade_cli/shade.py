@@ -210,12 +210,12 @@ def _fast_phong_setup(frags: Fragments, mesh: PreparedMesh, camera: Camera,
         to_light, f = _light_at(light, centroid)  # (3, n), (n,)
         half = to_light + to_viewer
         half /= np.maximum(np.linalg.norm(half, axis=0), 1e-30)
-        t_d, t_s = [fastphong.taylor_coefficients(np.stack(
-            [np.einsum("kn,nk->n", u, m) for m in (a, b, c)], axis=1), radicand)
-            for u in (to_light, half)]
+        num_d, num_s = (_cosine_numerator(u, a, b, c) for u in (to_light, half))
+        t_d = fastphong.taylor_coefficients(num_d, radicand)
+        t_s = fastphong.taylor_coefficients(num_s, radicand)
         intensity = float(np.max(light.color)) * f
-        light_error, crossing = _taylor_error(t_d, t_s, a, b, c, to_light, half, radicand,
-                                              sx, sy, material, max_od * intensity, intensity)
+        light_error, crossing = _taylor_error(t_d, t_s, num_d, num_s, radicand, sx, sy,
+                                              material, max_od * intensity, intensity)
         error = np.maximum(error, light_error)
         terminator |= crossing
         diffuse.append(t_d)
@@ -232,6 +232,7 @@ def _fast_phong_setup(frags: Fragments, mesh: PreparedMesh, camera: Camera,
                                                          & ~clipped).sum()),
                           fallback_taylor_error=int(taylor.sum()),
                           fallback_terminator=int(terminator.sum()))
+
     def by_rows(quadratics):
         return (np.ascontiguousarray(np.transpose(quadratics, (0, 2, 1)), dtype=np.float32)
                 if quadratics else np.zeros((0, 6, len(faces)), dtype=np.float32))
@@ -253,17 +254,21 @@ def _light_at(light, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return v / np.maximum(dist, 1e-30), attenuation(light, dist)
 
 
-def _taylor_error(t_d, t_s, a, b, c, to_light, half, radicand, sx, sy, material,
-                  diffuse_scale, specular_scale) -> tuple[np.ndarray, np.ndarray]:
+def _cosine_numerator(u: np.ndarray, a: np.ndarray, b: np.ndarray, c: np.ndarray
+                      ) -> np.ndarray:
+    """(n, 3) coefficients (U.A, U.B, U.C) of the cosine's numerator for unit vectors U
+    (3, n) and the affine normals' A, B, C (n, 3)."""
+    return np.stack([np.einsum("kn,nk->n", u, m) for m in (a, b, c)], axis=1)
+
+
+def _taylor_error(t_d, t_s, num_d, num_s, radicand, sx, sy, material, diffuse_scale,
+                  specular_scale) -> tuple[np.ndarray, np.ndarray]:
     """Estimated error (n,) of one light's fast-phong terms, in units of full intensity: the
     largest difference between the quadratics and the exact cosines at the sample points,
     through the clamps and the power, scaled by kd Od Il and ks Os Il; and whether N.L
     changes sign over the samples (n,) bool (the terminator crosses the triangle)."""
-    def numerator(u):
-        return np.stack([np.einsum("kn,nk->n", u, m) for m in (a, b, c)], axis=1)
-
-    exact_d = fastphong.exact_cosine(numerator(to_light), radicand, sx, sy)
-    exact_s = fastphong.exact_cosine(numerator(half), radicand, sx, sy)
+    exact_d = fastphong.exact_cosine(num_d, radicand, sx, sy)
+    exact_s = fastphong.exact_cosine(num_s, radicand, sx, sy)
     quad_d = fastphong.evaluate(t_d, sx, sy)
     quad_s = fastphong.evaluate(t_s, sx, sy)
     err = material.kd * diffuse_scale[:, None] * np.abs(
