@@ -17,7 +17,9 @@ and its second-order Taylor expansion about the centroid is the quadratic
 so every triangle's error is estimated at set-up (``taylor_error``) and the kernel falls back
 to exact Phong where it exceeds the tolerance.
 
-Arrays of coefficients are (N, 6) float64 in the order T0..T5; coordinates are pixels, y down.
+Arrays of coefficients are (N, 6) in the order T0..T5, one row per triangle; offsets at which
+they are evaluated are (..., N), the triangle axis last (so sample points can be stacked in
+front); coordinates are pixels, y down.
 """
 
 from __future__ import annotations
@@ -94,26 +96,26 @@ def taylor_coefficients(numerator: np.ndarray, radicand_coeffs: np.ndarray) -> n
 
 
 def evaluate(t: np.ndarray, x: np.ndarray, y: np.ndarray) -> np.ndarray:
-    """The quadratics ``t`` (N, 6) at offsets ``x``, ``y`` (N, ...) from their origins."""
-    t0, t1, t2, t3, t4, t5 = (t[:, k].reshape((-1,) + (1,) * (x.ndim - 1)) for k in range(6))
+    """The quadratics ``t`` (N, 6) at offsets ``x``, ``y`` (..., N) from their origins."""
+    t0, t1, t2, t3, t4, t5 = (t[:, k] for k in range(6))
     return t0 + x * (t2 + t5 * x + t4 * y) + y * (t1 + t3 * y)
 
 
 def exact_cosine(numerator: np.ndarray, radicand_coeffs: np.ndarray, x: np.ndarray,
                  y: np.ndarray) -> np.ndarray:
-    """The exact ``U.N / |N|`` (N, S) at offsets ``x``, ``y`` (N, S)."""
-    a, b, c = (numerator[:, k, None] for k in range(3))
-    d, e, f, g, h, i = (radicand_coeffs[:, k, None] for k in range(6))
+    """The exact ``U.N / |N|`` (..., N) at offsets ``x``, ``y`` (..., N)."""
+    a, b, c = (numerator[:, k] for k in range(3))
+    d, e, f, g, h, i = (radicand_coeffs[:, k] for k in range(6))
     q = d * x * x + e * x * y + f * y * y + g * x + h * y + i
     return (a * x + b * y + c) / np.sqrt(np.maximum(q, 1e-300))
 
 
 def sample_offsets(xy: np.ndarray, origin: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Offsets (N, S) from the centroid of the ``SAMPLE_BARYCENTRICS`` points of triangles
+    """Offsets (S, N) from the centroid of the ``SAMPLE_BARYCENTRICS`` points of triangles
     ``xy`` (N, 3, 2)."""
     rel = xy - origin[:, None, :]  # corners relative to the centroid, (N, 3, 2)
-    w = SAMPLE_BARYCENTRICS
-    return (rel[:, None, :, 0] * w).sum(axis=2), (rel[:, None, :, 1] * w).sum(axis=2)
+    w = SAMPLE_BARYCENTRICS[:, :, None]  # (S, 3, 1); written out, not a thin BLAS product
+    return tuple(sum(w[:, k] * rel[:, k, axis] for k in range(3)) for axis in (0, 1))
 
 
 def forward_difference(start: np.ndarray, step: np.ndarray, second: np.ndarray, length: int,

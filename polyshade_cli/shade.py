@@ -271,7 +271,7 @@ def _taylor_error(t_d, t_s, num_d, num_s, radicand, sx, sy, material, diffuse_sc
     exact_s = fastphong.exact_cosine(num_s, radicand, sx, sy)
     quad_d = fastphong.evaluate(t_d, sx, sy)
     quad_s = fastphong.evaluate(t_s, sx, sy)
-    err = material.kd * diffuse_scale[:, None] * np.abs(
+    err = material.kd * diffuse_scale * np.abs(
         np.maximum(quad_d, 0.0) - np.maximum(exact_d, 0.0))
     if material.ks > 0.0:
         os_ = float(np.max(material.specular_color))
@@ -279,10 +279,10 @@ def _taylor_error(t_d, t_s, num_d, num_s, radicand, sx, sy, material, diffuse_sc
         def spec(cos, gate):
             return (gate > 0) * np.clip(cos, 0.0, 1.0) ** material.ns
 
-        err += material.ks * os_ * specular_scale[:, None] * np.abs(
+        err += material.ks * os_ * specular_scale * np.abs(
             spec(quad_s, quad_d) - spec(exact_s, exact_d))
-    signs = np.concatenate([exact_d, quad_d], axis=1) > 0.0
-    return err.max(axis=1), signs.any(axis=1) & ~signs.all(axis=1)
+    signs = np.concatenate([exact_d, quad_d]) > 0.0  # (2 S, n)
+    return err.max(axis=0), signs.any(axis=0) & ~signs.all(axis=0)
 
 
 def _evaluate_fast_phong(frags: Fragments, setup: _FastPhongSetup, mesh: PreparedMesh,

@@ -142,8 +142,9 @@ def test_taylor_error_is_third_order_about_the_centroid():
     # term is homogeneous, so it cannot vanish on the whole circle)
     base = 0.05 / (np.linalg.norm(a, axis=1) + np.linalg.norm(b, axis=1))
     x, y = (r := base[:, None] * 2.0 ** -7) * np.cos(angle), r * np.sin(angle)
+    x, y = x.T, y.T  # offsets are (samples, triangles)
     errors = [np.abs(fp.evaluate(t, x * h, y * h) - fp.exact_cosine(numerator, radicand, x * h,
-                                                                   y * h)).max(axis=1)
+                                                                   y * h)).max(axis=0)
               for h in (2.0, 1.0)]
     ratio = errors[-2] / errors[-1]  # measured 8.000..8.151, median 8.001
     assert ((ratio > 7.5) & (ratio < 8.5)).all()
@@ -168,7 +169,7 @@ def table_2_1_error(theta_deg: float, size: float = 10.0, m: int = 60) -> tuple[
     t = fp.taylor_coefficients(numerator, radicand)
     bary = np.array([(p, q, m - p - q) for p in range(m + 1) for q in range(m + 1 - p)]) / m
     points = bary @ xy - origin[0]
-    x, y = points[None, :, 0], points[None, :, 1]
+    x, y = points[:, 0, None], points[:, 1, None]  # (samples, 1 triangle)
     approx, exact = fp.evaluate(t, x, y), fp.exact_cosine(numerator, radicand, x, y)
     error = np.abs(np.clip(approx, 0, 1) - np.clip(exact, 0, 1)).max()
     return float(np.degrees(np.arccos(normals[0] @ normals[1]))), float(error)
