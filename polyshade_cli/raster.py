@@ -8,7 +8,7 @@ Whole-triangle edge functions evaluated over each triangle's pixel box, vectoriz
   to one triangle only: on a closed mesh every pixel is covered exactly once.
 - Boxes larger than ``TILE`` pixels are cut into tiles; a tile lying wholly outside one edge is
   dropped before any pixel is tested. Tiles are grouped by their padded size and each group is
-  evaluated as (pixel offset, tile) arrays, in chunks of at most ``CHUNK_ELEMENTS`` pixels, so
+  evaluated as (row, column, tile) arrays, in chunks of at most ``CHUNK_ELEMENTS`` pixels, so
   memory stays bounded whatever the triangle count. Triangles spanning at most ``SMALL_SPAN`` pixels
   (most of them, in a large mesh) are evaluated in int32, which halves the memory traffic.
 - Visibility is resolved in one pass: per fragment a 64-bit key (depth bits << 32 | triangle)
@@ -269,32 +269,33 @@ def _cover_chunk(setup: RasterSetup, tri: np.ndarray, tiles: np.ndarray, gw: int
                  dtype: type, width: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Covered pixels of ``n`` tiles padded to ``gh`` x ``gw``; see ``iter_fragments``.
 
-    The edge functions are evaluated as (gh gw, n) arrays, pixel offset by triangle, so that
-    NumPy's inner loops run along the long triangle axis. ``dtype`` int32 is exact for
-    triangles spanning at most ``SMALL_SPAN`` pixels: their edge values over the padded tile
-    stay below 2^29.
+    An edge function is a row part plus a column part, ``E = (e0 + step_j j) + step_i i``, so
+    ``E >= 0`` is one broadcast comparison of a (gh, 1, n) against a (1, gw, n) array, the
+    triangle axis innermost for NumPy's loops; padding beyond a tile gets a row or column
+    part that fails edge 0. ``dtype`` int32 is exact for triangles spanning at most
+    ``SMALL_SPAN`` pixels: their edge values over the padded tile stay below 2^29.
     """
     x0, y0 = tiles[:, 0], tiles[:, 1]
     e_origin = setup.edges_at(tri, x0, y0)  # (n, 3) int64
     e0 = (e_origin + setup.bias[tri]).T.astype(dtype)  # (3, n)
     step_i = (setup.dy[tri] * -SUBPIXEL).T.astype(dtype)
     step_j = (setup.dx[tri] * SUBPIXEL).T.astype(dtype)
-    ii = np.tile(np.arange(gw, dtype=dtype), gh)[:, None]  # (gh gw, 1)
-    jj = np.repeat(np.arange(gh, dtype=dtype), gw)[:, None]
+    jj = np.arange(gh, dtype=dtype)[:, None]  # (gh, 1)
+    ii = np.arange(gw, dtype=dtype)[:, None]  # (gw, 1)
+    limit = np.iinfo(dtype).max
     inside = None
-    if gw > 1 or gh > 1:  # offsets beyond a tile's own size are padding
-        inside = (ii < tiles[:, 2].astype(dtype)) & (jj < tiles[:, 3].astype(dtype))
     for k in range(3):
-        e = step_i[k] * ii
-        e += step_j[k] * jj
-        e += e0[k]
-        test = e >= 0
+        rows = e0[k] + step_j[k] * jj  # (gh, n)
+        cols = -(step_i[k] * ii)  # (gw, n): E >= 0  <=>  rows >= cols
+        if k == 0:
+            rows[jj[:, 0, None] >= tiles[:, 3]] = -limit
+            cols[ii[:, 0, None] >= tiles[:, 2]] = limit
+        test = rows[:, None, :] >= cols[None, :, :]  # (gh, gw, n)
         inside = test if inside is None else np.logical_and(inside, test, out=inside)
-    offset, t = np.nonzero(inside)
+    j, i, t = np.nonzero(inside)
     q0, qi, qj = _depth_planes(setup, tri, e_origin)
-    fi, fj = ii[:, 0].astype(np.float32), jj[:, 0].astype(np.float32)
-    q = q0[t] + qi[t] * fi[offset] + qj[t] * fj[offset]
-    pixel = (y0 * width + x0)[t] + (jj[:, 0].astype(np.int64) * width + ii[:, 0])[offset]
+    q = q0[t] + qi[t] * i.astype(np.float32) + qj[t] * j.astype(np.float32)
+    pixel = (y0 * width + x0)[t] + j * width + i
     return pixel, tri[t], depth_measure_keys(q, setup.perspective)
 
 
