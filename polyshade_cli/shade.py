@@ -154,8 +154,9 @@ def shade_fast_phong(frags: Fragments, mesh: PreparedMesh, camera: Camera,
     setup = _fast_phong_setup(frags, mesh, camera, lighting, material, options)
     # every pixel through the quadratics (finite placeholders for fallback triangles), then
     # the few fallback pixels overwritten: cheaper than splitting the fragments in two
-    out = _evaluate_fast_phong(frags, setup, mesh, material, lighting, options)
-    exact = setup.fallback[setup.lookup[frags.face]]
+    local = setup.lookup[frags.face]
+    out = _evaluate_fast_phong(frags, local, setup, mesh, material, lighting, options)
+    exact = setup.fallback[local]
     if exact.any():
         out[:, exact] = shade_phong(frags.select(exact), mesh, camera, lighting, material,
                                     options)
@@ -167,7 +168,7 @@ class _FastPhongSetup:
     """Per-triangle set-up of fast-phong for the faces present in the fragments.
 
     lookup : (F,) position of each mesh face among the present ones (-1 if absent).
-    origin : (n, 2) screen centroids; diffuse, specular : (L, 6, n) float32 quadratics per
+    origin : (2, n) float32 screen centroids; diffuse, specular : (L, 6, n) float32 quadratics per
     light, T0..T5 by rows; weight : (L, n) float32 attenuation at the centroid;
     fallback : (n,) exact Phong instead.
     """
@@ -237,7 +238,8 @@ def _fast_phong_setup(frags: Fragments, mesh: PreparedMesh, camera: Camera,
         return (np.ascontiguousarray(np.transpose(quadratics, (0, 2, 1)), dtype=np.float32)
                 if quadratics else np.zeros((0, 6, len(faces)), dtype=np.float32))
 
-    return _FastPhongSetup(lookup=lookup, origin=origin, diffuse=by_rows(diffuse),
+    return _FastPhongSetup(lookup=lookup, origin=np.ascontiguousarray(origin.T, np.float32),
+                           diffuse=by_rows(diffuse),
                            specular=by_rows(specular),
                            weight=np.array(weight, dtype=np.float32).reshape(-1, len(faces)),
                            fallback=fallback)
@@ -285,14 +287,14 @@ def _taylor_error(t_d, t_s, num_d, num_s, radicand, sx, sy, material, diffuse_sc
     return err.max(axis=0), signs.any(axis=0) & ~signs.all(axis=0)
 
 
-def _evaluate_fast_phong(frags: Fragments, setup: _FastPhongSetup, mesh: PreparedMesh,
-                         material: Material, lighting: Lighting,
+def _evaluate_fast_phong(frags: Fragments, local: np.ndarray, setup: _FastPhongSetup,
+                         mesh: PreparedMesh, material: Material, lighting: Lighting,
                          options: ShadingOptions) -> np.ndarray:
-    """Colours (3, P) of pixels of non-fallback triangles, from the per-light quadratics."""
-    local = setup.lookup[frags.face]
-    width = frags.width
-    x = ((frags.pixel % width) + 0.5 - setup.origin[local, 0]).astype(np.float32)
-    y = ((frags.pixel // width) + 0.5 - setup.origin[local, 1]).astype(np.float32)
+    """Colours (3, P) of the pixels, from the per-light quadratics of their triangles
+    (``local`` (P,): each pixel's triangle among the set-up's)."""
+    origin = np.take(setup.origin, local, axis=1)  # (2, P)
+    x = (frags.pixel % frags.width).astype(np.float32) + np.float32(0.5) - origin[0]
+    y = (frags.pixel // frags.width).astype(np.float32) + np.float32(0.5) - origin[1]
     n = len(frags.face)
     diffuse = np.zeros((3, n), dtype=np.float32)
     specular = np.zeros((3, n), dtype=np.float32)
