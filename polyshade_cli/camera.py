@@ -116,8 +116,8 @@ class Camera:
         orthographic."""
         if self.orthographic:
             return (-self.forward).astype(np.float32)
-        v = (self.position[:, None] - points).astype(np.float32)
-        return v / np.maximum(np.sqrt((v * v).sum(axis=0)), np.float32(1e-30))
+        v = self.position[:, None] - points  # float64: tiny scenes must not underflow
+        return (v / np.maximum(np.sqrt((v * v).sum(axis=0)), 1e-300)).astype(np.float32)
 
     def unproject(self, pixel: np.ndarray, depth: np.ndarray,
                   with_points: bool = True) -> tuple[np.ndarray | None, np.ndarray]:

@@ -62,6 +62,21 @@ class NumberList(click.ParamType):
         return numbers
 
 
+class Tolerance(click.ParamType):
+    """A number >= 0, or ``inf``; not NaN."""
+
+    name = "X"
+
+    def convert(self, value, param, ctx):
+        try:
+            number = float(value)
+        except (TypeError, ValueError):
+            number = math.nan
+        if not number >= 0.0:  # also refuses NaN
+            self.fail(f"expected a number >= 0 or inf, got {value!r}", param, ctx)
+        return number
+
+
 class Resolution(click.ParamType):
     """``W,H``: two positive integers."""
 
@@ -186,7 +201,7 @@ def cli() -> None:
 @click.option("--perspective-correct", is_flag=True,
               help="Interpolate attributes perspective-correctly (default: in screen space).")
 @click.option("--backface-culling", is_flag=True, help="Do not draw back faces.")
-@click.option("--fps-tolerance", type=click.FloatRange(min=0.0),
+@click.option("--fps-tolerance", type=Tolerance(),
               help="fast-phong: shade a triangle with exact Phong where its estimated error "
                    "exceeds this fraction of full intensity; inf shows the raw method "
                    "[1/255].")

@@ -25,7 +25,7 @@ from polyshade_cli.camera import Camera
 from polyshade_cli.errors import InputError
 from polyshade_cli.illumination import Lighting, attenuation, illuminate, needs_points, power
 from polyshade_cli.prepare import PreparedMesh
-from polyshade_cli.raster import Fragments, present
+from polyshade_cli.raster import SUBPIXEL, Fragments, present
 from polyshade_cli.scene import Material
 
 
@@ -187,10 +187,13 @@ def _fast_phong_setup(frags: Fragments, mesh: PreparedMesh, camera: Camera,
     """Affine normals, Taylor quadratics and the error estimate of every present face."""
     faces, lookup = present(frags.face, len(mesh.faces))
     corners = mesh.faces[faces]
-    hom = camera.project(mesh.vertices[corners].reshape(-1, 3)).reshape(-1, 3, 4)
+    world = mesh.vertices[corners]  # (n, 3, 3)
+    hom = camera.project(world.reshape(-1, 3)).reshape(-1, 3, 4)
     clipped = (hom[..., 3] < camera.near).any(axis=1)
     with np.errstate(divide="ignore", invalid="ignore"):
         xy = np.where(clipped[:, None, None], 0.0, hom[..., :2] / hom[..., 2:3])
+    # the corners as the rasterizer snapped them, so the normals equal Phong's barycentric ones
+    xy = np.rint(xy * SUBPIXEL) / SUBPIXEL
     side = np.ones(len(faces))
     side[lookup[frags.face[~frags.front]]] = -1.0  # two-sided: back faces turn their normals
     normals = mesh.vertex_normals[corners] * side[:, None, None]
@@ -199,34 +202,32 @@ def _fast_phong_setup(frags: Fragments, mesh: PreparedMesh, camera: Camera,
     degenerate = np.abs(area2) <= fastphong.MIN_AREA_PX2
     vanishing = radicand[:, 5] <= fastphong.MIN_NORMAL_LENGTH2
     usable = ~(clipped | degenerate | vanishing)
-    radicand[~usable, 5] = 1.0  # placeholders, never evaluated
-    centroid = mesh.vertices[corners].mean(axis=1).T  # (3, n) world
+    radicand[~usable, 5] = 1.0  # placeholders, never used for a pixel
+    centroid = world.mean(axis=1).T  # (3, n)
     to_viewer = camera.to_viewer(centroid).reshape(3, -1)
+    samples = _Samples.of(xy, origin, world, a, b, c)
+    scale_d = material.kd * float(np.max(diffuse_colors(mesh, material)))
+    scale_s = material.ks * float(np.max(material.specular_color))
     diffuse, specular, weight = [], [], []
-    max_od = float(np.max(diffuse_colors(mesh, material)))
     error = np.zeros(len(faces))
-    terminator = np.zeros(len(faces), dtype=bool)
-    sx, sy = fastphong.sample_offsets(xy, origin)
+    jump = np.zeros(len(faces))
     for light in lighting.lights:
         to_light, f = _light_at(light, centroid)  # (3, n), (n,)
-        half = to_light + to_viewer
-        half /= np.maximum(np.linalg.norm(half, axis=0), 1e-30)
+        half = _unit_columns(to_light + to_viewer)
         num_d, num_s = (_cosine_numerator(u, a, b, c) for u in (to_light, half))
         t_d = fastphong.taylor_coefficients(num_d, radicand)
         t_s = fastphong.taylor_coefficients(num_s, radicand)
-        intensity = float(np.max(light.color)) * f
-        light_error, crossing = _taylor_error(t_d, t_s, num_d, num_s, radicand, sx, sy,
-                                              material, max_od * intensity, intensity)
-        error = np.maximum(error, light_error)
-        terminator |= crossing
+        light_error, light_jump = _light_error(light, t_d, t_s, f, half, samples, camera,
+                                               material, scale_d, scale_s)
+        error += light_error  # errors of several lights add up
+        jump += light_jump
         diffuse.append(t_d)
         specular.append(t_s)
         weight.append(f)
-    # Where N.L changes sign the specular term (gated by N.L > 0) jumps; both methods place
-    # the jump slightly differently, so a highlight cut by the terminator is shaded exactly.
-    terminator &= usable & np.isfinite(options.fps_tolerance) & (material.ks > 0.0)
-    taylor = usable & ~terminator & (error > options.fps_tolerance)
-    fallback = ~usable | taylor | terminator
+    too_large = usable & (error + jump > options.fps_tolerance)
+    terminator = too_large & (jump > 0.0)
+    taylor = too_large & ~terminator
+    fallback = ~usable | too_large
     options.report.update(triangles=len(faces), fallback_clipped=int(clipped.sum()),
                           fallback_degenerate=int((degenerate & ~clipped).sum()),
                           fallback_vanishing_normal=int((vanishing & ~degenerate
@@ -239,20 +240,95 @@ def _fast_phong_setup(frags: Fragments, mesh: PreparedMesh, camera: Camera,
                 if quadratics else np.zeros((0, 6, len(faces)), dtype=np.float32))
 
     return _FastPhongSetup(lookup=lookup, origin=np.ascontiguousarray(origin.T, np.float32),
-                           diffuse=by_rows(diffuse),
-                           specular=by_rows(specular),
+                           diffuse=by_rows(diffuse), specular=by_rows(specular),
                            weight=np.array(weight, dtype=np.float32).reshape(-1, len(faces)),
                            fallback=fallback)
 
 
+@dataclass(frozen=True)
+class _Samples:
+    """The points of each triangle where fast-phong's error is estimated.
+
+    x, y : (S, n) offsets from the centroid (pixels); world : (3, S, n) the surface points;
+    normal : (3, S, n) the affine normal there (not normalised); corners : (n, 3, 2) screen
+    corners relative to the centroid and world_corners : (n, 3, 3), with the affine
+    normals' a, b, c (n, 3), for placing the extra highlight sample.
+    """
+
+    x: np.ndarray
+    y: np.ndarray
+    world: np.ndarray
+    normal: np.ndarray
+    corners: np.ndarray
+    world_corners: np.ndarray
+    a: np.ndarray
+    b: np.ndarray
+    c: np.ndarray
+
+    @classmethod
+    def of(cls, xy, origin, world, a, b, c) -> _Samples:
+        x, y = fastphong.sample_offsets(xy, origin)
+        w = fastphong.SAMPLE_BARYCENTRICS[:, :, None]
+        points = np.stack([sum(w[:, k] * world[:, k, axis] for k in range(3))
+                           for axis in range(3)])
+        normal = a.T[:, None, :] * x + b.T[:, None, :] * y + c.T[:, None, :]
+        return cls(x=x, y=y, world=points, normal=normal, corners=xy - origin[:, None, :],
+                   world_corners=world, a=a, b=b, c=c)
+
+    def with_highlight(self, half: np.ndarray) -> _Samples:
+        """These samples and one more per triangle: the point where the affine normal is
+        parallel to ``half`` (3, n), the peak of a narrow highlight, if it lies inside the
+        triangle (else the centroid again)."""
+        def project(m):  # remove the component along H, (n, 3)
+            return m - np.einsum("nk,kn->n", m, half)[:, None] * half.T
+
+        pa, pb, pc = project(self.a), project(self.b), project(self.c)
+        dot = lambda u, v: np.einsum("nk,nk->n", u, v)  # noqa: E731
+        aa, ab, bb = dot(pa, pa), dot(pa, pb), dot(pb, pb)
+        det = aa * bb - ab * ab
+        ok = np.abs(det) > 1e-30
+        det = np.where(ok, det, 1.0)
+        px = np.where(ok, (-dot(pa, pc) * bb + dot(pb, pc) * ab) / det, 0.0)
+        py = np.where(ok, (-dot(pb, pc) * aa + dot(pa, pc) * ab) / det, 0.0)
+        bary = _barycentrics_2d(self.corners, px, py)  # (n, 3)
+        inside = ok & (bary >= 0.0).all(axis=1)
+        px, py = np.where(inside, px, 0.0), np.where(inside, py, 0.0)
+        bary = np.where(inside[:, None], bary, 1.0 / 3.0)
+        world = np.einsum("nk,nkc->cn", bary, self.world_corners)
+        normal = self.a.T * px + self.b.T * py + self.c.T
+        return replace(self, x=np.vstack([self.x, px]), y=np.vstack([self.y, py]),
+                       world=np.concatenate([self.world, world[:, None]], axis=1),
+                       normal=np.concatenate([self.normal, normal[:, None]], axis=1))
+
+
+def _barycentrics_2d(corners: np.ndarray, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """Barycentric coordinates (n, 3) of points (x, y) (n,) in triangles ``corners``
+    (n, 3, 2); rows of zero-area triangles are set to -1 (outside)."""
+    (x1, y1), (x2, y2), (x3, y3) = (corners[:, k].T for k in range(3))
+    det = (y2 - y3) * (x1 - x3) + (x3 - x2) * (y1 - y3)
+    ok = np.abs(det) > 1e-30
+    det = np.where(ok, det, 1.0)
+    b1 = ((y2 - y3) * (x - x3) + (x3 - x2) * (y - y3)) / det
+    b2 = ((y3 - y1) * (x - x3) + (x1 - x3) * (y - y3)) / det
+    bary = np.stack([b1, b2, 1.0 - b1 - b2], axis=1)
+    return np.where(ok[:, None], bary, -1.0)
+
+
+def _unit_columns(v: np.ndarray) -> np.ndarray:
+    """Columns of ``v`` (3, ...) scaled to unit length."""
+    return v / np.maximum(np.sqrt((v * v).sum(axis=0)), 1e-30)
+
+
 def _light_at(light, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Unit vectors (3, n) towards ``light`` from world points (3, n), and the attenuation
-    (n,) there."""
+    """Unit vectors (3, ...) towards ``light`` from world points (3, ...), and the
+    attenuation (...) there."""
     if light.type == "directional":
-        direction = np.asarray(light.vector, dtype=np.float64)[:, None]
-        return np.broadcast_to(direction, points.shape).copy(), np.ones(points.shape[1])
-    v = np.asarray(light.vector, dtype=np.float64)[:, None] - points
-    dist = np.linalg.norm(v, axis=0)
+        direction = np.asarray(light.vector, dtype=np.float64).reshape((3,) + (1,) * (
+            points.ndim - 1))
+        return np.broadcast_to(direction, points.shape).copy(), np.ones(points.shape[1:])
+    v = np.asarray(light.vector, dtype=np.float64).reshape((3,) + (1,) * (points.ndim - 1)
+                                                           ) - points
+    dist = np.sqrt((v * v).sum(axis=0))
     return v / np.maximum(dist, 1e-30), attenuation(light, dist)
 
 
@@ -263,28 +339,47 @@ def _cosine_numerator(u: np.ndarray, a: np.ndarray, b: np.ndarray, c: np.ndarray
     return np.stack([np.einsum("kn,nk->n", u, m) for m in (a, b, c)], axis=1)
 
 
-def _taylor_error(t_d, t_s, num_d, num_s, radicand, sx, sy, material, diffuse_scale,
-                  specular_scale) -> tuple[np.ndarray, np.ndarray]:
-    """Estimated error (n,) of one light's fast-phong terms, in units of full intensity: the
-    largest difference between the quadratics and the exact cosines at the sample points,
-    through the clamps and the power, scaled by kd Od Il and ks Os Il; and whether N.L
-    changes sign over the samples (n,) bool (the terminator crosses the triangle)."""
-    exact_d = fastphong.exact_cosine(num_d, radicand, sx, sy)
-    exact_s = fastphong.exact_cosine(num_s, radicand, sx, sy)
-    quad_d = fastphong.evaluate(t_d, sx, sy)
-    quad_s = fastphong.evaluate(t_s, sx, sy)
-    err = material.kd * diffuse_scale * np.abs(
-        np.maximum(quad_d, 0.0) - np.maximum(exact_d, 0.0))
+def _light_error(light, t_d, t_s, f, half, samples: _Samples, camera: Camera,
+                 material: Material, scale_d: float, scale_s: float
+                 ) -> tuple[np.ndarray, np.ndarray]:
+    """One light's estimated fast-phong error (n,), in units of full intensity, and the
+    specular jump (n,) where the terminator crosses the triangle (0 elsewhere).
+
+    At each sample point the quadratics (with L, H and f_att of the centroid) are compared
+    with the exact model there (the normalised affine normal, and L, V and f_att of that
+    point), the diffuse term before its clamp and the specular one through the clamp and
+    the power, weighted by kd Od Il and ks Os Il: the
+    estimate covers the Taylor error and the centroid approximations together. The extra
+    sample at the highlight's peak catches narrow highlights between the fixed points.
+    """
+    samples = samples.with_highlight(half)
+    intensity = float(np.max(light.color))
+    to_light, f_local = _light_at(light, samples.world)  # (3, S, n), (S, n)
+    shape = samples.world.shape
+    view = camera.to_viewer(samples.world.reshape(3, -1))
+    view = view.reshape(shape) if view.ndim == 2 else view.reshape(3, 1, 1)
+    length = np.maximum(np.sqrt((samples.normal ** 2).sum(axis=0)), 1e-30)
+    exact_d = (to_light * samples.normal).sum(axis=0) / length
+    exact_s = (_unit_columns(to_light + view) * samples.normal).sum(axis=0) / length
+    quad_d = fastphong.evaluate(t_d, samples.x, samples.y)
+    quad_s = fastphong.evaluate(t_s, samples.x, samples.y)
+    # unclamped: the clamp at 0 is 1-Lipschitz, and a sample just past the terminator would
+    # otherwise hide the error of the pixels just before it
+    err = scale_d * intensity * np.abs(f * quad_d - f_local * exact_d)
+    jump = np.zeros(len(f))
     if material.ks > 0.0:
-        os_ = float(np.max(material.specular_color))
+        def spec(cos, gate, weight):
+            return weight * (gate > 0) * np.clip(cos, 0.0, 1.0) ** material.ns
 
-        def spec(cos, gate):
-            return (gate > 0) * np.clip(cos, 0.0, 1.0) ** material.ns
-
-        err += material.ks * os_ * specular_scale * np.abs(
-            spec(quad_s, quad_d) - spec(exact_s, exact_d))
-    signs = np.concatenate([exact_d, quad_d]) > 0.0  # (2 S, n)
-    return err.max(axis=0), signs.any(axis=0) & ~signs.all(axis=0)
+        err += scale_s * intensity * np.abs(spec(quad_s, quad_d, f)
+                                            - spec(exact_s, exact_d, f_local))
+        # exact Phong gates the specular term by N.L > 0, a jump the quadratic moves: where
+        # the terminator crosses the triangle, the jump is the highlight's size there
+        signs = np.concatenate([exact_d, quad_d]) > 0.0
+        crossing = signs.any(axis=0) & ~signs.all(axis=0)
+        size = scale_s * intensity * f * (np.clip(quad_s, 0.0, 1.0) ** material.ns).max(axis=0)
+        jump = np.where(crossing, size, 0.0)
+    return err.max(axis=0), jump
 
 
 def _evaluate_fast_phong(frags: Fragments, local: np.ndarray, setup: _FastPhongSetup,

@@ -168,6 +168,9 @@ BAD_CALLS = [
     (["{sphere}", "--material", "kd=1e39"], "--material"),
     (["{sphere}", "--camera-position", "1e300,0,0"], "--camera-position"),
     (["{sphere}", "--camera-view-angle", "1e-6"], "--camera-view-angle"),
+    (["{sphere}", "--shading", "fast-phong", "--fps-tolerance", "nan"], "--fps-tolerance"),
+    (["{sphere}", "--fps-tolerance", "-1"], "--fps-tolerance"),
+    (["{sphere}", "--fps-eval", "backwards"], "--fps-eval"),
     (["{sphere}", "{garbage}", "-o", "{model}.png"], "garbage.ply"),
 ]
 

@@ -44,6 +44,7 @@ def max_difference(a, b):
 @pytest.mark.parametrize("level", [3, 4, 5, 6])
 @pytest.mark.parametrize("ns", [1.0, 20.0, 200.0])
 def test_icospheres_within_one_level_of_phong_with_the_default_tolerance(tmp_path, level, ns):
+    """... and forward differences agree with direct evaluation on every one of them."""
     v, f, n = shapes.icosphere(level)
     mesh = write_obj(tmp_path / "sphere.obj", v, f, n)
     material = Material(color=(0.8, 0.7, 0.6), ka=1.0, kd=0.6, ks=0.5, ns=ns)
@@ -52,15 +53,45 @@ def test_icospheres_within_one_level_of_phong_with_the_default_tolerance(tmp_pat
     fast, exact, report = render_pair(mesh, material, lights)
     assert report["triangles"] > 0
     assert max_difference(fast, exact) <= LEVEL
+    stepped, _, _ = render_pair(mesh, material, lights, fps_eval="forward-difference")
+    assert max_difference(stepped, fast) <= 0.1 * LEVEL
 
 
 @pytest.mark.parametrize("name", ["bunny.ply", "teapot.obj"])
-def test_shared_meshes_within_one_level_of_phong(name):
-    material = Material(ks=0.5, ns=50.0)
-    fast, exact, report = render_pair(shared(name), material,
-                                      [Light("directional", (-0.4, 0.7, 0.6))], size=(256, 256))
+@pytest.mark.parametrize("ns", [1.0, 10.0, 50.0, 200.0])
+def test_shared_meshes_within_one_level_of_phong(name, ns):
+    material = Material(ks=0.5, ns=ns)
+    lights = [Light("directional", (-0.4, 0.7, 0.6)), Light("directional", (0.0, 0.0, 1.0),
+                                                            color=(0.4, 0.4, 0.4))]
+    fast, exact, report = render_pair(shared(name), material, lights, size=(256, 256))
     assert report["triangles"] > 1000
     assert max_difference(fast, exact) <= LEVEL
+
+
+def test_errors_of_several_lights_add_up(tmp_path):
+    """Four identical lights of a quarter intensity make the same Phong image as one; the
+    fallback must see their errors summed, not the largest of them."""
+    v, f, n = shapes.icosphere(2)
+    mesh = write_obj(tmp_path / "sphere.obj", v, f, n)
+    material = Material(ks=0.6, ns=60.0)
+    quarter = [Light("directional", (-0.4, 0.7, 0.6), color=(0.25, 0.25, 0.25))] * 4
+    fast, exact, _ = render_pair(mesh, material, quarter)
+    assert max_difference(fast, exact) <= LEVEL
+
+
+def test_perspective_camera_and_point_light_stay_within_tolerance(tmp_path):
+    """The centroid approximations (L, attenuation and V) are part of the error estimate:
+    with a perspective camera close to the object and a point light, the fallback still
+    keeps the image within one level of exact Phong."""
+    v, f, n = shapes.icosphere(3)
+    mesh = write_obj(tmp_path / "sphere.obj", v, f, n)
+    material = Material(ks=0.5, ns=40.0)
+    camera = CameraSettings(position=(0.0, 0.0, 2.2), focal_point=(0.0, 0.0, 0.0),
+                            view_angle=90.0)
+    lights = [Light("point", (0.8, 0.8, 1.6), attenuation=(0.2, 0.3, 0.1))]
+    fast, exact, report = render_pair(mesh, material, lights, camera=camera, size=(200, 200))
+    assert max_difference(fast, exact) <= LEVEL
+    assert report["fallback_taylor_error"] > 0
 
 
 def spread_triangle(tmp_path, tilt_deg: float):
