@@ -369,7 +369,7 @@ def _light_error(light, t_d, t_s, f, half, samples: _Samples, camera: Camera,
     jump = np.zeros(len(f))
     if material.ks > 0.0:
         def spec(cos, gate, weight):
-            return weight * (gate > 0) * np.clip(cos, 0.0, 1.0) ** material.ns
+            return weight * (gate > 0) * power(np.clip(cos, 0.0, 1.0), material.ns)
 
         err += scale_s * intensity * np.abs(spec(quad_s, quad_d, f)
                                             - spec(exact_s, exact_d, f_local))
@@ -377,7 +377,7 @@ def _light_error(light, t_d, t_s, f, half, samples: _Samples, camera: Camera,
         # the terminator crosses the triangle, the jump is the highlight's size there
         signs = np.concatenate([exact_d, quad_d]) > 0.0
         crossing = signs.any(axis=0) & ~signs.all(axis=0)
-        size = scale_s * intensity * f * (np.clip(quad_s, 0.0, 1.0) ** material.ns).max(axis=0)
+        size = scale_s * intensity * f * power(np.clip(quad_s, 0.0, 1.0), material.ns).max(axis=0)
         jump = np.where(crossing, size, 0.0)
     return err.max(axis=0), jump
 
