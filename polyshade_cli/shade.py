@@ -279,6 +279,8 @@ class _Samples:
         """These samples and one more per triangle: the point where the affine normal is
         parallel to ``half`` (3, n), the peak of a narrow highlight, if it lies inside the
         triangle (else the centroid again)."""
+        half = np.broadcast_to(half, (3, len(self.a)))
+
         def project(m):  # remove the component along H, (n, 3)
             return m - np.einsum("nk,kn->n", m, half)[:, None] * half.T
 
@@ -320,12 +322,12 @@ def _unit_columns(v: np.ndarray) -> np.ndarray:
 
 
 def _light_at(light, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Unit vectors (3, ...) towards ``light`` from world points (3, ...), and the
-    attenuation (...) there."""
+    """Unit vectors towards ``light`` from world points (3, ...) — (3, ...), or (3, 1, ...)
+    for a directional light, which broadcasts — and the attenuation (...) there."""
     if light.type == "directional":
         direction = np.asarray(light.vector, dtype=np.float64).reshape((3,) + (1,) * (
             points.ndim - 1))
-        return np.broadcast_to(direction, points.shape).copy(), np.ones(points.shape[1:])
+        return direction, np.ones(points.shape[1:])
     v = np.asarray(light.vector, dtype=np.float64).reshape((3,) + (1,) * (points.ndim - 1)
                                                            ) - points
     dist = np.sqrt((v * v).sum(axis=0))
@@ -335,7 +337,8 @@ def _light_at(light, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 def _cosine_numerator(u: np.ndarray, a: np.ndarray, b: np.ndarray, c: np.ndarray
                       ) -> np.ndarray:
     """(n, 3) coefficients (U.A, U.B, U.C) of the cosine's numerator for unit vectors U
-    (3, n) and the affine normals' A, B, C (n, 3)."""
+    (3, n) or (3, 1) and the affine normals' A, B, C (n, 3)."""
+    u = np.broadcast_to(u, (3, len(a)))
     return np.stack([np.einsum("kn,nk->n", u, m) for m in (a, b, c)], axis=1)
 
 
