@@ -66,11 +66,21 @@ def light_geometry(light: Light, points: np.ndarray | None, normals: np.ndarray,
     if light.type == "directional":
         direction = np.asarray(light.vector, dtype=np.float32)
         return dot(normals, direction), dot(to_viewer, direction), np.float32(1.0)
-    to_light = (np.asarray(light.vector, dtype=np.float64)[:, None] - points).astype(np.float32)
-    dist = np.sqrt(dot(to_light, to_light))
-    inv = 1.0 / np.maximum(dist, np.float32(1e-30))
-    f_att = attenuation(light, dist).astype(np.float32)
-    return dot(normals, to_light) * inv, dot(to_light, to_viewer) * inv, f_att
+    to_light, f_att = light_directions(light, points)
+    to_light = to_light.astype(np.float32)
+    return dot(normals, to_light), dot(to_light, to_viewer), f_att.astype(np.float32)
+
+
+def light_directions(light: Light, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Unit vectors towards ``light`` from world points (3, ...) — (3, ...), or (3, 1, ...)
+    for a directional light, which broadcasts — and the attenuation (...) there."""
+    shape = (3,) + (1,) * (points.ndim - 1)
+    vector = np.asarray(light.vector, dtype=np.float64).reshape(shape)
+    if light.type == "directional":
+        return vector, np.ones(points.shape[1:])
+    v = vector - points
+    dist = np.sqrt((v * v).sum(axis=0))
+    return v / np.maximum(dist, 1e-300), attenuation(light, dist)
 
 
 def attenuation(light: Light, dist: np.ndarray) -> np.ndarray:

@@ -23,7 +23,13 @@ import numpy as np
 from polyshade_cli import fastphong
 from polyshade_cli.camera import Camera
 from polyshade_cli.errors import InputError
-from polyshade_cli.illumination import Lighting, attenuation, illuminate, needs_points, power
+from polyshade_cli.illumination import (
+    Lighting,
+    illuminate,
+    light_directions,
+    needs_points,
+    power,
+)
 from polyshade_cli.prepare import PreparedMesh
 from polyshade_cli.raster import SUBPIXEL, Fragments, present
 from polyshade_cli.scene import Material
@@ -74,6 +80,15 @@ def face_corners(mesh: PreparedMesh, frags: Fragments) -> np.ndarray:
     return np.take(np.ascontiguousarray(mesh.faces.T), frags.face, axis=1)
 
 
+def face_sides(frags: Fragments, lookup: np.ndarray, count: int) -> np.ndarray:
+    """(count,) +1 for the present faces seen from their front, -1 for those seen from the
+    back (two-sided lighting turns their normals); ``lookup`` maps mesh faces to their
+    position among the ``count`` present ones."""
+    side = np.ones(count)
+    side[lookup[frags.face[~frags.front]]] = -1.0
+    return side
+
+
 def shade_flat(frags: Fragments, mesh: PreparedMesh, camera: Camera, lighting: Lighting,
                material: Material, options: ShadingOptions) -> np.ndarray:
     """Constant-intensity shading: one intensity per face, evaluated at its centroid with the
@@ -83,8 +98,8 @@ def shade_flat(frags: Fragments, mesh: PreparedMesh, camera: Camera, lighting: L
     corners = mesh.faces[faces]
     centroid = mesh.vertices[corners].mean(axis=1).T  # (3, n)
     to_viewer = camera.to_viewer(centroid)
-    normal = mesh.face_normals[faces].T.astype(np.float32)
-    normal *= np.where((normal * to_viewer.reshape(3, -1)).sum(axis=0) < 0.0, -1.0, 1.0)
+    normal = (mesh.face_normals[faces] * face_sides(frags, lookup, len(faces))[:, None]
+              ).T.astype(np.float32)
     od = diffuse_colors(mesh, material)
     od = od if od.ndim == 1 else od[corners].mean(axis=1).T
     intensity = illuminate(centroid, normal, to_viewer, od, material, lighting)
@@ -194,9 +209,7 @@ def _fast_phong_setup(frags: Fragments, mesh: PreparedMesh, camera: Camera,
         xy = np.where(clipped[:, None, None], 0.0, hom[..., :2] / hom[..., 2:3])
     # the corners as the rasterizer snapped them, so the normals equal Phong's barycentric ones
     xy = np.rint(xy * SUBPIXEL) / SUBPIXEL
-    side = np.ones(len(faces))
-    side[lookup[frags.face[~frags.front]]] = -1.0  # two-sided: back faces turn their normals
-    normals = mesh.vertex_normals[corners] * side[:, None, None]
+    normals = mesh.vertex_normals[corners] * face_sides(frags, lookup, len(faces))[:, None, None]
     a, b, c, origin, area2 = fastphong.affine_normals(xy, normals)
     radicand = fastphong.radicand(a, b, c)
     degenerate = np.abs(area2) <= fastphong.MIN_AREA_PX2
@@ -212,7 +225,7 @@ def _fast_phong_setup(frags: Fragments, mesh: PreparedMesh, camera: Camera,
     error = np.zeros(len(faces))
     jump = np.zeros(len(faces))
     for light in lighting.lights:
-        to_light, f = _light_at(light, centroid)  # (3, n), (n,)
+        to_light, f = light_directions(light, centroid)  # (3, n), (n,)
         half = _unit_columns(to_light + to_viewer)
         num_d, num_s = (_cosine_numerator(u, a, b, c) for u in (to_light, half))
         t_d = fastphong.taylor_coefficients(num_d, radicand)
@@ -321,19 +334,6 @@ def _unit_columns(v: np.ndarray) -> np.ndarray:
     return v / np.maximum(np.sqrt((v * v).sum(axis=0)), 1e-30)
 
 
-def _light_at(light, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Unit vectors towards ``light`` from world points (3, ...) — (3, ...), or (3, 1, ...)
-    for a directional light, which broadcasts — and the attenuation (...) there."""
-    if light.type == "directional":
-        direction = np.asarray(light.vector, dtype=np.float64).reshape((3,) + (1,) * (
-            points.ndim - 1))
-        return direction, np.ones(points.shape[1:])
-    v = np.asarray(light.vector, dtype=np.float64).reshape((3,) + (1,) * (points.ndim - 1)
-                                                           ) - points
-    dist = np.sqrt((v * v).sum(axis=0))
-    return v / np.maximum(dist, 1e-30), attenuation(light, dist)
-
-
 def _cosine_numerator(u: np.ndarray, a: np.ndarray, b: np.ndarray, c: np.ndarray
                       ) -> np.ndarray:
     """(n, 3) coefficients (U.A, U.B, U.C) of the cosine's numerator for unit vectors U
@@ -357,7 +357,7 @@ def _light_error(light, t_d, t_s, f, half, samples: _Samples, camera: Camera,
     """
     samples = samples.with_highlight(half)
     intensity = float(np.max(light.color))
-    to_light, f_local = _light_at(light, samples.world)  # (3, S, n), (S, n)
+    to_light, f_local = light_directions(light, samples.world)  # (3, S, n), (S, n)
     shape = samples.world.shape
     view = camera.to_viewer(samples.world.reshape(3, -1))
     view = view.reshape(shape) if view.ndim == 2 else view.reshape(3, 1, 1)
