@@ -48,14 +48,14 @@ def power(x: np.ndarray, exponent: float) -> np.ndarray:
     is several times faster than ``np.power`` in float32."""
     if exponent != int(exponent) or not 0 <= exponent <= 1024:
         return np.power(x, np.float32(exponent))
-    n, result, base = int(exponent), np.ones_like(x), x
-    while n:
+    n, result, base = int(exponent), None, x
+    while n:  # in place where the array is our own: these are whole-image arrays
         if n & 1:
-            result = result * base
+            result = base.copy() if result is None else np.multiply(result, base, out=result)
         n >>= 1
         if n:
-            base = base * base
-    return result
+            base = base * base if base is x else np.multiply(base, base, out=base)
+    return np.ones_like(x) if result is None else result
 
 
 def light_geometry(light: Light, points: np.ndarray | None, normals: np.ndarray,

@@ -25,6 +25,7 @@ from polyshade_cli.camera import Camera
 from polyshade_cli.errors import InputError
 from polyshade_cli.illumination import (
     Lighting,
+    attenuation,
     illuminate,
     light_directions,
     needs_points,
@@ -152,15 +153,18 @@ def shade_fast_phong(frags: Fragments, mesh: PreparedMesh, camera: Camera,
                      options: ShadingOptions) -> np.ndarray:
     """Fast Phong shading (Bishop & Weimer): per triangle, the diffuse cosine N.L/|N| and the
     specular cosine N.H/|N| of the screen-space affine normal expanded to second degree about
-    the centroid (``fastphong``), evaluated per pixel as two quadratics per light.
+    the centroid (``fastphong``), evaluated per pixel as two quadratics per light, in the
+    pixel's screen-space barycentrics (the same quadratic as in pixel offsets, see
+    ``fastphong``).
 
     Local effects the method does not model are evaluated at the triangle's centroid: L and
     the attenuation of point lights, and V (so H) of a perspective viewer. Normals are
     interpolated in screen space whatever ``frags.perspective_correct`` says (the method is
-    affine in screen space). Triangles whose estimated Taylor error exceeds
-    ``options.fps_tolerance``, degenerate ones, ones whose normal at the centroid vanishes and
-    ones cut by the near plane are shaded with exact Phong from the same screen-space
-    normals; ``options.report`` counts them by reason.
+    affine in screen space). Triangles whose error may exceed ``options.fps_tolerance``
+    (bounded, then estimated at sample points where the bound does not clear them), ones
+    whose normal at the centroid vanishes and ones cut by the near plane are shaded with
+    exact Phong from the same screen-space normals; ``options.report`` counts them by
+    reason.
     """
     if lighting.specular_model != "blinn" and material.ks > 0.0:
         raise InputError("--shading fast-phong needs --specular-model blinn (its specular "
@@ -169,7 +173,7 @@ def shade_fast_phong(frags: Fragments, mesh: PreparedMesh, camera: Camera,
     setup = _fast_phong_setup(frags, mesh, camera, lighting, material, options)
     # every pixel through the quadratics (finite placeholders for fallback triangles), then
     # the few fallback pixels overwritten: cheaper than splitting the fragments in two
-    local = setup.lookup[frags.face]
+    local = np.take(setup.lookup, frags.face)
     out = _evaluate_fast_phong(frags, local, setup, mesh, material, lighting, options)
     exact = setup.fallback[local]
     if exact.any():
@@ -183,8 +187,10 @@ class _FastPhongSetup:
     """Per-triangle set-up of fast-phong for the faces present in the fragments.
 
     lookup : (F,) position of each mesh face among the present ones (-1 if absent).
-    origin : (2, n) float32 screen centroids; diffuse, specular : (L, 6, n) float32 quadratics per
-    light, T0..T5 by rows; weight : (L, n) float32 attenuation at the centroid;
+    origin : (2, n) float32 screen centroids (forward differences only, else zeros);
+    diffuse, specular : (L, 6, n) float32 quadratics per light, T0..T5 by rows, in the
+    barycentric offsets for direct evaluation, in pixel offsets (``fastphong.pixel_form``)
+    for forward differences; weight : (L, n) float32 attenuation at the centroid;
     fallback : (n,) exact Phong instead.
     """
 
@@ -199,147 +205,230 @@ class _FastPhongSetup:
 def _fast_phong_setup(frags: Fragments, mesh: PreparedMesh, camera: Camera,
                       lighting: Lighting, material: Material,
                       options: ShadingOptions) -> _FastPhongSetup:
-    """Affine normals, Taylor quadratics and the error estimate of every present face."""
+    """Normals in barycentric offsets, Taylor quadratics and the error of every present
+    face: first a cheap rigorous bound (``_error_bound``), then, for the faces it does not
+    clear, the sampled estimate (``_light_error``). Arrays are component-major, the face axis
+    last."""
     faces, lookup = present(frags.face, len(mesh.faces))
-    corners = mesh.faces[faces]
-    world = mesh.vertices[corners]  # (n, 3, 3)
-    hom = camera.project(world.reshape(-1, 3)).reshape(-1, 3, 4)
-    clipped = (hom[..., 3] < camera.near).any(axis=1)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        xy = np.where(clipped[:, None, None], 0.0, hom[..., :2] / hom[..., 2:3])
-    # the corners as the rasterizer snapped them, so the normals equal Phong's barycentric ones
-    xy = np.rint(xy * SUBPIXEL) / SUBPIXEL
-    normals = mesh.vertex_normals[corners] * face_sides(frags, lookup, len(faces))[:, None, None]
-    a, b, c, origin, area2 = fastphong.affine_normals(xy, normals)
+    n = len(faces)
+    corners = np.take(np.ascontiguousarray(mesh.faces.T), faces, axis=1)  # (3, n)
+    world = np.take(np.ascontiguousarray(mesh.vertices.T), corners, axis=1).swapaxes(0, 1)
+    screen = camera.world_to_screen
+    hom = [screen[:, :3] @ p + screen[:, 3:] for p in world]  # per corner (4, n): X, Y, Z, W
+    clipped = np.logical_or.reduce([h[2] < camera.near for h in hom])  # view depth Z
+    normals = (np.take(np.ascontiguousarray(mesh.vertex_normals.T, dtype=np.float64),
+                       corners, axis=1).swapaxes(0, 1)
+               * face_sides(frags, lookup, n))  # (corner, component, n)
+    a, b, c = fastphong.barycentric_normals(normals)
     radicand = fastphong.radicand(a, b, c)
-    degenerate = np.abs(area2) <= fastphong.MIN_AREA_PX2
-    vanishing = radicand[:, 5] <= fastphong.MIN_NORMAL_LENGTH2
-    usable = ~(clipped | degenerate | vanishing)
-    radicand[~usable, 5] = 1.0  # placeholders, never used for a pixel
-    centroid = world.mean(axis=1).T  # (3, n)
+    vanishing = radicand[5] <= fastphong.MIN_NORMAL_LENGTH2
+    usable = ~(clipped | vanishing)
+    radicand[5, ~usable] = 1.0  # placeholders, never used for a pixel
+    centroid = (world[0] + world[1] + world[2]) / 3.0  # (3, n)
+    reach = np.sqrt(np.maximum.reduce([fastphong.dot3(p - centroid, p - centroid)
+                                       for p in world]))
+    geometry = _Geometry(spread=fastphong.normal_spread(normals, c), reach=reach,
+                         view_turn=_view_turn(camera, centroid, reach))
     to_viewer = camera.to_viewer(centroid).reshape(3, -1)
-    samples = _Samples.of(xy, origin, world, a, b, c)
     scale_d = material.kd * float(np.max(diffuse_colors(mesh, material)))
     scale_s = material.ks * float(np.max(material.specular_color))
-    diffuse, specular, weight = [], [], []
-    error = np.zeros(len(faces))
-    jump = np.zeros(len(faces))
+    bound = np.zeros(n)
+    per_light = []
     for light in lighting.lights:
-        to_light, f = light_directions(light, centroid)  # (3, n), (n,)
-        half = _unit_columns(to_light + to_viewer)
-        num_d, num_s = (_cosine_numerator(u, a, b, c) for u in (to_light, half))
-        t_d = fastphong.taylor_coefficients(num_d, radicand)
-        t_s = fastphong.taylor_coefficients(num_s, radicand)
-        light_error, light_jump = _light_error(light, t_d, t_s, f, half, samples, camera,
-                                               material, scale_d, scale_s)
-        error += light_error  # errors of several lights add up
-        jump += light_jump
-        diffuse.append(t_d)
-        specular.append(t_s)
-        weight.append(f)
-    too_large = usable & (error + jump > options.fps_tolerance)
+        to_light, f = light_directions(light, centroid)  # (3, n) or (3, 1), (n,)
+        sum_lv = to_light + to_viewer
+        half = _unit_columns(sum_lv)
+        t_d, t_s = (fastphong.taylor_coefficients(_cosine_numerator(u, a, b, c), radicand)
+                    for u in (to_light, half))
+        bound += _error_bound(light, t_d[0], t_s[0], f, centroid, sum_lv, geometry,
+                              material, scale_d, scale_s)
+        per_light.append((light, t_d, t_s, f, half))
+    # the bound clears nearly every triangle of a fine, smooth mesh; the rest get the estimate
+    sampled = usable & (bound > options.fps_tolerance)
+    error, jump = np.zeros(n), np.zeros(n)
+    if sampled.any():
+        samples = _Samples.of(world[..., sampled], a[:, sampled], b[:, sampled],
+                              c[:, sampled])
+        for light, t_d, t_s, f, half in per_light:
+            half = half if half.shape[1] == 1 else half[:, sampled]
+            light_error, light_jump = _light_error(light, t_d[:, sampled], t_s[:, sampled],
+                                                   f[sampled], half, samples, camera,
+                                                   material, scale_d, scale_s)
+            error[sampled] += light_error  # errors of several lights add up
+            jump[sampled] += light_jump
+    too_large = sampled & (error + jump > options.fps_tolerance)
     terminator = too_large & (jump > 0.0)
-    taylor = too_large & ~terminator
-    fallback = ~usable | too_large
-    options.report.update(triangles=len(faces), fallback_clipped=int(clipped.sum()),
-                          fallback_degenerate=int((degenerate & ~clipped).sum()),
-                          fallback_vanishing_normal=int((vanishing & ~degenerate
-                                                         & ~clipped).sum()),
-                          fallback_taylor_error=int(taylor.sum()),
+    options.report.update(triangles=n, error_sampled=int(sampled.sum()),
+                          fallback_clipped=int(clipped.sum()),
+                          fallback_vanishing_normal=int((vanishing & ~clipped).sum()),
+                          fallback_taylor_error=int((too_large & ~terminator).sum()),
                           fallback_terminator=int(terminator.sum()))
+    origin = np.zeros((2, n))
+    to_pixels = None
+    if options.fps_eval == "forward-difference":  # scan lines step in pixels
+        with np.errstate(divide="ignore", invalid="ignore"):
+            x, y = (np.stack([np.where(clipped, 0.0, h[axis] / h[3]) for h in hom])
+                    for axis in (0, 1))
+        # the corners as the rasterizer snapped them
+        x, y = np.rint(x * SUBPIXEL) / SUBPIXEL, np.rint(y * SUBPIXEL) / SUBPIXEL
+        origin = np.stack([x.mean(axis=0), y.mean(axis=0)])
 
-    def by_rows(quadratics):
-        return (np.ascontiguousarray(np.transpose(quadratics, (0, 2, 1)), dtype=np.float32)
-                if quadratics else np.zeros((0, 6, len(faces)), dtype=np.float32))
+        def to_pixels(t):
+            return fastphong.pixel_form(t, x, y)
 
-    return _FastPhongSetup(lookup=lookup, origin=np.ascontiguousarray(origin.T, np.float32),
-                           diffuse=by_rows(diffuse), specular=by_rows(specular),
-                           weight=np.array(weight, dtype=np.float32).reshape(-1, len(faces)),
-                           fallback=fallback)
+    def tables(k: int) -> np.ndarray:  # (L, 6, n) float32, in the evaluation's variables
+        quadratics = [p[k] if to_pixels is None else to_pixels(p[k]) for p in per_light]
+        return np.array(quadratics, dtype=np.float32).reshape(-1, 6, n)
+
+    return _FastPhongSetup(lookup=lookup, origin=origin.astype(np.float32),
+                           diffuse=tables(1), specular=tables(2),
+                           weight=np.array([p[3] for p in per_light],
+                                           dtype=np.float32).reshape(-1, n),
+                           fallback=~usable | too_large)
+
+
+@dataclass(frozen=True)
+class _Geometry:
+    """What the error bound needs of each triangle (n,): the normal ``spread``
+    (``fastphong.normal_spread``), the world ``reach`` of its corners from its centroid, and
+    ``view_turn``, how far V turns over it (radians; 0 for an orthographic viewer)."""
+
+    spread: np.ndarray
+    reach: np.ndarray
+    view_turn: np.ndarray
+
+
+def _view_turn(camera: Camera, centroid: np.ndarray, reach: np.ndarray) -> np.ndarray:
+    """How far (radians, (n,)) the view vector V turns over each triangle."""
+    if camera.orthographic:
+        return np.zeros(len(reach))
+    distance = np.sqrt(((camera.position[:, None] - centroid) ** 2).sum(axis=0))
+    return fastphong.turn_bound(reach, distance)
+
+
+def _error_bound(light, cos_d: np.ndarray, cos_s: np.ndarray, f: np.ndarray,
+                 centroid: np.ndarray, sum_lv: np.ndarray, geometry: _Geometry,
+                 material: Material, scale_d: float, scale_s: float) -> np.ndarray:
+    """An upper bound (n,) on one light's fast-phong error (units of full intensity) over
+    each triangle, from the quadratics' values at the centroid ``cos_d`` = N.L / |N| and
+    ``cos_s`` = N.H / |N| (T0), the attenuation ``f`` there, L + V there ``sum_lv`` (3, n)
+    or (3, 1), and ``geometry``. Infinite where the normals spread too widely for the
+    expansion to converge.
+
+    Three effects: the Taylor remainder (``fastphong.taylor_error_bound``, for any unit
+    vector), L, V and f_att varying over the triangle while the quadratics use the
+    centroid's, and, for the specular term, the power's slope ns x^(ns-1) over the range of
+    the cosines, or that range itself where the terminator may cross the triangle (the
+    N.L > 0 gates of the two may then differ). Because H is a unit vector, a turn of H by
+    an angle t changes N.H by at most ``t^2 / 2 + sin(angle(N, H)) t``: near the
+    highlight's peak the centroid's H costs little.
+    """
+    spread = geometry.spread
+    taylor = fastphong.taylor_error_bound(spread)
+    normal_turn = np.arcsin(np.minimum(spread, 1.0))
+    intensity = float(np.max(light.color))
+    if light.type == "directional":
+        light_turn, f_range = np.zeros(len(f)), np.zeros(len(f))
+    else:
+        position = np.asarray(light.vector, dtype=np.float64)[:, None]
+        distance = np.sqrt(fastphong.dot3(position - centroid, position - centroid))
+        light_turn = fastphong.turn_bound(geometry.reach, distance)
+        near = attenuation(light, np.maximum(distance - geometry.reach, 0.0))
+        far = attenuation(light, distance + geometry.reach)
+        f_range = np.maximum(near - f, f - far)  # f_att falls with distance
+    bound = scale_d * intensity * (f * (taylor + light_turn) + f_range)
+    if material.ks == 0.0:
+        return bound
+    length = np.sqrt(fastphong.dot3(sum_lv, sum_lv))
+    half_turn = fastphong.turn_bound(light_turn + geometry.view_turn, length)
+    angle = np.arccos(np.clip(cos_s, -1.0, 1.0))  # between C and H at the centroid
+    sine = np.sin(np.minimum(angle + normal_turn, np.pi / 2))
+    gap = taylor + half_turn * half_turn / 2 + sine * half_turn  # |quadratic - exact| N.H
+    top = np.minimum(np.cos(np.maximum(angle - normal_turn - half_turn, 0.0)) + gap, 1.0)
+    ns = material.ns
+    if ns >= 1.0:
+        slope = ns * top ** (ns - 1.0) * gap
+    else:  # x^ns is not Lipschitz at 0, but |x^ns - y^ns| <= |x - y|^ns
+        slope = gap ** ns if ns > 0.0 else np.zeros(len(f))
+    # both specular terms lie in [0, f top^ns], whatever their N.L > 0 gates say; where
+    # the gates agree over the whole triangle (both cosines of N.L stay within ``margin`` of
+    # the centroid's value) the slope bound applies too
+    peak = (f + f_range) * top ** ns
+    with np.errstate(divide="ignore"):
+        margin = np.where(spread < 1.0, spread + 2.0 * spread ** 2
+                          / np.maximum(1.0 - spread, 0.0), np.inf) + light_turn
+    lit, dark = cos_d > margin, cos_d < -margin
+    specular = np.where(lit, np.minimum(f * slope + f_range, peak), np.where(dark, 0.0, peak))
+    return bound + scale_s * intensity * specular
 
 
 @dataclass(frozen=True)
 class _Samples:
     """The points of each triangle where fast-phong's error is estimated.
 
-    x, y : (S, n) offsets from the centroid (pixels); world : (3, S, n) the surface points;
-    normal : (3, S, n) the affine normal there (not normalised); corners : (n, 3, 2) screen
-    corners relative to the centroid and world_corners : (n, 3, 3), with the affine
-    normals' a, b, c (n, 3), for placing the extra highlight sample.
+    x, y : (S, n) barycentric offsets from the centroid; world : (3, S, n) the surface
+    points; normal : (3, S, n) the affine normal there (not normalised); world_corners :
+    (3, 3, n) (corner, component) and the affine normals' a, b, c (3, n), for placing the
+    extra highlight sample.
     """
 
     x: np.ndarray
     y: np.ndarray
     world: np.ndarray
     normal: np.ndarray
-    corners: np.ndarray
     world_corners: np.ndarray
     a: np.ndarray
     b: np.ndarray
     c: np.ndarray
 
     @classmethod
-    def of(cls, xy, origin, world, a, b, c) -> _Samples:
-        x, y = fastphong.sample_offsets(xy, origin)
+    def of(cls, world, a, b, c) -> _Samples:
+        n = world.shape[2]
+        x = np.repeat(fastphong.SAMPLE_X[:, None], n, axis=1)
+        y = np.repeat(fastphong.SAMPLE_Y[:, None], n, axis=1)
         w = fastphong.SAMPLE_BARYCENTRICS[:, :, None]
-        points = np.stack([sum(w[:, k] * world[:, k, axis] for k in range(3))
-                           for axis in range(3)])
-        normal = a.T[:, None, :] * x + b.T[:, None, :] * y + c.T[:, None, :]
-        return cls(x=x, y=y, world=points, normal=normal, corners=xy - origin[:, None, :],
-                   world_corners=world, a=a, b=b, c=c)
+        points = sum(w[:, k] * world[k][:, None] for k in range(3))  # (3, S, n)
+        normal = a[:, None] * x + b[:, None] * y + c[:, None]
+        return cls(x=x, y=y, world=points, normal=normal, world_corners=world, a=a, b=b, c=c)
 
     def with_highlight(self, half: np.ndarray) -> _Samples:
         """These samples and one more per triangle: the point where the affine normal is
-        parallel to ``half`` (3, n), the peak of a narrow highlight, if it lies inside the
-        triangle (else the centroid again)."""
-        half = np.broadcast_to(half, (3, len(self.a)))
+        parallel to ``half`` (3, n) or (3, 1), the peak of a narrow highlight, if it lies
+        inside the triangle (else the centroid again)."""
+        dot = fastphong.dot3
 
-        def project(m):  # remove the component along H, (n, 3)
-            return m - np.einsum("nk,kn->n", m, half)[:, None] * half.T
+        def project(m):  # remove the component along H, (3, n)
+            return m - dot(m, half) * half
 
         pa, pb, pc = project(self.a), project(self.b), project(self.c)
-        dot = lambda u, v: np.einsum("nk,nk->n", u, v)  # noqa: E731
         aa, ab, bb = dot(pa, pa), dot(pa, pb), dot(pb, pb)
         det = aa * bb - ab * ab
         ok = np.abs(det) > 1e-30
         det = np.where(ok, det, 1.0)
         px = np.where(ok, (-dot(pa, pc) * bb + dot(pb, pc) * ab) / det, 0.0)
         py = np.where(ok, (-dot(pb, pc) * aa + dot(pa, pc) * ab) / det, 0.0)
-        bary = _barycentrics_2d(self.corners, px, py)  # (n, 3)
-        inside = ok & (bary >= 0.0).all(axis=1)
+        bary = np.stack([1.0 / 3.0 - px - py, px + 1.0 / 3.0, py + 1.0 / 3.0])
+        inside = ok & (bary >= 0.0).all(axis=0)
         px, py = np.where(inside, px, 0.0), np.where(inside, py, 0.0)
-        bary = np.where(inside[:, None], bary, 1.0 / 3.0)
-        world = np.einsum("nk,nkc->cn", bary, self.world_corners)
-        normal = self.a.T * px + self.b.T * py + self.c.T
+        bary = np.where(inside, bary, 1.0 / 3.0)
+        corners = self.world_corners
+        world = bary[0] * corners[0] + bary[1] * corners[1] + bary[2] * corners[2]
+        normal = self.a * px + self.b * py + self.c
         return replace(self, x=np.vstack([self.x, px]), y=np.vstack([self.y, py]),
                        world=np.concatenate([self.world, world[:, None]], axis=1),
                        normal=np.concatenate([self.normal, normal[:, None]], axis=1))
 
 
-def _barycentrics_2d(corners: np.ndarray, x: np.ndarray, y: np.ndarray) -> np.ndarray:
-    """Barycentric coordinates (n, 3) of points (x, y) (n,) in triangles ``corners``
-    (n, 3, 2); rows of zero-area triangles are set to -1 (outside)."""
-    (x1, y1), (x2, y2), (x3, y3) = (corners[:, k].T for k in range(3))
-    det = (y2 - y3) * (x1 - x3) + (x3 - x2) * (y1 - y3)
-    ok = np.abs(det) > 1e-30
-    det = np.where(ok, det, 1.0)
-    b1 = ((y2 - y3) * (x - x3) + (x3 - x2) * (y - y3)) / det
-    b2 = ((y3 - y1) * (x - x3) + (x1 - x3) * (y - y3)) / det
-    bary = np.stack([b1, b2, 1.0 - b1 - b2], axis=1)
-    return np.where(ok[:, None], bary, -1.0)
-
-
 def _unit_columns(v: np.ndarray) -> np.ndarray:
     """Columns of ``v`` (3, ...) scaled to unit length."""
-    return v / np.maximum(np.sqrt((v * v).sum(axis=0)), 1e-30)
+    return v / np.maximum(np.sqrt(fastphong.dot3(v, v)), 1e-30)
 
 
 def _cosine_numerator(u: np.ndarray, a: np.ndarray, b: np.ndarray, c: np.ndarray
                       ) -> np.ndarray:
-    """(n, 3) coefficients (U.A, U.B, U.C) of the cosine's numerator for unit vectors U
-    (3, n) or (3, 1) and the affine normals' A, B, C (n, 3)."""
-    u = np.broadcast_to(u, (3, len(a)))
-    return np.stack([np.einsum("kn,nk->n", u, m) for m in (a, b, c)], axis=1)
+    """(3, n) coefficients (U.A, U.B, U.C) of the cosine's numerator for unit vectors U
+    (3, n) or (3, 1) and the affine normals' A, B, C (3, n)."""
+    return np.stack([fastphong.dot3(u, m) for m in (a, b, c)])
 
 
 def _light_error(light, t_d, t_s, f, half, samples: _Samples, camera: Camera,
@@ -361,9 +450,9 @@ def _light_error(light, t_d, t_s, f, half, samples: _Samples, camera: Camera,
     shape = samples.world.shape
     view = camera.to_viewer(samples.world.reshape(3, -1))
     view = view.reshape(shape) if view.ndim == 2 else view.reshape(3, 1, 1)
-    length = np.maximum(np.sqrt((samples.normal ** 2).sum(axis=0)), 1e-30)
-    exact_d = (to_light * samples.normal).sum(axis=0) / length
-    exact_s = (_unit_columns(to_light + view) * samples.normal).sum(axis=0) / length
+    length = np.maximum(np.sqrt(fastphong.dot3(samples.normal, samples.normal)), 1e-30)
+    exact_d = fastphong.dot3(to_light, samples.normal) / length
+    exact_s = fastphong.dot3(_unit_columns(to_light + view), samples.normal) / length
     quad_d = fastphong.evaluate(t_d, samples.x, samples.y)
     quad_s = fastphong.evaluate(t_s, samples.x, samples.y)
     # unclamped: the clamp at 0 is 1-Lipschitz, and a sample just past the terminator would
@@ -389,54 +478,66 @@ def _evaluate_fast_phong(frags: Fragments, local: np.ndarray, setup: _FastPhongS
                          mesh: PreparedMesh, material: Material, lighting: Lighting,
                          options: ShadingOptions) -> np.ndarray:
     """Colours (3, P) of the pixels, from the per-light quadratics of their triangles
-    (``local`` (P,): each pixel's triangle among the set-up's)."""
+    (``local`` (P,): each pixel's triangle among the set-up's).
+
+    Colours are folded into per-light, per-channel weights of the two scalar terms, so a
+    pixel costs two quadratics, a power and a few multiply-adds per channel."""
+    at_pixels = _quadratics_at_pixels(frags, local, setup, options)
+    od = diffuse_colors(mesh, material)
+    per_vertex = od.ndim == 2
+    od = (interpolate(od.T, face_corners(mesh, frags), frags.bary) if per_vertex
+          else od[:, None])  # (3, P) or (3, 1)
+    ambient = (material.ka * lighting.ambient).astype(np.float32)[:, None]
+    os_ = material.ks * np.asarray(material.specular_color, dtype=np.float32)
+    total = np.empty((3, len(frags.face)), dtype=np.float32)
+    total[:] = od * ambient
+    for k, light in enumerate(lighting.lights):
+        color = np.asarray(light.color, dtype=np.float32)
+        cos_d = at_pixels(setup.diffuse[k])
+        diffuse = np.maximum(cos_d, np.float32(0.0))
+        if light.type == "point":
+            f = np.take(setup.weight[k], local)
+            diffuse *= f
+        weight_d = material.kd * color * (1.0 if per_vertex else od[:, 0])
+        for ch in range(3):
+            term = np.float32(weight_d[ch]) * diffuse
+            if per_vertex:  # Od varies over the pixels
+                term *= od[ch]
+            total[ch] += term
+        if material.ks > 0.0:
+            cos_s = at_pixels(setup.specular[k])
+            specular = power(np.clip(cos_s, 0.0, 1.0, out=cos_s), material.ns)
+            specular *= cos_d > 0.0  # no highlight on the unlit side
+            if light.type == "point":
+                specular *= f
+            for ch in range(3):
+                total[ch] += np.float32(os_[ch] * color[ch]) * specular
+    return np.minimum(total, np.float32(1.0), out=total)  # every term is >= 0
+
+
+def _quadratics_at_pixels(frags: Fragments, local: np.ndarray, setup: _FastPhongSetup,
+                          options: ShadingOptions) -> Callable[[np.ndarray], np.ndarray]:
+    """A function from quadratics (6, n), one per set-up triangle, to their values (P,)
+    float32 at the pixels: directly from the pixels' barycentrics, or by forward differences
+    along each triangle's scan-line span."""
+    if options.fps_eval == "direct":
+        third = np.float32(1.0 / 3.0)
+        x, y = frags.bary_screen[1] - third, frags.bary_screen[2] - third
+        return lambda table: fastphong.evaluate_in_place(np.take(table, local, axis=1), x, y)
     origin = np.take(setup.origin, local, axis=1)  # (2, P)
     x = (frags.pixel % frags.width).astype(np.float32) + np.float32(0.5) - origin[0]
     y = (frags.pixel // frags.width).astype(np.float32) + np.float32(0.5) - origin[1]
-    n = len(frags.face)
-    diffuse = np.zeros((3, n), dtype=np.float32)
-    specular = np.zeros((3, n), dtype=np.float32)
-    for k, light in enumerate(lighting.lights):
-        color = np.asarray(light.color, dtype=np.float32)
-        t_d = np.take(setup.diffuse[k], local, axis=1).T  # (P, 6) view of contiguous rows
-        cos_d = _quadratic_at_pixels(t_d, x, y, frags, setup, local, options)
-        f = np.take(setup.weight[k], local)
-        lit = cos_d > 0.0
-        w = np.maximum(cos_d, 0.0) * f
-        for ch in range(3):
-            diffuse[ch] += w * color[ch]
-        if material.ks > 0.0:
-            t_s = np.take(setup.specular[k], local, axis=1).T
-            cos_s = _quadratic_at_pixels(t_s, x, y, frags, setup, local, options)
-            s = power(np.clip(cos_s, 0.0, 1.0), material.ns) * lit * f
-            for ch in range(3):
-                specular[ch] += s * color[ch]
-    od = diffuse_colors(mesh, material)
-    od = (od if od.ndim == 1 else interpolate(od.T, face_corners(mesh, frags), frags.bary))
-    od = np.asarray(od, dtype=np.float32).reshape(3, -1)
-    ambient = (material.ka * lighting.ambient).astype(np.float32)
-    os_ = material.ks * np.asarray(material.specular_color, dtype=np.float32)
-    total = np.empty((3, n), dtype=np.float32)
-    for ch in range(3):
-        total[ch] = od[ch] * (material.kd * diffuse[ch] + ambient[ch]) + os_[ch] * specular[ch]
-    return np.clip(total, 0.0, 1.0, out=total)
-
-
-def _quadratic_at_pixels(t: np.ndarray, x: np.ndarray, y: np.ndarray, frags: Fragments,
-                         setup: _FastPhongSetup, local: np.ndarray,
-                         options: ShadingOptions) -> np.ndarray:
-    """The quadratics ``t`` (P, 6) float32 at the pixels' offsets ``x``, ``y`` (P,): directly,
-    or by forward differences along each triangle's scan-line span."""
-    if options.fps_eval == "direct":
-        return fastphong.evaluate(t, x, y)
-    return _forward_difference_at_pixels(t, x, y, frags, local)
+    return lambda table: _forward_difference_at_pixels(np.take(table, local, axis=1), x, y,
+                                                       frags, local)
 
 
 def _forward_difference_at_pixels(t: np.ndarray, x: np.ndarray, y: np.ndarray,
                                   frags: Fragments, local: np.ndarray) -> np.ndarray:
-    """Each pixel's value reached by stepping along its span with two float32 additions per
-    pixel (I += dI; dI += 2 T5), the span being the triangle's visible pixels in that row,
-    initialised directly at its leftmost one (re-anchored at every scan line)."""
+    """The quadratics ``t`` (6, P), one per pixel, in pixel offsets ``x``, ``y`` (P,) from
+    their triangle's centroid: each pixel's value reached by stepping along its span with
+    two float32 additions per pixel (I += dI; dI += 2 T5), the span being the triangle's
+    visible pixels in that row, initialised directly at its leftmost one (re-anchored at
+    every scan line)."""
     row = frags.pixel // frags.width
     order = np.argsort(local.astype(np.int64) * (frags.height + 1) + row, kind="stable")
     key = (local.astype(np.int64) * (frags.height + 1) + row)[order]
@@ -444,20 +545,20 @@ def _forward_difference_at_pixels(t: np.ndarray, x: np.ndarray, y: np.ndarray,
     first[1:] = key[1:] != key[:-1]
     span = np.cumsum(first) - 1
     start_at = np.flatnonzero(first)
-    xo, yo, to = x[order], y[order], t[order]
+    xo, yo, to = x[order], y[order], t[:, order]
     steps = np.rint(xo - xo[start_at][span]).astype(np.int64)  # pixels are sorted by x
     last_at = np.append(start_at[1:], len(order)) - 1
     extent = steps[last_at] + 1
-    xs, ys, ts = xo[start_at], yo[start_at], to[start_at]
+    xs, ys, ts = xo[start_at], yo[start_at], to[:, start_at]
     start = fastphong.evaluate(ts, xs, ys)
-    step = ts[:, 5] * (2 * xs + 1) + ts[:, 4] * ys + ts[:, 2]
+    step = ts[5] * (2 * xs + 1) + ts[4] * ys + ts[2]
     values = np.empty(len(order), dtype=np.float32)
     for lo, hi in _length_buckets(int(extent.max(initial=1))):
         in_bucket = (extent >= lo) & (extent < hi)
         if not in_bucket.any():
             continue
         sel = np.flatnonzero(in_bucket)
-        walked = fastphong.forward_difference(start[sel], step[sel], 2 * ts[sel, 5], hi)
+        walked = fastphong.forward_difference(start[sel], step[sel], 2 * ts[5, sel], hi)
         rank = np.cumsum(in_bucket) - 1
         mine = in_bucket[span]
         values[mine] = walked[rank[span[mine]], steps[mine]]

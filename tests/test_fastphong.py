@@ -22,8 +22,9 @@ def unit(v: np.ndarray) -> np.ndarray:
 
 
 def cosine_coefficients(a, b, c, u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Numerator (N, 3) ``U.A, U.B, U.C`` and radicand (N, 6) of ``U.N / |N|``."""
-    numerator = np.stack([np.einsum("nk,nk->n", m, u) for m in (a, b, c)], axis=1)
+    """Numerator (3, N) ``U.A, U.B, U.C`` and radicand (6, N) of ``U.N / |N|`` for A, B, C
+    (3, N) and unit U (3, N)."""
+    numerator = np.stack([np.einsum("kn,kn->n", m, u) for m in (a, b, c)])
     return numerator, fp.radicand(a, b, c)
 
 
@@ -60,89 +61,80 @@ def decimal_taylor(numerator: np.ndarray, radicand: np.ndarray, digits: int = 50
 
 
 def random_cosines(rng: np.random.Generator, n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Random A, B (per-pixel rates 1e-3..1 relative to |C|), C (|C| in [0.5, 2]) and unit U.
+    """Random A, B (rates 1e-3..1 relative to |C|), C (|C| in [0.5, 2]) and unit U.
 
     Returns
     -------
-    numerator (N, 3), radicand (N, 6), rate (N,) ``(|A| + |B|) / |C|``.
+    numerator (3, N), radicand (6, N), rate (N,) ``(|A| + |B|) / |C|``.
     """
     c = unit(rng.normal(size=(n, 3))) * rng.uniform(0.5, 2.0, (n, 1))
     a, b = (rng.normal(size=(n, 3)) * 10.0 ** rng.uniform(-3, 0, (n, 1)) for _ in range(2))
-    numerator, radicand = cosine_coefficients(a, b, c, unit(rng.normal(size=(n, 3))))
+    numerator, radicand = cosine_coefficients(a.T, b.T, c.T, unit(rng.normal(size=(n, 3))).T)
     rate = (np.linalg.norm(a, axis=1) + np.linalg.norm(b, axis=1)) / np.linalg.norm(c, axis=1)
     return numerator, radicand, rate
 
 
 def taylor_matches(t: np.ndarray, reference: np.ndarray, rate: np.ndarray) -> np.ndarray:
-    """(N, 6) bool: ``t`` within 1e-12 relative, or 1e-12 rate^degree absolute (|F| <= 1, so a
+    """(6, N) bool: ``t`` within 1e-12 relative, or 1e-12 rate^degree absolute (|F| <= 1, so a
     degree-p coefficient is of order rate^p), of ``reference``."""
-    degree = np.array([0, 1, 1, 2, 2, 2])
-    return np.abs(t - reference) <= 1e-12 * (np.abs(reference) + rate[:, None] ** degree)
+    degree = np.array([0, 1, 1, 2, 2, 2])[:, None]
+    return np.abs(t - reference) <= 1e-12 * (np.abs(reference) + rate ** degree)
 
 
 def test_taylor_coefficients_match_a_high_precision_numerical_expansion():
     numerator, radicand, rate = random_cosines(np.random.default_rng(1986), 300)
-    reference = np.array([decimal_taylor(p, q) for p, q in zip(numerator, radicand, strict=True)])
+    reference = np.array([decimal_taylor(p, q) for p, q in zip(numerator.T, radicand.T,
+                                                                strict=True)]).T
     t = fp.taylor_coefficients(numerator, radicand)
     assert taylor_matches(t, reference, rate).all()
     # measured: worst |t - reference| / max(|reference|, rate^p) = 1.1e-14
 
     # The widely copied SWAG T5 (3 i g^2 instead of 3 c g^2) fails the same check.
-    a, b, c = numerator.T
-    d, e, f, g, h, i = radicand.T
+    a, b, c = numerator
+    d, e, f, g, h, i = radicand
     swag = t.copy()
-    swag[:, 5] = (3 * i * g * g - 4 * c * d * i - 4 * a * g * i) / (8 * i * i * np.sqrt(i))
-    wrong = ~taylor_matches(swag, reference, rate)[:, 5]
+    swag[5] = (3 * i * g * g - 4 * c * d * i - 4 * a * g * i) / (8 * i * i * np.sqrt(i))
+    wrong = ~taylor_matches(swag, reference, rate)[5]
     assert wrong.mean() > 0.95  # measured: all 300 wrong, median relative error 1.7
 
 
-def random_triangles(rng: np.random.Generator, n: int, spread: float = 0.2):
-    """Random screen triangles (N, 3, 2) in a 100 px box with unit corner normals (N, 3, 3)
-    scattered about +z by ``spread`` (roughly radians)."""
-    xy = rng.uniform(0, 100, (n, 3, 2))
-    return xy, unit(np.array([0.0, 0.0, 1.0]) + rng.normal(scale=spread, size=(n, 3, 3)))
+def random_normals(rng: np.random.Generator, n: int, spread: float = 0.2) -> np.ndarray:
+    """Unit corner normals (3, 3, N) (corner, component, triangle) scattered about +z by
+    ``spread`` (roughly radians)."""
+    return unit(np.array([0.0, 0.0, 1.0]) + rng.normal(scale=spread, size=(n, 3, 3))
+                ).transpose(1, 2, 0)
 
 
-def test_affine_normals_reproduce_corners_centroid_and_area():
-    xy, normals = random_triangles(np.random.default_rng(7), 500)
-    a, b, c, origin, area2 = fp.affine_normals(xy, normals)
-    assert (np.abs(area2) > 1e-6).all()
-    local = xy - origin[:, None, :]
-    at_corners = a[:, None] * local[..., :1] + b[:, None] * local[..., 1:] + c[:, None]
-    np.testing.assert_allclose(at_corners, normals, rtol=0, atol=1e-9)
-    np.testing.assert_allclose(c, normals.mean(axis=1), rtol=0, atol=1e-15)
-    np.testing.assert_allclose(origin, xy.mean(axis=1), rtol=1e-15)
-    x, y = xy[..., 0], xy[..., 1]
-    shoelace = (x * np.roll(y, -1, axis=1) - np.roll(x, -1, axis=1) * y).sum(axis=1)
-    np.testing.assert_allclose(area2, shoelace, rtol=1e-9)
-    # y down: (0, 0), (1, 0), (0, 1) has D = +1
-    assert fp.affine_normals(np.array([[[0.0, 0], [1, 0], [0, 1]]]), normals[:1])[4][0] == 1.0
+def test_barycentric_normals_reproduce_corners_and_centroid():
+    normals = random_normals(np.random.default_rng(7), 500)
+    a, b, c = fp.barycentric_normals(normals)
+    for k, (x, y) in enumerate([(-1, -1), (2, -1), (-1, 2)]):  # corners in 1/3 units
+        np.testing.assert_allclose(a * x / 3 + b * y / 3 + c, normals[k], atol=1e-15)
+    np.testing.assert_allclose(c, normals.mean(axis=0), atol=1e-15)
 
 
-def test_degenerate_triangles_give_zero_gradients():
-    xy = np.array([[[0.0, 0], [1, 2], [3, 6]],          # collinear, D exactly 0
-                   [[5.0, 5], [5, 5], [9, 1]],          # two corners coincide
-                   [[2.0, 3], [2, 3], [2, 3]],          # a point
-                   [[0.0, 0], [1, 0], [0.5, 1e-12]]])   # D = 1e-12 < MIN_AREA_PX2
-    normals = unit(np.random.default_rng(3).normal(size=(4, 3, 3)))
-    a, b, c, _, area2 = fp.affine_normals(xy, normals)
-    assert (np.abs(area2) <= fp.MIN_AREA_PX2).all()
-    assert (a == 0).all() and (b == 0).all()
-    np.testing.assert_allclose(c, normals.mean(axis=1), atol=1e-15)
+def test_pixel_form_is_the_same_quadratic_in_pixel_offsets():
+    rng = np.random.default_rng(8)
+    x, y = rng.uniform(0, 100, (2, 3, 400))  # screen corners, (3, N)
+    t = rng.normal(size=(6, 400))
+    p = fp.pixel_form(t, x, y)
+    bary = rng.dirichlet(np.ones(3), size=(16, 400)).transpose(0, 2, 1)  # (S, 3, N)
+    px, py = (np.einsum("skn,kn->sn", bary, v) for v in (x, y))
+    np.testing.assert_allclose(fp.evaluate(p, px - x.mean(axis=0), py - y.mean(axis=0)),
+                               fp.evaluate(t, bary[:, 1] - 1 / 3, bary[:, 2] - 1 / 3),
+                               rtol=1e-9, atol=1e-9)
 
 
 def test_taylor_error_is_third_order_about_the_centroid():
-    xy, normals = random_triangles(np.random.default_rng(11), 200)
-    a, b, c, _, _ = fp.affine_normals(xy, normals)
-    u = unit(np.random.default_rng(12).normal(size=(200, 3)))
+    a, b, c = fp.barycentric_normals(random_normals(np.random.default_rng(11), 200))
+    u = unit(np.random.default_rng(12).normal(size=(200, 3))).T
     numerator, radicand = cosine_coefficients(a, b, c, u)
     t = fp.taylor_coefficients(numerator, radicand)
-    angle = np.linspace(0, 2 * np.pi, 32, endpoint=False)
+    angle = np.linspace(0, 2 * np.pi, 32, endpoint=False)[:, None]
     # radius |A x + B y| ~ 0.05 / 64 against / 128; error = max over a circle (the cubic
     # term is homogeneous, so it cannot vanish on the whole circle)
-    base = 0.05 / (np.linalg.norm(a, axis=1) + np.linalg.norm(b, axis=1))
-    x, y = (r := base[:, None] * 2.0 ** -7) * np.cos(angle), r * np.sin(angle)
-    x, y = x.T, y.T  # offsets are (samples, triangles)
+    base = 0.05 / (np.linalg.norm(a, axis=0) + np.linalg.norm(b, axis=0))
+    x, y = (r := base * 2.0 ** -7) * np.cos(angle), r * np.sin(angle)  # (samples, triangles)
     errors = [np.abs(fp.evaluate(t, x * h, y * h) - fp.exact_cosine(numerator, radicand, x * h,
                                                                    y * h)).max(axis=0)
               for h in (2.0, 1.0)]
@@ -158,19 +150,21 @@ def table_2_1_error(theta_deg: float, size: float = 10.0, m: int = 60) -> tuple[
     Returns
     -------
     spread (degrees, the largest pairwise angle) and the max abs diffuse error over the
-    (m + 1)(m + 2)/2 barycentric grid points (1891 for m = 60).
+    (m + 1)(m + 2)/2 barycentric grid points (1891 for m = 60), evaluated in pixel offsets
+    (``pixel_form``) of a triangle ``size`` pixels across.
     """
     half, phi = np.radians(theta_deg) / 2, np.radians([90.0, 210.0, 330.0])
     normals = np.stack([np.sin(half) * np.cos(phi), np.sin(half) * np.sin(phi),
                         np.full(3, np.cos(half))], axis=1)
-    xy = size * np.array([[0.0, 0.0], [1.0, 0.2], [0.3, 1.1]])
-    a, b, c, origin, _ = fp.affine_normals(xy[None], normals[None])
-    numerator, radicand = cosine_coefficients(a, b, c, normals[1][None])
+    a, b, c = fp.barycentric_normals(normals[:, :, None])
+    numerator, radicand = cosine_coefficients(a, b, c, normals[1][:, None])
     t = fp.taylor_coefficients(numerator, radicand)
     bary = np.array([(p, q, m - p - q) for p in range(m + 1) for q in range(m + 1 - p)]) / m
-    points = bary @ xy - origin[0]
-    x, y = points[:, 0, None], points[:, 1, None]  # (samples, 1 triangle)
-    approx, exact = fp.evaluate(t, x, y), fp.exact_cosine(numerator, radicand, x, y)
+    exact = fp.exact_cosine(numerator, radicand, bary[:, 1:2] - 1 / 3, bary[:, 2:3] - 1 / 3)
+    xy = size * np.array([[0.0, 0.0], [1.0, 0.2], [0.3, 1.1]])
+    points = bary @ xy - xy.mean(axis=0)
+    pixel = fp.pixel_form(t, xy[:, :1], xy[:, 1:])
+    approx = fp.evaluate(pixel, points[:, :1], points[:, 1:])  # (samples, 1 triangle)
     error = np.abs(np.clip(approx, 0, 1) - np.clip(exact, 0, 1)).max()
     return float(np.degrees(np.arccos(normals[0] @ normals[1]))), float(error)
 
@@ -248,19 +242,42 @@ finite = st.floats(-1e4, 1e4, allow_nan=False, allow_infinity=False)
 
 @settings(max_examples=300, deadline=None)
 @given(corners=st.lists(st.tuples(finite, finite), min_size=3, max_size=3),
-       normals=st.lists(st.tuples(finite, finite, finite), min_size=3, max_size=3),
-       kind=st.sampled_from(["any", "repeat", "collinear", "opposed"]),
-       t=st.floats(-2, 2))
-def test_affine_normals_are_finite_for_any_finite_triangle(corners, normals, kind, t):
-    xy, n = np.array([corners], dtype=float), np.array([normals], dtype=float)
+       kind=st.sampled_from(["any", "repeat", "collinear"]), t=st.floats(-2, 2))
+def test_pixel_form_is_finite_for_any_finite_triangle(corners, kind, t):
+    xy = np.array(corners, dtype=float)
     if kind == "repeat":
-        xy[0, 2] = xy[0, 0]
+        xy[2] = xy[0]
     elif kind == "collinear":
-        xy[0, 2] = xy[0, 0] + t * (xy[0, 1] - xy[0, 0])
-    elif kind == "opposed":
-        n[0, 1] = -n[0, 0]
-    with np.errstate(over="ignore"):  # 1 / D overflows (then discarded) for subnormal D
-        outputs = fp.affine_normals(xy, n)
-    assert all(np.isfinite(v).all() for v in outputs)
+        xy[2] = xy[0] + t * (xy[1] - xy[0])
+    p = fp.pixel_form(np.ones((6, 1)), xy[:, :1], xy[:, 1:])
+    assert np.isfinite(p).all()
     if kind == "repeat":
-        assert (outputs[0] == 0).all() and (outputs[1] == 0).all()
+        assert (p[1:] == 0).all()
+
+
+def test_taylor_error_bound_holds_and_is_not_vacuous():
+    """The Legendre bound 2 s^3 / (1 - s) against the worst error over a dense barycentric
+    grid, for random normals and unit vectors, spreads from 0.01 to 0.6."""
+    rng = np.random.default_rng(9)
+    m = 40
+    bary = np.array([(p, q, m - p - q) for p in range(m + 1) for q in range(m + 1 - p)]) / m
+    x, y = bary[:, 1:2] - 1 / 3, bary[:, 2:3] - 1 / 3
+    for scale in (0.005, 0.02, 0.08, 0.3):
+        normals = random_normals(rng, 300, spread=scale)
+        a, b, c = fp.barycentric_normals(normals)
+        numerator, radicand = cosine_coefficients(a, b, c, unit(rng.normal(size=(300, 3))).T)
+        t = fp.taylor_coefficients(numerator, radicand)
+        error = np.abs(fp.evaluate(t, x, y) - fp.exact_cosine(numerator, radicand, x, y)
+                       ).max(axis=0)
+        bound = fp.taylor_error_bound(fp.normal_spread(normals, c))
+        assert (error <= bound).all()
+        assert (error / bound).max() > 0.05  # measured 0.16-0.27: the order of the truth
+    assert np.isinf(fp.taylor_error_bound(np.array([1.0, 2.0]))).all()
+
+
+def test_turn_bound_is_the_largest_angle():
+    rng = np.random.default_rng(10)
+    d = unit(rng.normal(size=(2000, 3))) * rng.uniform(0, 1, (2000, 1))  # offsets within 1
+    turn = np.arccos(np.clip(unit(np.array([0, 0, 3.0]) - d) @ [0, 0, 1.0], -1, 1))
+    assert turn.max() <= fp.turn_bound(np.array(1.0), np.array(3.0)) < turn.max() * 1.05
+    assert fp.turn_bound(np.array(3.0), np.array(2.0)) == np.pi
