@@ -319,9 +319,7 @@ def _error_bound(light, cos_d: np.ndarray, cos_s: np.ndarray, f: np.ndarray,
     vector), L, V and f_att varying over the triangle while the quadratics use the
     centroid's, and, for the specular term, the power's slope ns x^(ns-1) over the range of
     the cosines, or that range itself where the terminator may cross the triangle (the
-    N.L > 0 gates of the two may then differ). Because H is a unit vector, a turn of H by
-    an angle t changes N.H by at most ``t^2 / 2 + sin(angle(N, H)) t``: near the
-    highlight's peak the centroid's H costs little.
+    N.L > 0 gates of the two may then differ).
     """
     spread = geometry.spread
     taylor = fastphong.taylor_error_bound(spread)
@@ -336,15 +334,15 @@ def _error_bound(light, cos_d: np.ndarray, cos_s: np.ndarray, f: np.ndarray,
         near = attenuation(light, np.maximum(distance - geometry.reach, 0.0))
         far = attenuation(light, distance + geometry.reach)
         f_range = np.maximum(near - f, f - far)  # f_att falls with distance
-    bound = scale_d * intensity * (f * (taylor + light_turn) + f_range)
+    bound = scale_d * intensity * (f * _cosine_gap(cos_d, taylor, normal_turn, light_turn)
+                                   + f_range)
     if material.ks == 0.0:
         return bound
     length = np.sqrt(fastphong.dot3(sum_lv, sum_lv))
     half_turn = fastphong.turn_bound(light_turn + geometry.view_turn, length)
     angle = np.arccos(np.clip(cos_s, -1.0, 1.0))  # between C and H at the centroid
-    sine = np.sin(np.minimum(angle + normal_turn, np.pi / 2))
-    gap = taylor + half_turn * half_turn / 2 + sine * half_turn  # |quadratic - exact| N.H
-    top = np.minimum(np.cos(np.maximum(angle - normal_turn - half_turn, 0.0)) + gap, 1.0)
+    gap = _cosine_gap(cos_s, taylor, normal_turn, half_turn)
+    top = np.clip(np.cos(np.maximum(angle - normal_turn - half_turn, 0.0)) + gap, 0.0, 1.0)
     ns = material.ns
     if ns >= 1.0:
         slope = ns * top ** (ns - 1.0) * gap
@@ -360,6 +358,20 @@ def _error_bound(light, cos_d: np.ndarray, cos_s: np.ndarray, f: np.ndarray,
     lit, dark = cos_d > margin, cos_d < -margin
     specular = np.where(lit, np.minimum(f * slope + f_range, peak), np.where(dark, 0.0, peak))
     return bound + scale_s * intensity * specular
+
+
+def _cosine_gap(cosine: np.ndarray, taylor: np.ndarray, normal_turn: np.ndarray,
+                turn: np.ndarray) -> np.ndarray:
+    """A bound (n,) on |quadratic - exact U'.N / |N|| over a triangle, where the quadratic
+    expands the cosine with the centroid's unit vector U (``cosine`` = its value at the
+    centroid) and U' is within ``turn`` radians of U at every point: the Taylor remainder
+    plus the turn. As U and U' are unit vectors, turning U by t changes N.U by at most
+    ``t^2 / 2 + sin(angle(N, U)) t``, so near a highlight's peak (or for light falling
+    straight on) the centroid's vector costs little; the angle between the normal and U
+    is within ``normal_turn`` of the centroid's."""
+    angle = np.arccos(np.clip(cosine, -1.0, 1.0))
+    sine = np.sin(np.minimum(angle + normal_turn, np.pi / 2))
+    return taylor + turn * turn / 2 + sine * turn
 
 
 @dataclass(frozen=True)
