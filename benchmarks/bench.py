@@ -67,8 +67,10 @@ def time_render(mesh: Path, shading: str, size: tuple[int, int], repeats: int) -
     return out
 
 
-def time_kernels(mesh: Path, size: tuple[int, int], repeats: int) -> dict[str, float]:
-    """Median time of each shading kernel alone on one visibility buffer of ``mesh``."""
+def time_kernels(mesh: Path, size: tuple[int, int], repeats: int,
+                 methods: tuple[str, ...] = tuple(KERNELS)) -> dict:
+    """Median time of each shading kernel alone on one visibility buffer of ``mesh``, and
+    under "report" the fast-phong report with the pixel count."""
     scene = Scene(objects=(SceneObject(mesh=mesh),),
                   render=RenderSettings(width=size[0], height=size[1]))
     objects = prepare_objects(scene, load_meshes(scene))
@@ -77,14 +79,45 @@ def time_kernels(mesh: Path, size: tuple[int, int], repeats: int) -> dict[str, f
     lighting = scene_lighting(scene, camera)
     material = scene.objects[0].material
     times = {}
-    for name, kernel in KERNELS.items():
+    for name in methods:
         samples = []
         for _ in range(repeats):
+            options = ShadingOptions()
             start = time.perf_counter()
-            kernel(frags, objects[0], camera, lighting, material, ShadingOptions())
+            KERNELS[name](frags, objects[0], camera, lighting, material, options)
             samples.append(time.perf_counter() - start)
         times[name] = statistics.median(samples)
+        if name == "fast-phong":
+            report = options.report
+            times["report"] = {"pixels": len(frags.face), "triangles": report["triangles"],
+                               "error_sampled": report["error_sampled"],
+                               "fallback": sum(v for k, v in report.items()
+                                               if k.startswith("fallback_"))}
     return times
+
+
+def fast_phong_crossover(tmp: Path, repeats: int) -> None:
+    """Phong and fast-phong kernels against pixels per triangle: fast-phong trades Phong's
+    per-pixel normalisation for a per-triangle set-up, so the ratio depends on how many
+    pixels each triangle covers."""
+    cases = []
+    for level in (3, 4, 5, 6, 7):
+        v, f, _ = shapes.icosphere(level)
+        cases.append((f"icosphere {len(f)}", write_ply(tmp / f"ico{level}.ply", v, f),
+                      (1024, 1024)))
+    if (SHARED / "bunny.ply").is_file():
+        cases += [("bunny.ply", SHARED / "bunny.ply", size)
+                  for size in ((1024, 1024), (3840, 2160))]
+    print(f"\n# fast-phong against Phong, kernels alone, median of {repeats}\n"
+          f"{'mesh':<18} {'size':>10} {'px/tri':>8} {'phong':>8} {'fast':>8} "
+          f"{'phong/fast':>10} {'sampled':>8} {'fallback':>8}")
+    for name, mesh, size in cases:
+        times = time_kernels(mesh, size, repeats, ("phong", "fast-phong"))
+        report = times.pop("report")
+        print(f"{name:<18} {size[0]:>5}x{size[1]:<4} {report['pixels'] / report['triangles']:>8.1f}"
+              f" {times['phong']:>8.3f} {times['fast-phong']:>8.3f}"
+              f" {times['phong'] / times['fast-phong']:>10.2f} {report['error_sampled']:>8}"
+              f" {report['fallback']:>8}", flush=True)
 
 
 def main() -> None:
@@ -101,6 +134,7 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as tmp:
         for name, mesh in bench_meshes(Path(tmp)):
             kernels = time_kernels(mesh, size, args.repeats)
+            kernels.pop("report")
             for shading in KERNELS:
                 t = time_render(mesh, shading, size, args.repeats)
                 ratio = kernels[shading] / kernels["gouraud"]
@@ -111,6 +145,8 @@ def main() -> None:
     print("# kernel: shading alone on one visibility buffer; xGouraud: kernel time over "
           "Gouraud's.\n# The text claims Fast Phong about 2x Gouraud and Phong 6-7x Gouraud "
           "(1980s scalar code).")
+    with tempfile.TemporaryDirectory() as tmp:
+        fast_phong_crossover(Path(tmp), args.repeats)
 
 
 if __name__ == "__main__":

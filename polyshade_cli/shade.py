@@ -345,13 +345,15 @@ def _error_bound(light, cos_d: np.ndarray, cos_s: np.ndarray, f: np.ndarray,
     top = np.clip(np.cos(np.maximum(angle - normal_turn - half_turn, 0.0)) + gap, 0.0, 1.0)
     ns = material.ns
     if ns >= 1.0:
-        slope = ns * top ** (ns - 1.0) * gap
+        below_peak = top ** (ns - 1.0)
+        slope, peak = ns * below_peak * gap, below_peak * top
     else:  # x^ns is not Lipschitz at 0, but |x^ns - y^ns| <= |x - y|^ns
         slope = gap ** ns if ns > 0.0 else np.zeros(len(f))
+        peak = top ** ns
     # both specular terms lie in [0, f top^ns], whatever their N.L > 0 gates say; where
     # the gates agree over the whole triangle (both cosines of N.L stay within ``margin`` of
     # the centroid's value) the slope bound applies too
-    peak = (f + f_range) * top ** ns
+    peak = (f + f_range) * peak
     with np.errstate(divide="ignore"):
         margin = np.where(spread < 1.0, spread + 2.0 * spread ** 2
                           / np.maximum(1.0 - spread, 0.0), np.inf) + light_turn
