@@ -144,6 +144,21 @@ class Camera:
             points = np.stack(rel) + self.position[:, None]
         return points, to_viewer
 
+    def rays(self, pixel: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The viewing rays through the centres of flat pixel indices ``pixel`` (P,), in float64
+        for exact references: origins (3, P) (the eye, or points on the image plane for
+        orthographic) and unit directions (3, P)."""
+        x = (pixel % self.width).astype(np.float64) + 0.5 - 0.5 * self.width
+        y = 0.5 * self.height - 0.5 - (pixel // self.width).astype(np.float64)
+        right, up, forward = (v[:, None] for v in (self.right, self.up, self.forward))
+        if self.orthographic:
+            scale = self.ortho_height / self.height
+            origins = self.position[:, None] + right * (x * scale) + up * (y * scale)
+            return origins, np.broadcast_to(forward, origins.shape).copy()
+        d = right * (x / self.focal_px) + up * (y / self.focal_px) + forward
+        d /= np.sqrt((d * d).sum(axis=0))
+        return np.broadcast_to(self.position[:, None], d.shape).copy(), d
+
     def key_light_direction(self) -> np.ndarray:
         """(3,) unit world direction towards the default key light: from the camera's upper
         left, somewhat in front of the scene."""
