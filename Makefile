@@ -8,7 +8,7 @@ SOURCES := pyproject.toml $(wildcard polyshade_cli/*.py)
 SCENES := $(wildcard scenes/*.toml)
 RENDERS := $(patsubst scenes/%.toml,out/%.png,$(SCENES))
 
-.PHONY: render test bench lint clean docs
+.PHONY: render test bench study lint clean docs
 .DELETE_ON_ERROR:
 
 render: $(RENDERS)
@@ -37,6 +37,14 @@ test: $(VENV)/.installed-test
 
 bench: $(VENV)/.installed
 	$(BIN)/python benchmarks/bench.py
+
+$(VENV)/.installed-study: $(VENV)/.installed
+	$(BIN)/python -m pip install --quiet -e '.[study]'
+	touch $@
+
+# Speed against accuracy on analytic scenes: docs/study/ (results.csv and the pictures).
+study: $(VENV)/.installed-study
+	$(BIN)/polyshade study -o docs/study
 
 lint: $(VENV)/.installed-test
 	$(BIN)/ruff check .
