@@ -155,8 +155,10 @@ def contact_sheet(out: Path, settings: StudySettings, level: int = 3) -> None:
     study = settings.scenes[0] if settings.scenes else SCENES[0]
     size = settings.sizes[0]
     fig, axes = plt.subplots(2, len(KERNELS), figsize=(3.2 * len(KERNELS), 6.6))
+    exact = None
     for k, method in enumerate(KERNELS):
-        row, image, reference = measure(study, level, method, size, 1)
+        row, image, exact = measure(study, level, method, size, 1, exact)
+        reference = exact[0]
         axes[0, k].imshow(np.clip(image, 0, 1) ** (1 / 2.2))
         axes[0, k].set_title(f"{method}\n{row['triangles']} triangles", fontsize=9)
         shown = axes[1, k].imshow(np.abs(image - reference).max(axis=2) * 255, cmap="magma",

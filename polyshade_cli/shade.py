@@ -175,7 +175,7 @@ def shade_fast_phong(frags: Fragments, mesh: PreparedMesh, camera: Camera,
     # the few fallback pixels overwritten: cheaper than splitting the fragments in two
     local = np.take(setup.lookup, frags.face)
     out = _evaluate_fast_phong(frags, local, setup, mesh, material, lighting, options)
-    exact = setup.fallback[local]
+    exact = np.take(setup.fallback, local)
     if exact.any():
         out[:, exact] = shade_phong(frags.select(exact), mesh, camera, lighting, material,
                                     options)
@@ -213,9 +213,9 @@ def _fast_phong_setup(frags: Fragments, mesh: PreparedMesh, camera: Camera,
     n = len(faces)
     corners = np.take(np.ascontiguousarray(mesh.faces.T), faces, axis=1)  # (3, n)
     world = np.take(np.ascontiguousarray(mesh.vertices.T), corners, axis=1).swapaxes(0, 1)
-    screen = camera.world_to_screen
-    hom = [screen[:, :3] @ p + screen[:, 3:] for p in world]  # per corner (4, n): X, Y, Z, W
-    clipped = np.logical_or.reduce([h[2] < camera.near for h in hom])  # view depth Z
+    screen = camera.world_to_screen  # rows X, Y, Z (view depth), W
+    clipped = np.logical_or.reduce([screen[2, :3] @ p + screen[2, 3] < camera.near
+                                    for p in world])
     normals = (np.take(np.ascontiguousarray(mesh.vertex_normals.T, dtype=np.float64),
                        corners, axis=1).swapaxes(0, 1)
                * face_sides(frags, lookup, n))  # (corner, component, n)
@@ -264,20 +264,13 @@ def _fast_phong_setup(frags: Fragments, mesh: PreparedMesh, camera: Camera,
                           fallback_taylor_error=int((too_large & ~terminator).sum()),
                           fallback_terminator=int(terminator.sum()))
     origin = np.zeros((2, n))
-    to_pixels = None
     if options.fps_eval == "forward-difference":  # scan lines step in pixels
-        with np.errstate(divide="ignore", invalid="ignore"):
-            x, y = (np.stack([np.where(clipped, 0.0, h[axis] / h[3]) for h in hom])
-                    for axis in (0, 1))
-        # the corners as the rasterizer snapped them
-        x, y = np.rint(x * SUBPIXEL) / SUBPIXEL, np.rint(y * SUBPIXEL) / SUBPIXEL
+        x, y = _snapped_corners(screen, world, clipped)
         origin = np.stack([x.mean(axis=0), y.mean(axis=0)])
 
-        def to_pixels(t):
-            return fastphong.pixel_form(t, x, y)
-
     def tables(k: int) -> np.ndarray:  # (L, 6, n) float32, in the evaluation's variables
-        quadratics = [p[k] if to_pixels is None else to_pixels(p[k]) for p in per_light]
+        quadratics = [p[k] if options.fps_eval == "direct" else fastphong.pixel_form(p[k], x, y)
+                      for p in per_light]
         return np.array(quadratics, dtype=np.float32).reshape(-1, 6, n)
 
     return _FastPhongSetup(lookup=lookup, origin=origin.astype(np.float32),
@@ -285,6 +278,18 @@ def _fast_phong_setup(frags: Fragments, mesh: PreparedMesh, camera: Camera,
                            weight=np.array([p[3] for p in per_light],
                                            dtype=np.float32).reshape(-1, n),
                            fallback=~usable | too_large)
+
+
+def _snapped_corners(screen: np.ndarray, world: np.ndarray, clipped: np.ndarray
+                     ) -> tuple[np.ndarray, np.ndarray]:
+    """Screen corners x, y (3, n) of triangles with world corners ``world`` (3, 3, n), as the
+    rasterizer snapped them (zeros for ``clipped`` ones), from the ``world_to_screen``
+    matrix."""
+    hom = [screen @ np.vstack([p, np.ones(p.shape[1])]) for p in world]  # X, Y, Z, W
+    with np.errstate(divide="ignore", invalid="ignore"):
+        x, y = (np.stack([np.where(clipped, 0.0, h[axis] / h[3]) for h in hom])
+                for axis in (0, 1))
+    return np.rint(x * SUBPIXEL) / SUBPIXEL, np.rint(y * SUBPIXEL) / SUBPIXEL
 
 
 @dataclass(frozen=True)

@@ -93,17 +93,21 @@ def scene_for(study: StudyScene, mesh: Path, method: str, size: tuple[int, int])
 
 
 def measure(study: StudyScene, level: int, method: str, size: tuple[int, int],
-            repeats: int) -> tuple[dict, np.ndarray, np.ndarray]:
-    """One row of ``results.csv``, with the rendered image (H, W, 3) and the exact one."""
+            repeats: int, exact: tuple[np.ndarray, np.ndarray] | None = None
+            ) -> tuple[dict, np.ndarray, tuple[np.ndarray, np.ndarray]]:
+    """One row of ``results.csv``, with the rendered image (H, W, 3) and the exact image and
+    its coverage (``analytic.reference_image``; pass them back in ``exact`` for the same scene
+    and size, the camera being fixed)."""
     v, f, vn = study.surface.tessellate(level)
     path = Path(f"{study.name}-{level}")
     meshes = {path: MeshData(path, v, f, vn, None)}
     scene = scene_for(study, path, method, size)
     runs = [render_scene(scene, meshes) for _ in range(repeats)]
     result = runs[0]
-    lighting = scene_lighting(scene, result.camera)  # the renderer's own unit vectors
-    reference, covered = reference_image(study.surface, result.camera, lighting,
-                                         study.material)
+    if exact is None:
+        lighting = scene_lighting(scene, result.camera)  # the renderer's own unit vectors
+        exact = reference_image(study.surface, result.camera, lighting, study.material)
+    reference, covered = exact
     image = result.image[..., :3]
     both = covered & np.isfinite(result.depth)
     worst, rms = metrics.error_levels(image, reference, both)
@@ -118,7 +122,7 @@ def measure(study: StudyScene, level: int, method: str, size: tuple[int, int],
         "fallback_triangles": sum(n for k, n in result.shading_report.items()
                                   if k.startswith("fallback_")),
     }
-    return row, image, np.where(covered[..., None], reference, 0.0)
+    return row, image, exact
 
 
 def interior(mask: np.ndarray, margin: int) -> np.ndarray:
@@ -142,9 +146,10 @@ def run_study(settings: StudySettings, progress: Callable[[str], None] = lambda 
     rows = []
     for study in settings.scenes:
         for size in settings.sizes:
+            exact = None
             for level in settings.levels:
                 for method in KERNELS:
-                    row, _, _ = measure(study, level, method, size, settings.repeats)
+                    row, _, exact = measure(study, level, method, size, settings.repeats, exact)
                     rows.append(row)
                     progress(f"{study.name} {row['triangles']} {method}: "
                              f"rms {row['rms_error_levels']:.2f} levels, "
