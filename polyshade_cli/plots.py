@@ -1,8 +1,10 @@
 """The study's pictures (matplotlib, imported only here: ``pip install 'polyshade[study]'``).
 
 ``speed-vs-accuracy``: time against RMS error, one curve per method over tessellations.
-``failures``: where each method breaks, from the study's rows and from direct measurements
-of the Fast Phong mathematics. ``contact-sheet``: one scene by every method, with error maps.
+``failures``: where each method breaks, from the study's rows and from the small scenes of
+``study`` (fast-phong's spread triangle, a receding floor, an icosahedron under near lights)
+and the forward-difference mathematics. ``contact-sheet``: one scene by every method, with
+error maps.
 """
 
 from __future__ import annotations
@@ -11,7 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
-from polyshade_cli import fastphong
+from polyshade_cli import fastphong, study
 from polyshade_cli.shade import KERNELS
 from polyshade_cli.study import SCENES, StudySettings, measure
 
@@ -65,99 +67,96 @@ def speed_vs_accuracy(rows: list[dict], out: Path) -> None:
     plt.close(fig)
 
 
-def fast_phong_spread_errors(spreads_deg: np.ndarray, ns: float) -> np.ndarray:
-    """The raw fast-phong error (of full intensity, diffuse 0.5 + specular 0.5 at ``ns``)
-    over a triangle whose corner normals are tilted symmetrically, against the largest
-    pairwise angle ``spreads_deg``; the light sits on a corner's normal."""
-    errors = []
-    m = 40
-    bary = np.array([(p, q, m - p - q) for p in range(m + 1) for q in range(m + 1 - p)]) / m
-    x, y = bary[:, 1:2] - 1 / 3, bary[:, 2:3] - 1 / 3
-    for spread in np.radians(spreads_deg):
-        tilt = np.arcsin(min(np.sin(spread / 2) / np.sin(np.radians(60)), 1.0))
-        phi = np.radians([90.0, 210.0, 330.0])
-        normals = np.stack([np.sin(tilt) * np.cos(phi), np.sin(tilt) * np.sin(phi),
-                            np.full(3, np.cos(tilt))], axis=1)
-        a, b, c = fastphong.barycentric_normals(normals[:, :, None])
-        radicand = fastphong.radicand(a, b, c)
-        u = normals[1][:, None]
-        numerator = np.stack([fastphong.dot3(u, v) for v in (a, b, c)])
-        t = fastphong.taylor_coefficients(numerator, radicand)
-        approx = np.clip(fastphong.evaluate(t, x, y), 0, 1)
-        exact = np.clip(fastphong.exact_cosine(numerator, radicand, x, y), 0, 1)
-        errors.append(np.abs(0.5 * (approx - exact) + 0.5 * (approx ** ns - exact ** ns))
-                      .max())
-    return np.array(errors)
-
-
 def failures(rows: list[dict], out: Path) -> None:
-    """``failures.png``: the failure map."""
+    """``failures.png``: the failure map, six panels."""
     plt = pyplot()
-    fig, axes = plt.subplots(2, 2, figsize=(11, 8.5))
+    fig, axes = plt.subplots(2, 3, figsize=(16, 8.5))
+    floor = 1e-3  # log axes: exact zeros are drawn here
+
     ax = axes[0, 0]
-    spreads = np.linspace(2, 60, 30)
-    for ns in (1.0, 10.0, 50.0, 200.0):
-        ax.plot(spreads, fastphong_levels(fast_phong_spread_errors(spreads, ns)),
-                label=f"raw, ns={ns:g}")
-    ax.axhline(1.0, color="k", ls="--", lw=0.8, label="--fps-tolerance (1 level): fallback")
+    spreads = np.array([2.0, 5, 10, 15, 20, 25, 30, 40, 50, 60])
+    for ns, color in zip((1.0, 10.0, 50.0, 200.0), ("C0", "C1", "C2", "C3"), strict=True):
+        for tolerance, style, label in ((np.inf, "-", "raw"), (1 / 255, ":", "fallback")):
+            errors = [study.fast_phong_spread_error(d, ns, tolerance) for d in spreads]
+            ax.plot(spreads, np.maximum(errors, floor), style, color=color,
+                    label=f"ns={ns:g}, {label}")
+    ax.axhline(1.0, color="k", lw=0.6, ls="--")
     ax.set(yscale="log", xlabel="normal spread (degrees)", ylabel="max error (levels)",
-           title="fast-phong: Taylor error against normal spread")
-    ax.legend(fontsize=7)
+           title="fast-phong against Phong: Taylor error, raw and with fallback")
+    ax.legend(fontsize=6, ncol=2)
+
     ax = axes[0, 1]
     lengths = np.array([16, 64, 256, 1024, 4096])
     rng = np.random.default_rng(0)
     for dtype in (np.float32, np.float64):
         drift = []
         for n in lengths:
-            k = np.arange(n) / (n - 1)
+            k = np.arange(n, dtype=np.float64)
             r = rng.normal(size=(3, 64))
             start, p, q = r[0] * 0.1 + 0.5, r[1] * 0.1 / (n - 1), r[2] * 0.1 / (n - 1) ** 2
             walked = fastphong.forward_difference(start.astype(dtype), (p + q).astype(dtype),
                                                   (2 * q).astype(dtype), n, dtype=dtype)
-            exact = start[:, None] + p[:, None] * k * (n - 1) + q[:, None] * (k * (n - 1)) ** 2
+            exact = start[:, None] + p[:, None] * k + q[:, None] * k * k
             drift.append(np.abs(walked - exact).max() * 255)
         ax.plot(lengths, np.maximum(drift, 1e-12), "o-", label=np.dtype(dtype).name)
     ax.set(xscale="log", yscale="log", xlabel="span length (pixels)",
            ylabel="max drift (levels)", title="forward differences: drift along a span")
     ax.legend(fontsize=8)
+
+    ax = axes[0, 2]
+    ratios = np.array([1.25, 1.5, 2, 3, 4, 6, 8])
+    for correct, label in ((False, "screen space"), (True, "perspective-correct")):
+        ax.plot(ratios, [max(study.interpolation_error(r, correct), floor) for r in ratios],
+                "o-", label=label)
+    ax.set(xscale="log", yscale="log", xlabel="far / near depth of a floor quad",
+           ylabel="max colour error (levels)", title="interpolation against depth ratio")
+    ax.legend(fontsize=8)
+
     scene = rows[0]["scene"]
     series = by_method(rows, scene)
     ax = axes[1, 0]
     for method in ("gouraud", "phong", "fast-phong"):
         ax.plot([r["triangles"] for r in series[method]],
-                [max(r["mach_band"], 1e-3) for r in series[method]], "o-",
+                [max(r["mach_band"], floor) for r in series[method]], "o-",
                 color=COLORS[method], label=method)
     ax.set(xscale="log", yscale="log", xlabel="triangles", ylabel="Mach-band strength (levels)",
            title=f"Mach bands against tessellation ({scene})")
     ax.legend(fontsize=8)
+
     ax = axes[1, 1]
     for method in KERNELS:
         ax.plot([r["triangles"] for r in series[method]],
-                [max(r["highlight_error"], 1e-3) for r in series[method]], "o-",
+                [max(r["highlight_error"], floor) for r in series[method]], "o-",
                 color=COLORS[method], label=method)
     ax.set(xscale="log", yscale="log", xlabel="triangles", ylabel="peak error (levels)",
            title="missed highlights: brightest pixel against the exact one")
+    ax.legend(fontsize=8)
+
+    ax = axes[1, 2]
+    distances = np.array([1.5, 2, 3, 5, 10, 20, 50, 100])
+    ax.plot(distances, [max(study.flat_polyhedron_error(d), floor) for d in distances], "o-",
+            color=COLORS["flat"], label="point light")
+    directional = study.flat_polyhedron_error(np.inf)
+    ax.axhline(max(directional, floor), color=COLORS["flat"], ls=":",
+               label=f"directional light: {directional:.3g} levels")
+    ax.set(xscale="log", yscale="log", xlabel="light distance (circumradii)",
+           ylabel="max error (levels)", title="flat shading of an icosahedron")
     ax.legend(fontsize=8)
     fig.tight_layout()
     fig.savefig(out / "failures.png", dpi=110)
     plt.close(fig)
 
 
-def fastphong_levels(errors: np.ndarray) -> np.ndarray:
-    """Errors of full intensity in 8-bit levels, floored for log axes."""
-    return np.maximum(errors * 255, 1e-4)
-
-
 def contact_sheet(out: Path, settings: StudySettings, level: int = 3) -> None:
     """``contact-sheet.png``: the first scene at ``level`` by every method, with the error
     maps (levels) below."""
     plt = pyplot()
-    study = settings.scenes[0] if settings.scenes else SCENES[0]
-    size = settings.sizes[0]
+    scene = settings.scenes[0] if settings.scenes else SCENES[0]
+    size = settings.size
     fig, axes = plt.subplots(2, len(KERNELS), figsize=(3.2 * len(KERNELS), 6.6))
     exact = None
     for k, method in enumerate(KERNELS):
-        row, image, exact = measure(study, level, method, size, 1, exact)
+        row, image, exact = measure(scene, level, method, size, 1, exact)
         reference = exact[0]
         axes[0, k].imshow(np.clip(image, 0, 1) ** (1 / 2.2))
         axes[0, k].set_title(f"{method}\n{row['triangles']} triangles", fontsize=9)

@@ -14,11 +14,12 @@ import csv
 import statistics
 from collections.abc import Callable
 from dataclasses import dataclass
+from functools import lru_cache
 from pathlib import Path
 
 import numpy as np
 
-from polyshade_cli import metrics
+from polyshade_cli import metrics, shapes
 from polyshade_cli.analytic import Ellipsoid, reference_image
 from polyshade_cli.load import MeshData
 from polyshade_cli.render import render_scene, scene_lighting
@@ -71,18 +72,36 @@ SCENES = (
 
 @dataclass(frozen=True)
 class StudySettings:
-    """The sweep: icosphere subdivision ``levels``, image ``sizes``, ``repeats`` per
-    render (the median time is kept) and the ``scenes``."""
+    """The sweep: every scene at icosphere subdivision ``levels`` in images of ``size``, and
+    at ``resolution_levels`` also in images of ``other_sizes``; ``repeats`` renders per row
+    (the median time is kept). The pictures use ``size``."""
 
-    levels: tuple[int, ...] = (1, 2, 3, 4, 5, 6, 7)
-    sizes: tuple[tuple[int, int], ...] = ((512, 512),)
+    levels: tuple[int, ...] = (1, 2, 3, 4, 5, 6, 7, 8)
+    size: tuple[int, int] = (512, 512)
+    resolution_levels: tuple[int, ...] = (3, 5, 7)
+    other_sizes: tuple[tuple[int, int], ...] = ((256, 256), (1024, 1024))
     repeats: int = 3
     scenes: tuple[StudyScene, ...] = SCENES
 
     @classmethod
     def quick(cls) -> StudySettings:
-        """A small sweep for CI: under a minute on a 2-core machine."""
-        return cls(levels=(1, 3, 5), sizes=((160, 160),), repeats=1, scenes=SCENES[:2])
+        """A small sweep for CI: seconds on a 2-core machine."""
+        return cls(levels=(1, 3, 5), size=(160, 160), resolution_levels=(3,),
+                   other_sizes=((96, 96),), repeats=1, scenes=SCENES[:2])
+
+    def runs(self) -> list[tuple[tuple[int, int], int]]:
+        """The (size, level) pairs of each scene, those at ``size`` first."""
+        return ([(self.size, level) for level in self.levels]
+                + [(size, level) for size in self.other_sizes
+                   for level in self.resolution_levels])
+
+
+@lru_cache(maxsize=2)
+def tessellation(surface: Ellipsoid, level: int) -> MeshData:
+    """The surface's icosphere tessellation at ``level``, as a mesh in memory (the last two
+    kept: every method renders the same one)."""
+    v, f, vn = surface.tessellate(level)
+    return MeshData(Path(f"{surface}-{level}"), v, f, vn, None)
 
 
 def scene_for(study: StudyScene, mesh: Path, method: str, size: tuple[int, int]) -> Scene:
@@ -98,11 +117,9 @@ def measure(study: StudyScene, level: int, method: str, size: tuple[int, int],
     """One row of ``results.csv``, with the rendered image (H, W, 3) and the exact image and
     its coverage (``analytic.reference_image``; pass them back in ``exact`` for the same scene
     and size, the camera being fixed)."""
-    v, f, vn = study.surface.tessellate(level)
-    path = Path(f"{study.name}-{level}")
-    meshes = {path: MeshData(path, v, f, vn, None)}
-    scene = scene_for(study, path, method, size)
-    runs = [render_scene(scene, meshes) for _ in range(repeats)]
+    mesh = tessellation(study.surface, level)
+    scene = scene_for(study, mesh.path, method, size)
+    runs = [render_scene(scene, {mesh.path: mesh}) for _ in range(repeats)]
     result = runs[0]
     if exact is None:
         lighting = scene_lighting(scene, result.camera)  # the renderer's own unit vectors
@@ -112,7 +129,7 @@ def measure(study: StudyScene, level: int, method: str, size: tuple[int, int],
     both = covered & np.isfinite(result.depth)
     worst, rms = metrics.error_levels(image, reference, both)
     row = {
-        "scene": study.name, "triangles": len(f), "method": method,
+        "scene": study.name, "triangles": len(mesh.faces), "method": method,
         "width": size[0], "height": size[1],
         "time_s": statistics.median(r.timings_s["raster"] + r.timings_s["shade"] for r in runs),
         "kernel_s": statistics.median(r.timings_s["shade"] for r in runs),
@@ -145,15 +162,15 @@ def run_study(settings: StudySettings, progress: Callable[[str], None] = lambda 
     """All rows of the sweep, scene by scene, tessellation by tessellation."""
     rows = []
     for study in settings.scenes:
-        for size in settings.sizes:
-            exact = None
-            for level in settings.levels:
-                for method in KERNELS:
-                    row, _, exact = measure(study, level, method, size, settings.repeats, exact)
-                    rows.append(row)
-                    progress(f"{study.name} {row['triangles']} {method}: "
-                             f"rms {row['rms_error_levels']:.2f} levels, "
-                             f"{row['time_s']:.3f} s")
+        exact, exact_size = None, None
+        for size, level in settings.runs():
+            if size != exact_size:
+                exact, exact_size = None, size
+            for method in KERNELS:
+                row, _, exact = measure(study, level, method, size, settings.repeats, exact)
+                rows.append(row)
+                progress(f"{study.name} {row['triangles']} {method} {size[0]}x{size[1]}: "
+                         f"rms {row['rms_error_levels']:.2f} levels, {row['time_s']:.3f} s")
     return rows
 
 
@@ -176,3 +193,96 @@ def read_csv(path: Path) -> list[dict]:
             if key != "method":
                 row[key] = float(row[key])
     return rows
+
+
+# Failure-map measurements: one small scene each, against an exact reference.
+
+def _render(mesh: MeshData, scene: Scene) -> np.ndarray:
+    """The scene's RGB image (H, W, 3), NaN where nothing is drawn, for an in-memory mesh."""
+    result = render_scene(scene, {mesh.path: mesh})
+    return np.where(np.isfinite(result.depth)[..., None], result.image[..., :3], np.nan)
+
+
+def _max_levels(a: np.ndarray, b: np.ndarray) -> float:
+    """The largest difference in levels over the pixels drawn in both (H, W, 3)."""
+    both = np.isfinite(a).all(axis=2) & np.isfinite(b).all(axis=2)
+    return metrics.error_levels(np.nan_to_num(a), np.nan_to_num(b), both)[0]
+
+
+def spread_triangle(spread_deg: float) -> tuple[np.ndarray, np.ndarray]:
+    """An equilateral triangle (3, 3) in z = 0 with unit corner normals (3, 3) tilted
+    outwards symmetrically so that any two are ``spread_deg`` apart."""
+    phi = np.radians([90.0, 210.0, 330.0])
+    tilt = np.arcsin(min(np.sin(np.radians(spread_deg) / 2) / np.sin(np.radians(60)), 1.0))
+    corners = np.stack([np.cos(phi), np.sin(phi), np.zeros(3)], axis=1)
+    normals = np.stack([np.sin(tilt) * np.cos(phi), np.sin(tilt) * np.sin(phi),
+                        np.full(3, np.cos(tilt))], axis=1)
+    return corners, normals
+
+
+def fast_phong_spread_error(spread_deg: float, ns: float, tolerance: float) -> float:
+    """fast-phong against Phong (levels) on a ``spread_triangle`` seen from above, lit along a
+    corner's normal (the highlight at that corner), kd = 0.5, ks = 0.5, with the fallback at
+    ``tolerance`` (``inf``: the raw method)."""
+    corners, normals = spread_triangle(spread_deg)
+    mesh = MeshData(Path(f"spread-{spread_deg}"), corners, np.array([[0, 1, 2]]), normals,
+                    None)
+    images = []
+    for method in ("fast-phong", "phong"):
+        scene = Scene(objects=(SceneObject(mesh=mesh.path, material=Material(
+                          color=(1.0, 1.0, 1.0), ka=0.0, kd=0.5, ks=0.5, ns=ns)),),
+                      render=RenderSettings(width=96, height=96, shading=method,
+                                            fps_tolerance=tolerance),
+                      camera=CameraSettings(position=(0.0, 0.0, 5.0), focal_point=(0, 0, 0),
+                                            view_up=(0.0, 1.0, 0.0), orthographic=True),
+                      lights=(Light("directional", tuple(normals[1])),), ambient=(0, 0, 0))
+        images.append(_render(mesh, scene))
+    return _max_levels(*images)
+
+
+def interpolation_error(depth_ratio: float, perspective_correct: bool) -> float:
+    """The largest colour error (levels) of a colour ramp along a floor quad whose far edge is
+    ``depth_ratio`` times as deep as its near edge, interpolated in screen space or
+    perspective-correctly, against the colour of the surface point under each pixel."""
+    near, far = 1.0, float(depth_ratio)
+    vertices = np.array([[-0.4, -0.5, -near], [0.4, -0.5, -near], [0.4, -0.5, -far],
+                         [-0.4, -0.5, -far]])
+    colors = np.array([[1.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 1.0, 0.0]],
+                      dtype=np.float32)
+    mesh = MeshData(Path(f"floor-{depth_ratio}"), vertices, np.array([[0, 1, 2], [0, 2, 3]]),
+                    None, colors)
+    scene = Scene(objects=(SceneObject(mesh=mesh.path, material=Material(
+                      color=(1.0, 1.0, 1.0), ka=1.0, kd=0.0, ks=0.0)),),
+                  render=RenderSettings(width=128, height=128, shading="phong",
+                                        perspective_correct=perspective_correct),
+                  camera=CameraSettings(position=(0.0, 0.0, 0.0), focal_point=(0.0, -0.3, -1.0),
+                                        view_up=(0.0, 1.0, 0.0), view_angle=60.0),
+                  lights=(Light("directional", (0.0, 1.0, 0.0)),), ambient=(1.0, 1.0, 1.0))
+    result = render_scene(scene, {mesh.path: mesh})
+    drawn = np.isfinite(result.depth).ravel()
+    origins, directions = result.camera.rays(np.flatnonzero(drawn))
+    z = origins[2] + (-0.5 - origins[1]) / directions[1] * directions[2]
+    w = np.clip((-z - near) / (far - near), 0.0, 1.0)
+    exact = np.stack([1.0 - w, w, np.zeros_like(w)], axis=1)
+    got = result.image[..., :3].reshape(-1, 3)[drawn]
+    return float(np.abs(got - exact).max() * metrics.LEVELS)
+
+
+def flat_polyhedron_error(light_distance: float) -> float:
+    """Flat shading against exact shading (levels) of an icosahedron with face normals seen
+    orthographically, under a point light ``light_distance`` from its centre (``inf``: a
+    directional light, where flat shading is exact)."""
+    v, f = shapes.icosahedron()
+    mesh = MeshData(Path("icosahedron"), v, f, None, None)
+    direction = np.array([0.3, 0.8, 1.0]) / np.linalg.norm([0.3, 0.8, 1.0])
+    light = (Light("directional", tuple(direction)) if np.isinf(light_distance)
+             else Light("point", tuple(direction * light_distance)))
+    images = []
+    for method in ("flat", "phong"):  # Phong with face normals: exact per pixel
+        scene = Scene(objects=(SceneObject(mesh=mesh.path, crease_angle=0.0,
+                                           material=Material(ks=0.4, ns=20.0)),),
+                      render=RenderSettings(width=96, height=96, shading=method),
+                      camera=CameraSettings(orthographic=True, azimuth=25.0, elevation=20.0),
+                      lights=(light,), ambient=(0.05, 0.05, 0.05))
+        images.append(_render(mesh, scene))
+    return _max_levels(*images)

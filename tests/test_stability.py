@@ -10,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 from conftest import write_obj
 
-from polyshade_cli import shapes
+from polyshade_cli import shapes, study
 from polyshade_cli.render import render_scene
 from polyshade_cli.scene import CameraSettings, Light, Material, RenderSettings, Scene, SceneObject
 from polyshade_cli.study import SCENES, measure
@@ -73,3 +73,12 @@ def test_gouraud_mach_bands_fall_with_tessellation_and_stay_above_phong():
     assert gouraud == sorted(gouraud, reverse=True)
     assert all(g > p for g, p in zip(gouraud, phong, strict=True))
     assert gouraud[-1] > 3 * phong[-1]  # measured 0.45 against 0.075 at 20k triangles
+
+
+def test_the_failure_map_measurements():
+    """The small scenes behind failures.png measure what they claim."""
+    assert study.interpolation_error(4.0, True) < 0.1 < 10 < study.interpolation_error(4.0, False)
+    assert study.flat_polyhedron_error(np.inf) < 1e-3 < 10 < study.flat_polyhedron_error(3.0)
+    assert study.fast_phong_spread_error(50.0, 50.0, np.inf) > 5
+    assert study.fast_phong_spread_error(50.0, 50.0, 1 / 255) <= 1.0
+    assert study.fast_phong_spread_error(5.0, 50.0, np.inf) < 0.1

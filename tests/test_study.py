@@ -28,9 +28,12 @@ def test_quick_study_writes_consistent_results(tmp_path):
     rows = read_csv(out / "results.csv")
     assert list(rows[0]) == list(COLUMNS)
     settings = StudySettings.quick()
-    assert len(rows) == len(settings.scenes) * len(settings.levels) * 4
+    assert len(rows) == len(settings.scenes) * len(settings.runs()) * 4
+    sizes = {(r["width"], r["height"]) for r in rows}
+    assert sizes == {settings.size, *settings.other_sizes}
     for scene in {r["scene"] for r in rows}:
-        get = {(r["method"], r["triangles"]): r for r in rows if r["scene"] == scene}
+        get = {(r["method"], r["triangles"]): r for r in rows if r["scene"] == scene
+               and (r["width"], r["height"]) == settings.size}
         counts = sorted({t for _, t in get})
         phong = [get["phong", t]["rms_error_levels"] for t in counts]
         assert phong == sorted(phong, reverse=True)  # finer is better
