@@ -368,24 +368,33 @@ def _on_sigterm(signum, frame) -> None:
 @click.option("--quiet", is_flag=True, help="No progress lines on stderr.")
 def study(out_dir: Path, quick: bool, quiet: bool) -> None:
     """Measure every method's speed against its accuracy on analytic scenes: results.csv,
-    speed-vs-accuracy.png/.svg, failures.png and contact-sheet.png in OUTPUT."""
+    failures.csv, speed-vs-accuracy.png/.svg, failures.png and contact-sheet.png in
+    OUTPUT."""
     try:
         import matplotlib  # noqa: F401 - checked before the sweep, used by plots
     except ImportError:
         raise InputError("polyshade study needs matplotlib: pip install 'polyshade[study]'"
                          ) from None
     from polyshade_cli import plots
-    from polyshade_cli.study import StudySettings, run_study, write_csv
+    from polyshade_cli.study import (
+        FAILURE_COLUMNS,
+        StudySettings,
+        failure_map,
+        run_study,
+        write_csv,
+    )
 
     if out_dir.exists() and not out_dir.is_dir():
         raise InputError(f"{out_dir}: not a directory")
     settings = StudySettings.quick() if quick else StudySettings()
     rows = run_study(settings, progress=(lambda _: None) if quiet
                      else (lambda line: click.echo(line, err=True)))
+    failure_rows = failure_map(quick)
     out_dir.mkdir(parents=True, exist_ok=True)
     write_csv(rows, out_dir / "results.csv")
+    write_csv(failure_rows, out_dir / "failures.csv", FAILURE_COLUMNS)
     plots.speed_vs_accuracy(rows, out_dir)
-    plots.failures(rows, out_dir)
+    plots.failures(rows, failure_rows, out_dir)
     plots.contact_sheet(out_dir, settings)
     if not quiet:
         click.echo(f"polyshade: wrote {out_dir}/results.csv and its pictures", err=True)

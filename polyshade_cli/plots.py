@@ -1,10 +1,8 @@
 """The study's pictures (matplotlib, imported only here: ``pip install 'polyshade[study]'``).
 
 ``speed-vs-accuracy``: time against RMS error, one curve per method over tessellations.
-``failures``: where each method breaks, from the study's rows and from the small scenes of
-``study`` (fast-phong's spread triangle, a receding floor, an icosahedron under near lights)
-and the forward-difference mathematics. ``contact-sheet``: one scene by every method, with
-error maps.
+``failures``: where each method breaks, from the study's rows and ``study.failure_map``.
+``contact-sheet``: one scene by every method, with error maps.
 """
 
 from __future__ import annotations
@@ -13,7 +11,6 @@ from pathlib import Path
 
 import numpy as np
 
-from polyshade_cli import fastphong, study
 from polyshade_cli.shade import KERNELS
 from polyshade_cli.study import SCENES, StudySettings, measure
 
@@ -67,78 +64,63 @@ def speed_vs_accuracy(rows: list[dict], out: Path) -> None:
     plt.close(fig)
 
 
-def failures(rows: list[dict], out: Path) -> None:
-    """``failures.png``: the failure map, six panels."""
+def failures(rows: list[dict], failure_rows: list[dict], out: Path) -> None:
+    """``failures.png``: the failure map, six panels, from the sweep's ``rows`` and the
+    ``study.failure_map`` rows."""
     plt = pyplot()
     fig, axes = plt.subplots(2, 3, figsize=(16, 8.5))
     floor = 1e-3  # log axes: exact zeros are drawn here
 
+    def series(panel):
+        names = dict.fromkeys(r["series"] for r in failure_rows if r["panel"] == panel)
+        for name in names:
+            points = [r for r in failure_rows if r["panel"] == panel and r["series"] == name]
+            yield name, [p["x"] for p in points], [max(p["y"], floor) for p in points]
+
     ax = axes[0, 0]
-    spreads = np.array([2.0, 5, 10, 15, 20, 25, 30, 40, 50, 60])
-    for ns, color in zip((1.0, 10.0, 50.0, 200.0), ("C0", "C1", "C2", "C3"), strict=True):
-        for tolerance, style, label in ((np.inf, "-", "raw"), (1 / 255, ":", "fallback")):
-            errors = [study.fast_phong_spread_error(d, ns, tolerance) for d in spreads]
-            ax.plot(spreads, np.maximum(errors, floor), style, color=color,
-                    label=f"ns={ns:g}, {label}")
+    for name, x, y in series("fast-phong-spread"):
+        ax.plot(x, y, ":" if "fallback" in name else "-", label=name)
     ax.axhline(1.0, color="k", lw=0.6, ls="--")
     ax.set(yscale="log", xlabel="normal spread (degrees)", ylabel="max error (levels)",
-           title="fast-phong against Phong: Taylor error, raw and with fallback")
+           title="fast-phong against Phong: raw, and with the fallback")
     ax.legend(fontsize=6, ncol=2)
-
     ax = axes[0, 1]
-    lengths = np.array([16, 64, 256, 1024, 4096])
-    rng = np.random.default_rng(0)
-    for dtype in (np.float32, np.float64):
-        drift = []
-        for n in lengths:
-            k = np.arange(n, dtype=np.float64)
-            r = rng.normal(size=(3, 64))
-            start, p, q = r[0] * 0.1 + 0.5, r[1] * 0.1 / (n - 1), r[2] * 0.1 / (n - 1) ** 2
-            walked = fastphong.forward_difference(start.astype(dtype), (p + q).astype(dtype),
-                                                  (2 * q).astype(dtype), n, dtype=dtype)
-            exact = start[:, None] + p[:, None] * k + q[:, None] * k * k
-            drift.append(np.abs(walked - exact).max() * 255)
-        ax.plot(lengths, np.maximum(drift, 1e-12), "o-", label=np.dtype(dtype).name)
+    for name, x, y in series("forward-difference-drift"):
+        ax.plot(x, y, "o-", label=name)
     ax.set(xscale="log", yscale="log", xlabel="span length (pixels)",
            ylabel="max drift (levels)", title="forward differences: drift along a span")
     ax.legend(fontsize=8)
-
     ax = axes[0, 2]
-    ratios = np.array([1.25, 1.5, 2, 3, 4, 6, 8])
-    for correct, label in ((False, "screen space"), (True, "perspective-correct")):
-        ax.plot(ratios, [max(study.interpolation_error(r, correct), floor) for r in ratios],
-                "o-", label=label)
+    for name, x, y in series("interpolation-depth-ratio"):
+        ax.plot(x, y, "o-", label=name)
     ax.set(xscale="log", yscale="log", xlabel="far / near depth of a floor quad",
            ylabel="max colour error (levels)", title="interpolation against depth ratio")
     ax.legend(fontsize=8)
 
     scene = rows[0]["scene"]
-    series = by_method(rows, scene)
+    sweep = by_method(rows, scene)
     ax = axes[1, 0]
     for method in ("gouraud", "phong", "fast-phong"):
-        ax.plot([r["triangles"] for r in series[method]],
-                [max(r["mach_band"], floor) for r in series[method]], "o-",
+        ax.plot([r["triangles"] for r in sweep[method]],
+                [max(r["mach_band"], floor) for r in sweep[method]], "o-",
                 color=COLORS[method], label=method)
     ax.set(xscale="log", yscale="log", xlabel="triangles", ylabel="Mach-band strength (levels)",
            title=f"Mach bands against tessellation ({scene})")
     ax.legend(fontsize=8)
-
     ax = axes[1, 1]
     for method in KERNELS:
-        ax.plot([r["triangles"] for r in series[method]],
-                [max(r["highlight_error"], floor) for r in series[method]], "o-",
+        ax.plot([r["triangles"] for r in sweep[method]],
+                [max(r["highlight_error"], floor) for r in sweep[method]], "o-",
                 color=COLORS[method], label=method)
     ax.set(xscale="log", yscale="log", xlabel="triangles", ylabel="peak error (levels)",
            title="missed highlights: brightest pixel against the exact one")
     ax.legend(fontsize=8)
-
     ax = axes[1, 2]
-    distances = np.array([1.5, 2, 3, 5, 10, 20, 50, 100])
-    ax.plot(distances, [max(study.flat_polyhedron_error(d), floor) for d in distances], "o-",
-            color=COLORS["flat"], label="point light")
-    directional = study.flat_polyhedron_error(np.inf)
-    ax.axhline(max(directional, floor), color=COLORS["flat"], ls=":",
-               label=f"directional light: {directional:.3g} levels")
+    for _, x, y in series("flat-light-distance"):
+        finite = [(a, b) for a, b in zip(x, y, strict=True) if np.isfinite(a)]
+        ax.plot(*zip(*finite, strict=True), "o-", color=COLORS["flat"], label="point light")
+        ax.axhline(y[x.index(np.inf)], color=COLORS["flat"], ls=":",
+                   label="directional light (0 drawn at 1e-3)")
     ax.set(xscale="log", yscale="log", xlabel="light distance (circumradii)",
            ylabel="max error (levels)", title="flat shading of an icosahedron")
     ax.legend(fontsize=8)

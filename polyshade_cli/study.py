@@ -19,7 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
-from polyshade_cli import metrics, shapes
+from polyshade_cli import fastphong, metrics, shapes
 from polyshade_cli.analytic import Ellipsoid, reference_image
 from polyshade_cli.load import MeshData
 from polyshade_cli.render import render_scene, scene_lighting
@@ -174,10 +174,11 @@ def run_study(settings: StudySettings, progress: Callable[[str], None] = lambda 
     return rows
 
 
-def write_csv(rows: list[dict], path: Path) -> None:
-    """``results.csv``: one row per (scene, tessellation, method, size)."""
+def write_csv(rows: list[dict], path: Path, columns: tuple[str, ...] = COLUMNS) -> None:
+    """``results.csv`` (one row per scene, tessellation, method and size), or with
+    ``FAILURE_COLUMNS`` ``failures.csv``."""
     with path.open("w", newline="") as f:
-        writer = csv.DictWriter(f, fieldnames=COLUMNS)
+        writer = csv.DictWriter(f, fieldnames=columns)
         writer.writeheader()
         for row in rows:
             writer.writerow({k: (f"{v:.6g}" if isinstance(v, float) else v)
@@ -196,6 +197,52 @@ def read_csv(path: Path) -> list[dict]:
 
 
 # Failure-map measurements: one small scene each, against an exact reference.
+
+FAILURE_COLUMNS = ("panel", "series", "x", "y")
+
+
+def failure_map(quick: bool = False) -> list[dict]:
+    """The series of ``failures.png`` that do not come from the sweep, as rows ``panel``,
+    ``series``, ``x``, ``y`` (levels on y): fast-phong against normal spread (raw and with
+    the fallback), forward-difference drift against span length, interpolation against depth
+    ratio, flat shading against light distance (``inf``: directional)."""
+    rows = []
+
+    def add(panel, series, xs, ys):
+        rows.extend({"panel": panel, "series": series, "x": float(x), "y": float(y)}
+                    for x, y in zip(xs, ys, strict=True))
+
+    spreads = [5.0, 20.0, 50.0] if quick else [2.0, 5, 10, 15, 20, 25, 30, 40, 50, 60]
+    for ns in (1.0, 50.0) if quick else (1.0, 10.0, 50.0, 200.0):
+        for tolerance, name in ((np.inf, "raw"), (1 / 255, "fallback")):
+            add("fast-phong-spread", f"ns={ns:g} {name}", spreads,
+                [fast_phong_spread_error(d, ns, tolerance) for d in spreads])
+    lengths = [16, 256, 4096] if quick else [16, 64, 256, 1024, 4096]
+    for dtype in (np.float32, np.float64):
+        add("forward-difference-drift", np.dtype(dtype).name, lengths,
+            [forward_difference_drift(n, dtype) for n in lengths])
+    ratios = [1.5, 4.0] if quick else [1.25, 1.5, 2, 3, 4, 6, 8]
+    for correct, name in ((False, "screen space"), (True, "perspective-correct")):
+        add("interpolation-depth-ratio", name, ratios,
+            [interpolation_error(r, correct) for r in ratios])
+    distances = [2.0, 20.0, np.inf] if quick else [1.5, 2, 3, 5, 10, 20, 50, 100, np.inf]
+    add("flat-light-distance", "icosahedron", distances,
+        [flat_polyhedron_error(d) for d in distances])
+    return rows
+
+
+def forward_difference_drift(length: int, dtype: type) -> float:
+    """The worst drift (levels) of forward differences in ``dtype`` along spans of
+    ``length`` pixels, over 64 random quadratics of values near 0.5 and a 0.1 range."""
+    rng = np.random.default_rng(length)
+    k = np.arange(length, dtype=np.float64)
+    r = rng.normal(size=(3, 64))
+    start, p = r[0] * 0.1 + 0.5, r[1] * 0.1 / (length - 1)
+    q = r[2] * 0.1 / (length - 1) ** 2
+    walked = fastphong.forward_difference(start.astype(dtype), (p + q).astype(dtype),
+                                          (2 * q).astype(dtype), length, dtype=dtype)
+    exact = start[:, None] + p[:, None] * k + q[:, None] * k * k
+    return float(np.abs(walked - exact).max() * metrics.LEVELS)
 
 def _render(mesh: MeshData, scene: Scene) -> np.ndarray:
     """The scene's RGB image (H, W, 3), NaN where nothing is drawn, for an in-memory mesh."""

@@ -3,6 +3,7 @@ agree with what the methods are known to do."""
 
 from __future__ import annotations
 
+import csv
 import subprocess
 import sys
 
@@ -19,12 +20,21 @@ def test_quick_study_writes_consistent_results(tmp_path):
     assert proc.returncode == 0, proc.stderr
     assert proc.stderr == ""
     for name in ("speed-vs-accuracy.png", "speed-vs-accuracy.svg", "failures.png",
-                 "contact-sheet.png"):
+                 "contact-sheet.png", "failures.csv"):
         assert (out / name).stat().st_size > 1000
     for name in ("failures.png", "contact-sheet.png"):
         image = oiio.ImageInput.open(str(out / name))
         assert image is not None and image.spec().width > 500
         image.close()
+    failures = {(r["panel"], r["series"], float(r["x"])): float(r["y"])
+                for r in csv.DictReader((out / "failures.csv").open())}
+    assert failures["fast-phong-spread", "ns=50 raw", 50.0] > 5  # measured 9.5
+    assert failures["fast-phong-spread", "ns=50 fallback", 50.0] <= 1.0
+    assert (failures["interpolation-depth-ratio", "perspective-correct", 4.0] < 0.1
+            < 10 < failures["interpolation-depth-ratio", "screen space", 4.0])
+    assert (failures["forward-difference-drift", "float64", 4096.0]
+            < failures["forward-difference-drift", "float32", 4096.0] < 1.0)
+    assert failures["flat-light-distance", "icosahedron", float("inf")] < 1e-3
     rows = read_csv(out / "results.csv")
     assert list(rows[0]) == list(COLUMNS)
     settings = StudySettings.quick()
