@@ -11,6 +11,7 @@ from __future__ import annotations
 import json
 import os
 import secrets
+from functools import lru_cache
 from pathlib import Path
 
 import numpy as np
@@ -41,12 +42,63 @@ def srgb_encode(linear: np.ndarray) -> np.ndarray:
     return np.where(x <= 0.0031308, 12.92 * x, 1.055 * np.power(x, 1.0 / 2.4) - 0.055)
 
 
+def srgb8_exact(linear: np.ndarray) -> np.ndarray:
+    """``rint(srgb_encode(linear) * 255)`` as uint8, the definition, for float32 values."""
+    return np.rint(srgb_encode(np.asarray(linear, dtype=np.float32)) * 255).astype(np.uint8)
+
+
+SRGB8_CELLS = 65536  # cells of [0, 1] in the 8-bit table: narrower than any 8-bit step
+
+
+def _cell(linear: np.ndarray) -> np.ndarray:
+    """The table cell (int32, same shape) of float32 linear values, clamped to [0, 1]."""
+    x = np.clip(linear, np.float32(0.0), np.float32(1.0))
+    return (x * np.float32(SRGB8_CELLS - 1)).astype(np.int32)
+
+
+@lru_cache(maxsize=1)
+def _srgb8_table() -> tuple[np.ndarray, np.ndarray]:
+    """The 8-bit sRGB encoding as a table: for each cell, how many of the 255 level
+    boundaries lie in earlier cells (uint8), and the boundary inside the cell (float32; NaN,
+    which no value reaches, if none). A boundary is the smallest float32 whose
+    ``srgb8_exact`` reaches a level, found by bisection over the ordered float32 bit
+    patterns, so the table is exact."""
+    low = np.zeros(255, dtype=np.uint32)  # bits of 0.0
+    high = np.full(255, np.float32(1.0).view(np.uint32))
+    levels = np.arange(1, 256)
+    while (high - low > 1).any():
+        mid = low + (high - low) // 2
+        reached = srgb8_exact(mid.view(np.float32)) >= levels
+        high, low = np.where(reached, mid, high), np.where(reached, low, mid)
+    boundaries = high.view(np.float32)
+    cells = _cell(boundaries)
+    assert (np.diff(cells) > 0).all()  # at most one boundary per cell
+    before = np.searchsorted(cells, np.arange(SRGB8_CELLS), side="left").astype(np.uint8)
+    inside = np.full(SRGB8_CELLS, np.nan, dtype=np.float32)
+    inside[cells] = boundaries
+    return before, inside
+
+
+def srgb8(linear: np.ndarray) -> np.ndarray:
+    """``srgb8_exact`` by table: two gathers and a comparison per value instead of a power
+    in float64 (a 1024 x 1024 image: ~10x faster), with identical results."""
+    before, inside = _srgb8_table()
+    cell = _cell(linear)
+    return np.take(before, cell) + (linear >= np.take(inside, cell)).astype(np.uint8)
+
+
 def png_pixels(image: np.ndarray, bit_depth: int, alpha: bool) -> np.ndarray:
     """Quantize a linear RGBA image (H, W, 4) to sRGB-encoded uint8 or uint16 (H, W, 3 or 4)."""
-    top = (1 << bit_depth) - 1
-    rgb = np.rint(srgb_encode(image[..., :3]) * top)
-    channels = [rgb, np.rint(np.clip(image[..., 3:4], 0.0, 1.0) * top)] if alpha else [rgb]
-    return np.concatenate(channels, axis=2).astype(np.uint8 if bit_depth == 8 else np.uint16)
+    image = np.asarray(image, dtype=np.float32)
+    if bit_depth == 8:
+        rgb = srgb8(image[..., :3])
+        if not alpha:
+            return rgb
+        a = np.rint(np.clip(image[..., 3:4], 0.0, 1.0) * 255).astype(np.uint8)
+        return np.concatenate([rgb, a], axis=2)
+    rgb = np.rint(srgb_encode(image[..., :3]) * 65535)
+    parts = [rgb, np.rint(np.clip(image[..., 3:4], 0.0, 1.0) * 65535)] if alpha else [rgb]
+    return np.concatenate(parts, axis=2).astype(np.uint16)
 
 
 def imath_matrix(m: np.ndarray) -> tuple[float, ...]:

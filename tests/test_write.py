@@ -72,3 +72,18 @@ def test_unsupported_extension_is_refused_before_writing(tmp_path, camera):
     with pytest.raises(InputError, match=r"unsupported output format '\.tif'.*\.png, \.exr"):
         write_image(tmp_path / "a.tif", *random_image(), camera)
     assert list(tmp_path.iterdir()) == []
+
+
+def test_srgb8_table_equals_the_definition_everywhere():
+    """The 8-bit table against rint(encode(x) * 255): at every level boundary and one float32
+    step either side, on a dense grid, below 0 and above 1."""
+    from polyshade_cli.write import _srgb8_table, srgb8, srgb8_exact
+
+    _, inside = _srgb8_table()
+    bounds = inside[np.isfinite(inside)]
+    assert len(bounds) == 255
+    x = np.concatenate([bounds, np.nextafter(bounds, np.float32(0)),
+                        np.nextafter(bounds, np.float32(2)),
+                        np.linspace(-0.5, 1.5, 2_000_001, dtype=np.float32),
+                        np.array([0.0, 1.0, 0.0031308, np.inf], dtype=np.float32)])
+    np.testing.assert_array_equal(srgb8(x), srgb8_exact(x))
