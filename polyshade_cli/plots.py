@@ -71,18 +71,24 @@ def failures(rows: list[dict], failure_rows: list[dict], out: Path) -> None:
     fig, axes = plt.subplots(2, 3, figsize=(16, 8.5))
     floor = 1e-3  # log axes: exact zeros are drawn here
 
+    def positive(values):
+        return [v if v > 0 else floor for v in values]
+
     def series(panel):
         names = dict.fromkeys(r["series"] for r in failure_rows if r["panel"] == panel)
         for name in names:
             points = [r for r in failure_rows if r["panel"] == panel and r["series"] == name]
-            yield name, [p["x"] for p in points], [max(p["y"], floor) for p in points]
+            yield name, [p["x"] for p in points], positive([p["y"] for p in points])
 
     ax = axes[0, 0]
+    colors = {}
     for name, x, y in series("fast-phong-spread"):
-        ax.plot(x, y, ":" if "fallback" in name else "-", label=name)
+        ns = name.split()[0]
+        colors.setdefault(ns, f"C{len(colors)}")
+        ax.plot(x, y, ":" if "fallback" in name else "-", color=colors[ns], label=name)
     ax.axhline(1.0, color="k", lw=0.6, ls="--")
     ax.set(yscale="log", xlabel="normal spread (degrees)", ylabel="max error (levels)",
-           title="fast-phong against Phong: raw, and with the fallback")
+           title="fast-phong against Phong: raw, and with the fallback (0 at 1e-3)")
     ax.legend(fontsize=6, ncol=2)
     ax = axes[0, 1]
     for name, x, y in series("forward-difference-drift"):
@@ -102,7 +108,7 @@ def failures(rows: list[dict], failure_rows: list[dict], out: Path) -> None:
     ax = axes[1, 0]
     for method in ("gouraud", "phong", "fast-phong"):
         ax.plot([r["triangles"] for r in sweep[method]],
-                [max(r["mach_band"], floor) for r in sweep[method]], "o-",
+                positive([r["mach_band"] for r in sweep[method]]), "o-",
                 color=COLORS[method], label=method)
     ax.set(xscale="log", yscale="log", xlabel="triangles", ylabel="Mach-band strength (levels)",
            title=f"Mach bands against tessellation ({scene})")
@@ -110,7 +116,7 @@ def failures(rows: list[dict], failure_rows: list[dict], out: Path) -> None:
     ax = axes[1, 1]
     for method in KERNELS:
         ax.plot([r["triangles"] for r in sweep[method]],
-                [max(r["highlight_error"], floor) for r in sweep[method]], "o-",
+                positive([r["highlight_error"] for r in sweep[method]]), "o-",
                 color=COLORS[method], label=method)
     ax.set(xscale="log", yscale="log", xlabel="triangles", ylabel="peak error (levels)",
            title="missed highlights: brightest pixel against the exact one")
@@ -120,7 +126,7 @@ def failures(rows: list[dict], failure_rows: list[dict], out: Path) -> None:
         finite = [(a, b) for a, b in zip(x, y, strict=True) if np.isfinite(a)]
         ax.plot(*zip(*finite, strict=True), "o-", color=COLORS["flat"], label="point light")
         ax.axhline(y[x.index(np.inf)], color=COLORS["flat"], ls=":",
-                   label="directional light (0 drawn at 1e-3)")
+                   label=f"directional light: {y[x.index(np.inf)]:.1g}")
     ax.set(xscale="log", yscale="log", xlabel="light distance (circumradii)",
            ylabel="max error (levels)", title="flat shading of an icosahedron")
     ax.legend(fontsize=8)
