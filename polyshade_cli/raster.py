@@ -50,7 +50,8 @@ class Fragments:
         face (row k for corner k), interpolated linearly in screen space (classic
         Gouraud/Phong interpolation).
     bary_persp : (3, P) float32 perspective-correct barycentric coordinates: the true
-        position of the surface point on the face.
+        position of the surface point on the face; None unless ``perspective_correct`` (only
+        that interpolation uses them).
     depth : (P,) float32 view depth of the surface point.
     front : (P,) bool whether the face's winding is counter-clockwise on screen (its geometric
         normal faces the viewer).
@@ -62,7 +63,7 @@ class Fragments:
     pixel: np.ndarray
     face: np.ndarray
     bary_screen: np.ndarray
-    bary_persp: np.ndarray
+    bary_persp: np.ndarray | None
     depth: np.ndarray
     front: np.ndarray
     perspective_correct: bool = False
@@ -74,8 +75,9 @@ class Fragments:
 
     def select(self, mask: np.ndarray) -> Fragments:
         """The fragments where ``mask`` (P,) bool is True."""
+        persp = None if self.bary_persp is None else self.bary_persp[:, mask]
         return replace(self, pixel=self.pixel[mask], face=self.face[mask],
-                       bary_screen=self.bary_screen[:, mask], bary_persp=self.bary_persp[:, mask],
+                       bary_screen=self.bary_screen[:, mask], bary_persp=persp,
                        depth=self.depth[mask], front=self.front[mask])
 
 
@@ -334,13 +336,13 @@ def rasterize(tris: ScreenTriangles, width: int, height: int, *, perspective: bo
     pixel = np.flatnonzero(keys != EMPTY_KEY)
     key = keys[pixel]
     r = (key & np.uint64(0xFFFF_FFFF)).astype(np.int64)
-    bary_screen, bary_persp = pixel_barycentrics(setup, r, pixel, width)
+    bary_screen, bary_persp = pixel_barycentrics(setup, r, pixel, width, perspective_correct)
     src = setup.source[r]
     piece = src >= tris.n_whole
     if piece.any():
         basis = tris.piece_bary[src[piece] - tris.n_whole].astype(np.float32)  # (n, 3, 3)
-        bary_screen[:, piece] = np.einsum("kn,nkc->cn", bary_screen[:, piece], basis)
-        bary_persp[:, piece] = np.einsum("kn,nkc->cn", bary_persp[:, piece], basis)
+        for bary in (bary_screen, bary_persp) if perspective_correct else (bary_screen,):
+            bary[:, piece] = np.einsum("kn,nkc->cn", bary[:, piece], basis)
     frags = Fragments(
         width=width, height=height, pixel=pixel, face=tris.face[src],
         bary_screen=bary_screen, bary_persp=bary_persp, depth=key_depths(key, setup.perspective),
@@ -374,15 +376,21 @@ def barycentric_planes(setup: RasterSetup, r: np.ndarray) -> np.ndarray:
     ], axis=1).T, dtype=np.float32)
 
 
-def pixel_barycentrics(setup: RasterSetup, r: np.ndarray, pixel: np.ndarray,
-                       width: int) -> tuple[np.ndarray, np.ndarray]:
-    """Screen-space and perspective-correct barycentrics (3, P) float32 at the centres of the
-    pixels ``pixel`` (P,) in their triangles ``r`` (P,)."""
+def pixel_barycentrics(setup: RasterSetup, r: np.ndarray, pixel: np.ndarray, width: int,
+                       perspective_correct: bool = True
+                       ) -> tuple[np.ndarray, np.ndarray | None]:
+    """Screen-space and (if ``perspective_correct``, else None) perspective-correct
+    barycentrics (3, P) float32 at the centres of the pixels ``pixel`` (P,) in their
+    triangles ``r`` (P,)."""
     used, lookup = present(r, len(setup.area))
-    plane = np.take(barycentric_planes(setup, used), lookup[r], axis=1)
+    planes = barycentric_planes(setup, used)
+    local = np.take(lookup, r)
+    plane = np.take(planes[:8], local, axis=1)
     u = (pixel % width).astype(np.float32) + np.float32(0.5) - plane[6]
     v = (pixel // width).astype(np.float32) + np.float32(0.5) - plane[7]
     b = plane[0:3] * u + plane[3:6] * v
     b[0] += 1.0
-    bw = b * plane[8:11]
+    if not perspective_correct:
+        return b, None
+    bw = b * np.take(planes[8:11], local, axis=1)
     return b, bw / (bw[0] + bw[1] + bw[2])
