@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import json
 import math
+import os
 import signal
 import sys
 import time
@@ -28,6 +29,7 @@ from polyshade_cli.scene import (
     MAX_COORDINATE,
     MAX_INTENSITY,
     MAX_RESOLUTION,
+    MAX_THREADS,
     SPECULAR_MODELS,
     UP_AXES,
     VIEW_ANGLE_RANGE,
@@ -208,6 +210,9 @@ def cli() -> None:
 @click.option("--fps-eval", type=click.Choice(FPS_EVALUATIONS),
               help="fast-phong: evaluate the quadratics directly, or by forward differences "
                    "along scan lines (two float32 additions per pixel) [direct].")
+@click.option("--threads", type=click.IntRange(1, MAX_THREADS),
+              help="Threads sharing the rasterization; the image does not depend on it "
+                   "[the available cores].")
 @click.option("--bit-depth", type=click.Choice(["8", "16"]), default="8", show_default=True,
               help="PNG bits per channel.")
 @click.option("--json", "as_json", is_flag=True, help="Print a JSON report on stdout.")
@@ -224,7 +229,9 @@ def render(ctx: click.Context, inputs: tuple[str, ...], output: str, **opts) -> 
     jobs = plan_outputs(inputs, output)
     for _, out in jobs:
         check_output_path(out)
+    threads = opts["threads"] or available_cores()
     scenes = [apply_overrides(read_input(Path(src)), given) for src, _ in jobs]
+    scenes = [replace(s, render=replace(s.render, threads=threads)) for s in scenes]
     # Every input is read before any output is written: a bad input writes nothing.
     meshes: dict[Path, MeshData] = {}
     load_s = [load_new_meshes(scene, meshes) for scene in scenes]
@@ -237,6 +244,14 @@ def render(ctx: click.Context, inputs: tuple[str, ...], output: str, **opts) -> 
                        err=True)
     if opts["as_json"]:
         click.echo(json.dumps(reports[0] if len(reports) == 1 else merge_reports(reports)))
+
+
+def available_cores() -> int:
+    """The cores this process may run on."""
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:  # not on Linux
+        return os.cpu_count() or 1
 
 
 def plan_outputs(inputs: tuple[str, ...], output: str) -> list[tuple[str, Path]]:
@@ -332,6 +347,7 @@ def render_one(scene: Scene, meshes: dict[Path, MeshData], load_s: float, output
         "triangles": result.triangles,
         **({"fast_phong": result.shading_report} if result.shading_report else {}),
         "camera": result.camera.describe(),
+        "threads": scene.render.threads,
         "timings_s": {k: round(v, 6) for k, v in timings.items()},
     }
 

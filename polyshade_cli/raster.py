@@ -21,6 +21,7 @@ Barycentrics are recomputed afterwards for the visible pixels only (deferred sha
 from __future__ import annotations
 
 from collections.abc import Iterator
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -233,16 +234,25 @@ def _depth_planes(setup: RasterSetup, tri: np.ndarray, e0: np.ndarray) -> np.nda
                     ).astype(np.float32)
 
 
-def iter_fragments(setup: RasterSetup, width: int,
-                   height: int) -> Iterator[tuple[np.ndarray, np.ndarray, np.ndarray]]:
-    """Yield every covered (pixel, triangle) pair, chunk by chunk.
+@dataclass(frozen=True)
+class CoverChunk:
+    """A batch of tiles padded to one size: triangles ``tri`` (n,), tiles ``tiles`` (n, 4)
+    ``(x0, y0, w, h)``, padded to ``gw`` x ``gh``, evaluated in ``dtype``."""
 
-    Yields
-    ------
-    pixel : (n,) int64 flat pixel index.
-    tri : (n,) int64 index into ``setup``.
-    key : (n,) uint64 depth key of the fragment in the high 32 bits (``depth_measure_keys``).
-    """
+    tri: np.ndarray
+    tiles: np.ndarray
+    gw: int
+    gh: int
+    dtype: type
+
+    @property
+    def cost(self) -> int:
+        return len(self.tri) * self.gw * self.gh
+
+
+def cover_chunks(setup: RasterSetup, width: int, height: int) -> list[CoverChunk]:
+    """Every tile of every triangle that may cover pixels, grouped by padded size and chunked
+    so one chunk's arrays stay near ``CHUNK_ELEMENTS``."""
     lo, hi = corner_bounds(setup.xy)
     tri, tiles = split_tiles(pixel_boxes(lo, hi, width, height))
     extent = hi - lo
@@ -257,14 +267,64 @@ def iter_fragments(setup: RasterSetup, width: int,
     order = np.argsort(group_key, kind="stable")
     keys, starts = np.unique(group_key[order], return_index=True)
     ends = np.append(starts[1:], len(order))[:len(starts)]
+    chunks = []
     for key, start, end in zip(keys, starts, ends, strict=True):
         size, is_small = divmod(int(key), 2)
         gw, gh = divmod(size, TILE + 1)
         step = max(1, CHUNK_ELEMENTS // (gw * gh))
         for s in range(start, end, step):
             sel = order[s:min(s + step, end)]
-            yield _cover_chunk(setup, tri[sel], tiles[sel], gw, gh,
-                               np.int32 if is_small else np.int64, width)
+            chunks.append(CoverChunk(tri[sel], tiles[sel], gw, gh,
+                                     np.int32 if is_small else np.int64))
+    return chunks
+
+
+def iter_fragments(setup: RasterSetup, width: int,
+                   height: int) -> Iterator[tuple[np.ndarray, np.ndarray, np.ndarray]]:
+    """Yield every covered (pixel, triangle) pair, chunk by chunk.
+
+    Yields
+    ------
+    pixel : (n,) int64 flat pixel index.
+    tri : (n,) int64 index into ``setup``.
+    key : (n,) uint64 depth key of the fragment in the high 32 bits (``depth_measure_keys``).
+    """
+    for chunk in cover_chunks(setup, width, height):
+        yield _cover_chunk(setup, chunk.tri, chunk.tiles, chunk.gw, chunk.gh, chunk.dtype,
+                           width)
+
+
+def resolve_visibility(setup: RasterSetup, width: int, height: int, threads: int = 1
+                       ) -> np.ndarray:
+    """The nearest fragment of every pixel: (width * height,) uint64 keys, depth key in the
+    high 32 bits and the triangle in the low ones (``EMPTY_KEY`` where nothing is drawn).
+
+    With ``threads`` > 1 the chunks are shared out by cost among threads, each resolving into
+    its own buffer (NumPy releases the GIL in its loops); the buffers are combined with
+    ``np.minimum``, which the packed key makes order-free: the result is identical for any
+    number of threads.
+    """
+    chunks = cover_chunks(setup, width, height)
+
+    def resolve(part: list[CoverChunk]) -> np.ndarray:
+        keys = np.full(width * height, EMPTY_KEY, dtype=np.uint64)
+        for c in part:
+            pixel, tri, key = _cover_chunk(setup, c.tri, c.tiles, c.gw, c.gh, c.dtype, width)
+            np.minimum.at(keys, pixel, key | tri.astype(np.uint64))
+        return keys
+
+    threads = max(1, min(threads, len(chunks)))
+    if threads == 1:
+        return resolve(chunks)
+    parts: list[list[CoverChunk]] = [[] for _ in range(threads)]
+    load = [0] * threads
+    for c in sorted(chunks, key=lambda c: -c.cost):  # largest first, to the least loaded
+        k = load.index(min(load))
+        parts[k].append(c)
+        load[k] += c.cost
+    with ThreadPoolExecutor(threads) as pool:
+        buffers = list(pool.map(resolve, parts))
+    return np.minimum.reduce(buffers)
 
 
 def _cover_chunk(setup: RasterSetup, tri: np.ndarray, tiles: np.ndarray, gw: int, gh: int,
@@ -321,18 +381,18 @@ def key_depths(keys: np.ndarray, perspective: bool) -> np.ndarray:
 
 
 def rasterize(tris: ScreenTriangles, width: int, height: int, *, perspective: bool,
-              cull_back: bool = False, perspective_correct: bool = False
+              cull_back: bool = False, perspective_correct: bool = False, threads: int = 1
               ) -> tuple[Fragments, RasterSetup]:
     """Rasterize triangles into the visibility buffer.
 
     ``perspective`` tells whether ``tris`` come from a perspective camera; ``cull_back`` drops
-    back faces; ``perspective_correct`` selects the barycentrics kernels interpolate with.
-    Returns the fragments of the visible pixels and the raster set-up (for its counts).
+    back faces; ``perspective_correct`` selects the barycentrics kernels interpolate with;
+    ``threads`` share the coverage work (``resolve_visibility``; the result does not depend
+    on it). Returns the fragments of the visible pixels and the raster set-up (for its
+    counts).
     """
     setup = setup_triangles(tris, cull_back, perspective)
-    keys = np.full(width * height, EMPTY_KEY, dtype=np.uint64)
-    for pixel, tri, key in iter_fragments(setup, width, height):
-        np.minimum.at(keys, pixel, key | tri.astype(np.uint64))
+    keys = resolve_visibility(setup, width, height, threads)
     pixel = np.flatnonzero(keys != EMPTY_KEY)
     key = keys[pixel]
     r = (key & np.uint64(0xFFFF_FFFF)).astype(np.int64)

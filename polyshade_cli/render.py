@@ -107,7 +107,8 @@ def rasterize_objects(objects: list[PreparedMesh], camera: Camera, scene: Scene
     frags, setup = rasterize(tris, camera.width, camera.height,
                              perspective=not camera.orthographic,
                              cull_back=scene.render.backface_culling,
-                             perspective_correct=scene.render.perspective_correct)
+                             perspective_correct=scene.render.perspective_correct,
+                             threads=scene.render.threads)
     rasterized = np.zeros(len(faces), dtype=bool)
     rasterized[tris.face[setup.source]] = True
     counts = {

@@ -20,6 +20,7 @@ FPS_EVALUATIONS = ("direct", "forward-difference")
 MAX_RESOLUTION = 16384  # largest accepted image width or height, in pixels
 # Bounds that keep every intermediate finite in float32 (|x| < 3e38):
 MAX_COORDINATE = 1e9  # positions, directions, translations
+MAX_THREADS = 256
 MAX_INTENSITY = 1e6  # light and ambient colours, ka, kd, ks, attenuation coefficients
 SCALE_RANGE = (1e-6, 1e6)  # |scale| of an object
 VIEW_ANGLE_RANGE = (0.1, 179.0)  # degrees; narrower fields of view run out of depth precision
@@ -100,6 +101,7 @@ class RenderSettings:
     recompute_normals: bool = False
     fps_tolerance: float = 1.0 / 255.0  # fast-phong: error above which exact Phong is used
     fps_eval: str = "direct"  # fast-phong: "direct" or "forward-difference"
+    threads: int = 1  # rasterization threads (the CLI's default is the available cores)
 
 
 @dataclass(frozen=True)

@@ -275,3 +275,18 @@ def test_internal_errors_exit_1_with_one_line_and_a_traceback_only_with_debug(
     assert ("Traceback" in err) == debug
     assert len(err.splitlines()) == 1 or debug
     assert not out.exists()
+
+
+def test_output_bytes_do_not_depend_on_threads(tmp_path, sphere):
+    outputs = []
+    for threads in ("1", "2", "3"):
+        out = tmp_path / f"t{threads}.png"
+        proc = run("render", str(sphere), "-o", str(out), "--resolution", "160,120",
+                       "--threads", threads, "--json")
+        assert proc.returncode == 0, proc.stderr
+        assert json.loads(proc.stdout)["threads"] == int(threads)
+        outputs.append(out.read_bytes())
+    assert outputs[0] == outputs[1] == outputs[2]
+    proc = run("render", str(sphere), "-o", str(tmp_path / "x.png"), "--threads", "0")
+    assert proc.returncode == 2 and "--threads" in proc.stderr
+    assert not (tmp_path / "x.png").exists()

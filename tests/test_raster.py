@@ -166,3 +166,23 @@ def test_large_triangle_is_tiled_without_gaps():
     ys, xs = np.mgrid[0:200, 0:300] + 0.5
     inside = (xs + 40) / 540 + (ys + 30) / 730 < 1.0
     np.testing.assert_array_equal(counts, inside.astype(int))
+
+
+@settings(max_examples=25, deadline=None)
+@given(seed=st.integers(0, 2**31 - 1), threads=st.integers(2, 5))
+def test_threads_do_not_change_the_visibility_buffer(seed, threads):
+    """Random overlapping triangles of every size, resolved by one thread and by several:
+    the same keys, so the same image, whatever the scheduling."""
+    from polyshade_cli.raster import resolve_visibility
+
+    rng = np.random.default_rng(seed)
+    n = 300
+    centres = rng.uniform(-20, 220, (n, 1, 2))
+    sizes = 10.0 ** rng.uniform(-0.5, 2.3, (n, 1, 1))
+    points = (centres + sizes * rng.normal(size=(n, 3, 2))).reshape(-1, 2)
+    faces = np.arange(n * 3).reshape(n, 3)
+    tris = screen_triangles(points, faces, 200, 150, depth=rng.uniform(1, 10, n * 3))
+    setup = setup_triangles(tris, cull_back=False, perspective=False)
+    one = resolve_visibility(setup, 200, 150, threads=1)
+    assert (one != np.iinfo(np.uint64).max).sum() > 1000
+    np.testing.assert_array_equal(one, resolve_visibility(setup, 200, 150, threads=threads))
