@@ -1,15 +1,32 @@
-"""Per-stage timings of whole in-process renders, and of each shading kernel alone.
+"""polyshade's performance report: ``make bench`` prints it and writes docs/performance.md.
 
-Run with ``make bench``. Meshes: an 80k-triangle icosphere generated here and, when
-../shared/meshes is present, bunny.ply and igea_1m.ply. Each configuration is rendered
-``--repeats`` times; the table gives the median of each stage in seconds.
+Sections (each a markdown table, medians of ``--repeats`` runs):
+
+- renders: in-process stage timings (load, prepare, raster = projection + clipping +
+  rasterization, shade = shading + resolve), triangles/s and pixels/s of the render, and the
+  peak memory of a fresh process doing that render (each row runs in its own subprocess);
+- methods: every shading kernel alone on one visibility buffer, against Gouraud's;
+- fast-phong against Phong by pixels per triangle;
+- whole process: ``polyshade render MESH -o out.png`` from a cold shell, with start-up
+  (imports), load and write separately;
+- threads: the raster stage at 1 and 2 threads;
+- scaling: raster time over triangles x image sizes, and a sliver-heavy mesh against a
+  regular one of the same triangle count.
+
+Meshes: icospheres generated here and, when ../shared/meshes is present, bunny.ply,
+armadillo.obj and igea_1m.ply.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
+import os
 import platform
+import resource
 import statistics
+import subprocess
+import sys
 import tempfile
 import time
 from pathlib import Path
@@ -28,7 +45,8 @@ from polyshade_cli.render import (
 from polyshade_cli.scene import RenderSettings, Scene, SceneObject
 from polyshade_cli.shade import KERNELS, ShadingOptions
 
-SHARED = Path(__file__).resolve().parents[2] / "shared" / "meshes"
+ROOT = Path(__file__).resolve().parents[1]
+SHARED = ROOT.parent / "shared" / "meshes"
 STAGES = ("load", "prepare", "raster", "shade")
 
 
@@ -44,35 +62,107 @@ def write_ply(path: Path, vertices: np.ndarray, faces: np.ndarray) -> Path:
     return path
 
 
-def bench_meshes(tmp: Path) -> list[tuple[str, Path]]:
-    v, f, _ = shapes.icosphere(6)
-    meshes = [(f"icosphere ({len(f) // 1000}k)", write_ply(tmp / "icosphere.ply", v, f))]
-    for name in ("bunny.ply", "igea_1m.ply"):
-        if (SHARED / name).is_file():
-            meshes.append((name, SHARED / name))
-    return meshes
+def icosphere_file(tmp: Path, level: int) -> tuple[str, Path]:
+    v, f, _ = shapes.icosphere(level)
+    return f"icosphere {len(f)}", write_ply(tmp / f"icosphere{level}.ply", v, f)
 
 
-def time_render(mesh: Path, shading: str, size: tuple[int, int], repeats: int) -> dict:
-    """Median stage timings of whole in-process renders of ``mesh``."""
-    scene = Scene(objects=(SceneObject(mesh=mesh),),
-                  render=RenderSettings(width=size[0], height=size[1], shading=shading))
-    runs = [render_scene(scene) for _ in range(repeats)]
-    out = {s: statistics.median(r.timings_s[s] for r in runs) for s in STAGES}
+def sliver_file(tmp: Path, count: int) -> tuple[str, Path]:
+    """``count`` long thin triangles crossing the view diagonally (boxes far larger than
+    their areas), stacked in depth like a fan of needles."""
+    rng = np.random.default_rng(1)
+    angle = rng.uniform(0, np.pi, count)
+    length, width = 1.8, 0.004
+    d = np.stack([np.cos(angle), np.sin(angle)], axis=1)
+    n = np.stack([-d[:, 1], d[:, 0]], axis=1)
+    centre = rng.uniform(-0.3, 0.3, (count, 2))
+    a, b = centre - d * length / 2, centre + d * length / 2
+    c = centre + n * width
+    z = rng.uniform(-0.5, 0.5, (count, 1))
+    corners = np.stack([np.hstack([p, z]) for p in (a, b, c)], axis=1)
+    faces = np.arange(3 * count).reshape(count, 3)
+    return f"slivers {count}", write_ply(tmp / "slivers.ply", corners.reshape(-1, 3), faces)
+
+
+def shared_files() -> list[tuple[str, Path]]:
+    return [(name, SHARED / name) for name in ("bunny.ply", "armadillo.obj", "igea_1m.ply")
+            if (SHARED / name).is_file()]
+
+
+def scene_for(mesh: Path, size: tuple[int, int], shading: str = "phong",
+              threads: int = 1) -> Scene:
+    return Scene(objects=(SceneObject(mesh=mesh),),
+                 render=RenderSettings(width=size[0], height=size[1], shading=shading,
+                                       threads=threads))
+
+
+def one_render(mesh: Path, size: tuple[int, int], shading: str, repeats: int,
+               threads: int) -> dict:
+    """Median stage timings of ``repeats`` in-process renders, and this process's peak RSS
+    (run it in a fresh process: see ``--one``)."""
+    scene = scene_for(mesh, size, shading, threads)
+    t = time.perf_counter()
+    meshes = load_meshes(scene)
+    load = time.perf_counter() - t
+    runs = [render_scene(scene, meshes) for _ in range(repeats)]
+    out = {s: statistics.median(r.timings_s[s] for r in runs) for s in STAGES[1:]}
+    out["load"] = load
     out["render"] = statistics.median(r.timings_s["raster"] + r.timings_s["shade"] for r in runs)
     out["triangles"] = runs[0].triangles["input"]
     out["pixels"] = int(np.isfinite(runs[0].depth).sum())
-    report = runs[0].shading_report
-    out["fallback"] = sum(v for k, v in report.items() if k.startswith("fallback_"))
+    out["peak_mb"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
     return out
+
+
+def render_in_subprocess(mesh: Path, size: tuple[int, int], shading: str, repeats: int,
+                         threads: int = 1) -> dict:
+    """``one_render`` in a fresh interpreter, so its peak memory is this render's alone."""
+    proc = subprocess.run([sys.executable, __file__, "--one", str(mesh), f"{size[0]},{size[1]}",
+                           shading, str(repeats), str(threads)],
+                          capture_output=True, text=True, check=True)
+    return json.loads(proc.stdout)
+
+
+def table(header: list[str], rows: list[list]) -> str:
+    """A markdown table; floats with 3 decimals."""
+    def cell(v):
+        return f"{v:.3f}" if isinstance(v, float) else str(v)
+
+    lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+    lines += ["| " + " | ".join(cell(v) for v in row) + " |" for row in rows]
+    return "\n".join(lines)
+
+
+def renders_section(tmp: Path, repeats: int) -> str:
+    cases = [(*icosphere_file(tmp, 6), (1024, 1024)), (*icosphere_file(tmp, 8), (1024, 1024))]
+    for name, path in shared_files():
+        cases.append((name, path, (1024, 1024)))
+        if name == "bunny.ply":
+            cases.append((name, path, (3840, 2160)))
+        if name == "igea_1m.ply":
+            cases.append((name, path, (3840, 2160)))
+    rows = []
+    for name, path, size in cases:
+        t = render_in_subprocess(path, size, "phong", repeats)
+        rows.append([name, t["triangles"], f"{size[0]}x{size[1]}", t["pixels"], t["load"],
+                     t["prepare"], t["raster"], t["shade"], t["render"],
+                     f"{t['triangles'] / t['render'] / 1e6:.2f}M",
+                     f"{t['pixels'] / t['render'] / 1e6:.2f}M", f"{t['peak_mb']:.0f}"])
+        print(f"  {name} {size}: render {t['render']:.3f} s", file=sys.stderr)
+    return ("## In-process renders (Phong, 1 thread)\n\n"
+            "`render` = raster + shade: projection, clipping, rasterization, shading and "
+            "resolve, not loading or writing. Peak memory: the whole process (Python, NumPy, "
+            "the mesh and every intermediate array).\n\n"
+            + table(["mesh", "triangles", "size", "pixels drawn", "load (s)", "prepare (s)",
+                     "raster (s)", "shade (s)", "render (s)", "triangles/s", "pixels/s",
+                     "peak RSS (MB)"], rows))
 
 
 def time_kernels(mesh: Path, size: tuple[int, int], repeats: int,
                  methods: tuple[str, ...] = tuple(KERNELS)) -> dict:
     """Median time of each shading kernel alone on one visibility buffer of ``mesh``, and
     under "report" the fast-phong report with the pixel count."""
-    scene = Scene(objects=(SceneObject(mesh=mesh),),
-                  render=RenderSettings(width=size[0], height=size[1]))
+    scene = scene_for(mesh, size)
     objects = prepare_objects(scene, load_meshes(scene))
     camera = build_camera(scene.camera, objects[0].vertices, size[0], size[1])
     frags, _, _ = rasterize_objects(objects, camera, scene)
@@ -96,57 +186,151 @@ def time_kernels(mesh: Path, size: tuple[int, int], repeats: int,
     return times
 
 
-def fast_phong_crossover(tmp: Path, repeats: int) -> None:
-    """Phong and fast-phong kernels against pixels per triangle: fast-phong trades Phong's
-    per-pixel normalisation for a per-triangle set-up, so the ratio depends on how many
-    pixels each triangle covers."""
-    cases = []
-    for level in (3, 4, 5, 6, 7):
-        v, f, _ = shapes.icosphere(level)
-        cases.append((f"icosphere {len(f)}", write_ply(tmp / f"ico{level}.ply", v, f),
-                      (1024, 1024)))
+def methods_section(tmp: Path, repeats: int) -> str:
+    rows = []
+    for name, path in [icosphere_file(tmp, 6), *shared_files()[:1]]:
+        kernels = time_kernels(path, (1024, 1024), repeats)
+        fallback = kernels.pop("report")["fallback"]
+        for method, seconds in kernels.items():
+            rows.append([name, method, seconds, f"{seconds / kernels['gouraud']:.2f}",
+                         fallback if method == "fast-phong" else ""])
+    return ("## Shading kernels alone (1024x1024)\n\nEach kernel on one visibility buffer. "
+            "The text claims Fast Phong about 2x Gouraud and Phong 6-7x Gouraud (1980s "
+            "scalar code).\n\n"
+            + table(["mesh", "method", "kernel (s)", "x Gouraud", "fast-phong fallbacks"],
+                    rows))
+
+
+def fast_phong_section(tmp: Path, repeats: int) -> str:
+    cases = [(*icosphere_file(tmp, level), (1024, 1024)) for level in (3, 4, 5, 6, 7)]
     if (SHARED / "bunny.ply").is_file():
         cases += [("bunny.ply", SHARED / "bunny.ply", size)
                   for size in ((1024, 1024), (3840, 2160))]
-    print(f"\n# fast-phong against Phong, kernels alone, median of {repeats}\n"
-          f"{'mesh':<18} {'size':>10} {'px/tri':>8} {'phong':>8} {'fast':>8} "
-          f"{'phong/fast':>10} {'sampled':>8} {'fallback':>8}")
+    rows = []
     for name, mesh, size in cases:
         times = time_kernels(mesh, size, repeats, ("phong", "fast-phong"))
         report = times.pop("report")
-        print(f"{name:<18} {size[0]:>5}x{size[1]:<4} {report['pixels'] / report['triangles']:>8.1f}"
-              f" {times['phong']:>8.3f} {times['fast-phong']:>8.3f}"
-              f" {times['phong'] / times['fast-phong']:>10.2f} {report['error_sampled']:>8}"
-              f" {report['fallback']:>8}", flush=True)
+        rows.append([name, f"{size[0]}x{size[1]}",
+                     f"{report['pixels'] / report['triangles']:.1f}", times["phong"],
+                     times["fast-phong"], f"{times['phong'] / times['fast-phong']:.2f}",
+                     report["error_sampled"], report["fallback"]])
+    return ("## fast-phong against Phong by pixels per triangle\n\nKernels alone; fast-phong "
+            "trades Phong's per-pixel normalisation for a per-triangle set-up.\n\n"
+            + table(["mesh", "size", "pixels/triangle", "Phong (s)", "fast-phong (s)",
+                     "Phong / fast-phong", "sampled", "fallback"], rows))
+
+
+def whole_process_section(tmp: Path, repeats: int) -> str:
+    exe = str(Path(sys.executable).with_name("polyshade"))
+    startup = statistics.median(
+        timed([sys.executable, "-c", "import polyshade_cli.cli"]) for _ in range(repeats))
+    rows = []
+    for name, path in [icosphere_file(tmp, 6), *shared_files()]:
+        runs = []
+        for _ in range(repeats):
+            out = tmp / "whole.png"
+            t = time.perf_counter()
+            proc = subprocess.run([exe, "render", str(path), "-o", str(out), "--resolution",
+                                   "1024,1024", "--json", "--quiet"], capture_output=True,
+                                  text=True, check=True)
+            wall = time.perf_counter() - t
+            runs.append((wall, json.loads(proc.stdout)["timings_s"]))
+        wall = statistics.median(w for w, _ in runs)
+        stage = {k: statistics.median(r[k] for _, r in runs)
+                 for k in ("load", "raster", "shade", "write")}
+        rows.append([name, wall, startup, stage["load"], stage["raster"] + stage["shade"],
+                     stage["write"]])
+    return ("## Whole process (`polyshade render MESH -o out.png --resolution 1024,1024`)\n\n"
+            f"Start-up: `python -c 'import polyshade_cli.cli'`, {startup:.3f} s (trimesh and "
+            "OpenImageIO are imported where they are used, inside load and write).\n\n"
+            + table(["mesh", "wall (s)", "start-up (s)", "load (s)", "render (s)",
+                     "write (s)"], rows))
+
+
+def timed(command: list[str]) -> float:
+    t = time.perf_counter()
+    subprocess.run(command, check=True, capture_output=True)
+    return time.perf_counter() - t
+
+
+def raster_time(mesh: Path, size: tuple[int, int], repeats: int, threads: int = 1) -> float:
+    """Median time of projection + clipping + rasterization alone."""
+    scene = scene_for(mesh, size, threads=threads)
+    objects = prepare_objects(scene, load_meshes(scene))
+    camera = build_camera(scene.camera, objects[0].vertices, size[0], size[1])
+    samples = []
+    for _ in range(repeats):
+        t = time.perf_counter()
+        rasterize_objects(objects, camera, scene)
+        samples.append(time.perf_counter() - t)
+    return statistics.median(samples)
+
+
+def threads_section(tmp: Path, repeats: int) -> str:
+    rows = []
+    for name, path in [icosphere_file(tmp, 6), icosphere_file(tmp, 8)]:
+        one, two = (raster_time(path, (1024, 1024), repeats, n) for n in (1, 2))
+        rows.append([name, one, two, f"{one / two:.2f}"])
+    return ("## Threads (raster stage, 1024x1024)\n\n`--threads N` shares the coverage "
+            "chunks; the output is byte-identical for every N (tested).\n\n"
+            + table(["mesh", "1 thread (s)", "2 threads (s)", "speed-up"], rows))
+
+
+def scaling_section(tmp: Path, repeats: int) -> str:
+    sizes = ((256, 256), (1024, 1024), (3840, 2160))
+    rows = []
+    for level in (4, 6, 7, 8):
+        name, path = icosphere_file(tmp, level)
+        rows.append([name] + [raster_time(path, s, repeats) for s in sizes])
+    sliver_name, sliver = sliver_file(tmp, 20480)
+    regular_name, regular = icosphere_file(tmp, 5)
+    rows.append([sliver_name] + [raster_time(sliver, s, repeats) for s in sizes])
+    rows.append([regular_name + " (same count)"]
+                + [raster_time(regular, s, repeats) for s in sizes])
+    return ("## Scaling of the raster stage\n\nSeconds for projection, clipping and "
+            "rasterization over triangles and image sizes; the slivers are 20,480 needles "
+            "across the image whose boxes are far larger than their areas.\n\n"
+            + table(["mesh"] + [f"{w}x{h} (s)" for w, h in sizes], rows))
+
+
+def machine() -> str:
+    model = "unknown CPU"
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                model = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
+    return (f"{model}, {cores} cores available, {platform.system()} {platform.machine()}, "
+            f"Python {platform.python_version()}, NumPy {np.__version__}")
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--repeats", type=int, default=3)
-    parser.add_argument("--resolution", default="1024,1024")
+    parser.add_argument("--output", type=Path, default=ROOT / "docs" / "performance.md")
+    parser.add_argument("--one", nargs=5, metavar=("MESH", "W,H", "SHADING", "REPEATS",
+                                                   "THREADS"),
+                        help=argparse.SUPPRESS)
     args = parser.parse_args()
-    size = tuple(int(v) for v in args.resolution.split(","))
-    print(f"# polyshade benchmark: {platform.machine()}, {platform.python_version()}, "
-          f"numpy {np.__version__}, {size[0]}x{size[1]}, median of {args.repeats}")
-    print(f"{'mesh':<18} {'method':<10} {'tris':>8} {'pixels':>8} "
-          + " ".join(f"{s:>8}" for s in STAGES) + f" {'render':>8} {'kernel':>8} "
-          f"{'xGouraud':>8} {'fallback':>8}")
+    if args.one:
+        mesh, size, shading, repeats, threads = args.one
+        w, h = (int(v) for v in size.split(","))
+        print(json.dumps(one_render(Path(mesh), (w, h), shading, int(repeats), int(threads))))
+        return
+    sections = [f"# Performance\n\nMade by `make bench` (`benchmarks/bench.py`) on "
+                f"{machine()}; medians of {args.repeats} runs. Rerun it to get this machine's "
+                "numbers."]
     with tempfile.TemporaryDirectory() as tmp:
-        for name, mesh in bench_meshes(Path(tmp)):
-            kernels = time_kernels(mesh, size, args.repeats)
-            kernels.pop("report")
-            for shading in KERNELS:
-                t = time_render(mesh, shading, size, args.repeats)
-                ratio = kernels[shading] / kernels["gouraud"]
-                print(f"{name:<18} {shading:<10} {t['triangles']:>8} {t['pixels']:>8} "
-                      + " ".join(f"{t[s]:>8.3f}" for s in STAGES)
-                      + f" {t['render']:>8.3f} {kernels[shading]:>8.3f} {ratio:>8.2f}"
-                      f" {t['fallback'] if shading == 'fast-phong' else '':>8}", flush=True)
-    print("# kernel: shading alone on one visibility buffer; xGouraud: kernel time over "
-          "Gouraud's.\n# The text claims Fast Phong about 2x Gouraud and Phong 6-7x Gouraud "
-          "(1980s scalar code).")
-    with tempfile.TemporaryDirectory() as tmp:
-        fast_phong_crossover(Path(tmp), args.repeats)
+        for make in (renders_section, whole_process_section, methods_section,
+                     fast_phong_section, threads_section, scaling_section):
+            print(f"# {make.__name__}", file=sys.stderr)
+            sections.append(make(Path(tmp), args.repeats))
+            print(sections[-1] + "\n", flush=True)
+    args.output.write_text("\n\n".join(sections) + "\n")
+    print(f"wrote {args.output}", file=sys.stderr)
 
 
 if __name__ == "__main__":
