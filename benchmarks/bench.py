@@ -35,6 +35,7 @@ import numpy as np
 
 from polyshade_cli import shapes
 from polyshade_cli.camera import build_camera
+from polyshade_cli.raster import TILE
 from polyshade_cli.render import (
     load_meshes,
     prepare_objects,
@@ -68,20 +69,43 @@ def icosphere_file(tmp: Path, level: int) -> tuple[str, Path]:
 
 
 def sliver_file(tmp: Path, count: int) -> tuple[str, Path]:
-    """``count`` long thin triangles crossing the view diagonally (boxes far larger than
-    their areas), stacked in depth like a fan of needles."""
-    rng = np.random.default_rng(1)
-    angle = rng.uniform(0, np.pi, count)
-    length, width = 1.8, 0.004
-    d = np.stack([np.cos(angle), np.sin(angle)], axis=1)
-    n = np.stack([-d[:, 1], d[:, 0]], axis=1)
-    centre = rng.uniform(-0.3, 0.3, (count, 2))
-    a, b = centre - d * length / 2, centre + d * length / 2
-    c = centre + n * width
-    z = rng.uniform(-0.5, 0.5, (count, 1))
-    corners = np.stack([np.hstack([p, z]) for p in (a, b, c)], axis=1)
-    faces = np.arange(3 * count).reshape(count, 3)
-    return f"slivers {count}", write_ply(tmp / "slivers.ply", corners.reshape(-1, 3), faces)
+    """``count`` slivers covering the view once: strips between a row of points along the top
+    and the same row shifted by half the width along the bottom, so every triangle is about a
+    pixel wide at 1024x1024 while its box is half the image wide and all of it high."""
+    n = count // 2
+    x = np.linspace(-0.9, 0.9, n + 1)
+    top = np.stack([x, np.full(n + 1, 0.9), np.zeros(n + 1)], axis=1)
+    bottom = np.stack([x - 0.9, np.full(n + 1, -0.9), np.zeros(n + 1)], axis=1)
+    i = np.arange(n)
+    faces = np.concatenate([np.stack([i, n + 1 + i, i + 1], axis=1),
+                            np.stack([i + 1, n + 1 + i, n + 2 + i], axis=1)])
+    return f"slivers {2 * n}", write_ply(tmp / "slivers.ply", np.vstack([top, bottom]), faces)
+
+
+def evaluated_pixels(mesh: Path, size: tuple[int, int]) -> tuple[int, int, int]:
+    """Pixels drawn, pixel centres tested (padded tiles) and the summed bounding boxes of a
+    mesh's triangles: how much of its boxes the rasterizer actually evaluates."""
+    from polyshade_cli.clip import clip_triangles
+    from polyshade_cli.raster import (
+        corner_bounds,
+        cover_chunks,
+        pixel_boxes,
+        rasterize,
+        setup_triangles,
+    )
+
+    scene = scene_for(mesh, size)
+    objects = prepare_objects(scene, load_meshes(scene))
+    camera = build_camera(scene.camera, objects[0].vertices, size[0], size[1])
+    tris = clip_triangles(camera.project(objects[0].vertices), objects[0].faces, size[0],
+                          size[1], camera.near)
+    setup = setup_triangles(tris, cull_back=False, perspective=True)
+    boxes = pixel_boxes(*corner_bounds(setup.xy), size[0], size[1])
+    box_area = np.maximum(boxes[:, 2] - boxes[:, 0] + 1, 0) * np.maximum(
+        boxes[:, 3] - boxes[:, 1] + 1, 0)
+    tested = sum(c.cost for c in cover_chunks(setup, size[0], size[1]))
+    frags, _ = rasterize(tris, size[0], size[1], perspective=True)
+    return len(frags.pixel), tested, int(box_area.sum())
 
 
 def shared_files() -> list[tuple[str, Path]]:
@@ -282,14 +306,15 @@ def scaling_section(tmp: Path, repeats: int) -> str:
     for level in (4, 6, 7, 8):
         name, path = icosphere_file(tmp, level)
         rows.append([name] + [raster_time(path, s, repeats) for s in sizes])
-    sliver_name, sliver = sliver_file(tmp, 20480)
-    regular_name, regular = icosphere_file(tmp, 5)
+    sliver_name, sliver = sliver_file(tmp, 2048)
     rows.append([sliver_name] + [raster_time(sliver, s, repeats) for s in sizes])
-    rows.append([regular_name + " (same count)"]
-                + [raster_time(regular, s, repeats) for s in sizes])
+    drawn, tested, boxes = evaluated_pixels(sliver, (1024, 1024))
     return ("## Scaling of the raster stage\n\nSeconds for projection, clipping and "
-            "rasterization over triangles and image sizes; the slivers are 20,480 needles "
-            "across the image whose boxes are far larger than their areas.\n\n"
+            "rasterization over triangles and image sizes. The slivers are 2,048 sheared "
+            "strips covering the view once, each about a pixel wide at 1024x1024 and with a "
+            f"box half the image wide: at 1024x1024 they draw {drawn:,} pixels, the "
+            f"rasterizer tests {tested:,} pixel centres (its {TILE}-pixel tiles lying wholly "
+            f"outside an edge are dropped first) of the {boxes:,} in their boxes.\n\n"
             + table(["mesh"] + [f"{w}x{h} (s)" for w, h in sizes], rows))
 
 

@@ -34,6 +34,7 @@ HALF = SUBPIXEL // 2  # a pixel centre's offset in fixed point
 TILE = 32
 PADDED_SIZES = np.array([1, 2, 3, 4, 6, 8, 12, 16, 24, 32])  # tile sizes are rounded up to these
 SMALL_SPAN = 32  # triangles at most this many pixels wide and high are evaluated in int32
+SLIVER_RATIO = 8  # bigger triangles covering less than 1/8 of their box: row spans
 CHUNK_ELEMENTS = 1 << 20
 EMPTY_KEY = np.uint64(0xFFFF_FFFF_FFFF_FFFF)
 
@@ -219,23 +220,24 @@ def _live_tiles(setup: RasterSetup, tri: np.ndarray, tiles: np.ndarray) -> np.nd
     return (best + setup.bias[tri] >= 0).all(axis=1)
 
 
-def _depth_planes(setup: RasterSetup, tri: np.ndarray, e0: np.ndarray) -> np.ndarray:
+def _depth_planes(setup: RasterSetup, tri: np.ndarray, e0: np.ndarray,
+                  dtype: type = np.float32) -> np.ndarray:
     """The depth measure ``q`` of ``depth_measure_keys`` as an affine function of the pixel
-    offset (i, j) from each tile's origin: (3, N) float32 rows (q at the origin, step in i,
-    step in j). ``q = sum(E_k w_k) / area`` with w_k = 1 / W_k (perspective: q = 1 / depth)
-    or the corner depths (orthographic: q = depth). Relative to the tile origin, float32 is
-    ample."""
+    offset (i, j) from the pixel where the edge values are ``e0`` (N, 3): (3, N) rows in
+    ``dtype`` (q there, step in i, step in j). ``q = sum(E_k w_k) / area`` with w_k = 1 / W_k
+    (perspective: q = 1 / depth) or the corner depths (orthographic: q = depth). Relative to
+    a tile's origin float32 is ample; across a sliver's whole box float64 is used."""
     weight = (setup.inv_w if setup.perspective else setup.depth)[tri]
     weight = weight / setup.area[tri, None]
     e0 = e0.astype(np.float64)
     step_i = (-setup.dy[tri] * SUBPIXEL).astype(np.float64)
     step_j = (setup.dx[tri] * SUBPIXEL).astype(np.float64)
     return np.stack([np.einsum("nk,nk->n", e, weight) for e in (e0, step_i, step_j)]
-                    ).astype(np.float32)
+                    ).astype(dtype)
 
 
 @dataclass(frozen=True)
-class CoverChunk:
+class TileChunk:
     """A batch of tiles padded to one size: triangles ``tri`` (n,), tiles ``tiles`` (n, 4)
     ``(x0, y0, w, h)``, padded to ``gw`` x ``gh``, evaluated in ``dtype``."""
 
@@ -249,14 +251,58 @@ class CoverChunk:
     def cost(self) -> int:
         return len(self.tri) * self.gw * self.gh
 
+    def fragments(self, setup: RasterSetup, width: int
+                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        return _cover_chunk(setup, self.tri, self.tiles, self.gw, self.gh, self.dtype, width)
 
-def cover_chunks(setup: RasterSetup, width: int, height: int) -> list[CoverChunk]:
-    """Every tile of every triangle that may cover pixels, grouped by padded size and chunked
-    so one chunk's arrays stay near ``CHUNK_ELEMENTS``."""
+
+@dataclass(frozen=True)
+class SpanChunk:
+    """A batch of big triangles, rasterized row by row: ``tri`` (n,) and their pixel boxes
+    ``boxes`` (n, 4) ``(x0, y0, x1, y1)``."""
+
+    tri: np.ndarray
+    boxes: np.ndarray
+
+    @property
+    def cost(self) -> int:
+        rows = self.boxes[:, 3] - self.boxes[:, 1] + 1
+        return int((rows * (1 + (self.boxes[:, 2] - self.boxes[:, 0] + 1) // 4)).sum())
+
+    def fragments(self, setup: RasterSetup, width: int
+                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        return _cover_spans(setup, self.tri, self.boxes, width)
+
+
+def cover_chunks(setup: RasterSetup, width: int, height: int
+                 ) -> list[TileChunk | SpanChunk]:
+    """The coverage work, in chunks whose arrays stay near ``CHUNK_ELEMENTS`` elements.
+
+    Slivers (big triangles covering less than ``1 / SLIVER_RATIO`` of their box) are
+    rasterized as row spans (``_cover_spans``): they cost their rows and pixels, not their
+    box. Other triangles are cut into tiles of at most ``TILE`` pixels, those of big ones
+    lying wholly outside an edge dropped, and grouped by padded size; triangles spanning at
+    most ``SMALL_SPAN`` pixels are evaluated in int32.
+    """
     lo, hi = corner_bounds(setup.xy)
-    tri, tiles = split_tiles(pixel_boxes(lo, hi, width, height))
+    boxes = pixel_boxes(lo, hi, width, height)
     extent = hi - lo
     small = (extent[:, 0] <= SMALL_SPAN * SUBPIXEL) & (extent[:, 1] <= SMALL_SPAN * SUBPIXEL)
+    rows = np.maximum(boxes[:, 3] - boxes[:, 1] + 1, 0)
+    box_area = rows * np.maximum(boxes[:, 2] - boxes[:, 0] + 1, 0)
+    sliver = ~small & (box_area > 0) & (
+        setup.area * SLIVER_RATIO < box_area * 2 * SUBPIXEL * SUBPIXEL)
+    chunks: list[TileChunk | SpanChunk] = []
+    spans = np.flatnonzero(sliver)
+    if len(spans):
+        # chunked by rows (the span arrays) and by box area (at most the fragments)
+        budget = np.maximum(np.cumsum(rows[spans] * 8) // CHUNK_ELEMENTS,
+                            np.cumsum(box_area[spans]) // (4 * CHUNK_ELEMENTS))
+        for part in np.split(spans, np.flatnonzero(np.diff(budget)) + 1):
+            chunks.append(SpanChunk(part, boxes[part]))
+    rest = np.flatnonzero(~sliver)
+    tri, tiles = split_tiles(boxes[rest])
+    tri = rest[tri]
     big = np.flatnonzero(~small[tri])
     live = np.ones(len(tri), dtype=bool)
     live[big] = _live_tiles(setup, tri[big], tiles[big])
@@ -267,15 +313,14 @@ def cover_chunks(setup: RasterSetup, width: int, height: int) -> list[CoverChunk
     order = np.argsort(group_key, kind="stable")
     keys, starts = np.unique(group_key[order], return_index=True)
     ends = np.append(starts[1:], len(order))[:len(starts)]
-    chunks = []
     for key, start, end in zip(keys, starts, ends, strict=True):
         size, is_small = divmod(int(key), 2)
         gw, gh = divmod(size, TILE + 1)
         step = max(1, CHUNK_ELEMENTS // (gw * gh))
         for s in range(start, end, step):
             sel = order[s:min(s + step, end)]
-            chunks.append(CoverChunk(tri[sel], tiles[sel], gw, gh,
-                                     np.int32 if is_small else np.int64))
+            chunks.append(TileChunk(tri[sel], tiles[sel], gw, gh,
+                                    np.int32 if is_small else np.int64))
     return chunks
 
 
@@ -290,8 +335,7 @@ def iter_fragments(setup: RasterSetup, width: int,
     key : (n,) uint64 depth key of the fragment in the high 32 bits (``depth_measure_keys``).
     """
     for chunk in cover_chunks(setup, width, height):
-        yield _cover_chunk(setup, chunk.tri, chunk.tiles, chunk.gw, chunk.gh, chunk.dtype,
-                           width)
+        yield chunk.fragments(setup, width)
 
 
 def resolve_visibility(setup: RasterSetup, width: int, height: int, threads: int = 1
@@ -306,17 +350,17 @@ def resolve_visibility(setup: RasterSetup, width: int, height: int, threads: int
     """
     chunks = cover_chunks(setup, width, height)
 
-    def resolve(part: list[CoverChunk]) -> np.ndarray:
+    def resolve(part: list[TileChunk | SpanChunk]) -> np.ndarray:
         keys = np.full(width * height, EMPTY_KEY, dtype=np.uint64)
         for c in part:
-            pixel, tri, key = _cover_chunk(setup, c.tri, c.tiles, c.gw, c.gh, c.dtype, width)
+            pixel, tri, key = c.fragments(setup, width)
             np.minimum.at(keys, pixel, key | tri.astype(np.uint64))
         return keys
 
     threads = max(1, min(threads, len(chunks)))
     if threads == 1:
         return resolve(chunks)
-    parts: list[list[CoverChunk]] = [[] for _ in range(threads)]
+    parts: list[list[TileChunk | SpanChunk]] = [[] for _ in range(threads)]
     load = [0] * threads
     for c in sorted(chunks, key=lambda c: -c.cost):  # largest first, to the least loaded
         k = load.index(min(load))
@@ -359,6 +403,45 @@ def _cover_chunk(setup: RasterSetup, tri: np.ndarray, tiles: np.ndarray, gw: int
     q = q0[t] + qi[t] * i.astype(np.float32) + qj[t] * j.astype(np.float32)
     pixel = (y0 * width + x0)[t] + j * width + i
     return pixel, tri[t], depth_measure_keys(q, setup.perspective)
+
+
+def _cover_spans(setup: RasterSetup, tri: np.ndarray, boxes: np.ndarray, width: int
+                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Covered pixels of big triangles ``tri`` (n,) with pixel boxes ``boxes`` (n, 4), row by
+    row; see ``iter_fragments``.
+
+    On the row of pixel centres ``cy`` an edge function is ``E = A - dy cx`` with ``A = dx (cy -
+    ay) + dy ax + bias``, so ``E >= 0`` bounds the column of the centre ``cx = i SUBPIXEL +
+    HALF`` from one side: ``i <= floor((A - dy HALF) / (dy SUBPIXEL))`` for ``dy > 0``, ``i >=
+    ceil(...)`` for ``dy < 0``, the whole row or nothing for ``dy = 0``. These are the same
+    integer inequalities the tiles test, so the spans are exact, and only the pixels inside
+    them are generated.
+    """
+    rows = boxes[:, 3] - boxes[:, 1] + 1
+    # the depth measure as a plane over each box, from its first pixel, in float64
+    q0, qi, qj = _depth_planes(setup, tri, setup.edges_at(tri, boxes[:, 0], boxes[:, 1]),
+                               np.float64)
+    pair = np.repeat(np.arange(len(tri)), rows)  # one entry per (triangle, row)
+    row = boxes[pair, 1] + (np.arange(len(pair)) - np.repeat(np.cumsum(rows) - rows, rows))
+    t = tri[pair]
+    dx, dy = setup.dx[t], setup.dy[t]  # (m, 3)
+    a = dx * ((row * SUBPIXEL + HALF)[:, None] - setup.ay[t]) + dy * setup.ax[t] + setup.bias[t]
+    num = a - dy * HALF
+    den = np.where(dy == 0, 1, dy * SUBPIXEL)
+    never = np.iinfo(np.int64).max // 4
+    upper = np.where(dy > 0, num // den, never).min(axis=1)
+    lower = np.where(dy < 0, -((-num) // den), -never).max(axis=1)
+    blocked = ((dy == 0) & (a < 0)).any(axis=1)
+    first = np.maximum(lower, boxes[pair, 0])
+    count = np.where(blocked, 0, np.maximum(np.minimum(upper, boxes[pair, 2]) - first + 1, 0))
+    q_first = (q0[pair] + qi[pair] * (first - boxes[pair, 0])
+               + qj[pair] * (row - boxes[pair, 1])).astype(np.float32)
+    step_i = qi.astype(np.float32)[pair]
+    frag = np.repeat(np.arange(len(pair)), count)
+    step = np.arange(len(frag)) - np.repeat(np.cumsum(count) - count, count)
+    q = q_first[frag] + step_i[frag] * step.astype(np.float32)
+    pixel = row[frag] * width + first[frag] + step
+    return pixel, t[frag], depth_measure_keys(q, setup.perspective)
 
 
 def depth_measure_keys(q: np.ndarray, perspective: bool) -> np.ndarray:

@@ -186,3 +186,34 @@ def test_threads_do_not_change_the_visibility_buffer(seed, threads):
     one = resolve_visibility(setup, 200, 150, threads=1)
     assert (one != np.iinfo(np.uint64).max).sum() > 1000
     np.testing.assert_array_equal(one, resolve_visibility(setup, 200, 150, threads=threads))
+
+
+@settings(max_examples=40, deadline=None)
+@given(seed=st.integers(0, 2**31 - 1))
+def test_row_spans_of_big_triangles_equal_the_edge_function_test(seed):
+    """Big triangles (fat ones, slivers, corners far off screen) are rasterized by row spans;
+    their fragments must be exactly the pixel centres a brute-force integer edge test with the
+    top-left rule accepts."""
+    from polyshade_cli.raster import HALF, SUBPIXEL
+
+    rng = np.random.default_rng(seed)
+    n, width, height = 12, 120, 90
+    a = rng.uniform(-60, 180, (n, 2))
+    b = a + rng.normal(scale=80, size=(n, 2))
+    c = a + (b - a) * rng.uniform(0, 1, (n, 1)) + rng.normal(scale=rng.choice([0.3, 40]),
+                                                             size=(n, 2))
+    points = np.stack([a, b, c], axis=1).reshape(-1, 2)
+    points = np.where(rng.random((3 * n, 1)) < 0.2, np.round(points) + 0.5, points)
+    setup = setup_triangles(screen_triangles(points, np.arange(3 * n).reshape(n, 3), width,
+                                             height), cull_back=False, perspective=False)
+    got = set()
+    for pixel, tri, _ in iter_fragments(setup, width, height):
+        got |= set(zip(pixel.tolist(), tri.tolist(), strict=True))
+    expected = set()
+    ys, xs = np.mgrid[0:height, 0:width]
+    cx, cy = xs.ravel() * SUBPIXEL + HALF, ys.ravel() * SUBPIXEL + HALF
+    for r in range(len(setup.area)):
+        e = setup.dx[r] * (cy[:, None] - setup.ay[r]) - setup.dy[r] * (cx[:, None] - setup.ax[r])
+        inside = np.flatnonzero((e + setup.bias[r] >= 0).all(axis=1))
+        expected |= {(int(p), r) for p in inside}
+    assert got == expected
