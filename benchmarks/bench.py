@@ -87,9 +87,7 @@ def evaluated_pixels(mesh: Path, size: tuple[int, int]) -> tuple[int, int, int]:
     mesh's triangles: how much of its boxes the rasterizer actually evaluates."""
     from polyshade_cli.clip import clip_triangles
     from polyshade_cli.raster import (
-        corner_bounds,
         cover_chunks,
-        pixel_boxes,
         rasterize,
         setup_triangles,
     )
@@ -99,10 +97,10 @@ def evaluated_pixels(mesh: Path, size: tuple[int, int]) -> tuple[int, int, int]:
     camera = build_camera(scene.camera, objects[0].vertices, size[0], size[1])
     tris = clip_triangles(camera.project(objects[0].vertices), objects[0].faces, size[0],
                           size[1], camera.near)
-    setup = setup_triangles(tris, cull_back=False, perspective=True)
-    boxes = pixel_boxes(*corner_bounds(setup.xy), size[0], size[1])
-    box_area = np.maximum(boxes[:, 2] - boxes[:, 0] + 1, 0) * np.maximum(
-        boxes[:, 3] - boxes[:, 1] + 1, 0)
+    setup = setup_triangles(tris, cull_back=False, perspective=True, width=size[0],
+                            height=size[1])
+    boxes = setup.boxes
+    box_area = (boxes[:, 2] - boxes[:, 0] + 1) * (boxes[:, 3] - boxes[:, 1] + 1)
     tested = sum(c.cost for c in cover_chunks(setup, size[0], size[1]))
     frags, _ = rasterize(tris, size[0], size[1], perspective=True)
     return len(frags.pixel), tested, int(box_area.sum())

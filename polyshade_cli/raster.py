@@ -99,8 +99,12 @@ class RasterSetup:
     depth, inv_w : (R, 3) float64 corner depth and perspective weight 1 / W.
     perspective : a perspective camera (1 / depth is affine in screen space) or orthographic
         (depth is).
+    boxes : (R, 4) int64 inclusive pixel boxes ``(x0, y0, x1, y1)`` of the pixel centres the
+        triangles may cover, clamped to the image (never empty).
+    small : (R,) bool the triangle spans at most ``SMALL_SPAN`` pixels each way.
     n_degenerate : triangles dropped because their snapped area is zero.
     n_culled : back-facing triangles dropped by back-face culling.
+    n_empty : triangles dropped because their box holds no pixel centre of the image.
     """
 
     source: np.ndarray
@@ -115,8 +119,11 @@ class RasterSetup:
     depth: np.ndarray
     inv_w: np.ndarray
     perspective: bool
+    boxes: np.ndarray
+    small: np.ndarray
     n_degenerate: int
     n_culled: int
+    n_empty: int
 
     def edges_at(self, r: np.ndarray, px: np.ndarray, py: np.ndarray) -> np.ndarray:
         """Edge function values (N, 3) int64 of triangles ``r`` (N,) at the centres of pixels
@@ -126,9 +133,11 @@ class RasterSetup:
         return self.dx[r] * (cy - self.ay[r]) - self.dy[r] * (cx - self.ax[r])
 
 
-def setup_triangles(tris: ScreenTriangles, cull_back: bool, perspective: bool) -> RasterSetup:
-    """Snap triangles to fixed point and set up their edge functions; drop degenerate ones
-    and, if ``cull_back``, back-facing ones. ``perspective`` tells whether ``tris`` come from a
+def setup_triangles(tris: ScreenTriangles, cull_back: bool, perspective: bool, width: int,
+                    height: int) -> RasterSetup:
+    """Snap triangles to fixed point and set up their edge functions for a ``width`` x
+    ``height`` image; drop degenerate ones, those whose box holds no pixel centre and, if
+    ``cull_back``, back-facing ones. ``perspective`` tells whether ``tris`` come from a
     perspective camera (it decides the depth measure, see ``depth_measure_keys``)."""
     xy = np.rint(tris.xy * SUBPIXEL).astype(np.int64)
     e1, e2 = xy[:, 1] - xy[:, 0], xy[:, 2] - xy[:, 0]
@@ -137,14 +146,19 @@ def setup_triangles(tris: ScreenTriangles, cull_back: bool, perspective: bool) -
     front = signed < 0
     degenerate = signed == 0
     culled = (signed > 0) & cull_back
-    src = np.flatnonzero(~degenerate & ~culled)
-    xy, signed = xy[src], signed[src]
+    lo, hi = corner_bounds(xy)
+    boxes = pixel_boxes(lo, hi, width, height)
+    empty = (boxes[:, 2] < boxes[:, 0]) | (boxes[:, 3] < boxes[:, 1])
+    src = np.flatnonzero(~degenerate & ~culled & ~empty)
+    xy, signed, extent = xy[src], signed[src], hi[src] - lo[src]
     ax, ay, dx, dy = edge_coefficients(xy, np.sign(signed))
     return RasterSetup(
         source=src, xy=xy, area=np.abs(signed), front=front[src], ax=ax, ay=ay, dx=dx, dy=dy,
         bias=top_left_bias(dx, dy), depth=tris.depth[src], inv_w=tris.inv_w[src],
-        perspective=perspective, n_degenerate=int(degenerate.sum()),
-        n_culled=int(culled.sum()),
+        perspective=perspective, boxes=boxes[src],
+        small=(extent <= SMALL_SPAN * SUBPIXEL).all(axis=1),
+        n_degenerate=int(degenerate.sum()), n_culled=int(culled.sum()),
+        n_empty=int((empty & ~degenerate & ~culled).sum()),
     )
 
 
@@ -195,6 +209,8 @@ def split_tiles(boxes: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """
     bw = boxes[:, 2] - boxes[:, 0] + 1
     bh = boxes[:, 3] - boxes[:, 1] + 1
+    if (bw <= TILE).all() and (bh <= TILE).all() and (bw > 0).all() and (bh > 0).all():
+        return np.arange(len(boxes)), np.stack([boxes[:, 0], boxes[:, 1], bw, bh], axis=1)
     live = np.flatnonzero((bw > 0) & (bh > 0))
     bw, bh, boxes = bw[live], bh[live], boxes[live]
     nx, ny = -(-bw // TILE), -(-bh // TILE)
@@ -284,14 +300,10 @@ def cover_chunks(setup: RasterSetup, width: int, height: int
     lying wholly outside an edge dropped, and grouped by padded size; triangles spanning at
     most ``SMALL_SPAN`` pixels are evaluated in int32.
     """
-    lo, hi = corner_bounds(setup.xy)
-    boxes = pixel_boxes(lo, hi, width, height)
-    extent = hi - lo
-    small = (extent[:, 0] <= SMALL_SPAN * SUBPIXEL) & (extent[:, 1] <= SMALL_SPAN * SUBPIXEL)
-    rows = np.maximum(boxes[:, 3] - boxes[:, 1] + 1, 0)
-    box_area = rows * np.maximum(boxes[:, 2] - boxes[:, 0] + 1, 0)
-    sliver = ~small & (box_area > 0) & (
-        setup.area * SLIVER_RATIO < box_area * 2 * SUBPIXEL * SUBPIXEL)
+    boxes, small = setup.boxes, setup.small
+    rows = boxes[:, 3] - boxes[:, 1] + 1
+    box_area = rows * (boxes[:, 2] - boxes[:, 0] + 1)
+    sliver = ~small & (setup.area * SLIVER_RATIO < box_area * 2 * SUBPIXEL * SUBPIXEL)
     chunks: list[TileChunk | SpanChunk] = []
     spans = np.flatnonzero(sliver)
     if len(spans):
@@ -474,7 +486,7 @@ def rasterize(tris: ScreenTriangles, width: int, height: int, *, perspective: bo
     on it). Returns the fragments of the visible pixels and the raster set-up (for its
     counts).
     """
-    setup = setup_triangles(tris, cull_back, perspective)
+    setup = setup_triangles(tris, cull_back, perspective, width, height)
     keys = resolve_visibility(setup, width, height, threads)
     pixel = np.flatnonzero(keys != EMPTY_KEY)
     key = keys[pixel]

@@ -31,11 +31,13 @@ class RenderResult:
     image : (H, W, 4) float32 linear RGBA.
     depth : (H, W) float32 view depth, +inf where nothing is drawn.
     camera : the camera used.
-    triangles : counts of input faces: ``input``; ``rasterized`` (reached the rasterizer);
+    triangles : counts of input faces: ``input``; ``rasterized`` (reached the rasterizer with
+        a pixel centre in their box);
         ``skipped_degenerate`` (zero area); ``clipped`` (cut by the near plane or the guard
         band); ``outside`` (wholly behind the camera or beyond the guard band); and of the
         triangles after clipping: ``skipped_subpixel`` (snapped to zero area: smaller than the
-        1/256-pixel grid or edge-on) and ``culled`` (back faces, with back-face culling).
+        1/256-pixel grid or edge-on), ``skipped_no_pixel`` (no pixel centre in their box) and
+        ``culled`` (back faces, with back-face culling).
     timings_s : seconds per stage: ``load``, ``prepare``, ``raster`` (projection, clipping
         and rasterization), ``shade`` (shading and resolve).
     shading_report : counts the kernels reported (fast-phong: triangles and fallbacks).
@@ -116,6 +118,7 @@ def rasterize_objects(objects: list[PreparedMesh], camera: Camera, scene: Scene
         "rasterized": int(rasterized.sum()),
         "skipped_degenerate": int(len(faces) - len(drawable)),
         "skipped_subpixel": setup.n_degenerate,
+        "skipped_no_pixel": setup.n_empty,
         "clipped": tris.n_clipped,
         "outside": tris.n_outside,
         "culled": setup.n_culled,

@@ -19,7 +19,7 @@ def screen_triangles(points: np.ndarray, faces: np.ndarray, width: int, height: 
 def write_counts(points, faces, width, height) -> np.ndarray:
     """How many fragments each pixel receives, (H * W,)."""
     setup = setup_triangles(screen_triangles(points, faces, width, height), cull_back=False,
-                            perspective=False)
+                            perspective=False, width=width, height=height)
     pix = [p for p, _, _ in iter_fragments(setup, width, height)]
     pix = np.concatenate(pix) if pix else np.zeros(0, dtype=np.int64)
     return np.bincount(pix, minlength=width * height)
@@ -182,7 +182,7 @@ def test_threads_do_not_change_the_visibility_buffer(seed, threads):
     points = (centres + sizes * rng.normal(size=(n, 3, 2))).reshape(-1, 2)
     faces = np.arange(n * 3).reshape(n, 3)
     tris = screen_triangles(points, faces, 200, 150, depth=rng.uniform(1, 10, n * 3))
-    setup = setup_triangles(tris, cull_back=False, perspective=False)
+    setup = setup_triangles(tris, cull_back=False, perspective=False, width=200, height=150)
     one = resolve_visibility(setup, 200, 150, threads=1)
     assert (one != np.iinfo(np.uint64).max).sum() > 1000
     np.testing.assert_array_equal(one, resolve_visibility(setup, 200, 150, threads=threads))
@@ -205,7 +205,8 @@ def test_row_spans_of_big_triangles_equal_the_edge_function_test(seed):
     points = np.stack([a, b, c], axis=1).reshape(-1, 2)
     points = np.where(rng.random((3 * n, 1)) < 0.2, np.round(points) + 0.5, points)
     setup = setup_triangles(screen_triangles(points, np.arange(3 * n).reshape(n, 3), width,
-                                             height), cull_back=False, perspective=False)
+                                             height), cull_back=False, perspective=False,
+                            width=width, height=height)
     got = set()
     for pixel, tri, _ in iter_fragments(setup, width, height):
         got |= set(zip(pixel.tolist(), tri.tolist(), strict=True))

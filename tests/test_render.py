@@ -205,7 +205,8 @@ def closed_mesh_write_counts(vertices, faces, camera) -> tuple[np.ndarray, np.nd
     """Per-pixel counts of front and of back fragments of a mesh under ``camera``."""
     hom = camera.project(vertices)
     tris = clip_triangles(hom, faces, camera.width, camera.height, camera.near)
-    setup = setup_triangles(tris, cull_back=False, perspective=not camera.orthographic)
+    setup = setup_triangles(tris, cull_back=False, perspective=not camera.orthographic,
+                            width=camera.width, height=camera.height)
     front = np.zeros(camera.width * camera.height, dtype=np.int64)
     back = np.zeros_like(front)
     for pixel, tri, _ in iter_fragments(setup, camera.width, camera.height):
