@@ -93,11 +93,15 @@ def clip_triangles(hom: np.ndarray, faces: np.ndarray, width: int, height: int,
     with np.errstate(divide="ignore", invalid="ignore"):  # vertices behind the eye are unused
         vertex_xy, vertex_inv_w = hom[:, :2] / hom[:, 2:3], 1.0 / hom[:, 2]
     whole = faces[whole_idx]
+
+    def joined(a: np.ndarray, b: np.ndarray) -> np.ndarray:  # no copy when nothing is cut
+        return np.concatenate([a, b]) if len(b) else a
+
     return ScreenTriangles(
-        xy=np.concatenate([vertex_xy[whole], piece_attr[..., :2] / w[..., None]]),
-        depth=np.concatenate([hom[:, 3][whole], piece_attr[..., 3]]),
-        inv_w=np.concatenate([vertex_inv_w[whole], 1.0 / w]),
-        face=np.concatenate([whole_idx, cross_idx[piece_src]]).astype(np.int64),
+        xy=joined(vertex_xy[whole], piece_attr[..., :2] / w[..., None]),
+        depth=joined(hom[:, 3][whole], piece_attr[..., 3]),
+        inv_w=joined(vertex_inv_w[whole], 1.0 / w),
+        face=joined(whole_idx, cross_idx[piece_src]).astype(np.int64, copy=False),
         n_whole=len(whole_idx),
         piece_bary=piece_attr[..., 4:7],
         n_outside=int((all_out != 0).sum()),
