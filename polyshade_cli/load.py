@@ -1,9 +1,11 @@
 """Read a mesh file into plain arrays (the ``load`` stage).
 
-trimesh parses the formats; this module checks what it returns and reduces it to a
-``MeshData``: triangles (polygons fan-triangulated by trimesh), the file's own vertex normals
-and its 8-bit vertex colours decoded to linear RGB. Every problem with the file is reported as
-an ``InputError`` with one line naming the file.
+trimesh parses the formats (but for the common triangle-only ASCII PLY layout, which its
+line-by-line parser reads slowly: ``_read_simple_ascii_ply`` reads those values with a few
+array operations); this module checks what it returns and reduces it to a ``MeshData``:
+triangles (polygons fan-triangulated by trimesh), the file's own vertex normals and its 8-bit
+vertex colours decoded to linear RGB. Every problem with the file is reported as an
+``InputError`` with one line naming the file.
 
 Only attributes the file stores are kept: trimesh is never asked to compute normals (its
 normal code needs scipy, which polyshade does not depend on).
@@ -81,11 +83,12 @@ def load_mesh(path: Path) -> MeshData:
             f"{path}: unsupported mesh format '{path.suffix}' "
             f"(supported: {', '.join(SUPPORTED_MESH_SUFFIXES)})"
         )
-    meshes, ply_elements = _read_trimeshes(path, suffix[1:])
-    if ply_elements is not None:
-        _check_ply_elements(path, ply_elements)
-
-    data = _concatenate(path, meshes)
+    data = _read_simple_ascii_ply(path) if suffix == ".ply" else None
+    if data is None:
+        meshes, ply_elements = _read_trimeshes(path, suffix[1:])
+        if ply_elements is not None:
+            _check_ply_elements(path, ply_elements)
+        data = _concatenate(path, meshes)
     if suffix == ".stl":
         data = _weld_stl(data)
     _validate(data)
@@ -138,6 +141,86 @@ def _read_trimeshes(path: Path, file_type: str) -> tuple[list[trimesh.Trimesh], 
         scene.metadata.get("_ply_raw"),  # where trimesh puts it when the PLY is empty
     )
     return meshes, ply_elements
+
+
+PLY_DTYPES = {"char": np.int8, "uchar": np.uint8, "short": np.int16, "ushort": np.uint16,
+              "int": np.int32, "uint": np.uint32, "float": np.float32, "double": np.float64,
+              "int8": np.int8, "uint8": np.uint8, "int16": np.int16, "uint16": np.uint16,
+              "int32": np.int32, "uint32": np.uint32, "float32": np.float32,
+              "float64": np.float64}
+
+
+def _read_simple_ascii_ply(path: Path) -> MeshData | None:
+    """The common ASCII PLY layout, read with a few array operations: a ``vertex`` element of
+    scalar properties (x, y, z; optionally nx, ny, nz and uchar red, green, blue) and a
+    ``face`` element of one list property, every face a triangle, nothing else.
+
+    trimesh parses ASCII PLY line by line (0.5 s for bunny.ply); this reads the same values
+    (both convert with ``strtod``) in a tenth of that. Returns None for any other file, any
+    irregular or truncated data included: trimesh then reads it and its errors are reported.
+    """
+    try:
+        raw = path.read_bytes()
+    except OSError:
+        return None
+    end = raw.find(b"end_header")
+    if not raw.startswith(b"ply") or end < 0:
+        return None
+    start = raw.find(b"\n", end)
+    header = raw[:end].decode("ascii", errors="replace").split("\n")
+    elements: list[tuple[str, int, list[list[str]]]] = []
+    for line in header[1:]:
+        words = line.split()
+        if not words or words[0] in ("comment", "obj_info"):
+            continue
+        if words[0] == "format" and words[1:] != ["ascii", "1.0"]:
+            return None
+        if words[0] == "element" and len(words) == 3 and words[2].isdigit():
+            elements.append((words[1], int(words[2]), []))
+        elif words[0] == "property" and elements:
+            elements[-1][2].append(words[1:])
+        elif words[0] != "format":
+            return None
+    if start < 0 or [e[0] for e in elements] != ["vertex", "face"]:
+        return None
+    (_, n_vertices, vertex_props), (_, n_faces, face_props) = elements
+    if (not all(len(p) == 2 and p[0] in PLY_DTYPES for p in vertex_props)
+            or len(face_props) != 1 or face_props[0][0] != "list"
+            or face_props[0][-1] not in ("vertex_indices", "vertex_index")):
+        return None
+    names = [p[1] for p in vertex_props]
+    if not {"x", "y", "z"} <= set(names):
+        return None
+    try:
+        lines = raw[start + 1:].decode("ascii").split("\n")
+        rows = n_vertices + n_faces
+        if any(line.strip() for line in lines[rows:]) or len(lines) < rows:
+            return None
+        values = np.array(" ".join(lines[:n_vertices]).split(), dtype=np.float64)
+        corners = np.array(" ".join(lines[n_vertices:rows]).split(), dtype=np.int64)
+    except (UnicodeDecodeError, ValueError):
+        return None
+    if values.size != n_vertices * len(names) or corners.size != 4 * n_faces:
+        return None
+    values, corners = values.reshape(n_vertices, len(names)), corners.reshape(n_faces, 4)
+    if (corners[:, 0] != 3).any():
+        return None
+
+    def columns(*keys: str) -> np.ndarray | None:  # as the declared type, as trimesh reads
+        if not set(keys) <= set(names):
+            return None
+        return np.stack([values[:, names.index(k)].astype(
+            PLY_DTYPES[vertex_props[names.index(k)][0]]).astype(np.float64) for k in keys],
+            axis=1)
+
+    colors = columns("red", "green", "blue")
+    if colors is not None:
+        if any(vertex_props[names.index(k)][0] not in ("uchar", "uint8")
+               for k in ("red", "green", "blue")):
+            return None
+        colors = _srgb_to_linear(colors.astype(np.uint8))
+    return MeshData(path=path, vertices=columns("x", "y", "z"), faces=corners[:, 1:],
+                    normals=columns("nx", "ny", "nz"), colors=colors)
 
 
 def _one_line(exc: Exception) -> str:

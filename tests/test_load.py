@@ -285,3 +285,56 @@ def test_directory_without_suffix(tmp_path: Path) -> None:
     path = tmp_path / "d"
     path.mkdir()
     assert load_error(path) == f"{path}: is a directory"
+
+
+def trimesh_read(path: Path) -> MeshData:
+    """The same file through trimesh alone (the general path)."""
+    from polyshade_cli.load import _concatenate, _read_trimeshes
+
+    meshes, _ = _read_trimeshes(path, "ply")
+    return _concatenate(path, meshes)
+
+
+def assert_same_mesh(a: MeshData, b: MeshData) -> None:
+    for name in ("vertices", "faces", "normals", "colors"):
+        x, y = getattr(a, name), getattr(b, name)
+        assert (x is None) == (y is None), name
+        if x is not None:
+            assert x.dtype == y.dtype and x.shape == y.shape, name
+            np.testing.assert_array_equal(x, y, err_msg=name)
+
+
+@pytest.mark.parametrize("name", ["bunny.ply", "vertex_colors_ascii.ply",
+                                  "bad_nonmanifold_bunny_res4.ply"])
+def test_fast_ascii_ply_reads_what_trimesh_reads(name: str) -> None:
+    from polyshade_cli.load import _read_simple_ascii_ply
+
+    path = shared(name)
+    fast = _read_simple_ascii_ply(path)
+    assert fast is not None
+    assert_same_mesh(fast, trimesh_read(path))
+
+
+def test_fast_ascii_ply_with_normals_and_colours_and_its_fallbacks(tmp_path: Path) -> None:
+    from polyshade_cli.load import _read_simple_ascii_ply
+
+    props = ("property double x\nproperty double y\nproperty double z\nproperty float nx\n"
+             "property float ny\nproperty float nz\nproperty uchar red\nproperty uchar green\n"
+             "property uchar blue\n")
+    vertices = ["0 0 0 0 0 1 255 0 0", "1 0 0 0 0.6 0.8 0 128 0", "0 1 0.1 0 0 1 0 0 7",
+                "1 1 0.3 0.1 0.2 0.3 9 9 9"]
+    good = write_ply(tmp_path / "good.ply", vertices, ["3 0 1 2", "3 1 3 2"], props)
+    fast = _read_simple_ascii_ply(good)
+    assert fast is not None and fast.normals is not None and fast.colors is not None
+    assert_same_mesh(fast, trimesh_read(good))
+    assert_same_mesh(load_mesh(good), trimesh_read(good))
+    # anything else goes to trimesh: quads, truncation, garbage, binary
+    quad = write_ply(tmp_path / "quad.ply", vertices, ["4 0 1 3 2"], props)
+    short = write_ply(tmp_path / "short.ply", vertices, ["3 0 1 2", "3 1 3 2"], props)
+    short.write_text(short.read_text().rsplit("3 1 3 2", 1)[0])  # the last face cut off
+    garbage = write_ply(tmp_path / "garbage.ply", vertices, ["3 0 1 x", "3 1 3 2"], props)
+    for path in (quad, short, garbage):
+        assert _read_simple_ascii_ply(path) is None
+    assert len(load_mesh(quad).faces) == 2
+    assert "header declares 2 faces, file has 1" in load_error(short)
+    assert load_error(garbage)
