@@ -82,15 +82,12 @@ def sliver_file(tmp: Path, count: int) -> tuple[str, Path]:
     return f"slivers {2 * n}", write_ply(tmp / "slivers.ply", np.vstack([top, bottom]), faces)
 
 
-def evaluated_pixels(mesh: Path, size: tuple[int, int]) -> tuple[int, int, int]:
-    """Pixels drawn, pixel centres tested (padded tiles) and the summed bounding boxes of a
-    mesh's triangles: how much of its boxes the rasterizer actually evaluates."""
+def evaluated_pixels(mesh: Path, size: tuple[int, int]) -> tuple[int, int, int, int]:
+    """How much of its boxes the rasterizer evaluates for a mesh: pixels drawn, (triangle,
+    row) pairs of the row spans, pixel centres tested in tiles, and the pixel centres in all
+    the triangles' boxes."""
     from polyshade_cli.clip import clip_triangles
-    from polyshade_cli.raster import (
-        cover_chunks,
-        rasterize,
-        setup_triangles,
-    )
+    from polyshade_cli.raster import SpanChunk, cover_chunks, rasterize, setup_triangles
 
     scene = scene_for(mesh, size)
     objects = prepare_objects(scene, load_meshes(scene))
@@ -101,9 +98,12 @@ def evaluated_pixels(mesh: Path, size: tuple[int, int]) -> tuple[int, int, int]:
                             height=size[1])
     boxes = setup.boxes
     box_area = (boxes[:, 2] - boxes[:, 0] + 1) * (boxes[:, 3] - boxes[:, 1] + 1)
-    tested = sum(c.cost for c in cover_chunks(setup, size[0], size[1]))
+    chunks = cover_chunks(setup, size[0], size[1])
+    rows = sum(int((c.boxes[:, 3] - c.boxes[:, 1] + 1).sum()) for c in chunks
+               if isinstance(c, SpanChunk))
+    tested = sum(c.cost for c in chunks if not isinstance(c, SpanChunk))
     frags, _ = rasterize(tris, size[0], size[1], perspective=True)
-    return len(frags.pixel), tested, int(box_area.sum())
+    return len(frags.pixel), rows, tested, int(box_area.sum())
 
 
 def shared_files() -> list[tuple[str, Path]]:
@@ -306,13 +306,14 @@ def scaling_section(tmp: Path, repeats: int) -> str:
         rows.append([name] + [raster_time(path, s, repeats) for s in sizes])
     sliver_name, sliver = sliver_file(tmp, 2048)
     rows.append([sliver_name] + [raster_time(sliver, s, repeats) for s in sizes])
-    drawn, tested, boxes = evaluated_pixels(sliver, (1024, 1024))
+    drawn, rows, tested, boxes = evaluated_pixels(sliver, (1024, 1024))
     return ("## Scaling of the raster stage\n\nSeconds for projection, clipping and "
             "rasterization over triangles and image sizes. The slivers are 2,048 sheared "
             "strips covering the view once, each about a pixel wide at 1024x1024 and with a "
-            f"box half the image wide: at 1024x1024 they draw {drawn:,} pixels, the "
-            f"rasterizer tests {tested:,} pixel centres (its {TILE}-pixel tiles lying wholly "
-            f"outside an edge are dropped first) of the {boxes:,} in their boxes.\n\n"
+            f"box half the image wide: at 1024x1024 their boxes hold {boxes:,} pixel centres; "
+            f"the rasterizer solves {rows:,} row spans exactly, generating only the "
+            f"{drawn:,} pixels they draw, and tests {tested:,} pixel centres in "
+            f"{TILE}-pixel tiles for the few triangles that are not slivers.\n\n"
             + table(["mesh"] + [f"{w}x{h} (s)" for w, h in sizes], rows))
 
 
