@@ -103,6 +103,41 @@ def specular_cosine(n_dot_l: np.ndarray, n_dot_v: np.ndarray, l_dot_v: np.ndarra
     return (n_dot_l + n_dot_v) / np.sqrt(np.maximum(2.0 + 2.0 * l_dot_v, np.float32(1e-30)))
 
 
+def start_total(diffuse_color: np.ndarray, material: Material, lighting: Lighting,
+                n: int) -> np.ndarray:
+    """The ambient term ``ka Ia Od`` (3, n) float32 for diffuse colours (3, n) or (3,), the
+    array the lights' terms are added to (``add_light``)."""
+    od = np.asarray(diffuse_color, dtype=np.float32).reshape(3, -1)
+    total = np.empty((3, n), dtype=np.float32)
+    total[:] = od * (material.ka * lighting.ambient).astype(np.float32)[:, None]
+    return total
+
+
+def add_light(total: np.ndarray, diffuse_color: np.ndarray, n_dot_l: np.ndarray,
+              specular: np.ndarray | None, light: Light, material: Material) -> None:
+    """Add one light's ``kd Od Il max(N.L, 0) + ks Os Il spec`` to ``total`` (3, n) in place,
+    the light's colour folded into one weight per channel and term.
+
+    ``n_dot_l`` (n,) is N.L times f_att (not clamped); ``specular`` (n,) is f_att times the
+    gated, powered specular cosine, or None without a specular term; ``diffuse_color`` is
+    (3, n) or (3,).
+    """
+    color = np.asarray(light.color, dtype=np.float32)
+    od = np.asarray(diffuse_color, dtype=np.float32)
+    per_pixel = od.ndim == 2 and od.shape[1] > 1
+    od = od.reshape(3, -1)
+    diffuse = np.maximum(n_dot_l, np.float32(0.0))
+    weight_d = material.kd * color * (1.0 if per_pixel else od[:, 0])
+    weight_s = material.ks * np.asarray(material.specular_color, dtype=np.float32) * color
+    for c in range(3):
+        term = np.float32(weight_d[c]) * diffuse
+        if per_pixel:
+            term *= od[c]
+        total[c] += term
+        if specular is not None:
+            total[c] += np.float32(weight_s[c]) * specular
+
+
 def illuminate(points: np.ndarray | None, normals: np.ndarray, to_viewer: np.ndarray,
                diffuse_color: np.ndarray, material: Material, lighting: Lighting) -> np.ndarray:
     """Evaluate the illumination model. Arrays are component-major: (3, N).
@@ -122,28 +157,18 @@ def illuminate(points: np.ndarray | None, normals: np.ndarray, to_viewer: np.nda
     """
     normals = np.asarray(normals, dtype=np.float32)
     to_viewer = np.asarray(to_viewer, dtype=np.float32)
-    n = normals.shape[1]
-    diffuse = np.zeros((3, n), dtype=np.float32)
-    specular = np.zeros((3, n), dtype=np.float32)
+    total = start_total(diffuse_color, material, lighting, normals.shape[1])
     n_dot_v = dot(normals, to_viewer)
     for light in lighting.lights:
-        color = np.asarray(light.color, dtype=np.float32)
         n_dot_l, l_dot_v, f_att = light_geometry(light, points, normals, to_viewer)
-        lit = n_dot_l > 0.0
-        weight = np.maximum(n_dot_l, 0.0) * f_att
-        for c in range(3):
-            diffuse[c] += weight * color[c]
+        specular = None
         if material.ks > 0.0:
             cos = specular_cosine(n_dot_l, n_dot_v, l_dot_v, lighting.specular_model)
-            spec = power(np.maximum(cos, 0.0), material.ns) * lit * f_att
-            for c in range(3):
-                specular[c] += spec * color[c]
-    od = np.asarray(diffuse_color, dtype=np.float32).reshape(3, -1)
-    ambient = (material.ka * lighting.ambient).astype(np.float32)
-    os_ = material.ks * np.asarray(material.specular_color, dtype=np.float32)
-    total = np.empty((3, n), dtype=np.float32)
-    for c in range(3):
-        total[c] = od[c] * (material.kd * diffuse[c] + ambient[c])
-        if material.ks > 0.0:
-            total[c] += os_[c] * specular[c]
-    return np.clip(total, 0.0, 1.0, out=total)
+            specular = power(np.maximum(cos, np.float32(0.0)), material.ns)
+            specular *= n_dot_l > 0.0  # no highlight on the unlit side
+            if light.type == "point":
+                specular *= f_att
+        if light.type == "point":
+            n_dot_l = n_dot_l * f_att
+        add_light(total, diffuse_color, n_dot_l, specular, light, material)
+    return np.minimum(total, np.float32(1.0), out=total)  # every term is >= 0

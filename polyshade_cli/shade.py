@@ -25,11 +25,13 @@ from polyshade_cli.camera import Camera
 from polyshade_cli.errors import InputError
 from polyshade_cli.illumination import (
     Lighting,
+    add_light,
     attenuation,
     illuminate,
     light_directions,
     needs_points,
     power,
+    start_total,
 )
 from polyshade_cli.prepare import PreparedMesh
 from polyshade_cli.raster import SUBPIXEL, Fragments, present
@@ -73,6 +75,21 @@ def interpolate(values: np.ndarray, corners: np.ndarray, bary: np.ndarray) -> np
     out = np.take(by_component, corners[0], axis=1) * bary[0]
     for k in (1, 2):
         out += np.take(by_component, corners[k], axis=1) * bary[k]
+    return out
+
+
+def interpolate_over_faces(values: np.ndarray, faces: np.ndarray, frags: Fragments
+                           ) -> np.ndarray:
+    """``interpolate`` of per-vertex ``values`` (C, V) over the pixels of ``frags`` (C, P)
+    float32, through a (3 C, F) table of each face's corner values: one gather per row by the
+    pixels' faces, instead of gathering the corners' vertex indices first."""
+    table = np.take(np.ascontiguousarray(values, dtype=np.float32), faces.T, axis=1)
+    table = table.transpose(1, 0, 2).reshape(-1, len(faces))  # row k C + c: corner k
+    c = len(values)
+    bary = frags.bary
+    out = np.take(table[:c], frags.face, axis=1) * bary[0]
+    for k in (1, 2):
+        out += np.take(table[k * c:(k + 1) * c], frags.face, axis=1) * bary[k]
     return out
 
 
@@ -135,8 +152,7 @@ def shade_phong(frags: Fragments, mesh: PreparedMesh, camera: Camera, lighting: 
     the illumination model at the pixel's surface point (the point under the pixel centre at
     its depth, so V and L are exact there). Where the interpolated normal vanishes (opposed
     vertex normals) the face normal is used."""
-    corners = face_corners(mesh, frags)
-    normals = interpolate(mesh.vertex_normals.T, corners, frags.bary)
+    normals = interpolate_over_faces(mesh.vertex_normals.T, mesh.faces, frags)
     length = np.sqrt((normals * normals).sum(axis=0))
     degenerate = length < 1e-6
     normals[:, degenerate] = mesh.face_normals[frags.face[degenerate]].T
@@ -144,7 +160,7 @@ def shade_phong(frags: Fragments, mesh: PreparedMesh, camera: Camera, lighting: 
     normals *= np.where(frags.front, 1.0, -1.0).astype(np.float32) / length
     points, to_viewer = camera.unproject(frags.pixel, frags.depth, needs_points(lighting))
     od = diffuse_colors(mesh, material)
-    od = od if od.ndim == 1 else interpolate(od.T, corners, frags.bary)
+    od = od if od.ndim == 1 else interpolate_over_faces(od.T, mesh.faces, frags)
     return illuminate(points, normals, to_viewer, od, material, lighting)
 
 
@@ -497,40 +513,24 @@ def _evaluate_fast_phong(frags: Fragments, local: np.ndarray, setup: _FastPhongS
                          mesh: PreparedMesh, material: Material, lighting: Lighting,
                          options: ShadingOptions) -> np.ndarray:
     """Colours (3, P) of the pixels, from the per-light quadratics of their triangles
-    (``local`` (P,): each pixel's triangle among the set-up's).
-
-    Colours are folded into per-light, per-channel weights of the two scalar terms, so a
-    pixel costs two quadratics, a power and a few multiply-adds per channel."""
+    (``local`` (P,): each pixel's triangle among the set-up's): two quadratics, a power and
+    a few multiply-adds per channel and light."""
     at_pixels = _quadratics_at_pixels(frags, local, setup, options)
     od = diffuse_colors(mesh, material)
-    per_vertex = od.ndim == 2
-    od = (interpolate(od.T, face_corners(mesh, frags), frags.bary) if per_vertex
-          else od[:, None])  # (3, P) or (3, 1)
-    ambient = (material.ka * lighting.ambient).astype(np.float32)[:, None]
-    os_ = material.ks * np.asarray(material.specular_color, dtype=np.float32)
-    total = np.empty((3, len(frags.face)), dtype=np.float32)
-    total[:] = od * ambient
+    if od.ndim == 2:
+        od = interpolate(od.T, face_corners(mesh, frags), frags.bary)
+    total = start_total(od, material, lighting, len(frags.face))
     for k, light in enumerate(lighting.lights):
-        color = np.asarray(light.color, dtype=np.float32)
+        f = np.take(setup.weight[k], local) if light.type == "point" else None
         cos_d = at_pixels(setup.diffuse[k])
-        diffuse = np.maximum(cos_d, np.float32(0.0))
-        if light.type == "point":
-            f = np.take(setup.weight[k], local)
-            diffuse *= f
-        weight_d = material.kd * color * (1.0 if per_vertex else od[:, 0])
-        for ch in range(3):
-            term = np.float32(weight_d[ch]) * diffuse
-            if per_vertex:  # Od varies over the pixels
-                term *= od[ch]
-            total[ch] += term
+        specular = None
         if material.ks > 0.0:
             cos_s = at_pixels(setup.specular[k])
             specular = power(np.clip(cos_s, 0.0, 1.0, out=cos_s), material.ns)
             specular *= cos_d > 0.0  # no highlight on the unlit side
-            if light.type == "point":
+            if f is not None:
                 specular *= f
-            for ch in range(3):
-                total[ch] += np.float32(os_[ch] * color[ch]) * specular
+        add_light(total, od, cos_d if f is None else cos_d * f, specular, light, material)
     return np.minimum(total, np.float32(1.0), out=total)  # every term is >= 0
 
 
