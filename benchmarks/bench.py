@@ -306,12 +306,12 @@ def scaling_section(tmp: Path, repeats: int) -> str:
         rows.append([name] + [raster_time(path, s, repeats) for s in sizes])
     sliver_name, sliver = sliver_file(tmp, 2048)
     rows.append([sliver_name] + [raster_time(sliver, s, repeats) for s in sizes])
-    drawn, rows, tested, boxes = evaluated_pixels(sliver, (1024, 1024))
+    drawn, spans, tested, boxes = evaluated_pixels(sliver, (1024, 1024))
     return ("## Scaling of the raster stage\n\nSeconds for projection, clipping and "
             "rasterization over triangles and image sizes. The slivers are 2,048 sheared "
             "strips covering the view once, each about a pixel wide at 1024x1024 and with a "
             f"box half the image wide: at 1024x1024 their boxes hold {boxes:,} pixel centres; "
-            f"the rasterizer solves {rows:,} row spans exactly, generating only the "
+            f"the rasterizer solves {spans:,} row spans exactly, generating only the "
             f"{drawn:,} pixels they draw, and tests {tested:,} pixel centres in "
             f"{TILE}-pixel tiles for the few triangles that are not slivers.\n\n"
             + table(["mesh"] + [f"{w}x{h} (s)" for w, h in sizes], rows))
