@@ -313,7 +313,7 @@ def scaling_section(tmp: Path, repeats: int) -> str:
             f"box half the image wide: at 1024x1024 their boxes hold {boxes:,} pixel centres; "
             f"the rasterizer solves {spans:,} row spans exactly, generating only the "
             f"{drawn:,} pixels they draw, and tests {tested:,} pixel centres in "
-            f"{TILE}-pixel tiles for the few triangles that are not slivers.\n\n"
+            f"{TILE}-pixel tiles (for the triangles that are not slivers).\n\n"
             + table(["mesh"] + [f"{w}x{h} (s)" for w, h in sizes], rows))
 
 
