@@ -150,14 +150,20 @@ PLY_DTYPES = {"char": np.int8, "uchar": np.uint8, "short": np.int16, "ushort": n
               "float64": np.float64}
 
 
+PLY_TEXTURE_NAMES = {"s", "t", "u", "v", "texture_u", "texture_v"}
+PLY_COLOR_NAMES = {"red", "green", "blue", "alpha"}
+
+
 def _read_simple_ascii_ply(path: Path) -> MeshData | None:
     """The common ASCII PLY layout, read with a few array operations: a ``vertex`` element of
-    scalar properties (x, y, z; optionally nx, ny, nz and uchar red, green, blue) and a
-    ``face`` element of one list property, every face a triangle, nothing else.
+    scalar properties (x, y, z; optionally nx, ny, nz and uchar red, green, blue, alpha;
+    others are ignored, as trimesh ignores them) and a ``face`` element of one list property,
+    every face a triangle, nothing else.
 
-    trimesh parses ASCII PLY line by line (0.5 s for bunny.ply); this reads the same values
-    (both convert with ``strtod``) in a tenth of that. Returns None for any other file, any
-    irregular or truncated data included: trimesh then reads it and its errors are reported.
+    trimesh parses ASCII PLY line by line (0.5 s for bunny.ply); this reads the same values in
+    a fraction of that. Returns None for any other file (texture coordinates, incomplete
+    colours, other elements or face properties, irregular, truncated or unusual data): trimesh
+    then reads it and its errors are reported.
     """
     try:
         raw = path.read_bytes()
@@ -169,42 +175,52 @@ def _read_simple_ascii_ply(path: Path) -> MeshData | None:
     start = raw.find(b"\n", end)
     header = raw[:end].decode("ascii", errors="replace").split("\n")
     elements: list[tuple[str, int, list[list[str]]]] = []
+    ascii_format = False
     for line in header[1:]:
         words = line.split()
         if not words or words[0] in ("comment", "obj_info"):
             continue
-        if words[0] == "format" and words[1:] != ["ascii", "1.0"]:
-            return None
-        if words[0] == "element" and len(words) == 3 and words[2].isdigit():
+        if words[0] == "format":
+            ascii_format = words[1:] == ["ascii", "1.0"]
+        elif words[0] == "element" and len(words) == 3 and words[2].isdigit():
             elements.append((words[1], int(words[2]), []))
         elif words[0] == "property" and elements:
             elements[-1][2].append(words[1:])
-        elif words[0] != "format":
+        else:
             return None
-    if start < 0 or [e[0] for e in elements] != ["vertex", "face"]:
+    if not ascii_format or start < 0 or [e[0] for e in elements] != ["vertex", "face"]:
         return None
     (_, n_vertices, vertex_props), (_, n_faces, face_props) = elements
     if (not all(len(p) == 2 and p[0] in PLY_DTYPES for p in vertex_props)
-            or len(face_props) != 1 or face_props[0][0] != "list"
-            or face_props[0][-1] not in ("vertex_indices", "vertex_index")):
+            or len(face_props) != 1 or len(face_props[0]) != 4 or face_props[0][0] != "list"
+            or face_props[0][1] not in PLY_DTYPES or face_props[0][2] not in PLY_DTYPES
+            or face_props[0][3] not in ("vertex_indices", "vertex_index")):
         return None
     names = [p[1] for p in vertex_props]
-    if not {"x", "y", "z"} <= set(names):
+    colored = PLY_COLOR_NAMES & set(names)
+    if (not {"x", "y", "z"} <= set(names) or PLY_TEXTURE_NAMES & set(names)
+            or len(set(names)) != len(names)
+            or (colored and (not {"red", "green", "blue"} <= colored or any(
+                vertex_props[names.index(k)][0] not in ("uchar", "uint8") for k in colored)))):
         return None
+    body = raw[start + 1:]
+    if b"_" in body or b"#" in body or not n_vertices or not n_faces:
+        return None  # 1_0, comments and empty elements: trimesh's business
     try:
-        lines = raw[start + 1:].decode("ascii").split("\n")
+        lines = body.decode("ascii").split("\n")
         rows = n_vertices + n_faces
-        if any(line.strip() for line in lines[rows:]) or len(lines) < rows:
+        if len(lines) < rows or any(line.strip() for line in lines[rows:]):
             return None
-        values = np.array(" ".join(lines[:n_vertices]).split(), dtype=np.float64)
-        corners = np.array(" ".join(lines[n_vertices:rows]).split(), dtype=np.int64)
-    except (UnicodeDecodeError, ValueError):
+        # numpy's C parser; it refuses rows of the wrong length
+        values = np.loadtxt(lines[:n_vertices], dtype=np.float64, ndmin=2)
+        corners = np.loadtxt(lines[n_vertices:rows], dtype=np.int64, ndmin=2)
+    except (UnicodeDecodeError, ValueError, OverflowError):
         return None
-    if values.size != n_vertices * len(names) or corners.size != 4 * n_faces:
+    if (values.shape != (n_vertices, len(names)) or corners.shape != (n_faces, 4)
+            or (corners[:, 0] != 3).any()):
         return None
-    values, corners = values.reshape(n_vertices, len(names)), corners.reshape(n_faces, 4)
-    if (corners[:, 0] != 3).any():
-        return None
+    # through the declared index type, as trimesh reads them
+    faces = corners[:, 1:].astype(PLY_DTYPES[face_props[0][2]]).astype(np.int64)
 
     def columns(*keys: str) -> np.ndarray | None:  # as the declared type, as trimesh reads
         if not set(keys) <= set(names):
@@ -215,11 +231,8 @@ def _read_simple_ascii_ply(path: Path) -> MeshData | None:
 
     colors = columns("red", "green", "blue")
     if colors is not None:
-        if any(vertex_props[names.index(k)][0] not in ("uchar", "uint8")
-               for k in ("red", "green", "blue")):
-            return None
         colors = _srgb_to_linear(colors.astype(np.uint8))
-    return MeshData(path=path, vertices=columns("x", "y", "z"), faces=corners[:, 1:],
+    return MeshData(path=path, vertices=columns("x", "y", "z"), faces=faces,
                     normals=columns("nx", "ny", "nz"), colors=colors)
 
 

@@ -36,6 +36,7 @@ PADDED_SIZES = np.array([1, 2, 3, 4, 6, 8, 12, 16, 24, 32])  # tile sizes are ro
 SMALL_SPAN = 32  # triangles at most this many pixels wide and high are evaluated in int32
 SLIVER_RATIO = 8  # bigger triangles covering less than 1/8 of their box: row spans
 CHUNK_ELEMENTS = 1 << 20
+THREAD_BUFFER_BYTES = 1 << 29  # the threads' key buffers together (512 MB): fewer threads
 EMPTY_KEY = np.uint64(0xFFFF_FFFF_FFFF_FFFF)
 
 
@@ -356,7 +357,8 @@ def resolve_visibility(setup: RasterSetup, width: int, height: int, threads: int
     high 32 bits and the triangle in the low ones (``EMPTY_KEY`` where nothing is drawn).
 
     With ``threads`` > 1 the chunks are shared out by cost among threads, each resolving into
-    its own buffer (NumPy releases the GIL in its loops); the buffers are combined with
+    its own buffer (NumPy releases the GIL in its loops), as many threads as
+    ``THREAD_BUFFER_BYTES`` affords for the image; the buffers are combined with
     ``np.minimum``, which the packed key makes order-free: the result is identical for any
     number of threads.
     """
@@ -369,7 +371,9 @@ def resolve_visibility(setup: RasterSetup, width: int, height: int, threads: int
             np.minimum.at(keys, pixel, key | tri.astype(np.uint64))
         return keys
 
-    threads = max(1, min(threads, len(chunks)))
+    # each thread has its own buffer: keep them within THREAD_BUFFER_BYTES together
+    affordable = THREAD_BUFFER_BYTES // (width * height * 8)
+    threads = max(1, min(threads, len(chunks), affordable))
     if threads == 1:
         return resolve(chunks)
     parts: list[list[TileChunk | SpanChunk]] = [[] for _ in range(threads)]
@@ -380,7 +384,9 @@ def resolve_visibility(setup: RasterSetup, width: int, height: int, threads: int
         load[k] += c.cost
     with ThreadPoolExecutor(threads) as pool:
         buffers = list(pool.map(resolve, parts))
-    return np.minimum.reduce(buffers)
+    for other in buffers[1:]:
+        np.minimum(buffers[0], other, out=buffers[0])
+    return buffers[0]
 
 
 def _cover_chunk(setup: RasterSetup, tri: np.ndarray, tiles: np.ndarray, gw: int, gh: int,

@@ -176,11 +176,12 @@ def shade_fast_phong(frags: Fragments, mesh: PreparedMesh, camera: Camera,
     Local effects the method does not model are evaluated at the triangle's centroid: L and
     the attenuation of point lights, and V (so H) of a perspective viewer. Normals are
     interpolated in screen space whatever ``frags.perspective_correct`` says (the method is
-    affine in screen space). Triangles whose error may exceed ``options.fps_tolerance``
-    (bounded, then estimated at sample points where the bound does not clear them), ones
-    whose normal at the centroid vanishes and ones cut by the near plane are shaded with
-    exact Phong from the same screen-space normals; ``options.report`` counts them by
-    reason.
+    affine in screen space). Each triangle's error is bounded rigorously; where the bound
+    exceeds ``options.fps_tolerance`` it is estimated at sample points instead (which can
+    miss a very narrow highlight between them), and triangles whose estimate exceeds the
+    tolerance, ones whose normal at the centroid vanishes and ones cut by the near plane are
+    shaded with exact Phong from the same screen-space normals; ``options.report`` counts
+    them by reason.
     """
     if lighting.specular_model != "blinn" and material.ks > 0.0:
         raise InputError("--shading fast-phong needs --specular-model blinn (its specular "
@@ -518,7 +519,7 @@ def _evaluate_fast_phong(frags: Fragments, local: np.ndarray, setup: _FastPhongS
     at_pixels = _quadratics_at_pixels(frags, local, setup, options)
     od = diffuse_colors(mesh, material)
     if od.ndim == 2:
-        od = interpolate(od.T, face_corners(mesh, frags), frags.bary)
+        od = interpolate_over_faces(od.T, mesh.faces, frags)
     total = start_total(od, material, lighting, len(frags.face))
     for k, light in enumerate(lighting.lights):
         f = np.take(setup.weight[k], local) if light.type == "point" else None

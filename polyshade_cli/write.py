@@ -51,8 +51,9 @@ SRGB8_CELLS = 65536  # cells of [0, 1] in the 8-bit table: narrower than any 8-b
 
 
 def _cell(linear: np.ndarray) -> np.ndarray:
-    """The table cell (int32, same shape) of float32 linear values, clamped to [0, 1]."""
-    x = np.clip(linear, np.float32(0.0), np.float32(1.0))
+    """The table cell (int32, same shape) of float32 linear values, clamped to [0, 1] (NaN:
+    cell 0, which encodes to 0)."""
+    x = np.fmin(np.fmax(linear, np.float32(0.0)), np.float32(1.0))  # NaN -> 0
     return (x * np.float32(SRGB8_CELLS - 1)).astype(np.int32)
 
 

@@ -338,3 +338,34 @@ def test_fast_ascii_ply_with_normals_and_colours_and_its_fallbacks(tmp_path: Pat
     assert len(load_mesh(quad).faces) == 2
     assert "header declares 2 faces, file has 1" in load_error(short)
     assert load_error(garbage)
+
+
+def test_fast_ascii_ply_leaves_textures_odd_indices_and_bad_headers_to_trimesh(
+        tmp_path: Path) -> None:
+    from polyshade_cli.load import _read_simple_ascii_ply
+
+    vertices = ["0 0 0 0.1 0.2 255 0 0", "1 0 0 0.3 0.4 0 255 0", "0 1 0 0.5 0.6 0 0 255"]
+    textured = write_ply(tmp_path / "uv.ply", vertices, ["3 0 1 2"], XYZ + (
+        "\nproperty float s\nproperty float t\nproperty uchar red\nproperty uchar green\n"
+        "property uchar blue"))
+    assert _read_simple_ascii_ply(textured) is None  # trimesh makes a texture, not colours
+    assert load_mesh(textured).colors is None
+    # indices through the declared type, as trimesh reads them (uchar 258 wraps to 2)
+    wrap = write_ply(tmp_path / "wrap.ply", [v.rsplit(" ", 5)[0] for v in vertices],
+                     ["3 0 1 258"], XYZ)
+    wrap.write_text(wrap.read_text().replace("list uchar int", "list uchar uchar"))
+    fast = _read_simple_ascii_ply(wrap)
+    assert fast is not None
+    assert_same_mesh(fast, trimesh_read(wrap))
+    # headers trimesh refuses are not read here either
+    plain = [v.rsplit(" ", 5)[0] for v in vertices]
+    for bad in ("property list uchar vertex_indices", "property list uchar bogus vertex_indices"):
+        path = write_ply(tmp_path / "bad.ply", plain, ["3 0 1 2"], XYZ)
+        path.write_text(path.read_text().replace("property list uchar int vertex_indices", bad))
+        assert _read_simple_ascii_ply(path) is None
+    no_format = write_ply(tmp_path / "nofmt.ply", plain, ["3 0 1 2"], XYZ)
+    no_format.write_text(no_format.read_text().replace("format ascii 1.0\n", ""))
+    assert _read_simple_ascii_ply(no_format) is None
+    # rows of the wrong length, even with the right total
+    split = write_ply(tmp_path / "split.ply", ["0 0 0 1", "0 0 1 0 0", "1 0"], ["3 0 1 2"], XYZ)
+    assert _read_simple_ascii_ply(split) is None

@@ -87,3 +87,9 @@ def test_srgb8_table_equals_the_definition_everywhere():
                         np.linspace(-0.5, 1.5, 2_000_001, dtype=np.float32),
                         np.array([0.0, 1.0, 0.0031308, np.inf], dtype=np.float32)])
     np.testing.assert_array_equal(srgb8(x), srgb8_exact(x))
+
+
+def test_srgb8_of_nan_is_zero():
+    from polyshade_cli.write import srgb8
+
+    assert srgb8(np.array([np.nan, 0.5], dtype=np.float32)).tolist() == [0, 188]
