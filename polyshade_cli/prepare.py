@@ -174,7 +174,7 @@ def face_normals(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
     # Component planes ((3, F) arrays, 1-D gathers) are several times faster than rows here.
     planes = np.ascontiguousarray(vertices.T)
     index = np.ascontiguousarray(faces.T)
-    p0, p1, p2 = (np.stack([axis[corner] for axis in planes]) for corner in index)
+    p0, p1, p2 = (np.take(planes, corner, axis=1) for corner in index)
     edge1, edge2 = p1 - p0, p2 - p0
     cross = np.stack(
         [
@@ -273,7 +273,8 @@ def _vertices_to_split(
     split = np.zeros(smooth_t.shape[1], dtype=bool)
     if crease_angle_deg < 180.0:
         cos_half = np.cos(np.radians(crease_angle_deg / 2.0))
-        dots = sum(n * s[faces_t] for n, s in zip(normals_t, smooth_t, strict=True))  # (3, F)
+        dots = sum(n * np.take(s, faces_t)
+                   for n, s in zip(normals_t, smooth_t, strict=True))  # (3, F)
         split[faces_t[(dots < cos_half) & valid_face]] = True
     return split
 
@@ -360,12 +361,12 @@ def _assemble(
     first = np.cumsum(copies) - copies  # first output vertex of each original vertex
 
     new_vertex_index = np.repeat(np.arange(len(vertex_normal)), copies)
-    new_normals = vertex_normal[new_vertex_index]
+    new_normals = np.take(vertex_normal, new_vertex_index, axis=0)
     # output vertex = first of its original + rank among that original's copies
     output = first[vertex] + copy - copy[np.searchsorted(vertex, vertex)]
     new_normals[output] = normals
 
-    corner_output = first[corner_vertex]
+    corner_output = np.take(first, corner_vertex)
     corner_output[corners] = output
     return new_vertex_index, corner_output.reshape(face_shape), new_normals
 
@@ -446,7 +447,7 @@ def coincident_vertices(vertices: np.ndarray) -> tuple[np.ndarray, int]:
     """
     bits = (np.ascontiguousarray(vertices, dtype=np.float64) + 0.0).view(np.uint64)
     order = np.argsort(row_hash(vertices))
-    ordered = bits[order]
+    ordered = np.take(bits, order, axis=0)
     new = np.ones(len(order), dtype=bool)
     new[1:] = (ordered[1:] != ordered[:-1]).any(axis=1)
     labels = np.empty(len(order), dtype=np.int64)
