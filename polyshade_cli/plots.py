@@ -90,37 +90,29 @@ def failures(rows: list[dict], failure_rows: list[dict], out: Path) -> None:
     ax.set(yscale="log", xlabel="normal spread (degrees)", ylabel="max error (levels)",
            title="fast-phong against Phong: raw, and with the fallback (0 at 1e-3)")
     ax.legend(fontsize=6, ncol=2)
-    ax = axes[0, 1]
-    for name, x, y in series("forward-difference-drift"):
-        ax.plot(x, y, "o-", label=name)
-    ax.set(xscale="log", yscale="log", xlabel="span length (pixels)",
-           ylabel="max drift (levels)", title="forward differences: drift along a span")
-    ax.legend(fontsize=8)
-    ax = axes[0, 2]
-    for name, x, y in series("interpolation-depth-ratio"):
-        ax.plot(x, y, "o-", label=name)
-    ax.set(xscale="log", yscale="log", xlabel="far / near depth of a floor quad",
-           ylabel="max colour error (levels)", title="interpolation against depth ratio")
-    ax.legend(fontsize=8)
+    for ax, panel, xlabel, ylabel, title in (
+            (axes[0, 1], "forward-difference-drift", "span length (pixels)",
+             "max drift (levels)", "forward differences: drift along a span"),
+            (axes[0, 2], "interpolation-depth-ratio", "far / near depth of a floor quad",
+             "max colour error (levels)", "interpolation against depth ratio")):
+        for name, x, y in series(panel):
+            ax.plot(x, y, "o-", label=name)
+        ax.set(xscale="log", yscale="log", xlabel=xlabel, ylabel=ylabel, title=title)
+        ax.legend(fontsize=8)
 
     scene = rows[0]["scene"]
     sweep = by_method(rows, scene)
-    ax = axes[1, 0]
-    for method in ("gouraud", "phong", "fast-phong"):
-        ax.plot([r["triangles"] for r in sweep[method]],
-                positive([r["mach_band"] for r in sweep[method]]), "o-",
-                color=COLORS[method], label=method)
-    ax.set(xscale="log", yscale="log", xlabel="triangles", ylabel="Mach-band strength (levels)",
-           title=f"Mach bands against tessellation ({scene})")
-    ax.legend(fontsize=8)
-    ax = axes[1, 1]
-    for method in KERNELS:
-        ax.plot([r["triangles"] for r in sweep[method]],
-                positive([r["highlight_error"] for r in sweep[method]]), "o-",
-                color=COLORS[method], label=method)
-    ax.set(xscale="log", yscale="log", xlabel="triangles", ylabel="peak error (levels)",
-           title="missed highlights: brightest pixel against the exact one")
-    ax.legend(fontsize=8)
+    for ax, key, methods, ylabel, title in (
+            (axes[1, 0], "mach_band", ("gouraud", "phong", "fast-phong"),
+             "Mach-band strength (levels)", f"Mach bands against tessellation ({scene})"),
+            (axes[1, 1], "highlight_error", tuple(KERNELS), "peak error (levels)",
+             "missed highlights: brightest pixel against the exact one")):
+        for method in methods:
+            ax.plot([r["triangles"] for r in sweep[method]],
+                    positive([r[key] for r in sweep[method]]), "o-", color=COLORS[method],
+                    label=method)
+        ax.set(xscale="log", yscale="log", xlabel="triangles", ylabel=ylabel, title=title)
+        ax.legend(fontsize=8)
     ax = axes[1, 2]
     for _, x, y in series("flat-light-distance"):
         finite = [(a, b) for a, b in zip(x, y, strict=True) if np.isfinite(a)]
