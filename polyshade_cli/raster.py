@@ -11,9 +11,10 @@ Whole-triangle edge functions evaluated over each triangle's pixel box, vectoriz
   evaluated as (row, column, tile) arrays, in chunks of at most ``CHUNK_ELEMENTS`` pixels, so
   memory stays bounded whatever the triangle count. Triangles spanning at most ``SMALL_SPAN`` pixels
   (most of them, in a large mesh) are evaluated in int32, which halves the memory traffic.
-- Visibility is resolved in one pass: per fragment a 64-bit key (depth bits << 32 | triangle)
-  is reduced with ``np.minimum.at``; the nearest fragment wins and equal depths go to the
-  lower triangle index, deterministically.
+- Visibility is resolved in one pass per facing: per fragment a 64-bit key (depth bits << 32
+  | triangle) is reduced with ``np.minimum.at``; the nearest fragment wins and equal depths go
+  to the lower triangle index, deterministically. Front faces go first; back faces lying
+  wholly behind what they drew (checked per 32-pixel block) are then skipped.
 
 Barycentrics are recomputed afterwards for the visible pixels only (deferred shading).
 """
@@ -36,6 +37,7 @@ PADDED_SIZES = np.array([1, 2, 3, 4, 6, 8, 12, 16, 24, 32])  # tile sizes are ro
 SMALL_SPAN = 32  # triangles at most this many pixels wide and high are evaluated in int32
 SLIVER_RATIO = 8  # bigger triangles covering less than 1/8 of their box: row spans
 CHUNK_ELEMENTS = 1 << 20
+OCCLUSION_BLOCK = 32  # pixel blocks of the occlusion test of back faces
 THREAD_BUFFER_BYTES = 1 << 29  # the threads' key buffers together (512 MB): fewer threads
 EMPTY_KEY = np.uint64(0xFFFF_FFFF_FFFF_FFFF)
 
@@ -291,9 +293,10 @@ class SpanChunk:
         return _cover_spans(setup, self.tri, self.boxes, width)
 
 
-def cover_chunks(setup: RasterSetup, width: int, height: int
-                 ) -> list[TileChunk | SpanChunk]:
-    """The coverage work, in chunks whose arrays stay near ``CHUNK_ELEMENTS`` elements.
+def cover_chunks(setup: RasterSetup, width: int, height: int,
+                 subset: np.ndarray | None = None) -> list[TileChunk | SpanChunk]:
+    """The coverage work of the triangles ``subset`` (indices into ``setup``; all if None),
+    in chunks whose arrays stay near ``CHUNK_ELEMENTS`` elements.
 
     Slivers (big triangles covering less than ``1 / SLIVER_RATIO`` of their box) are
     rasterized as row spans (``_cover_spans``): they cost their rows and pixels, not their
@@ -305,15 +308,19 @@ def cover_chunks(setup: RasterSetup, width: int, height: int
     rows = boxes[:, 3] - boxes[:, 1] + 1
     box_area = rows * (boxes[:, 2] - boxes[:, 0] + 1)
     sliver = ~small & (setup.area * SLIVER_RATIO < box_area * 2 * SUBPIXEL * SUBPIXEL)
+    chosen = np.ones(len(small), dtype=bool)
+    if subset is not None:
+        chosen[:] = False
+        chosen[subset] = True
     chunks: list[TileChunk | SpanChunk] = []
-    spans = np.flatnonzero(sliver)
+    spans = np.flatnonzero(sliver & chosen)
     if len(spans):
         # chunked by rows (the span arrays) and by box area (at most the fragments)
         budget = np.maximum(np.cumsum(rows[spans] * 8) // CHUNK_ELEMENTS,
                             np.cumsum(box_area[spans]) // (4 * CHUNK_ELEMENTS))
         for part in np.split(spans, np.flatnonzero(np.diff(budget)) + 1):
             chunks.append(SpanChunk(part, boxes[part]))
-    rest = np.flatnonzero(~sliver)
+    rest = np.flatnonzero(~sliver & chosen)
     tri, tiles = split_tiles(boxes[rest])
     tri = rest[tri]
     big = np.flatnonzero(~small[tri])
@@ -351,10 +358,52 @@ def iter_fragments(setup: RasterSetup, width: int,
         yield chunk.fragments(setup, width)
 
 
-def resolve_visibility(setup: RasterSetup, width: int, height: int, threads: int = 1
-                       ) -> np.ndarray:
+def resolve_visibility(setup: RasterSetup, width: int, height: int, threads: int = 1,
+                       occlusion: bool = True) -> np.ndarray:
     """The nearest fragment of every pixel: (width * height,) uint64 keys, depth key in the
     high 32 bits and the triangle in the low ones (``EMPTY_KEY`` where nothing is drawn).
+
+    With ``occlusion`` the front faces are resolved first and the back faces lying wholly
+    behind them are then skipped (``hidden_behind``): on a closed mesh seen from outside
+    that is nearly all of them. The result is the same as without.
+    """
+    if not occlusion:
+        return _resolve(setup, None, width, height, threads)
+    front, back = np.flatnonzero(setup.front), np.flatnonzero(~setup.front)
+    keys = _resolve(setup, front, width, height, threads)
+    back = back[~hidden_behind(setup, back, keys, width, height)]
+    if len(back):
+        np.minimum(keys, _resolve(setup, back, width, height, threads), out=keys)
+    return keys
+
+
+def hidden_behind(setup: RasterSetup, tri: np.ndarray, keys: np.ndarray, width: int,
+                  height: int) -> np.ndarray:
+    """Mask (n,) of the triangles ``tri`` (n,) that cannot show in front of ``keys``
+    (width * height,): even their nearest corner (with a margin for the rounding of the
+    interpolated depth) is farther than every fragment already in the ``OCCLUSION_BLOCK``
+    pixel blocks their box overlaps (a box over at most 2 x 2 blocks; bigger ones are kept).
+    A block with an empty pixel hides nothing."""
+    b = OCCLUSION_BLOCK
+    bw, bh = -(-width // b), -(-height // b)
+    grid = np.full((bh * b, bw * b), EMPTY_KEY, dtype=np.uint64)
+    grid[:height, :width] = keys.reshape(height, width)
+    farthest = grid.reshape(bh, b, bw, b).max(axis=(1, 3)) >> np.uint64(32)
+    if setup.perspective:  # q = 1 / depth: the largest corner q is the nearest
+        nearest = setup.inv_w[tri].max(axis=1) * (1.0 + 1e-5)
+    else:
+        nearest = setup.depth[tri].min(axis=1) * (1.0 - 1e-5)
+    near = depth_measure_keys(nearest, setup.perspective) >> np.uint64(32)
+    boxes = setup.boxes[tri] // b
+    fits = (boxes[:, 2] - boxes[:, 0] <= 1) & (boxes[:, 3] - boxes[:, 1] <= 1)
+    behind = np.maximum.reduce([farthest[boxes[:, y], boxes[:, x]]
+                                for x in (0, 2) for y in (1, 3)])
+    return fits & (near > behind)
+
+
+def _resolve(setup: RasterSetup, subset: np.ndarray | None, width: int, height: int,
+             threads: int) -> np.ndarray:
+    """``resolve_visibility`` of the triangles ``subset`` (all if None), without occlusion.
 
     With ``threads`` > 1 the chunks are shared out by cost among threads, each resolving into
     its own buffer (NumPy releases the GIL in its loops), as many threads as
@@ -362,7 +411,7 @@ def resolve_visibility(setup: RasterSetup, width: int, height: int, threads: int
     ``np.minimum``, which the packed key makes order-free: the result is identical for any
     number of threads.
     """
-    chunks = cover_chunks(setup, width, height)
+    chunks = cover_chunks(setup, width, height, subset)
 
     def resolve(part: list[TileChunk | SpanChunk]) -> np.ndarray:
         keys = np.full(width * height, EMPTY_KEY, dtype=np.uint64)

@@ -218,3 +218,39 @@ def test_row_spans_of_big_triangles_equal_the_edge_function_test(seed):
         inside = np.flatnonzero((e + setup.bias[r] >= 0).all(axis=1))
         expected |= {(int(p), r) for p in inside}
     assert got == expected
+
+
+@settings(max_examples=25, deadline=None)
+@given(seed=st.integers(0, 2**31 - 1), perspective=st.booleans())
+def test_occlusion_culling_of_back_faces_changes_nothing(seed, perspective):
+    """Back faces are skipped where the front faces already resolved hide them; the visibility
+    buffer must be exactly the one without that shortcut: random overlapping soups of both
+    windings (orthographic), and spheres seen from outside and from inside (perspective)."""
+    from polyshade_cli import shapes
+    from polyshade_cli.camera import build_camera
+    from polyshade_cli.raster import resolve_visibility
+    from polyshade_cli.scene import CameraSettings
+
+    rng = np.random.default_rng(seed)
+    if perspective:
+        v, f, _ = shapes.icosphere(3)
+        v = v * rng.uniform(0.5, 2.0, 3)
+        inside = rng.random() < 0.5
+        eye = rng.normal(size=3) * (0.1 if inside else 1.0)
+        if not inside:
+            eye *= 4.0 / np.linalg.norm(eye)
+        camera = build_camera(CameraSettings(position=tuple(eye), focal_point=(0.0, 0.0, 0.0),
+                                             view_angle=rng.uniform(30, 100)), v, 160, 120)
+        tris = clip_triangles(camera.project(v), f, 160, 120, camera.near)
+        width, height = 160, 120
+    else:
+        n, width, height = 300, 200, 150
+        centres = rng.uniform(-20, 220, (n, 1, 2))
+        points = (centres + 10.0 ** rng.uniform(-0.5, 1.8, (n, 1, 1))
+                  * rng.normal(size=(n, 3, 2))).reshape(-1, 2)
+        tris = screen_triangles(points, np.arange(3 * n).reshape(n, 3), width, height,
+                                depth=rng.uniform(1, 10, 3 * n))
+    setup = setup_triangles(tris, cull_back=False, perspective=perspective, width=width,
+                            height=height)
+    np.testing.assert_array_equal(resolve_visibility(setup, width, height, occlusion=True),
+                                  resolve_visibility(setup, width, height, occlusion=False))
