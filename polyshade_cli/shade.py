@@ -67,35 +67,19 @@ def diffuse_colors(mesh: PreparedMesh, material: Material) -> np.ndarray:
     return base if mesh.colors is None else mesh.colors * base
 
 
-def interpolate(values: np.ndarray, corners: np.ndarray, bary: np.ndarray) -> np.ndarray:
-    """Interpolate per-vertex ``values`` (C, V), component-major, over the pixels: (C, P)
-    float32, from the vertex indices ``corners`` (3, P) of each pixel's face and its
-    barycentrics (3, P)."""
-    by_component = np.ascontiguousarray(values, dtype=np.float32)
-    out = np.take(by_component, corners[0], axis=1) * bary[0]
-    for k in (1, 2):
-        out += np.take(by_component, corners[k], axis=1) * bary[k]
-    return out
-
-
-def interpolate_over_faces(values: np.ndarray, faces: np.ndarray, frags: Fragments
-                           ) -> np.ndarray:
-    """``interpolate`` of per-vertex ``values`` (C, V) over the pixels of ``frags`` (C, P)
-    float32, through a (3 C, F) table of each face's corner values: one gather per row by the
+def interpolate_over_faces(values: np.ndarray, faces: np.ndarray, face: np.ndarray,
+                           bary: np.ndarray) -> np.ndarray:
+    """Per-vertex ``values`` (C, V), component-major, interpolated over pixels: (C, P)
+    float32, from the pixels' faces ``face`` (P,) (rows of ``faces`` (F, 3)) and barycentrics
+    (3, P), through a (3 C, F) table of each face's corner values: one gather per row by the
     pixels' faces, instead of gathering the corners' vertex indices first."""
     table = np.take(np.ascontiguousarray(values, dtype=np.float32), faces.T, axis=1)
     table = table.transpose(1, 0, 2).reshape(-1, len(faces))  # row k C + c: corner k
     c = len(values)
-    bary = frags.bary
-    out = np.take(table[:c], frags.face, axis=1) * bary[0]
+    out = np.take(table[:c], face, axis=1) * bary[0]
     for k in (1, 2):
-        out += np.take(table[k * c:(k + 1) * c], frags.face, axis=1) * bary[k]
+        out += np.take(table[k * c:(k + 1) * c], face, axis=1) * bary[k]
     return out
-
-
-def face_corners(mesh: PreparedMesh, frags: Fragments) -> np.ndarray:
-    """The vertex indices (3, P) of each pixel's face."""
-    return np.take(np.ascontiguousarray(mesh.faces.T), frags.face, axis=1)
 
 
 def face_sides(frags: Fragments, lookup: np.ndarray, count: int) -> np.ndarray:
@@ -128,21 +112,24 @@ def shade_gouraud(frags: Fragments, mesh: PreparedMesh, camera: Camera, lighting
                   material: Material, options: ShadingOptions) -> np.ndarray:
     """Intensity interpolation: the illumination model at the vertices (vertex normal, L and
     V at the vertex), intensities interpolated over the face."""
-    corners = face_corners(mesh, frags)
+    faces, face_lookup = present(frags.face, len(mesh.faces))
+    corners = mesh.faces[faces]  # (n, 3), only the faces drawn
     used, lookup = present(corners, len(mesh.vertices))
     points = mesh.vertices[used].T
     to_viewer = camera.to_viewer(points)
     normals = mesh.vertex_normals[used].T
     od = diffuse_colors(mesh, material)
     od = od if od.ndim == 1 else od[used].T
-    local = lookup[corners]
+    local_faces = np.take(lookup, corners)
+    face = np.take(face_lookup, frags.face)
     front = illuminate(points, normals, to_viewer, od, material, lighting)
     if frags.front.all():  # the usual case: no back face visible
-        return interpolate(front, local, frags.bary)
+        return interpolate_over_faces(front, local_faces, face, frags.bary)
     back = illuminate(points, -normals, to_viewer, od, material, lighting)
     out = np.empty((3, len(frags.face)), dtype=np.float32)
     for side, intensity in ((frags.front, front), (~frags.front, back)):
-        out[:, side] = interpolate(intensity, local[:, side], frags.bary[:, side])
+        out[:, side] = interpolate_over_faces(intensity, local_faces, face[side],
+                                              frags.bary[:, side])
     return out
 
 
@@ -152,7 +139,7 @@ def shade_phong(frags: Fragments, mesh: PreparedMesh, camera: Camera, lighting: 
     the illumination model at the pixel's surface point (the point under the pixel centre at
     its depth, so V and L are exact there). Where the interpolated normal vanishes (opposed
     vertex normals) the face normal is used."""
-    normals = interpolate_over_faces(mesh.vertex_normals.T, mesh.faces, frags)
+    normals = interpolate_over_faces(mesh.vertex_normals.T, mesh.faces, frags.face, frags.bary)
     length = np.sqrt((normals * normals).sum(axis=0))
     degenerate = length < 1e-6
     normals[:, degenerate] = mesh.face_normals[frags.face[degenerate]].T
@@ -160,7 +147,8 @@ def shade_phong(frags: Fragments, mesh: PreparedMesh, camera: Camera, lighting: 
     normals *= np.where(frags.front, 1.0, -1.0).astype(np.float32) / length
     points, to_viewer = camera.unproject(frags.pixel, frags.depth, needs_points(lighting))
     od = diffuse_colors(mesh, material)
-    od = od if od.ndim == 1 else interpolate_over_faces(od.T, mesh.faces, frags)
+    od = od if od.ndim == 1 else interpolate_over_faces(od.T, mesh.faces, frags.face,
+                                                        frags.bary)
     return illuminate(points, normals, to_viewer, od, material, lighting)
 
 
@@ -519,7 +507,7 @@ def _evaluate_fast_phong(frags: Fragments, local: np.ndarray, setup: _FastPhongS
     at_pixels = _quadratics_at_pixels(frags, local, setup, options)
     od = diffuse_colors(mesh, material)
     if od.ndim == 2:
-        od = interpolate_over_faces(od.T, mesh.faces, frags)
+        od = interpolate_over_faces(od.T, mesh.faces, frags.face, frags.bary)
     total = start_total(od, material, lighting, len(frags.face))
     for k, light in enumerate(lighting.lights):
         f = np.take(setup.weight[k], local) if light.type == "point" else None
