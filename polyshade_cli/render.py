@@ -131,6 +131,9 @@ def shade_objects(frags: Fragments, face_offsets: np.ndarray, objects: list[Prep
                   options: ShadingOptions) -> np.ndarray:
     """Colours (3, P) float32 of the visible pixels, each object shaded by its own kernel and
     material."""
+    if len(objects) == 1:  # the usual case: no selection and scatter
+        kernel = KERNELS[scene.objects[0].shading or scene.render.shading]
+        return kernel(frags, objects[0], camera, lighting, scene.objects[0].material, options)
     colors = np.zeros((3, len(frags.face)), dtype=np.float32)
     owner = np.searchsorted(face_offsets, frags.face, side="right") - 1
     for k, (obj, mesh) in enumerate(zip(scene.objects, objects, strict=True)):
