@@ -235,6 +235,10 @@ def render(ctx: click.Context, inputs: tuple[str, ...], output: str, **opts) -> 
     # Every input is read before any output is written: a bad input writes nothing.
     meshes: dict[Path, MeshData] = {}
     load_s = [load_new_meshes(scene, meshes) for scene in scenes]
+    if not opts["quiet"]:
+        for mesh in meshes.values():
+            for warning in mesh.warnings:
+                click.echo(f"polyshade: warning: {warning}", err=True)
     reports = [render_one(scene, meshes, seconds, out, int(opts["bit_depth"]))
                for scene, seconds, (_, out) in zip(scenes, load_s, jobs, strict=True)]
     if not opts["quiet"]:
@@ -348,6 +352,8 @@ def render_one(scene: Scene, meshes: dict[Path, MeshData], load_s: float, output
         **({"fast_phong": result.shading_report} if result.shading_report else {}),
         "camera": result.camera.describe(),
         "threads": scene.render.threads,
+        "warnings": [w for path in dict.fromkeys(o.mesh for o in scene.objects)
+                     for w in meshes[path].warnings],
         "timings_s": {k: round(v, 6) for k, v in timings.items()},
     }
 

@@ -14,7 +14,7 @@ normal code needs scipy, which polyshade does not depend on).
 from __future__ import annotations
 
 import stat
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -47,7 +47,11 @@ class MeshData:
         has none.
     colors : (V, 3) float32 or None
         Linear RGB in [0, 1], decoded from the file's 8-bit sRGB vertex colours (PLY
-        ``red green blue``; alpha is ignored). None if absent.
+        ``red green blue``; alpha is ignored) or an OBJ's material colours (MTL ``Kd``).
+        None if absent.
+    warnings : tuple of str
+        Problems that did not stop the reading (a missing material library, dropped faces),
+        one line each naming the file.
     """
 
     path: Path
@@ -55,6 +59,7 @@ class MeshData:
     faces: np.ndarray
     normals: np.ndarray | None
     colors: np.ndarray | None
+    warnings: tuple[str, ...] = ()
 
 
 def load_mesh(path: Path) -> MeshData:
@@ -84,11 +89,15 @@ def load_mesh(path: Path) -> MeshData:
             f"(supported: {', '.join(SUPPORTED_MESH_SUFFIXES)})"
         )
     data = _read_simple_ascii_ply(path) if suffix == ".ply" else None
-    if data is None:
+    if suffix == ".obj":
+        data = _read_obj(path)
+    elif data is None:
         meshes, ply_elements = _read_trimeshes(path, suffix[1:])
         if ply_elements is not None:
             _check_ply_elements(path, ply_elements)
         data = _concatenate(path, meshes)
+        if ply_elements is not None:
+            data = _ply_faces(data, ply_elements)
     if suffix == ".stl":
         data = _weld_stl(data)
     _validate(data)
@@ -107,6 +116,18 @@ def _check_regular_file(path: Path) -> None:
         raise InputError(f"{path}: is a directory")
     if not stat.S_ISREG(mode):
         raise InputError(f"{path}: not a regular file")
+
+
+def _read_obj(path: Path) -> MeshData:
+    """An OBJ file through ``objfile.read_obj``."""
+    from polyshade_cli.objfile import read_obj
+
+    try:
+        raw = path.read_bytes()
+    except OSError as exc:
+        raise InputError(f"{path}: cannot open: {exc.strerror}") from None
+    arrays, warnings = read_obj(path, raw)
+    return MeshData(path=path, **arrays, warnings=tuple(warnings))
 
 
 def _read_trimeshes(path: Path, file_type: str) -> tuple[list[trimesh.Trimesh], dict | None]:
@@ -248,8 +269,7 @@ def _check_ply_elements(path: Path, elements: dict) -> None:
     """Compare the element counts in a PLY header with the rows read, and refuse face
     layouts trimesh ignores.
 
-    trimesh stops silently at the end of a truncated ASCII PLY (binary ones it rejects) and
-    skips ``tristrips`` elements.
+    trimesh stops silently at the end of a truncated ASCII PLY (binary ones it rejects).
     """
     for name, element in elements.items():
         declared = element.get("length", 0)
@@ -257,8 +277,65 @@ def _check_ply_elements(path: Path, elements: dict) -> None:
         if read < declared:
             noun = {"vertex": "vertices", "face": "faces"}.get(name, f"'{name}' elements")
             raise InputError(f"{path}: header declares {declared} {noun}, file has {read}")
-    if "face" not in elements and elements.get("tristrips", {}).get("length", 0) > 0:
-        raise InputError(f"{path}: faces stored as triangle strips ('tristrips') are not supported")
+
+
+def _ply_faces(data: MeshData, elements: dict) -> MeshData:
+    """The mesh with its PLY polygons triangulated by ``polygons.triangulate_polygons``
+    (trimesh fans them, which is wrong for concave ones), or, for a PLY without a ``face``
+    element, its ``tristrips`` decoded (trimesh ignores them)."""
+    from polyshade_cli.polygons import triangulate_polygons
+
+    if "face" not in elements:
+        lists = _ply_lists(elements.get("tristrips", {}).get("data"))
+        if not lists or "vertex" not in elements:
+            return data
+        vertex = elements["vertex"]["data"]
+        vertices = np.stack([np.asarray(vertex[k], dtype=np.float64) for k in "xyz"], axis=1)
+        return replace(data, vertices=vertices, faces=strip_triangles(np.concatenate(lists)),
+                       normals=None, colors=None)
+    lists = _ply_lists(elements["face"].get("data"))
+    if lists is None or all(len(p) == 3 for p in lists):
+        return data
+    corners = np.concatenate(lists).astype(np.int64)
+    if len(corners) and not 0 <= corners.min() <= corners.max() < len(data.vertices):
+        return data  # _validate reports the bad indices
+    sizes = np.array([len(p) for p in lists], dtype=np.int64)
+    if (sizes < 3).any():
+        return data
+    return replace(data, faces=triangulate_polygons(data.vertices, corners, sizes))
+
+
+def _ply_lists(data: np.ndarray | dict | None) -> list[np.ndarray] | None:
+    """The vertex-index lists of a PLY ``face`` or ``tristrips`` element as trimesh read it
+    (a structured array of fixed-length lists, or a dict of per-property arrays)."""
+    names = ("vertex_indices", "vertex_index")
+    if isinstance(data, dict):
+        column = next((data[n] for n in names if n in data), None)
+        return None if column is None else [np.asarray(row).reshape(-1) for row in column]
+    if isinstance(data, np.ndarray) and data.dtype.names:
+        name = next((n for n in names if n in data.dtype.names), data.dtype.names[0])
+        field = data[name]
+        if field.dtype.names and "f1" in field.dtype.names:
+            return list(field["f1"].reshape(len(field), -1))
+    return None
+
+
+def strip_triangles(strips: np.ndarray) -> np.ndarray:
+    """Triangles (T, 3) int64 of triangle strips: vertex indices (N,) with -1 between strips.
+    Triangle i of a strip is (s[i], s[i+1], s[i+2]), its first two corners swapped when i is
+    odd to keep the winding; triangles repeating an index (the strips' stitches) are
+    dropped."""
+    s = np.asarray(strips, dtype=np.int64)
+    if len(s) < 3:
+        return np.zeros((0, 3), dtype=np.int64)
+    a, b, c = s[:-2], s[1:-1], s[2:]
+    strip_start = np.concatenate([[0], np.flatnonzero(s < 0) + 1])
+    index = np.arange(len(a))
+    start = strip_start[np.searchsorted(strip_start, index, side="right") - 1]
+    odd = (index - start) % 2 == 1
+    tris = np.stack([np.where(odd, b, a), np.where(odd, a, b), c], axis=1)
+    keep = (tris >= 0).all(axis=1) & (a != b) & (b != c) & (a != c)
+    return tris[keep]
 
 
 def _complete_rows(data: np.ndarray | dict | None) -> int:

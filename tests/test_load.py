@@ -176,7 +176,7 @@ def test_off_and_uppercase_suffix(tmp_path: Path) -> None:
     [
         ("cow_binary_be.ply", 2903, 5804),
         ("negative_indices.obj", 24, 12),
-        ("spot_quads.obj", 3225, 5856),
+        ("spot_quads.obj", 2930, 5856),  # vt seams do not split vertices
         ("concave_polygon.obj", 64, 64),
         ("pentagon_nonplanar.obj", 5, 3),
         # valid but awkward: these must load
@@ -205,7 +205,6 @@ def test_loads(name: str, vertices: int, faces: int) -> None:
         ("bad_nan_coords.obj", "5 vertices have non-finite coordinates (NaN or Inf)"),
         ("bad_truncated_ascii.ply", "header declares 224 faces, file has 117"),
         ("bad_truncated_binary.ply", "cannot read mesh: PLY is unexpected length!"),
-        ("igea_tristrips.ply", "faces stored as triangle strips ('tristrips') are not supported"),
         ("box.mtl", "unsupported mesh format '.mtl' (supported: .obj, .ply, .stl, .off)"),
     ],
 )
@@ -259,10 +258,11 @@ def test_face_index_out_of_range(tmp_path: Path) -> None:
     assert message == f"{path}: 1 face has vertex indices out of range (the mesh has 3 vertices)"
 
 
-def test_obj_index_out_of_range_is_wrapped(tmp_path: Path) -> None:
+def test_obj_index_out_of_range_names_the_line(tmp_path: Path) -> None:
     path = tmp_path / "x.obj"
     path.write_text("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 4\n")
-    assert load_error(path).startswith(f"{path}: cannot read mesh: ")
+    assert load_error(path) == (f"{path}: line 4: face index 4 out of range (the file has 3 "
+                                "vertices by then)")
 
 
 def test_garbage_stl(tmp_path: Path) -> None:
@@ -369,3 +369,52 @@ def test_fast_ascii_ply_leaves_textures_odd_indices_and_bad_headers_to_trimesh(
     # rows of the wrong length, even with the right total
     split = write_ply(tmp_path / "split.ply", ["0 0 0 1", "0 0 1 0 0", "1 0"], ["3 0 1 2"], XYZ)
     assert _read_simple_ascii_ply(split) is None
+
+
+# --- polygons and triangle strips in PLY -------------------------------------------------
+
+
+def test_ascii_ply_polygons_are_triangulated_not_fanned(tmp_path: Path) -> None:
+    """An L-shaped hexagon (concave at corner 3): a fan from corner 0 would stick out."""
+    corners = ["0 0 0", "2 0 0", "2 1 0", "1 1 0", "1 2 0", "0 2 0"]
+    path = write_ply(tmp_path / "l.ply", corners, ["6 3 4 5 0 1 2", "3 0 1 2"], XYZ)
+    mesh = load_mesh(path)
+    p = mesh.vertices[mesh.faces]
+    areas = np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0])[:, 2] / 2
+    assert mesh.faces.shape == (5, 3)
+    assert (areas > 0).all() and areas.sum() == pytest.approx(3.0 + 1.0)
+
+
+def test_binary_ply_concave_quad_takes_the_other_diagonal(tmp_path: Path) -> None:
+    header = ("ply\nformat binary_little_endian 1.0\nelement vertex 4\n" + XYZ
+              + "\nelement face 1\nproperty list uchar int vertex_indices\nend_header\n")
+    vertices = np.array([[0, 0, 0], [1, 0.2, 0], [2, 0, 0], [1, 2, 0]], dtype="<f4")
+    path = tmp_path / "q.ply"
+    path.write_bytes(header.encode() + vertices.tobytes() + bytes([4])
+                     + np.arange(4, dtype="<i4").tobytes())
+    mesh = load_mesh(path)
+    p = mesh.vertices[mesh.faces]
+    assert (np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0])[:, 2] > 0).all()
+
+
+def test_strips_alternate_their_winding_and_drop_stitches() -> None:
+    from polyshade_cli.load import strip_triangles
+
+    # a strip over a row of quads, a stitch (repeated 5), and a second strip after -1
+    tris = strip_triangles(np.array([0, 1, 2, 3, 4, 5, 5, -1, 6, 7, 8]))
+    np.testing.assert_array_equal(tris, [[0, 1, 2], [2, 1, 3], [2, 3, 4], [4, 3, 5],
+                                         [6, 7, 8]])
+
+
+def test_shared_tristrips_decode_to_a_closed_consistently_wound_mesh() -> None:
+    mesh = load_mesh(shared("igea_tristrips.ply"))
+    assert mesh.faces.shape == (268686, 3)
+    directed = np.concatenate([mesh.faces[:, [0, 1]], mesh.faces[:, [1, 2]],
+                               mesh.faces[:, [2, 0]]])
+    key = directed[:, 0] * len(mesh.vertices) + directed[:, 1]
+    reverse = directed[:, 1] * len(mesh.vertices) + directed[:, 0]
+    assert len(np.unique(key)) == len(key)  # no edge used twice in one direction
+    assert np.isin(key, reverse).all()  # closed: every edge has its twin
+    p = mesh.vertices[mesh.faces]
+    volume = np.einsum("ij,ij->i", p[:, 0], np.cross(p[:, 1], p[:, 2])).sum() / 6
+    assert volume > 0  # wound outwards

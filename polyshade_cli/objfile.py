@@ -1,0 +1,330 @@
+"""Wavefront OBJ (and its MTL material libraries), read into a ``MeshData``.
+
+Our own reader rather than trimesh's, for what a renderer needs from the format: polygons
+triangulated by ``polygons.triangulate_polygons`` (trimesh fans them, which is wrong for
+concave ones), relative (negative) indices, ``vn`` normals per corner, the diffuse colour
+``Kd`` of ``usemtl`` materials as vertex colours, and one-line errors that give the line.
+A missing material library or texture is a warning, not a failure; textures and the other
+MTL terms are not used (the scene's material gives ka, ks and ns).
+
+A vertex of the result is a distinct (position, normal, material) triple of the face
+corners, so positions that are not used by a face are dropped.
+"""
+
+from __future__ import annotations
+
+import stat
+from pathlib import Path
+
+import numpy as np
+
+from polyshade_cli.errors import InputError
+from polyshade_cli.polygons import triangulate_polygons
+
+NO_INDEX = np.iinfo(np.int64).min  # an empty slot, as in "f 1//3"
+
+
+V, VN, VT, F, OTHER, SKIP = range(6)
+KINDS = {"v ": V, "vn": VN, "vt": VT, "f ": F}
+
+
+def _classify(text: str) -> np.ndarray:
+    """The kind (L,) int8 of each of the L ``\\n``-separated lines of ``text``, from its first
+    two bytes: ``V``, ``VN``, ``VT``, ``F``, ``SKIP`` (empty or a comment) or ``OTHER``
+    (anything else, read word by word)."""
+    b = np.frombuffer(text.encode("utf-8") + b"\n\n", dtype=np.uint8)
+    starts = np.concatenate([[0], np.flatnonzero(b[:-2] == ord("\n")) + 1])
+    c0, c1 = b[starts], b[starts + 1]
+    blank = (c1 == ord(" ")) | (c1 == ord("\t"))
+    kinds = np.full(len(starts), OTHER, dtype=np.int8)
+    kinds[(c0 == ord("v")) & blank] = V
+    kinds[(c0 == ord("v")) & (c1 == ord("n"))] = VN
+    kinds[(c0 == ord("v")) & (c1 == ord("t"))] = VT
+    kinds[(c0 == ord("f")) & blank] = F
+    kinds[(c0 == ord("#")) | (c0 == ord("\n"))] = SKIP
+    return kinds
+
+
+def read_obj(path: Path, raw: bytes) -> tuple[dict, list[str]]:
+    """Parse OBJ bytes ``raw`` read from ``path``.
+
+    Returns
+    -------
+    arrays : dict with ``vertices`` (V, 3) float64, ``faces`` (F, 3) int64, ``normals``
+        (V, 3) float64 or None (zero rows where a corner has no ``vn``), ``colors`` (V, 3)
+        float32 linear or None (MTL ``Kd``; white where a face has no material).
+    warnings : one line each, naming the file.
+
+    Raises
+    ------
+    InputError
+        Binary data, a malformed statement (with its line number), an index of 0 or out of
+        range.
+    """
+    if b"\0" in raw:
+        raise InputError(f"{path}: binary data, not a text OBJ file")
+    try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError:
+        text = raw.decode("latin-1")  # names in comments and groups may be in any code page
+    text = text.replace("\r\n", "\n").replace("\r", "\n").replace("\\\n", " ")  # continued
+    lines = text.split("\n")
+    kinds = _classify(text)
+    libraries: list[str] = []
+    materials: dict[str, int] = {}
+    switches: list[tuple[int, int]] = []  # (line index, material) of each usemtl
+    for i in np.flatnonzero(kinds == OTHER).tolist():
+        words = lines[i].split()
+        if not words or words[0].startswith("#"):
+            continue
+        if words[0] in ("v", "vn", "vt", "f"):  # indented, or a tab after the keyword
+            kinds[i], lines[i] = KINDS[(words[0] + " ")[:2]], " ".join(words)
+        elif words[0] == "usemtl":
+            switches.append((i, materials.setdefault(" ".join(words[1:]), len(materials))))
+        elif words[0] == "mtllib":
+            libraries.extend(words[1:])
+    at = {k: np.flatnonzero(kinds == k) for k in (V, VN, F)}
+    v = _coordinates(path, lines, at[V], 1, "a vertex needs 3 coordinates")
+    vn = _coordinates(path, lines, at[VN], 2, "a normal needs 3 components")
+    if not len(at[F]):
+        return {"vertices": np.zeros((0, 3)), "faces": np.zeros((0, 3), dtype=np.int64),
+                "normals": None, "colors": None}, []
+    *raw_indices, sizes = _face_corner_indices(path, lines, at[F])
+    corner_line = np.repeat(at[F], sizes)
+    corner_v, corner_vn = _corner_indices(path, raw_indices, corner_line, at[V], at[VN])
+    warnings: list[str] = []
+    kd = _material_colors(path, libraries, materials, warnings)
+    use_colors = any(name in kd for name in materials)
+    has_normals = bool((corner_vn >= 0).any())
+    corner_mtl = np.zeros_like(corner_v)
+    if use_colors:  # the material of the last usemtl before each corner's face; -1: none
+        lines_at, ids = (np.array(x, dtype=np.int64) for x in zip(*switches, strict=True))
+        before = np.searchsorted(lines_at, corner_line)
+        corner_mtl = np.where(before > 0, ids[np.maximum(before - 1, 0)], -1)
+    unique, inverse = _distinct_triples(corner_v, np.maximum(corner_vn + 1, 0) * has_normals,
+                                        corner_mtl + 1)
+    vertices = v[unique[:, 0]]
+    normal_rows = None
+    if has_normals:
+        normal_rows = np.zeros((len(unique), 3))
+        known = unique[:, 1] > 0
+        normal_rows[known] = vn[unique[known, 1] - 1]
+    colors = None
+    if use_colors:
+        names = {index: name for name, index in materials.items()}
+        table = np.array([kd.get(names.get(m, ""), (1.0, 1.0, 1.0))
+                          for m in range(-1, len(materials))], dtype=np.float32)
+        colors = table[unique[:, 2]]
+    return {"vertices": vertices, "faces": triangulate_polygons(vertices, inverse, sizes),
+            "normals": normal_rows, "colors": colors}, warnings
+
+
+def _words(lines: list[str], at: np.ndarray, skip: int) -> tuple[np.ndarray, np.ndarray]:
+    """The words after the keyword (``skip`` characters) of the lines ``at`` (N,), as one
+    string array (W,), and each line's word count (N,): one split of the joined lines, with a
+    separator word between them."""
+    joined = " \0 ".join([_uncommented(lines[i])[skip:] for i in at]).split()
+    words = np.array(joined) if joined else np.zeros(0, dtype="U1")
+    sep = np.flatnonzero(words == "\0")
+    bounds = np.concatenate([[-1], sep, [len(words)]])
+    return words[words != "\0"], np.diff(bounds) - 1
+
+
+def _uncommented(line: str) -> str:
+    """The line without a trailing ``# comment``."""
+    return line.partition("#")[0]
+
+
+def _joined(lines: list[str], at: np.ndarray) -> str:
+    """The lines ``at`` (N,) joined by newlines, comments removed."""
+    joined = "\n".join([lines[i] for i in at])
+    return joined if "#" not in joined else "\n".join(_uncommented(lines[i]) for i in at)
+
+
+def _coordinates(path: Path, lines: list[str], at: np.ndarray, skip: int, need: str
+                 ) -> np.ndarray:
+    """(N, 3) float64: the first three numbers of each of the lines ``at`` (N,) (``v`` may
+    carry a w or a colour after them)."""
+    if not len(at):
+        return np.zeros((0, 3))
+    try:  # numpy's C parser, for rows of one length (the usual file)
+        rows = np.loadtxt(_joined(lines, at).split("\n"), dtype=np.float64, ndmin=2,
+                          usecols=(1, 2, 3), comments=None)
+        return rows
+    except ValueError:  # fewer than three numbers somewhere, or not numbers
+        pass
+    words, counts = _words(lines, at, skip)
+    if (counts < 3).any():
+        raise InputError(f"{path}: line {at[np.argmax(counts < 3)] + 1}: {need}")
+    first = np.cumsum(counts) - counts
+    picked = words[first[:, None] + np.arange(3)]
+    try:
+        return picked.astype(np.float64)
+    except ValueError:
+        for row, i in zip(picked, at, strict=True):
+            try:
+                [float(x) for x in row]
+            except ValueError:
+                raise InputError(f"{path}: line {i + 1}: not a number in "
+                                 f"{' '.join(row)!r}") from None
+        raise
+
+
+FORMS = {(0, 0): (0, None, None), (1, 0): (0, 1, None), (2, 1): (0, None, 1),
+         (2, 0): (0, 1, 2)}  # (slashes, '//'s) of a corner: columns of v, vt and vn
+
+
+def _face_corner_indices(path: Path, lines: list[str], at: np.ndarray
+                         ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The raw v, vt, vn indices (C,) int64 of the corners of the ``f`` lines ``at`` (F,)
+    (``NO_INDEX`` where a slot is empty) and each face's corner count (F,).
+
+    Fast path: faces of one size whose corners all have the form of the first one (checked
+    by each line's count of slashes), read by numpy's C parser; otherwise word by word."""
+    first = _uncommented(lines[at[0]]).split()[1:]
+    form = FORMS.get((first[0].count("/"), first[0].count("//"))) if first else None
+    if form is not None:
+        joined = _joined(lines, at)
+        fields = sum(f is not None for f in form)
+        cleaned = ("\n" + joined.replace("//", " ").replace("/", " ")).replace("\nf", "\n")
+        try:
+            numbers = np.loadtxt(cleaned[1:].split("\n"), dtype=np.int64, ndmin=2,
+                                 comments=None)
+        except ValueError:
+            numbers = np.zeros((0, 1), dtype=np.int64)
+        n = numbers.shape[1] // fields
+        if (len(numbers) == len(at) and numbers.shape[1] == n * fields and n >= 3
+                and _slashes_per_line(joined, len(at), n * first[0].count("/"),
+                                      n * first[0].count("//"))):
+            numbers = numbers.reshape(-1, fields)
+            empty = np.full(len(numbers), NO_INDEX)
+            v, vt, vn = (empty if f is None else numbers[:, f] for f in form)
+            return v, vt, vn, np.full(len(at), n)
+    corners, sizes = _words(lines, at, 1)
+    if (sizes < 3).any():
+        raise InputError(f"{path}: line {at[np.argmax(sizes < 3)] + 1}: a face needs at least "
+                         "3 corners")
+    v, vt, vn = _parse_corners(path, corners, np.repeat(at, sizes))
+    return v, vt, vn, sizes
+
+
+def _slashes_per_line(joined: str, count: int, slashes: int, doubles: int) -> bool:
+    """Whether each of the ``count`` lines of ``joined`` has ``slashes`` slashes of which
+    ``doubles`` pairs are adjacent."""
+    b = np.frombuffer(joined.encode("utf-8"), dtype=np.uint8)
+    line = np.cumsum(b == ord("\n"))
+    slash = b == ord("/")
+    pair = slash[:-1] & slash[1:]
+    return bool((np.bincount(line[slash], minlength=count) == slashes).all()
+                and (np.bincount(line[:-1][pair], minlength=count) == doubles).all())
+
+
+def _corner_indices(path: Path, raw: tuple[np.ndarray, np.ndarray, np.ndarray],
+                    line: np.ndarray, v_lines: np.ndarray, vn_lines: np.ndarray
+                    ) -> tuple[np.ndarray, np.ndarray]:
+    """The 0-based position and normal index of every face corner (C,) int64 (normals: -1
+    where absent), from the raw v, vt, vn indices ``raw`` of corners on the lines ``line``
+    (C,); ``v_lines`` and ``vn_lines`` are the line indices of the ``v`` and ``vn``
+    statements (relative indices count back from the corner's line)."""
+    v_idx, vt_idx, vn_idx = raw
+    bad = (v_idx == 0) | (vt_idx == 0) | (vn_idx == 0)
+    if bad.any():
+        raise InputError(f"{path}: line {line[np.argmax(bad)] + 1}: a face index is 0 (OBJ "
+                         "indices start at 1)")
+    out = []
+    for idx, statements, noun in ((v_idx, v_lines, "vertices"), (vn_idx, vn_lines, "normals")):
+        before = np.searchsorted(statements, line)
+        absolute = np.where(idx > 0, idx - 1, before + idx)
+        absolute[idx == NO_INDEX] = -1
+        bad = (idx != NO_INDEX) & ((absolute < 0) | (absolute >= len(statements)))
+        if bad.any():
+            k = int(np.argmax(bad))
+            raise InputError(f"{path}: line {line[k] + 1}: face index {idx[k]} out of range "
+                             f"(the file has {len(statements)} {noun} by then)")
+        out.append(absolute)
+    return out[0], out[1]
+
+
+def _parse_corners(path: Path, corners: np.ndarray, line: np.ndarray
+                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """v, vt, vn (C,) int64 of corner words ``v``, ``v/vt``, ``v//vn`` or ``v/vt/vn`` on the
+    lines ``line`` (C,) (``NO_INDEX`` where a slot is empty)."""
+    out = np.full((len(corners), 3), NO_INDEX, dtype=np.int64)
+    for k, corner in enumerate(corners.tolist()):
+        parts = corner.split("/")
+        try:
+            if len(parts) > 3 or not parts[0]:
+                raise ValueError
+            out[k, :len(parts)] = [int(p) if p else NO_INDEX for p in parts]
+        except (ValueError, OverflowError):
+            raise InputError(f"{path}: line {line[k] + 1}: bad face corner {corner!r} "
+                             "(expected v, v/vt, v//vn or v/vt/vn)") from None
+    return out[:, 0], out[:, 1], out[:, 2]
+
+
+def _distinct_triples(a: np.ndarray, b: np.ndarray, c: np.ndarray
+                      ) -> tuple[np.ndarray, np.ndarray]:
+    """The distinct rows (U, 3) of the non-negative columns ``a``, ``b``, ``c`` (C,) in
+    ascending order and each row's position among them (C,), through one int64 key when it
+    fits (``np.unique`` over rows is far slower)."""
+    spans = [int(x.max()) + 1 for x in (a, b, c)]
+    if spans[0] * spans[1] * spans[2] < 2**62:
+        key = (a * spans[1] + b) * spans[2] + c
+        values, inverse = np.unique(key, return_inverse=True)
+        unique = np.stack([values // (spans[1] * spans[2]), values // spans[2] % spans[1],
+                           values % spans[2]], axis=1)
+        return unique, inverse.reshape(-1)
+    unique, inverse = np.unique(np.stack([a, b, c], axis=1), axis=0, return_inverse=True)
+    return unique, inverse.reshape(-1)
+
+
+def _material_colors(path: Path, libraries: list[str], used: dict[str, int],
+                     warnings: list[str]) -> dict[str, tuple[float, float, float]]:
+    """``Kd`` of the materials in the OBJ's libraries (resolved against its folder); a
+    library that is missing or not a regular file, and texture maps, become warnings."""
+    kd: dict[str, tuple[float, float, float]] = {}
+    textures = set()
+    for name in libraries:
+        library = path.parent / name
+        try:
+            mode = library.stat().st_mode
+        except OSError:
+            warnings.append(f"{path}: material library {name} not found; using the scene's "
+                            "material")
+            continue
+        if not stat.S_ISREG(mode):
+            warnings.append(f"{path}: material library {name} is not a regular file; "
+                            "ignored")
+            continue
+        try:
+            text = library.read_bytes().decode("utf-8", errors="replace")
+        except OSError as exc:
+            warnings.append(f"{path}: cannot read material library {name}: {exc.strerror}")
+            continue
+        current = None
+        for line in text.splitlines():
+            words = line.split()
+            if not words:
+                continue
+            if words[0] == "newmtl":
+                current = " ".join(words[1:])
+            elif words[0] == "Kd" and current is not None and len(words) >= 4:
+                try:
+                    rgb = tuple(float(x) for x in words[1:4])
+                except ValueError:
+                    warnings.append(f"{library}: material {current}: Kd is not 3 numbers; "
+                                    "ignored")
+                    continue
+                if all(np.isfinite(rgb)) and all(0.0 <= c <= 1.0 for c in rgb):
+                    kd[current] = rgb
+                else:
+                    warnings.append(f"{library}: material {current}: Kd outside [0, 1]; "
+                                    "ignored")
+            elif words[0].lower().startswith("map_") and current in used:
+                textures.add(words[0])
+    if textures:
+        warnings.append(f"{path}: texture maps are not applied ({', '.join(sorted(textures))})")
+    missing = sorted(set(used) - set(kd))
+    if kd and missing:
+        warnings.append(f"{path}: materials without a Kd colour: {', '.join(missing)}")
+    return kd
