@@ -149,6 +149,16 @@ XYZ = NumberList(3, -MAX_COORDINATE, MAX_COORDINATE)
 RGB = NumberList(3, 0.0, 1.0, what="R,G,B")
 RGB_INTENSITY = NumberList(3, 0.0, MAX_INTENSITY, what="R,G,B")
 
+DEFAULT_MAX_PIXELS = 8192 * 8192
+# Peak memory of a render, measured by make bench (docs/performance.md) with a margin: per
+# pixel of the image (visibility keys, fragments, shading temporaries, RGBA and depth) and per
+# triangle (the mesh, its prepared copy and the raster set-up); per byte of a mesh file before
+# it is read (binary PLY: about 20 bytes per triangle, ASCII formats more).
+BYTES_PER_PIXEL = 100
+BYTES_PER_TRIANGLE = 1000
+BYTES_PER_FILE_BYTE = 20
+
+
 EXAMPLES = """
 \b
 Examples:
@@ -210,6 +220,13 @@ def cli() -> None:
 @click.option("--fps-eval", type=click.Choice(FPS_EVALUATIONS),
               help="fast-phong: evaluate the quadratics directly, or by forward differences "
                    "along scan lines (two float32 additions per pixel) [direct].")
+@click.option("--drop-invalid", is_flag=True,
+              help="Drop the faces that use vertices with NaN, infinite or huge coordinates "
+                   "(or out-of-range indices), with a warning, instead of refusing the mesh.")
+@click.option("--max-pixels", type=click.IntRange(1), default=DEFAULT_MAX_PIXELS,
+              show_default=True,
+              help="Refuse images with more pixels than this (a guard against typos such as "
+                   "--resolution 100000,100000).")
 @click.option("--threads", type=click.IntRange(1, MAX_THREADS),
               help="Threads sharing the rasterization; the image does not depend on it "
                    "[the available cores].")
@@ -232,9 +249,14 @@ def render(ctx: click.Context, inputs: tuple[str, ...], output: str, **opts) -> 
     threads = opts["threads"] or available_cores()
     scenes = [apply_overrides(read_input(Path(src)), given) for src, _ in jobs]
     scenes = [replace(s, render=replace(s.render, threads=threads)) for s in scenes]
+    for scene in scenes:
+        check_pixels(scene, opts["max_pixels"])
+        check_memory(scene, memory_available())
     # Every input is read before any output is written: a bad input writes nothing.
     meshes: dict[Path, MeshData] = {}
     load_s = [load_new_meshes(scene, meshes) for scene in scenes]
+    for scene in scenes:
+        check_memory(scene, memory_available(), meshes)
     if not opts["quiet"]:
         for mesh in meshes.values():
             for warning in mesh.warnings:
@@ -248,6 +270,55 @@ def render(ctx: click.Context, inputs: tuple[str, ...], output: str, **opts) -> 
                        err=True)
     if opts["as_json"]:
         click.echo(json.dumps(reports[0] if len(reports) == 1 else merge_reports(reports)))
+
+
+def check_pixels(scene: Scene, max_pixels: int) -> None:
+    """Refuse an image of more than ``max_pixels`` pixels."""
+    pixels = scene.render.width * scene.render.height
+    if pixels > max_pixels:
+        raise InputError(f"{scene.source or scene.objects[0].mesh}: {scene.render.width}x"
+                         f"{scene.render.height} is {pixels:,} pixels, more than --max-pixels "
+                         f"{max_pixels:,} (raise it to render anyway)")
+
+
+def memory_available() -> int | None:
+    """Bytes of memory available to a new process (Linux ``MemAvailable``), or None if
+    unknown."""
+    try:
+        with open("/proc/meminfo") as file:
+            for line in file:
+                if line.startswith("MemAvailable:"):
+                    return int(line.split()[1]) * 1024
+    except (OSError, ValueError, IndexError):
+        pass
+    return None
+
+
+def estimated_memory(scene: Scene, meshes: dict[Path, MeshData] | None = None
+                     ) -> tuple[int, str]:
+    """Bytes a render of ``scene`` needs at its peak, and what the estimate rests on: the
+    meshes' triangle counts once ``meshes`` holds them, else the mesh files' sizes."""
+    pixels = scene.render.width * scene.render.height
+    paths = dict.fromkeys(o.mesh for o in scene.objects)
+    size = f"{scene.render.width}x{scene.render.height} pixels"
+    if meshes is None:
+        file_bytes = sum(p.stat().st_size for p in paths if p.is_file())
+        return (pixels * BYTES_PER_PIXEL + file_bytes * BYTES_PER_FILE_BYTE,
+                f"{size} and {file_bytes / 1e6:,.0f} MB of mesh files")
+    triangles = sum(len(meshes[o.mesh].faces) for o in scene.objects)
+    return (pixels * BYTES_PER_PIXEL + triangles * BYTES_PER_TRIANGLE,
+            f"{size} and {triangles:,} triangles")
+
+
+def check_memory(scene: Scene, available: int | None,
+                 meshes: dict[Path, MeshData] | None = None) -> None:
+    """Refuse, before the OS would kill it, a render that cannot fit in ``available`` bytes
+    (nothing is checked when that is unknown)."""
+    need, basis = estimated_memory(scene, meshes)
+    if available is not None and need > available:
+        raise InputError(f"{scene.source or scene.objects[0].mesh}: {basis} need about "
+                         f"{need / 2**30:.1f} GiB of memory, {available / 2**30:.1f} GiB "
+                         "available")
 
 
 def available_cores() -> int:
@@ -286,7 +357,7 @@ def apply_overrides(scene: Scene, given: dict) -> Scene:
                   "crease_angle": "crease_angle", "recompute_normals": "recompute_normals",
                   "perspective_correct": "perspective_correct",
                   "backface_culling": "backface_culling", "fps_tolerance": "fps_tolerance",
-                  "fps_eval": "fps_eval"}
+                  "fps_eval": "fps_eval", "drop_invalid": "drop_invalid"}
     camera_map = {"camera_position": "position", "camera_focal_point": "focal_point",
                   "camera_view_up": "view_up", "camera_view_angle": "view_angle",
                   "camera_orthographic": "orthographic", "camera_azimuth_angle": "azimuth",

@@ -62,13 +62,16 @@ class MeshData:
     warnings: tuple[str, ...] = ()
 
 
-def load_mesh(path: Path) -> MeshData:
+def load_mesh(path: Path, drop_invalid: bool = False) -> MeshData:
     """Read a mesh file.
 
     Parameters
     ----------
     path : Path
         A regular file with one of ``SUPPORTED_MESH_SUFFIXES`` (case-insensitive).
+    drop_invalid : bool
+        Drop the faces that use vertices with non-finite or huge coordinates, or out-of-range
+        indices, with a warning (``MeshData.warnings``), instead of refusing the file.
 
     Returns
     -------
@@ -100,6 +103,8 @@ def load_mesh(path: Path) -> MeshData:
             data = _ply_faces(data, ply_elements)
     if suffix == ".stl":
         data = _weld_stl(data)
+    if drop_invalid:
+        data = _drop_invalid(data)
     _validate(data)
     return data
 
@@ -427,6 +432,35 @@ def _weld_stl(data: MeshData) -> MeshData:
     )
 
 
+def _drop_invalid(data: MeshData) -> MeshData:
+    """The mesh without the faces that use vertices with non-finite or huge coordinates or
+    that have out-of-range indices, and without the vertices no face uses any more; a warning
+    says how many were dropped."""
+    faces, vertex_count = data.faces, len(data.vertices)
+    bad_vertex = ~np.isfinite(data.vertices).all(axis=1)
+    bad_vertex |= (np.abs(np.nan_to_num(data.vertices)) > MAX_COORDINATE).any(axis=1)
+    out_of_range = ((faces < 0) | (faces >= vertex_count)).any(axis=1)
+    uses_bad = bad_vertex[np.clip(faces, 0, max(vertex_count - 1, 0))].any(axis=1) & ~out_of_range
+    if not (out_of_range.any() or uses_bad.any()):
+        return data
+    kept = faces[~(out_of_range | uses_bad)]
+    used = np.unique(kept)
+    lookup = np.zeros(vertex_count, dtype=np.int64)
+    lookup[used] = np.arange(len(used))
+    parts = []
+    if uses_bad.any():
+        parts.append(f"{int(uses_bad.sum())} faces using {int(bad_vertex.sum())} vertices with "
+                     "non-finite or huge coordinates")
+    if out_of_range.any():
+        parts.append(f"{int(out_of_range.sum())} faces with out-of-range vertex indices")
+    warning = f"{data.path}: dropped {' and '.join(parts)} (--drop-invalid)"
+    return replace(
+        data, vertices=data.vertices[used], faces=lookup[kept],
+        normals=None if data.normals is None else data.normals[used],
+        colors=None if data.colors is None else data.colors[used],
+        warnings=(*data.warnings, warning))
+
+
 def _validate(data: MeshData) -> None:
     """Reject meshes that cannot be rendered: no faces, bad indices, non-finite or huge
     positions."""
@@ -438,19 +472,19 @@ def _validate(data: MeshData) -> None:
     if bad_faces:
         raise InputError(
             f"{path}: {_count(bad_faces, 'face', 'faces')} vertex indices out of range "
-            f"(the mesh has {vertex_count} vertices)"
+            f"(the mesh has {vertex_count} vertices; --drop-invalid drops such faces)"
         )
     bad_vertices = int(np.count_nonzero(~np.isfinite(data.vertices).all(axis=1)))
     if bad_vertices:
         raise InputError(
             f"{path}: {_count(bad_vertices, 'vertex', 'vertices')} non-finite coordinates "
-            "(NaN or Inf)"
+            "(NaN or Inf; --drop-invalid drops the faces that use them)"
         )
     huge = int(np.count_nonzero((np.abs(data.vertices) > MAX_COORDINATE).any(axis=1)))
     if huge:
         raise InputError(
             f"{path}: {_count(huge, 'vertex', 'vertices')} coordinates beyond "
-            f"+-{MAX_COORDINATE:g}"
+            f"+-{MAX_COORDINATE:g} (--drop-invalid drops the faces that use them)"
         )
 
 

@@ -58,7 +58,7 @@ def load_meshes(scene: Scene, meshes: dict[Path, MeshData] | None = None
     meshes = {} if meshes is None else meshes
     for obj in scene.objects:
         if obj.mesh not in meshes:
-            meshes[obj.mesh] = load_mesh(obj.mesh)
+            meshes[obj.mesh] = load_mesh(obj.mesh, drop_invalid=scene.render.drop_invalid)
     return meshes
 
 

@@ -102,6 +102,7 @@ class RenderSettings:
     fps_tolerance: float = 1.0 / 255.0  # fast-phong: error above which exact Phong is used
     fps_eval: str = "direct"  # fast-phong: "direct" or "forward-difference"
     threads: int = 1  # rasterization threads (the CLI's default is the available cores)
+    drop_invalid: bool = False  # drop faces using non-finite/huge vertices instead of refusing
 
 
 @dataclass(frozen=True)

@@ -346,6 +346,7 @@ def _render_fields() -> dict[str, Reader]:
         "backface_culling": read_bool,
         "crease_angle": partial(read_number, rng=ANGLE),
         "recompute_normals": read_bool,
+        "drop_invalid": read_bool,
         "fps_tolerance": partial(read_number, rng=NON_NEGATIVE),
         "fps_eval": partial(read_choice, options=FPS_EVALUATIONS),
     }

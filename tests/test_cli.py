@@ -172,6 +172,10 @@ BAD_CALLS = [
     (["{sphere}", "--fps-tolerance", "-1"], "--fps-tolerance"),
     (["{sphere}", "--fps-eval", "backwards"], "--fps-eval"),
     (["{sphere}", "{garbage}", "-o", "{model}.png"], "garbage.ply"),
+    (["{sphere}", "--resolution", "16000,16000"], "--max-pixels 67,108,864"),
+    (["{sphere}", "--resolution", "100,100", "--max-pixels", "9999"], "10,000 pixels"),
+    (["{sphere}", "--max-pixels", "0"], "--max-pixels"),
+    (["{nan_mesh}"], "1 vertex has non-finite coordinates (NaN or Inf; --drop-invalid"),
 ]
 
 
@@ -184,8 +188,10 @@ def test_bad_input_exits_2_with_one_line_and_writes_nothing(tmp_path, sphere, ar
     bad_scene.write_text(f'[render]\nresolutoin = [4, 4]\n[[object]]\nmesh = "{sphere}"\n')
     garbage = tmp_path / "garbage.ply"
     garbage.write_bytes(b"ply\nformat binary_little_endian 1.0\n\x00\xff\x13garbage")
+    nan_mesh = tmp_path / "nan.obj"
+    nan_mesh.write_text("v 0 0 0\nv 1 0 0\nv 0 1 0\nv nan 0 1\nf 1 2 3\nf 1 2 4\n")
     names = {"dir": str(tmp_path / "d"), "sphere": str(sphere), "bad_scene": str(bad_scene),
-             "garbage": str(garbage)}
+             "garbage": str(garbage), "nan_mesh": str(nan_mesh)}
     out = tmp_path / f"out{suffix}"
     out.write_bytes(b"previous")
     argv = [a.format(**names) if a.startswith("{") and "model" not in a else a for a in args]
@@ -198,7 +204,7 @@ def test_bad_input_exits_2_with_one_line_and_writes_nothing(tmp_path, sphere, ar
     assert "Traceback" not in proc.stderr
     assert out.read_bytes() == b"previous"
     assert sorted(p.name for p in tmp_path.iterdir()) == ["bad.toml", "d", "garbage.ply",
-                                                          out.name]
+                                                          "nan.obj", out.name]
 
 
 @pytest.mark.parametrize("output", ["x.jpg", "nofolder/x.png", "d"])
@@ -232,9 +238,65 @@ def test_missing_arguments_are_usage_errors(tmp_path):
     assert proc.returncode == 2 and "--output" in proc.stderr
 
 
-def test_sigterm_leaves_only_complete_outputs(tmp_path, sphere):
-    """SIGTERM in the middle of a batch: exit 143, no temporary file, and every output that
-    exists is a complete image."""
+def test_drop_invalid_renders_the_valid_faces_with_a_warning(tmp_path):
+    mesh = tmp_path / "nan.obj"
+    mesh.write_text("v -1 -1 0\nv 1 -1 0\nv 0 1 0\nv nan 0 1\nv 1e400 0 0\n"
+                    "f 1 2 3\nf 1 2 4\nf 2 3 5\n")
+    out = tmp_path / "x.png"
+    proc = run("render", str(mesh), "-o", str(out), "--drop-invalid", "--json",
+               "--resolution", "64,48")
+    assert proc.returncode == 0, proc.stderr
+    warning = (f"{mesh}: dropped 2 faces using 2 vertices with non-finite or huge coordinates "
+               "(--drop-invalid)")
+    assert proc.stderr.splitlines()[0] == f"polyshade: warning: {warning}"
+    report = json.loads(proc.stdout)
+    assert report["warnings"] == [warning] and report["triangles"]["input"] == 1
+    assert read(out)[0].any()
+
+
+def test_memory_estimate_refuses_what_cannot_fit(tmp_path, sphere):
+    from polyshade_cli.cli import check_memory
+    from polyshade_cli.errors import InputError
+    from polyshade_cli.load import load_mesh
+    from polyshade_cli.scene import RenderSettings, Scene, SceneObject
+
+    scene = Scene(objects=(SceneObject(mesh=sphere),),
+                  render=RenderSettings(width=1000, height=1000))
+    meshes = {sphere: load_mesh(sphere)}
+    check_memory(scene, 10**9, meshes)  # 1,280 triangles and 1M pixels fit in 1 GB
+    check_memory(scene, None, meshes)  # unknown: not checked
+    with pytest.raises(InputError) as caught:
+        check_memory(scene, 50 * 10**6, meshes)
+    assert str(caught.value) == (f"{sphere}: 1000x1000 pixels and 1,280 triangles need about "
+                                 "0.1 GiB of memory, 0.0 GiB available")
+    with pytest.raises(InputError, match="MB of mesh files need about"):
+        check_memory(scene, 50 * 10**6)
+
+
+def test_two_processes_writing_one_output_leave_one_complete_file(tmp_path, sphere):
+    out = tmp_path / "same.png"
+    procs = [subprocess.Popen([sys.executable, "-m", "polyshade_cli", "render", str(sphere),
+                               "-o", str(out), "--resolution", "800,600", "--quiet",
+                               "--shading", shading], stderr=subprocess.PIPE)
+             for shading in ("phong", "flat", "phong", "flat")]
+    assert all(p.wait(timeout=120) == 0 for p in procs)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["same.png"]
+    pixels, spec = read(out)
+    assert (spec.width, spec.height) == (800, 600) and pixels.any()
+    singles = []
+    for shading in ("phong", "flat"):
+        one = tmp_path / f"{shading}.png"
+        assert run("render", str(sphere), "-o", str(one), "--resolution", "800,600",
+                   "--shading", shading).returncode == 0
+        singles.append(one.read_bytes())
+    assert out.read_bytes() in singles  # one writer's whole file, not a mixture
+
+
+@pytest.mark.parametrize("signame, code, message", [("SIGTERM", 143, "terminated"),
+                                                    ("SIGINT", 130, "interrupted")])
+def test_signals_leave_only_complete_outputs(tmp_path, sphere, signame, code, message):
+    """A signal in the middle of a batch: exit 143 or 130, no temporary file, and every output
+    that exists is a complete image."""
     import signal
     import time
 
@@ -247,10 +309,10 @@ def test_sigterm_leaves_only_complete_outputs(tmp_path, sphere):
                              str(tmp_path / "{model}.png"), "--resolution", "1024,1024",
                              "--quiet"], stderr=subprocess.PIPE, text=True)
     time.sleep(2.5)
-    proc.send_signal(signal.SIGTERM)
+    proc.send_signal(getattr(signal, signame))
     _, err = proc.communicate(timeout=60)
-    assert proc.returncode == 143, err
-    assert err.strip() == "polyshade: terminated"
+    assert proc.returncode == code, err
+    assert err.strip() == f"polyshade: {message}"
     assert not [p for p in tmp_path.iterdir() if p.name.startswith(".")]
     for png in tmp_path.glob("*.png"):
         assert read(png)[0].shape == (1024, 1024, 3)

@@ -1,0 +1,618 @@
+"""Bounded fuzz tests of the loading paths: ``load.load_mesh`` on every mesh format and
+``scenefile.load_scene`` on scene files, then the command line on a few fuzzed files.
+
+Inputs are random bytes and text under each supported suffix, and small valid files written
+here (ASCII and binary little/big-endian PLY, PLY triangle strips, OBJ with v/vn/vt/f,
+usemtl and mtllib, OFF, ASCII and binary STL, a TOML scene naming meshes) mutated by byte
+flips, truncations, insertions, duplicated, deleted and swapped lines, changed header
+counts, huge numbers, NaN, infinities and zero or negative indices.
+
+The invariant: a loader either returns valid data (the arrays ``MeshData`` promises; a
+``Scene`` with existing mesh files) or raises ``InputError`` with one line starting with the
+file's path. Any other exception, a warning, a load that takes longer than ``TIME_LIMIT_S``
+or a message of several lines fails. The runs are derandomized and bounded, for CI.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import random
+import re
+import signal
+import struct
+import subprocess
+import sys
+import tempfile
+import time
+import warnings
+from collections.abc import Callable, Iterator
+from concurrent.futures import ThreadPoolExecutor
+from pathlib import Path
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, note, settings
+from hypothesis import strategies as st
+
+from polyshade_cli.errors import InputError
+from polyshade_cli.load import SUPPORTED_MESH_SUFFIXES, MeshData, load_mesh
+from polyshade_cli.scene import Scene
+from polyshade_cli.scenefile import load_scene
+
+TIME_LIMIT_S = 10.0  # per load; the seeds below load in milliseconds
+
+FUZZ = settings(max_examples=120, deadline=None, derandomize=True, database=None,
+                suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
+
+
+# --- seeds: small valid files --------------------------------------------------------------
+
+
+def ply_header(fmt: str, elements: list[tuple[str, int, list[str]]]) -> bytes:
+    """A PLY header: ``elements`` are (name, count, property lines)."""
+    lines = ["ply", f"format {fmt} 1.0", "comment polyshade fuzz seed"]
+    for name, count, props in elements:
+        lines += [f"element {name} {count}", *props]
+    return ("\n".join([*lines, "end_header"]) + "\n").encode()
+
+
+SQUARE_PYRAMID = [(0.0, 0.0, 0.0), (1.0, 0.0, 0.0), (1.0, 1.0, 0.0), (0.0, 1.0, 0.0),
+                  (0.5, 0.5, 1.0)]
+XYZ_FLOAT = ["property float x", "property float y", "property float z"]
+
+PLY_ASCII_SIMPLE = ply_header("ascii", [
+    ("vertex", 4, [*XYZ_FLOAT, "property float nx", "property float ny", "property float nz",
+                   "property uchar red", "property uchar green", "property uchar blue"]),
+    ("face", 2, ["property list uchar int vertex_indices"]),
+]) + (b"0 0 0 0 0 1 255 0 0\n1 0 0 0 0 1 0 255 0\n1 1 0 0 0 1 0 0 255\n"
+      b"0 1 0 0 0 1 128 128 128\n3 0 1 2\n3 0 2 3\n")
+
+PLY_ASCII_POLYGONS = ply_header("ascii", [
+    ("vertex", 5, ["property double x", "property double y", "property double z",
+                   "property float confidence"]),
+    ("face", 3, ["property list uchar uint vertex_indices"]),
+    ("edge", 1, ["property int vertex1", "property int vertex2"]),
+]) + (b"0 0 0 1\n1 0 0 1\n1 1 0 0.5\n0 1 0 1\n0.5 0.5 1 1e-3\n"
+      b"4 0 1 2 3\n3 0 1 4\n5 0 1 2 3 4\n0 1\n")
+
+
+def ply_binary(order: str) -> bytes:
+    """A binary PLY (``order`` '<' or '>'): float xyz and uchar RGBA, a quad and triangles."""
+    fmt = "binary_little_endian" if order == "<" else "binary_big_endian"
+    header = ply_header(fmt, [
+        ("vertex", 5, [*XYZ_FLOAT, "property uchar red", "property uchar green",
+                       "property uchar blue", "property uchar alpha"]),
+        ("face", 3, ["property list uchar int vertex_indices"]),
+    ])
+    body = b"".join(struct.pack(f"{order}3f4B", *p, 40 * k, 255 - 40 * k, 7, 255)
+                    for k, p in enumerate(SQUARE_PYRAMID))
+    for face in ([0, 1, 2, 3], [0, 1, 4], [1, 2, 4]):
+        body += struct.pack(f"{order}B{len(face)}i", len(face), *face)
+    return header + body
+
+
+PLY_BINARY_BE_NORMALS = ply_header("binary_big_endian", [
+    ("vertex", 4, ["property double x", "property double y", "property double z",
+                   "property float nx", "property float ny", "property float nz"]),
+    ("face", 2, ["property list uchar uint vertex_indices"]),
+]) + b"".join(struct.pack(">3d3f", *p, 0.0, 0.0, 1.0) for p in SQUARE_PYRAMID[:4]) + (
+    struct.pack(">B3I", 3, 0, 1, 2) + struct.pack(">B3I", 3, 0, 2, 3))
+
+PLY_TRISTRIPS = ply_header("binary_little_endian", [
+    ("vertex", 5, XYZ_FLOAT),
+    ("tristrips", 1, ["property list int int vertex_indices"]),
+]) + b"".join(struct.pack("<3f", *p) for p in SQUARE_PYRAMID) + struct.pack(
+    "<9i", 8, 0, 1, 3, 2, -1, 2, 3, 4)
+
+OBJ_MIXED = b"""# polyshade fuzz seed
+mtllib fuzz.mtl
+o thing
+v 0 0 0
+v 1 0 0
+v 1 1 0
+v 0 1 0
+v 0.5 0.5 1 1.0
+vn 0 0 1
+vn 0 0 -1
+vt 0 0
+vt 1 0
+vt 1 1
+g top
+usemtl red
+f 1/1/1 2/2/1 3/3/1
+usemtl blue
+f 1//2 3//2 4//2
+s off
+f 1 2 5
+f 2/2 3/3 5/1
+usemtl missing
+f -5 -4 -1
+f 1 2 3 4 5
+"""
+
+OBJ_UNIFORM = b"""mtllib fuzz.mtl
+v 0 0 0
+v 1 0 0
+v 1 1 0
+v 0 1 0
+v 0.5 0.5 1
+vt 0 0
+vt 1 0
+vt 1 1
+vn 0 0 1
+vn 0 1 0
+usemtl red
+f 1/1/1 2/2/1 3/3/1
+f 1/1/1 3/3/1 4/2/1
+usemtl blue
+f 1/1/2 2/2/2 5/3/2
+f -3/-1/-1 -2/-2/-1 -1/-3/-1
+"""
+
+OBJ_QUADS = b"""v 0 0 0
+v 1 0 0
+v 1 1 0
+v 0 1 0
+v 0 0 1
+v 1 0 1
+v 1 1 1
+v 0 1 1
+f 1 4 3 2
+f 5 6 7 8
+f 1 2 6 5
+f -5 -1 -2 -6
+"""
+
+MTL = b"""newmtl red
+Ka 0 0 0
+Kd 1 0 0
+Ns 10
+newmtl blue
+Kd 0 0 1
+map_Kd texture.png
+"""
+
+OFF = b"""OFF
+# polyshade fuzz seed
+5 4 0
+0 0 0
+1 0 0
+1 1 0
+0 1 0
+0.5 0.5 1
+4 0 1 2 3
+3 0 1 4
+3 1 2 4
+3 2 3 4
+"""
+
+STL_ASCII = b"""solid seed
+  facet normal 0 0 1
+    outer loop
+      vertex 0 0 0
+      vertex 1 0 0
+      vertex 1 1 0
+    endloop
+  endfacet
+  facet normal 0 0 1
+    outer loop
+      vertex 0 0 0
+      vertex 1 1 0
+      vertex 0 1 0
+    endloop
+  endfacet
+endsolid seed
+"""
+
+STL_BINARY = b"polyshade fuzz seed".ljust(80, b" ") + struct.pack("<I", 2) + b"".join(
+    struct.pack("<12fH", 0, 0, 1, *np.array(t, dtype=float).reshape(-1).tolist(), 0)
+    for t in ([[0, 0, 0], [1, 0, 0], [1, 1, 0]], [[0, 0, 0], [1, 1, 0], [0, 1, 0]]))
+
+SCENE = b"""# polyshade fuzz seed
+[render]
+resolution = [64, 48]
+shading = "gouraud"
+background = [0.1, 0.2, 0.3]
+crease_angle = 45
+fps_tolerance = 0.004
+
+[camera]
+position = [0, 1, 5]
+focal_point = [0, 0.5, 0]
+view_up = [0, 1, 0]
+view_angle = 45.5
+up = "+Y"
+
+[ambient]
+color = [0.2, 0.2, 0.2]
+
+[[light]]
+type = "directional"
+direction = [1, 1, 1]
+color = [1, 0.9, 0.8]
+
+[[light]]
+type = "point"
+position = [0, 3, 0]
+attenuation = [1, 0.1, 0.01]
+
+[[object]]
+mesh = "tri.obj"
+translate = [0, -0.5, 0]
+rotate = [0, 30, 0]
+scale = 2
+shading = "flat"
+material = { color = [0.8, 0.2, 0.2], ka = 0.1, kd = 0.7, ks = 0.5, ns = 40 }
+
+[[object]]
+mesh = "sub/../pyramid.off"
+scale = [1, 2, 1]
+material.specular_color = [1, 1, 1]
+"""
+
+TRI_OBJ = b"v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n"
+
+# name: (file name, contents, other files of its folder)
+SEEDS: dict[str, tuple[str, bytes, dict[str, bytes]]] = {
+    "ply_ascii_simple": ("seed.ply", PLY_ASCII_SIMPLE, {}),
+    "ply_ascii_polygons": ("seed.ply", PLY_ASCII_POLYGONS, {}),
+    "ply_binary_le": ("seed.ply", ply_binary("<"), {}),
+    "ply_binary_be": ("seed.ply", ply_binary(">"), {}),
+    "ply_binary_be_normals": ("seed.ply", PLY_BINARY_BE_NORMALS, {}),
+    "ply_tristrips": ("seed.ply", PLY_TRISTRIPS, {}),
+    "obj_mixed": ("seed.obj", OBJ_MIXED, {"fuzz.mtl": MTL}),
+    "obj_uniform": ("seed.obj", OBJ_UNIFORM, {"fuzz.mtl": MTL}),
+    "obj_quads": ("seed.obj", OBJ_QUADS, {}),
+    "off": ("seed.off", OFF, {}),
+    "stl_ascii": ("seed.stl", STL_ASCII, {}),
+    "stl_binary": ("seed.stl", STL_BINARY, {}),
+    "scene": ("seed.toml", SCENE, {"tri.obj": TRI_OBJ, "pyramid.off": OFF}),
+}
+MESH_SEEDS = [name for name, (file, _, _) in SEEDS.items() if not file.endswith(".toml")]
+
+
+# --- mutations -----------------------------------------------------------------------------
+
+TOKENS = [b"nan", b"-nan", b"NaN", b"inf", b"-inf", b"1e400", b"-1e400", b"1e308", b"3.5e38",
+          b"1e10", b"1000000001", b"0", b"-0", b"-1", b"-2", b"-6", b"-99", b"1", b"2", b"3",
+          b"4", b"5", b"255", b"256", b"65536", b"2147483647", b"2147483648", b"4294967295",
+          b"4294967296", b"9223372036854775807", b"9223372036854775808", b"1" * 30,
+          b"9" * 5000, b"0x10", b"1_0", b"1.5", b".", b"e5", b"", b" ", b"\n", b"\r", b"\r\n",
+          b"\t", b"\\\n", b"#", b"/", b"//", b"/-1/", b"\0", b"\xff", b"\xc3", b"\xe2\x80\xa8",
+          b"\x0c", b"\x1c", b'"', b"'", b"[", b"]", b"{", b"}", b"=", b",", b"true", b"\\u0000",
+          b"[[object]]", b"[" * 600, b"v 1 2 3\n", b"f 1 2 3\n", b"f 0 0 0\n", b"vn\n",
+          b"usemtl red\n", b"mtllib /\n", b"mtllib fuzz.mtl fuzz.mtl\n", b"\nend_header\n",
+          b"element face 1\n", b"property list uchar int vertex_indices\n",
+          b"property float x\n", b"format binary_little_endian 1.0\n", b"solid x\n",
+          b"endsolid\n", b"facet normal 0 0 1\n", b"vertex 1 2\n"]
+
+PACKED = [struct.pack(fmt, value) for fmt, value in [
+    ("<f", float("nan")), ("<f", float("inf")), ("<f", -3e38), (">f", float("nan")),
+    (">f", float("-inf")), ("<d", float("nan")), (">d", 1e300), ("<i", -1), (">i", -1),
+    ("<i", 5), (">i", 5), ("<I", 2**31), ("<I", 2**32 - 1), (">I", 2**32 - 1), ("<i", 0),
+    ("<Q", 2**63), ("B", 0), ("B", 1), ("B", 2), ("B", 4), ("B", 255),
+]]
+
+NUMBER = re.compile(rb"[-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?")
+COUNT_VALUES = [0, 1, 2, 3, 4, 5, 6, 7, 8, 100, 255, 256, 65535, 2**31 - 1, 2**31, 2**32 - 1,
+                2**32, 10**12, -1, -3]
+
+# An operation: (kind, a, b, payload); a and b pick places (taken modulo the sizes), the
+# payload is inserted or written where the kind uses one.
+OP = st.tuples(
+    st.sampled_from(["flip", "truncate", "insert", "overwrite", "dup_line", "del_line",
+                     "swap_lines", "number", "header_count", "binary", "repeat"]),
+    st.integers(0, 2**16),
+    st.integers(0, 2**16),
+    st.one_of(st.sampled_from(TOKENS), st.binary(min_size=1, max_size=8)),
+)
+OPS = st.lists(OP, min_size=1, max_size=4)
+
+
+def header_counts(data: bytes) -> list[tuple[int, int, str]]:
+    """Spans (start, end, kind) of the counts in a file's header: PLY element counts, the
+    OFF counts line, the binary STL triangle count ('u32': a little-endian uint32; 'text':
+    digits)."""
+    spans = []
+    if data.startswith(b"ply"):
+        end = data.find(b"end_header")
+        header = data[:end if end >= 0 else len(data)]
+        spans = [(m.start(1), m.end(1), "text")
+                 for m in re.finditer(rb"element \S+ (\d+)", header)]
+    elif data.startswith(b"OFF"):
+        lines = data.split(b"\n")
+        offset = 0
+        for line in lines[:4]:
+            if line and not line.startswith((b"OFF", b"#")):
+                spans = [(offset + m.start(), offset + m.end(), "text")
+                         for m in NUMBER.finditer(line)]
+                break
+            offset += len(line) + 1
+    elif len(data) >= 84 and not data.startswith(b"solid"):
+        spans = [(80, 84, "u32")]
+    return spans
+
+
+def mutate(data: bytes, ops: list[tuple[str, int, int, bytes]]) -> bytes:
+    """``data`` with the operations applied in turn."""
+    for kind, a, b, payload in ops:
+        size = len(data)
+        lines = data.split(b"\n")
+        if kind == "flip" and size:
+            data = data[:a % size] + bytes([data[a % size] ^ (b % 255 + 1)]) + data[a % size + 1:]
+        elif kind == "truncate":
+            data = data[:a % (size + 1)]
+        elif kind == "insert":
+            data = data[:a % (size + 1)] + payload + data[a % (size + 1):]
+        elif kind == "overwrite":
+            at = a % (size + 1)
+            data = data[:at] + payload + data[at + len(payload):]
+        elif kind == "dup_line":
+            i = a % len(lines)
+            data = b"\n".join(lines[:i + 1] + [lines[i]] * (b % 3 + 1) + lines[i + 1:])
+        elif kind == "del_line":
+            i = a % len(lines)
+            data = b"\n".join(lines[:i] + lines[i + 1 + b % 2:])
+        elif kind == "swap_lines":
+            i, j = a % len(lines), b % len(lines)
+            lines[i], lines[j] = lines[j], lines[i]
+            data = b"\n".join(lines)
+        elif kind == "repeat":  # a run of bytes repeated, e.g. a record or a line
+            at = a % (size + 1)
+            chunk = data[at:at + b % 64 + 1]
+            data = data[:at] + chunk * (b % 7 + 2) + data[at:]
+        elif kind == "number":
+            matches = list(NUMBER.finditer(data))
+            if matches:
+                m = matches[a % len(matches)]
+                token = TOKENS[b % len(TOKENS)] if b % 2 else NUMBER_TOKENS[b % len(NUMBER_TOKENS)]
+                data = data[:m.start()] + token + data[m.end():]
+        elif kind == "header_count":
+            spans = header_counts(data)
+            if spans:
+                start, end, form = spans[a % len(spans)]
+                old = int(data[start:end]) if form == "text" else 0
+                new = [old + 1, old - 1, old * 2, *COUNT_VALUES][b % (len(COUNT_VALUES) + 3)]
+                raw = (str(new).encode() if form == "text"
+                       else struct.pack("<I", new % 2**32))
+                data = data[:start] + raw + data[end:]
+        elif kind == "binary":
+            at = a % (size + 1)
+            value = PACKED[b % len(PACKED)]
+            data = data[:at] + value + data[at + len(value):]
+    return data
+
+
+NUMBER_TOKENS = [t for t in TOKENS if NUMBER.fullmatch(t) or t.lstrip(b"-").isalpha()]
+
+
+# --- the invariants ------------------------------------------------------------------------
+
+
+class Hang(BaseException):
+    """A load ran past its time limit (not an ``Exception``: nothing may turn it into an
+    ``InputError``)."""
+
+
+@contextlib.contextmanager
+def time_limit(seconds: float) -> Iterator[None]:
+    """Interrupt the block with ``Hang`` after ``seconds`` (checked again on the clock)."""
+    def on_alarm(signum, frame):
+        raise Hang(f"still running after {seconds} s")
+
+    previous = signal.signal(signal.SIGALRM, on_alarm)
+    signal.setitimer(signal.ITIMER_REAL, seconds)
+    start = time.monotonic()
+    try:
+        yield
+    finally:
+        signal.setitimer(signal.ITIMER_REAL, 0)
+        signal.signal(signal.SIGALRM, previous)
+    elapsed = time.monotonic() - start
+    assert elapsed < seconds, f"took {elapsed:.1f} s (limit {seconds} s)"
+
+
+def check_message(exc: InputError, path: Path) -> None:
+    """An ``InputError``'s message: one line that starts with the path."""
+    message = str(exc)
+    assert len(message.splitlines()) == 1, f"not one line: {message!r}"
+    assert message.startswith(f"{path}: "), f"does not start with the path: {message!r}"
+
+
+def check_mesh(mesh: MeshData, path: Path) -> None:
+    """The arrays ``MeshData`` promises."""
+    assert isinstance(mesh, MeshData)
+    v, f = mesh.vertices, mesh.faces
+    assert isinstance(v, np.ndarray) and v.dtype == np.float64 and v.ndim == 2
+    assert v.shape[1] == 3
+    assert np.isfinite(v).all()
+    assert isinstance(f, np.ndarray) and f.dtype == np.int64 and f.ndim == 2
+    assert f.shape[1] == 3 and len(f) > 0
+    assert f.min() >= 0 and f.max() < len(v)
+    if mesh.normals is not None:
+        assert mesh.normals.dtype == np.float64 and mesh.normals.shape == v.shape
+    if mesh.colors is not None:
+        assert mesh.colors.dtype == np.float32 and mesh.colors.shape == v.shape
+        assert ((mesh.colors >= 0) & (mesh.colors <= 1)).all()
+    assert isinstance(mesh.warnings, tuple)
+    for warning in mesh.warnings:
+        assert isinstance(warning, str) and len(warning.splitlines()) == 1, warning
+
+
+def check_scene(scene: Scene, path: Path) -> None:
+    """A scene with at least one object, each naming an existing mesh file."""
+    assert isinstance(scene, Scene) and scene.source == path
+    assert len(scene.objects) >= 1
+    for obj in scene.objects:
+        assert obj.mesh.is_absolute() and obj.mesh.is_file(), obj.mesh
+
+
+def check_load(path: Path, load: Callable[[Path], object],
+               check: Callable[[object, Path], None]) -> str:
+    """Load ``path``; check the result or the ``InputError``. Returns 'ok' or 'error'."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # a warning would be a second line on stderr
+        try:
+            with time_limit(TIME_LIMIT_S):
+                result = load(path)
+        except InputError as exc:
+            check_message(exc, path)
+            return "error"
+        except Hang:
+            pytest.fail(f"{path}: {load.__name__} did not return within {TIME_LIMIT_S} s")
+    check(result, path)
+    return "ok"
+
+
+def write_case(folder: Path, name: str, data: bytes, extras: dict[str, bytes]) -> Path:
+    """Write the fuzzed file ``name`` and its companions into ``folder``."""
+    (folder / "sub").mkdir(exist_ok=True)
+    for other, content in extras.items():
+        (folder / other).write_bytes(content)
+    path = folder / name
+    path.write_bytes(data)
+    return path
+
+
+def run_case(name: str, data: bytes, extras: dict[str, bytes]) -> str:
+    """Write and load one fuzzed file (with its reproduction noted for a failure)."""
+    note(f"file {name!r}, contents {data!r}")
+    if extras:
+        note(f"next to it: {extras!r}")
+    with tempfile.TemporaryDirectory() as folder:
+        path = write_case(Path(folder), name, data, extras)
+        if path.suffix.lower() == ".toml":
+            return check_load(path, load_scene, check_scene)
+        return check_load(path, load_mesh, check_mesh)
+
+
+# --- the seeds are valid -------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("seed", list(SEEDS))
+def test_every_seed_loads(seed: str) -> None:
+    """The unmutated seeds load (so the mutations start from files that reach the end of
+    the parsers)."""
+    name, data, extras = SEEDS[seed]
+    with tempfile.TemporaryDirectory() as folder:
+        path = write_case(Path(folder), name, data, extras)
+        if name.endswith(".toml"):
+            scene = load_scene(path)
+            check_scene(scene, path)
+            assert len(scene.objects) == 2 and len(scene.lights) == 2
+        else:
+            mesh = load_mesh(path)
+            check_mesh(mesh, path)
+            assert len(mesh.faces) >= 2
+
+
+# --- fuzzing -------------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("seed", list(SEEDS))
+@FUZZ
+@given(ops=OPS, companion_ops=st.lists(OP, max_size=2))
+def test_mutated_files(seed: str, ops, companion_ops) -> None:
+    """Mutations of a valid file (and, for OBJ, of its MTL) load or fail cleanly."""
+    name, data, extras = SEEDS[seed]
+    if extras and companion_ops:
+        first = next(iter(extras))
+        extras = {**extras, first: mutate(extras[first], companion_ops)}
+    run_case(name, mutate(data, ops), extras)
+
+
+MAGIC = [b"", b"ply\n", b"ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\n",
+         b"ply\nformat binary_little_endian 1.0\nelement vertex 1\n",
+         b"ply\nformat binary_big_endian 1.0\nelement face 1\n", b"solid ", b"OFF\n", b"COFF\n",
+         b"v ", b"f ", b" " * 80, b"[[object]]\nmesh = ", b"[render]\n"]
+SUFFIXES = [*SUPPORTED_MESH_SUFFIXES, ".toml"]
+
+
+@FUZZ
+@given(suffix=st.sampled_from(SUFFIXES), magic=st.sampled_from(MAGIC),
+       body=st.binary(max_size=600))
+def test_random_bytes(suffix: str, magic: bytes, body: bytes) -> None:
+    """Random bytes, after a format's opening words or none, under every suffix."""
+    run_case("random" + suffix, magic + body, {"fuzz.mtl": MTL, "tri.obj": TRI_OBJ})
+
+
+ALPHABET = st.sampled_from(["v ", "vn ", "vt ", "f ", "0", "1", "2", "3", "-1", "-", ".", "e",
+                            "5", " ", "\n", "/", "//", "#", "nan", "inf", "1e400", "usemtl red",
+                            "mtllib fuzz.mtl", "\t", "\r\n", "\\\n", "OFF", "3 ", "4 ",
+                            "solid", "facet normal", "outer loop", "vertex", "endloop",
+                            "endfacet", "endsolid", "mesh = ", '"tri.obj"', "[[object]]",
+                            "[", "]", "=", ",", "{", "}", "ply", "element vertex ",
+                            "property float x", "end_header"])
+
+
+@FUZZ
+@given(suffix=st.sampled_from(SUFFIXES), words=st.lists(ALPHABET, max_size=120))
+def test_random_text(suffix: str, words: list[str]) -> None:
+    """Random text made of the formats' keywords, numbers and separators."""
+    run_case("text" + suffix, "".join(words).encode(), {"fuzz.mtl": MTL, "tri.obj": TRI_OBJ})
+
+
+# --- the command line ----------------------------------------------------------------------
+
+
+def cli_cases() -> list[tuple[str, bytes, dict[str, bytes]]]:
+    """15 fuzzed files, the same every run: each seed mutated and some random bytes, and
+    two seeds as they are (which must render)."""
+    rng = random.Random(20240613)
+    cases = [SEEDS["obj_mixed"], SEEDS["scene"]]
+    seeds = list(SEEDS.values())
+    while len(cases) < 13:
+        name, data, extras = seeds[len(cases) % len(seeds)]
+        ops = [(rng.choice(OP_KINDS), rng.randrange(2**16), rng.randrange(2**16),
+                rng.choice(TOKENS)) for _ in range(rng.randint(1, 3))]
+        cases.append((name, mutate(data, ops), extras))
+    for suffix in (".ply", ".stl"):
+        cases.append(("random" + suffix, rng.randbytes(200), {}))
+    return cases
+
+
+OP_KINDS = ["flip", "truncate", "insert", "overwrite", "dup_line", "del_line", "swap_lines",
+            "number", "header_count", "binary", "repeat"]
+
+
+def run_cli(case: tuple[str, bytes, dict[str, bytes]], folder: Path) -> str | None:
+    """Render one fuzzed file with the command line; a description of what went wrong, or
+    None."""
+    name, data, extras = case
+    folder.mkdir()
+    path = write_case(folder, name, data, extras)
+    out = folder / "out" / "out.png"
+    out.parent.mkdir()
+    # a small image: a fuzzed scene file may ask for a huge one
+    command = [sys.executable, "-m", "polyshade_cli", "render", str(path), "-o", str(out),
+               "--resolution", "96,72"]
+    try:
+        proc = subprocess.run(command, capture_output=True, text=True, timeout=120,
+                              cwd=folder)
+    except subprocess.TimeoutExpired:
+        return f"{name} {data!r}: no exit within 120 s"
+    what = f"{name} {data!r}: exit {proc.returncode}, stderr {proc.stderr!r}"
+    lines = proc.stderr.splitlines()
+    if "Traceback" in proc.stderr:
+        return what
+    if proc.returncode == 0:
+        return None if out.is_file() else what + " (and no out.png)"
+    if proc.returncode == 2:
+        if len(lines) != 1 or not lines[0].startswith("polyshade: error:"):
+            return what
+        if out.exists() or list(out.parent.iterdir()):
+            return what + " (and an output was written)"
+        return None
+    return what
+
+
+def test_cli_on_fuzzed_files(tmp_path: Path) -> None:
+    """The command line on 15 fuzzed files: 0 and an image, or 2 with one error line and no
+    image; never a traceback or another status."""
+    cases = cli_cases()
+    assert len(cases) == 15
+    with ThreadPoolExecutor(max_workers=2) as pool:
+        problems = list(pool.map(run_cli, cases, [tmp_path / f"case{k:02d}"
+                                                  for k in range(len(cases))]))
+    problems = [p for p in problems if p is not None]
+    assert not problems, "\n".join(problems)
