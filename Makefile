@@ -8,7 +8,7 @@ SOURCES := pyproject.toml $(wildcard polyshade_cli/*.py)
 SCENES := $(wildcard scenes/*.toml)
 RENDERS := $(patsubst scenes/%.toml,out/%.png,$(SCENES))
 
-.PHONY: render test bench study lint clean docs
+.PHONY: render test bench study reliability lint clean docs
 .DELETE_ON_ERROR:
 
 render: $(RENDERS)
@@ -45,6 +45,10 @@ $(VENV)/.installed-study: $(VENV)/.installed
 # Speed against accuracy on analytic scenes: docs/study/ (results.csv and the pictures).
 study: $(VENV)/.installed-study
 	$(BIN)/polyshade study -o docs/study
+
+# docs/reliability.md: the outcome of every input class of tests/reliability.py.
+reliability: $(VENV)/.installed-test
+	$(BIN)/python tests/reliability.py
 
 lint: $(VENV)/.installed-test
 	$(BIN)/ruff check .

@@ -213,7 +213,8 @@ def build_camera(settings: CameraSettings, points: np.ndarray, width: int,
     width, height : image size in pixels.
 
     Without a position the camera looks at the bounding-box centre (or the given focal point)
-    along the default direction, from the distance at which the bounding sphere about the
+    along the default direction (turned by 45 degrees towards the normal of a flat scene
+    that it would see edge-on), from the distance at which the bounding sphere about the
     focal point fits the view with a small margin. Azimuth then turns the camera about the
     view-up axis through the focal point, and elevation about its right axis (as VTK's
     ``Azimuth`` and ``Elevation``, view-up kept and re-orthogonalized).
@@ -232,7 +233,16 @@ def build_camera(settings: CameraSettings, points: np.ndarray, width: int,
         position = np.array(settings.position, dtype=np.float64)
     else:
         distance = radius / np.sin(half_min)
-        position = focal + distance * default_view_direction(world_up)
+        direction = default_view_direction(world_up)
+        normal = flat_normal(points)
+        if normal is not None and abs(normal @ direction) < EDGE_ON:
+            # a flat scene seen edge-on would draw nothing: look at it from 45 degrees,
+            # from above (or the right) of its plane
+            side = normal @ world_up
+            side = side if abs(side) > 1e-6 else normal @ np.cross(world_up, direction)
+            normal = normal if side > 0 else -normal
+            direction = (direction + normal) / np.linalg.norm(direction + normal)
+        position = focal + distance * direction
     offset = position - focal
     if not np.linalg.norm(offset) > 0.0:
         raise InputError(f"{POSITION}: equals the focal point")
@@ -262,6 +272,20 @@ def build_camera(settings: CameraSettings, points: np.ndarray, width: int,
                   width=width, height=height, view_angle=float(settings.view_angle),
                   orthographic=settings.orthographic, ortho_height=ortho_height,
                   near=near)
+
+
+EDGE_ON = np.sin(np.radians(10.0))  # a default view within 10 degrees of a flat scene's plane
+FLAT = 1e-3  # thickness relative to extent below which a scene counts as flat
+
+
+def flat_normal(points: np.ndarray) -> np.ndarray | None:
+    """The unit normal (3,) of the plane that points (N, 3) lie in, within ``FLAT`` of their
+    extent, or None if they are not flat (or all on a line or a point)."""
+    centred = points - points.mean(axis=0)
+    values, vectors = np.linalg.eigh(centred.T @ centred)  # ascending
+    if not values[1] > 0.0 or values[0] > FLAT**2 * values[2]:
+        return None
+    return vectors[:, 0]
 
 
 def _near_plane(depth: np.ndarray, radius: float) -> float:

@@ -124,7 +124,7 @@ def add_light(total: np.ndarray, diffuse_color: np.ndarray, n_dot_l: np.ndarray,
     """
     color = np.asarray(light.color, dtype=np.float32)
     od = np.asarray(diffuse_color, dtype=np.float32)
-    per_pixel = od.ndim == 2 and od.shape[1] > 1
+    per_pixel = od.ndim == 2 and od.shape[1] != 1  # (3, 0): no pixels
     od = od.reshape(3, -1)
     diffuse = np.maximum(n_dot_l, np.float32(0.0))
     weight_d = material.kd * color * (1.0 if per_pixel else od[:, 0])

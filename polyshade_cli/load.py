@@ -121,6 +121,8 @@ def _check_regular_file(path: Path) -> None:
         raise InputError(f"{path}: is a directory")
     if not stat.S_ISREG(mode):
         raise InputError(f"{path}: not a regular file")
+    if path.stat().st_size == 0:
+        raise InputError(f"{path}: empty file")
 
 
 def _read_obj(path: Path) -> MeshData:
@@ -264,8 +266,8 @@ def _read_simple_ascii_ply(path: Path) -> MeshData | None:
 
 def _one_line(exc: Exception) -> str:
     """A one-line description of an exception raised by a parser."""
-    if isinstance(exc, ImportError):
-        return f"undecodable data (decoding it needs the missing module '{exc.name}')"
+    if isinstance(exc, ImportError):  # trimesh guessing the text encoding of binary data
+        return "neither valid binary data nor text"
     text = " ".join(str(exc).split())
     return text or type(exc).__name__
 

@@ -141,3 +141,29 @@ def test_exr_matrices_follow_openexr_conventions(orthographic):
     hom = cam.project(points)
     np.testing.assert_allclose(ndc[:, 0] / ndc[:, 3], hom[:, 0] / hom[:, 2] / 160)
     np.testing.assert_allclose(ndc[:, 1] / ndc[:, 3], hom[:, 1] / hom[:, 2] / 90)
+
+
+@pytest.mark.parametrize("normal, expected", [
+    ((0, 1, 0), (0, 1, 1)),  # a floor, seen edge-on from +Z: from above instead
+    ((1, 0, 0), (1, 0, 1)),  # a wall facing +X: from its side
+    ((0, 0, 1), (0, 0, 1)),  # facing the default camera already: unchanged
+])
+def test_flat_scenes_are_not_seen_edge_on(normal, expected):
+    rng = np.random.default_rng(1)
+    n = np.array(normal, dtype=float)
+    basis = np.linalg.svd(n[None])[2][1:]  # two directions in the plane
+    points = rng.uniform(-1, 1, (50, 2)) @ basis + 5.0
+    camera = build_camera(CameraSettings(), points, 64, 48)
+    direction = (camera.position - camera.focal_point) / np.linalg.norm(
+        camera.position - camera.focal_point)
+    np.testing.assert_allclose(direction, np.array(expected) / np.linalg.norm(expected),
+                               atol=1e-9)
+    assert abs(camera.up @ camera.forward) < 1e-12
+
+
+def test_a_line_or_a_thick_scene_keeps_the_default_direction():
+    line = np.array([[0.0, 0, 0], [1, 0, 0], [2, 0, 0]])
+    box = np.random.default_rng(2).uniform(-1, 1, (40, 3)) * [1, 0.01, 1]  # 1% thick
+    for points in (line, box):
+        camera = build_camera(CameraSettings(), points, 64, 48)
+        np.testing.assert_allclose(camera.forward, [0, 0, -1], atol=1e-12)

@@ -82,6 +82,8 @@ def check_outcome(code: int, err: str, out: Path) -> None:
 @settings(max_examples=120, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(options=st.lists(BROKEN_OPTIONS, min_size=1, max_size=3))
 def test_broken_options_exit_2_with_one_line_and_write_nothing(folder, options):
+    """Up to three generated option values (numbers, NaN, 1e400, wrong counts, random
+    text): exit 2 with one line and the old output untouched, or a complete render."""
     out = folder / "out.png"
     out.write_bytes(b"previous")
     argv = ["render", str(folder / "sphere.obj"), "-o", str(out), "--quiet",
@@ -121,6 +123,8 @@ TOML_VALUES = st.one_of(
 @settings(max_examples=80, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(section=st.sampled_from(sorted(VALID_SCENE)), data=st.data())
 def test_broken_scene_files_exit_2_with_one_line_and_write_nothing(folder, section, data):
+    """A valid scene with one key of any section set to a wrong type, range or path (or an
+    unknown key added): exit 2 with one line and nothing written, or a complete render."""
     keys = sorted(VALID_SCENE[section]) + ["unknown_key"]
     key = data.draw(st.sampled_from(keys))
     value = data.draw(TOML_VALUES)

@@ -92,6 +92,8 @@ vectors = st.tuples(*[st.floats(-1, 1)] * 3).map(np.array).filter(
 def test_the_bound_holds_everywhere_on_the_triangle(size, spread, tilt, jitter, light_dir,
                                                     point, light_distance, perspective,
                                                     eye_distance, ns, ks):
+    """Random triangles, normal spreads, point or directional lights, perspective or not,
+    ns 0.5-200: the rigorous per-triangle bound holds on a 325-point grid."""
     world = size * np.array([[0.0, 0, 0], [1, 0.1, 0], [0.3, 0.9, 0.1]])
     world = world - world.mean(axis=0)
     mean = unit(np.array([0.0, 0.0, 1.0]) + 0.5 * tilt)

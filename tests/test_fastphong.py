@@ -244,6 +244,8 @@ finite = st.floats(-1e4, 1e4, allow_nan=False, allow_infinity=False)
 @given(corners=st.lists(st.tuples(finite, finite), min_size=3, max_size=3),
        kind=st.sampled_from(["any", "repeat", "collinear"]), t=st.floats(-2, 2))
 def test_pixel_form_is_finite_for_any_finite_triangle(corners, kind, t):
+    """Forward-difference coefficients stay finite for any finite screen triangle, also
+    with repeated or collinear corners."""
     xy = np.array(corners, dtype=float)
     if kind == "repeat":
         xy[2] = xy[0]

@@ -199,10 +199,11 @@ def test_loads(name: str, vertices: int, faces: int) -> None:
 @pytest.mark.parametrize(
     "name, expected",
     [
-        ("bad_empty.ply", "cannot read mesh: Not a ply file!"),
-        ("bad_empty.obj", "mesh has no faces"),
+        ("bad_empty.ply", "empty file"),
+        ("bad_empty.obj", "empty file"),
         ("empty_header_only.ply", "mesh has no faces"),
-        ("bad_nan_coords.obj", "5 vertices have non-finite coordinates (NaN or Inf)"),
+        ("bad_nan_coords.obj", "5 vertices have non-finite coordinates (NaN or Inf; "
+                               "--drop-invalid drops the faces that use them)"),
         ("bad_truncated_ascii.ply", "header declares 224 faces, file has 117"),
         ("bad_truncated_binary.ply", "cannot read mesh: PLY is unexpected length!"),
         ("box.mtl", "unsupported mesh format '.mtl' (supported: .obj, .ply, .stl, .off)"),
@@ -255,7 +256,8 @@ def test_unsupported_suffix(tmp_path: Path) -> None:
 def test_face_index_out_of_range(tmp_path: Path) -> None:
     path = write_ply(tmp_path / "x.ply", ["0 0 0", "1 0 0", "0 1 0"], ["3 0 1 7", "3 0 1 2"], XYZ)
     message = load_error(path)
-    assert message == f"{path}: 1 face has vertex indices out of range (the mesh has 3 vertices)"
+    assert message == (f"{path}: 1 face has vertex indices out of range (the mesh has 3 vertices; "
+                       "--drop-invalid drops such faces)")
 
 
 def test_obj_index_out_of_range_names_the_line(tmp_path: Path) -> None:

@@ -45,6 +45,8 @@ def star_polygon(rng: np.random.Generator, n: int) -> np.ndarray:
 @settings(max_examples=150, deadline=None)
 @given(seed=st.integers(0, 2**31 - 1), n=st.integers(4, 40))
 def test_concave_polygons_are_covered_exactly_by_same_facing_triangles(seed, n):
+    """Random concave (star-shaped) polygons in random planes: the triangles all face the
+    polygon's way and their areas sum to its area (no overlap, no gap)."""
     points = star_polygon(np.random.default_rng(seed), n)
     tris = triangulate_polygons(points, np.arange(n), np.array([n]))
     normal = newell_normals(points[None])[0]

@@ -392,6 +392,8 @@ angles = st.one_of(st.sampled_from([0.0, 45.0, 60.0, 90.0, 180.0]), st.floats(0.
 @settings(max_examples=300, deadline=None)
 @given(mesh=meshes(), angle=angles)
 def test_crease_normals_properties(mesh: MeshData, angle: float) -> None:
+    """Random meshes and crease angles: unit normals equal to the definition corner by
+    corner, vertices split only where normals differ."""
     fn = face_normals(mesh.vertices, mesh.faces)
     index, faces, normals = crease_normals(mesh.vertices, mesh.faces, fn, angle)
 
@@ -423,6 +425,8 @@ def test_crease_normals_properties(mesh: MeshData, angle: float) -> None:
 @settings(max_examples=100, deadline=None)
 @given(mesh=meshes(), angle=angles, rotate=st.tuples(*[st.floats(-180, 180)] * 3))
 def test_prepare_keeps_positions(mesh: MeshData, angle: float, rotate) -> None:
+    """Random meshes, transforms and crease angles: prepared positions are the transformed
+    originals."""
     matrix = object_transform((1, -2, 3), rotate, (1, -2, 0.5))
     prepared = prepare_mesh(mesh, matrix, angle, recompute_normals=False)
     assert_valid(prepared, mesh)

@@ -599,6 +599,8 @@ def test_valid_document_loads(property_folder: Path) -> None:
 @settings(max_examples=400, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(data=st.data())
 def test_mutated_scene_loads_or_fails_cleanly(property_folder: Path, data: st.DataObject) -> None:
+    """A valid scene document with values replaced by generated ones of every TOML type:
+    it loads, or fails with a one-line InputError."""
     document = copy.deepcopy(VALID_DOCUMENT)
     add_unknown_key = data.draw(st.booleans(), label="add unknown key")
     if add_unknown_key:

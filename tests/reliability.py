@@ -1,0 +1,330 @@
+"""The catalogue of bad and awkward inputs, and the script that writes docs/reliability.md.
+
+Each ``Case`` builds its input files in a fresh folder and runs ``polyshade render`` on them;
+``tests/test_reliability.py`` asserts every expected outcome, and
+
+    python tests/reliability.py            (or: make reliability)
+
+runs the same cases and writes their actual outcomes to docs/reliability.md, followed by the
+property, fuzz and fault tests of the suite (read from the test modules).
+"""
+
+from __future__ import annotations
+
+import ast
+import contextlib
+import io
+import json
+import os
+import re
+import struct
+import sys
+import tempfile
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parents[1]
+SHARED_MESHES = REPO.parent / "shared" / "meshes"
+TRIANGLE = "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n"
+PLY_HEADER = ("ply\nformat {fmt} 1.0\nelement vertex {nv}\nproperty float x\nproperty float y\n"
+              "property float z\nelement face {nf}\nproperty list uchar int vertex_indices\n"
+              "end_header\n")
+
+
+@dataclass(frozen=True)
+class Case:
+    """One input class: ``build(folder)`` writes the files and returns the arguments after
+    ``polyshade render`` (the output is appended); the run must exit with ``status``, and
+    its stderr contain ``needle`` (on its one line when the status is 2)."""
+
+    group: str
+    name: str
+    build: Callable[[Path], list[str]]
+    status: int
+    needle: str = ""
+    shared: bool = False  # uses ../shared/meshes
+
+
+def text_file(name: str, text: str, *extra: str) -> Callable[[Path], list[str]]:
+    def build(folder: Path) -> list[str]:
+        (folder / name).write_text(text)
+        return [str(folder / name), *extra]
+    return build
+
+
+def bytes_file(name: str, data: bytes, *extra: str) -> Callable[[Path], list[str]]:
+    def build(folder: Path) -> list[str]:
+        (folder / name).write_bytes(data)
+        return [str(folder / name), *extra]
+    return build
+
+
+def shared_file(name: str, *extra: str) -> Callable[[Path], list[str]]:
+    return lambda folder: [str(SHARED_MESHES / name), *extra]
+
+
+def scene_file(body: str, object_body: str = "") -> Callable[[Path], list[str]]:
+    """A scene of ``body`` and one object, ``tri.obj`` (written next to it), with
+    ``object_body`` added to the object."""
+    def build(folder: Path) -> list[str]:
+        (folder / "tri.obj").write_text(TRIANGLE)
+        (folder / "scene.toml").write_text(
+            body + '\n[[object]]\nmesh = "tri.obj"\n' + object_body + "\n")
+        return [str(folder / "scene.toml")]
+    return build
+
+
+def scene_naming(target: Callable[[Path], Path]) -> Callable[[Path], list[str]]:
+    """A scene whose one mesh is the path ``target(folder)`` makes."""
+    def build(folder: Path) -> list[str]:
+        path = target(folder)
+        (folder / "scene.toml").write_text(f'[[object]]\nmesh = "{path}"\n')
+        return [str(folder / "scene.toml")]
+    return build
+
+
+def binary_ply(vertices: list[tuple[float, float, float]], faces: list[list[int]]) -> bytes:
+    head = PLY_HEADER.format(fmt="binary_little_endian", nv=len(vertices), nf=len(faces))
+    body = b"".join(struct.pack("<3f", *v) for v in vertices)
+    body += b"".join(struct.pack(f"<B{len(f)}i", len(f), *f) for f in faces)
+    return head.encode() + body
+
+
+def fifo(folder: Path) -> Path:
+    os.mkfifo(folder / "pipe.ply")
+    return folder / "pipe.ply"
+
+
+def directory(folder: Path) -> Path:
+    (folder / "dir.ply").mkdir()
+    return folder / "dir.ply"
+
+
+CUBE_QUADS = ("v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nv 0 0 1\nv 1 0 1\nv 1 1 1\nv 0 1 1\n"
+              "f 1 4 3 2\nf 5 6 7 8\nf 1 2 6 5\nf 2 3 7 6\nf 3 4 8 7\nf 4 1 5 8\n")
+L_HEXAGON = "v 0 0 0\nv 2 0 0\nv 2 1 0\nv 1 1 0\nv 1 2 0\nv 0 2 0\nf 4 5 6 1 2 3\n"
+BAD, AWKWARD, SCENE, OPTION, SAFETY = ("broken mesh files", "awkward but valid meshes",
+                                       "scene files", "options and limits", "paths and safety")
+
+CASES = [
+    Case(BAD, "empty PLY", bytes_file("e.ply", b""), 2, "e.ply: empty file"),
+    Case(BAD, "empty OBJ", bytes_file("e.obj", b""), 2, "e.obj: empty file"),
+    Case(BAD, "empty STL", bytes_file("e.stl", b""), 2, "e.stl: empty file"),
+    Case(BAD, "empty OFF", bytes_file("e.off", b""), 2, "e.off: empty file"),
+    Case(BAD, "OBJ without faces", text_file("v.obj", "v 0 0 0\nv 1 0 0\n"), 2,
+         "v.obj: mesh has no faces"),
+    Case(BAD, "PLY header without data",
+         text_file("h.ply", PLY_HEADER.format(fmt="ascii", nv=3, nf=1)), 2,
+         "header declares 3 vertices, file has 0"),
+    Case(BAD, "truncated ASCII PLY (a face missing)",
+         text_file("t.ply", PLY_HEADER.format(fmt="ascii", nv=3, nf=2)
+                   + "0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n"), 2, "header declares 2 faces, file has 1"),
+    Case(BAD, "truncated binary PLY",
+         bytes_file("t.ply", binary_ply([(0, 0, 0), (1, 0, 0), (0, 1, 0)], [[0, 1, 2]])[:-5]),
+         2, "t.ply: cannot read mesh"),
+    Case(BAD, "NaN, Inf and 1e400 coordinates",
+         text_file("n.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nv nan 0 0\nv 1e400 0 0\n"
+                   "f 1 2 3\nf 1 2 4\nf 1 2 5\n"), 2,
+         "2 vertices have non-finite coordinates (NaN or Inf; --drop-invalid"),
+    Case(BAD, "NaN coordinates with --drop-invalid",
+         text_file("n.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nv nan 0 0\nf 1 2 3\nf 1 2 4\n",
+                   "--drop-invalid"), 0, "dropped 1 faces using 1 vertices"),
+    Case(BAD, "coordinates beyond 1e9",
+         text_file("h.obj", "v 0 0 0\nv 1 0 0\nv 0 2e9 0\nf 1 2 3\n"), 2,
+         "1 vertex has coordinates beyond +-1e+09"),
+    Case(BAD, "out-of-range face index (PLY)",
+         text_file("i.ply", PLY_HEADER.format(fmt="ascii", nv=3, nf=1)
+                   + "0 0 0\n1 0 0\n0 1 0\n3 0 1 9\n"), 2,
+         "1 face has vertex indices out of range"),
+    Case(BAD, "out-of-range face index (OBJ)", text_file("i.obj", TRIANGLE + "f 1 2 7\n"), 2,
+         "line 5: face index 7 out of range"),
+    Case(BAD, "face index 0 (OBJ)", text_file("z.obj", TRIANGLE + "f 0 1 2\n"), 2,
+         "a face index is 0"),
+    Case(BAD, "garbage bytes (.ply)", bytes_file("g.ply", b"\x00\xff\x13garbage" * 20), 2,
+         "g.ply: cannot read mesh"),
+    Case(BAD, "garbage bytes (.obj)", bytes_file("g.obj", b"\x00\xff\x13garbage" * 20), 2,
+         "binary data, not a text OBJ file"),
+    Case(BAD, "garbage bytes (.stl)", bytes_file("g.stl", b"\x00\xff\x13garbage" * 20), 2,
+         "g.stl:"),
+    Case(BAD, "garbage bytes (.off)", bytes_file("g.off", b"\x00\xff\x13garbage" * 20), 2,
+         "g.off:"),
+    Case(BAD, "unknown extension", text_file("m.xyz", TRIANGLE), 2,
+         "unsupported mesh format '.xyz'"),
+    Case(BAD, "shared: bad_empty.ply", shared_file("bad_empty.ply"), 2, "empty file",
+         shared=True),
+    Case(BAD, "shared: empty_header_only.ply", shared_file("empty_header_only.ply"), 2,
+         "mesh has no faces", shared=True),
+    Case(BAD, "shared: bad_truncated_ascii.ply", shared_file("bad_truncated_ascii.ply"), 2,
+         "header declares 224 faces, file has 117", shared=True),
+    Case(BAD, "shared: bad_truncated_binary.ply", shared_file("bad_truncated_binary.ply"), 2,
+         "cannot read mesh", shared=True),
+    Case(BAD, "shared: bad_nan_coords.obj", shared_file("bad_nan_coords.obj"), 2,
+         "5 vertices have non-finite coordinates", shared=True),
+    Case(AWKWARD, "degenerate (zero-area) faces",
+         text_file("d.obj", TRIANGLE + "f 1 1 2\nf 1 2 2\n", "--json"), 0,
+         '"skipped_degenerate": 2'),
+    Case(AWKWARD, "duplicate vertices", text_file("dup.obj", TRIANGLE + "v 0 0 0\nf 4 3 2\n"),
+         0),
+    Case(AWKWARD, "non-manifold edge (three faces on one edge)",
+         text_file("nm.obj", TRIANGLE + "v 0 0 1\nv 0 0 -1\nf 1 2 4\nf 2 1 5\n"), 0),
+    Case(AWKWARD, "inconsistent winding", text_file("w.obj", CUBE_QUADS.replace(
+        "f 1 4 3 2", "f 1 2 3 4")), 0),
+    Case(AWKWARD, "negative (relative) OBJ indices",
+         text_file("neg.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf -3 -2 -1\n"), 0),
+    Case(AWKWARD, "quads", text_file("q.obj", CUBE_QUADS), 0),
+    Case(AWKWARD, "concave hexagon (ear clipping, not a fan)",
+         text_file("l.obj", L_HEXAGON, "--json"), 0, '"input": 4'),
+    Case(AWKWARD, "concave polygon in a PLY",
+         text_file("l.ply", PLY_HEADER.format(fmt="ascii", nv=6, nf=1)
+                   + "0 0 0\n2 0 0\n2 1 0\n1 1 0\n1 2 0\n0 2 0\n6 3 4 5 0 1 2\n"), 0),
+    Case(AWKWARD, "OBJ with vn and vt",
+         text_file("n.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nvt 0 0\nvt 1 0\nvt 0 1\nvn 0 0 1\n"
+                   "f 1/1/1 2/2/1 3/3/1\n"), 0),
+    Case(AWKWARD, "OBJ naming a missing MTL file",
+         text_file("m.obj", "mtllib nowhere.mtl\nusemtl red\n" + TRIANGLE), 0,
+         "material library nowhere.mtl not found"),
+    Case(AWKWARD, "shared: igea_tristrips.ply (triangle strips)",
+         shared_file("igea_tristrips.ply", "--json"), 0, '"input": 268686', shared=True),
+    Case(AWKWARD, "shared: concave_polygon.obj", shared_file("concave_polygon.obj"), 0,
+         shared=True),
+    Case(AWKWARD, "shared: pentagon_nonplanar.obj (missing MTL)",
+         shared_file("pentagon_nonplanar.obj"), 0, "surface.mtl not found", shared=True),
+    Case(AWKWARD, "shared: spider.obj (MTL with missing textures)", shared_file("spider.obj"),
+         0, "texture maps are not applied", shared=True),
+    Case(AWKWARD, "shared: bad_degenerate_faces.obj", shared_file("bad_degenerate_faces.obj"),
+         0, shared=True),
+    Case(AWKWARD, "shared: bad_flipped_faces.obj", shared_file("bad_flipped_faces.obj"), 0,
+         shared=True),
+    Case(AWKWARD, "shared: bad_nonmanifold_bunny_res4.ply",
+         shared_file("bad_nonmanifold_bunny_res4.ply"), 0, shared=True),
+    Case(SCENE, "unknown key", scene_file("[render]\nresolutoin = [4, 4]"), 2,
+         "unknown key [render] resolutoin"),
+    Case(SCENE, "wrong type", scene_file('[render]\nresolution = "big"'), 2,
+         "[render] resolution"),
+    Case(SCENE, "negative resolution", scene_file("[render]\nresolution = [-4, 4]"), 2,
+         "[render] resolution"),
+    Case(SCENE, "ns < 0", scene_file("", object_body="[object.material]\nns = -1"), 2,
+         "object[1].material.ns"),
+    Case(SCENE, "zero-length light direction",
+         scene_file('[[light]]\ntype = "directional"\ndirection = [0, 0, 0]'), 2,
+         "light[1].direction"),
+    Case(SCENE, "view-up parallel to the view direction",
+         scene_file("[camera]\nposition = [0, 0, 5]\nfocal_point = [0, 0, 0]\n"
+                    "view_up = [0, 0, 1]"), 2, "[camera] view_up"),
+    Case(SCENE, "camera at its focal point",
+         scene_file("[camera]\nposition = [1, 2, 3]\nfocal_point = [1, 2, 3]"), 2,
+         "[camera] position"),
+    Case(SCENE, "invalid TOML", text_file("s.toml", "[render\n"), 2, "invalid TOML"),
+    Case(OPTION, "--resolution 100000,100000", text_file("t.obj", TRIANGLE, "--resolution",
+                                                         "100000,100000"), 2, "--resolution"),
+    Case(OPTION, "more pixels than --max-pixels",
+         text_file("t.obj", TRIANGLE, "--resolution", "16000,16000"), 2, "--max-pixels"),
+    Case(OPTION, "an option's value out of range",
+         text_file("t.obj", TRIANGLE, "--material", "ns=-1"), 2, "--material"),
+    Case(SAFETY, "mesh path is a directory", scene_naming(directory), 2,
+         "mesh is not a regular file"),
+    Case(SAFETY, "mesh path is a FIFO (not opened: it would block)", scene_naming(fifo), 2,
+         "mesh is not a regular file"),
+    Case(SAFETY, "mesh path is a device", scene_naming(lambda folder: Path("/dev/zero")), 2,
+         "mesh is not a regular file"),
+    Case(SAFETY, "missing mesh", text_file("s.toml", '[[object]]\nmesh = "gone.ply"\n'), 2,
+         "mesh file not found"),
+    Case(SAFETY, "missing input path", lambda folder: [str(folder / "gone.ply")], 2,
+         "no such file"),
+]
+
+
+@dataclass(frozen=True)
+class Outcome:
+    """What a run did: exit status, stderr lines (the folder's path replaced by ``DIR``),
+    and whether the output file was written."""
+
+    status: int
+    lines: tuple[str, ...]
+    wrote: bool
+
+
+def run_case(case: Case, folder: Path) -> Outcome:
+    """Build ``case`` in ``folder`` and run the CLI on it in this process."""
+    from polyshade_cli.cli import main
+
+    out = folder / "out.png"
+    argv = ["render", *case.build(folder), "-o", str(out), "--resolution", "32,24"]
+    if "--resolution" in argv[2:-2]:
+        argv = argv[:-2]  # the case sets its own
+    err = io.StringIO()
+    with contextlib.redirect_stderr(err), contextlib.redirect_stdout(io.StringIO()) as std:
+        try:
+            main(argv)
+        except SystemExit as exit_info:
+            status = int(exit_info.code)
+    lines = [line.replace(str(folder), "DIR") for line in err.getvalue().splitlines()
+             if not line.startswith("wrote ")]
+    if "--json" in argv and status == 0:
+        counts = json.loads(std.getvalue())["triangles"]
+        lines.append("triangles: " + json.dumps(counts))
+    return Outcome(status, tuple(lines), out.exists())
+
+
+def test_functions(path: Path) -> list[tuple[str, str, str]]:
+    """(name, first docstring line, hypothesis examples) of the property tests (those with
+    ``@given``) in a test module."""
+    tree = ast.parse(path.read_text())
+    found = []
+    for node in tree.body:
+        if not isinstance(node, ast.FunctionDef) or not node.name.startswith("test"):
+            continue
+        decorators = [ast.unparse(d) for d in node.decorator_list]
+        if not any(d.startswith("given") for d in decorators):
+            continue
+        examples = re.search(r"max_examples=(\d+)", " ".join(decorators))
+        doc = (ast.get_docstring(node) or "").split("\n\n")[0].replace("\n", " ")
+        found.append((node.name, doc, examples.group(1) if examples else "100"))
+    return found
+
+
+def report() -> str:
+    """docs/reliability.md: every case's outcome, then the suite's property tests."""
+    rows = ["# Reliability", "",
+            "Made by `make reliability` (`tests/reliability.py`) from the catalogue that "
+            "`tests/test_reliability.py` asserts. Each case is one run of `polyshade render "
+            "INPUT -o out.png`; `DIR` stands for the folder of the case's files. Exit status 2 "
+            "means one line on stderr naming the file and the problem, no traceback, and no "
+            "output written (an existing one is left untouched).", ""]
+    group = None
+    for case in CASES:
+        if case.group != group:
+            group = case.group
+            rows += ["", f"## {group[0].upper()}{group[1:]}", "",
+                     "| input | exit | output written | stderr |", "|---|---|---|---|"]
+        if case.shared and not SHARED_MESHES.is_dir():
+            rows.append(f"| {case.name} | not run: ../shared/meshes absent | | |")
+            continue
+        with tempfile.TemporaryDirectory() as tmp:
+            outcome = run_case(case, Path(tmp))
+        text = "<br>".join(f"`{line}`".replace("|", "\\|") for line in outcome.lines)
+        text = text.replace(str(SHARED_MESHES), "../shared/meshes") or "(nothing)"
+        rows.append(f"| {case.name} | {outcome.status} | {'yes' if outcome.wrote else 'no'} | "
+                    f"{text} |")
+    rows += ["", "## Property, fuzz and fault tests", "",
+             "Generated inputs, run by `make test` with the number of examples given (hypothesis "
+             "keeps the failing examples it finds in its database and replays them first).", "",
+             "| test | examples | what it checks |", "|---|---|---|"]
+    for path in sorted((REPO / "tests").glob("test_*.py")):
+        for name, doc, examples in test_functions(path):
+            rows.append(f"| `{path.name}::{name}` | {examples} | {doc} |")
+    rows += ["", "Faults, tested in `tests/test_cli.py`: SIGTERM and SIGINT in the middle of a "
+             "batch (exit 143 / 130, no partial or temporary file), four processes writing one "
+             "output at once (one complete file, byte-identical to a single writer's), internal "
+             "errors (exit 1, one line, the traceback only with `--debug`); in "
+             "`tests/test_cli_property.py`: identical PNG and EXR bytes across thread counts "
+             "and chunk sizes.", ""]
+    return "\n".join(rows)
+
+
+if __name__ == "__main__":
+    sys.path.insert(0, str(REPO))
+    target = REPO / "docs" / "reliability.md"
+    target.write_text(report())
+    print(f"wrote {target}")
