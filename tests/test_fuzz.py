@@ -70,23 +70,25 @@ PLY_ASCII_SIMPLE = ply_header("ascii", [
 PLY_ASCII_POLYGONS = ply_header("ascii", [
     ("vertex", 5, ["property double x", "property double y", "property double z",
                    "property float confidence"]),
-    ("face", 3, ["property list uchar uint vertex_indices"]),
-    ("edge", 1, ["property int vertex1", "property int vertex2"]),
+    ("face", 3, ["property list uchar uint vertex_indices", "property uchar flags"]),
 ]) + (b"0 0 0 1\n1 0 0 1\n1 1 0 0.5\n0 1 0 1\n0.5 0.5 1 1e-3\n"
-      b"4 0 1 2 3\n3 0 1 4\n5 0 1 2 3 4\n0 1\n")
+      b"4 0 1 2 3 0\n3 0 1 4 1\n5 0 1 2 3 4 2\n")
 
 
 def ply_binary(order: str) -> bytes:
-    """A binary PLY (``order`` '<' or '>'): float xyz and uchar RGBA, a quad and triangles."""
+    """A binary PLY (``order`` '<' or '>'): float xyz and uchar RGBA; triangles ('<') or
+    quads ('>') (trimesh reads binary face lists of one length only)."""
     fmt = "binary_little_endian" if order == "<" else "binary_big_endian"
     header = ply_header(fmt, [
         ("vertex", 5, [*XYZ_FLOAT, "property uchar red", "property uchar green",
                        "property uchar blue", "property uchar alpha"]),
-        ("face", 3, ["property list uchar int vertex_indices"]),
+        ("face", 4 if order == "<" else 2, ["property list uchar int vertex_indices"]),
     ])
     body = b"".join(struct.pack(f"{order}3f4B", *p, 40 * k, 255 - 40 * k, 7, 255)
                     for k, p in enumerate(SQUARE_PYRAMID))
-    for face in ([0, 1, 2, 3], [0, 1, 4], [1, 2, 4]):
+    faces = ([[0, 1, 4], [1, 2, 4], [2, 3, 4], [3, 0, 4]] if order == "<"
+             else [[0, 1, 2, 3], [4, 3, 2, 1]])
+    for face in faces:
         body += struct.pack(f"{order}B{len(face)}i", len(face), *face)
     return header + body
 
@@ -371,7 +373,8 @@ def mutate(data: bytes, ops: list[tuple[str, int, int, bytes]]) -> bytes:
             spans = header_counts(data)
             if spans:
                 start, end, form = spans[a % len(spans)]
-                old = int(data[start:end]) if form == "text" else 0
+                digits = data[start:end]
+                old = int(digits) if digits.isdigit() and len(digits) < 30 else 0
                 new = [old + 1, old - 1, old * 2, *COUNT_VALUES][b % (len(COUNT_VALUES) + 3)]
                 raw = (str(new).encode() if form == "text"
                        else struct.pack("<I", new % 2**32))
