@@ -214,10 +214,11 @@ def build_camera(settings: CameraSettings, points: np.ndarray, width: int,
 
     Without a position the camera looks at the bounding-box centre (or the given focal point)
     along the default direction (turned by 45 degrees towards the normal of a flat scene
-    that it would see edge-on), from the distance at which the bounding sphere about the
-    focal point fits the view with a small margin. Azimuth then turns the camera about the
-    view-up axis through the focal point, and elevation about its right axis (as VTK's
-    ``Azimuth`` and ``Elevation``, view-up kept and re-orthogonalized).
+    that it would see edge-on, unless azimuth or elevation is given), from the distance at
+    which the bounding sphere about the focal point fits the view with a small margin.
+    Azimuth then turns the camera about the view-up axis through the focal point, and
+    elevation about its right axis (as VTK's ``Azimuth`` and ``Elevation``, view-up kept and
+    re-orthogonalized).
     """
     lo, hi = points.min(axis=0), points.max(axis=0)
     world_up = np.array(UP_VECTORS[settings.up])
@@ -235,7 +236,8 @@ def build_camera(settings: CameraSettings, points: np.ndarray, width: int,
         distance = radius / np.sin(half_min)
         direction = default_view_direction(world_up)
         normal = flat_normal(points)
-        if normal is not None and abs(normal @ direction) < EDGE_ON:
+        if (normal is not None and abs(normal @ direction) < EDGE_ON
+                and not settings.azimuth and not settings.elevation):
             # a flat scene seen edge-on would draw nothing: look at it from 45 degrees,
             # from above (or the right) of its plane
             side = normal @ world_up

@@ -226,7 +226,7 @@ def cli() -> None:
 @click.option("--max-pixels", type=click.IntRange(1), default=DEFAULT_MAX_PIXELS,
               show_default=True,
               help="Refuse images with more pixels than this (a guard against typos such as "
-                   "--resolution 100000,100000).")
+                   "--resolution 10000,10000).")
 @click.option("--threads", type=click.IntRange(1, MAX_THREADS),
               help="Threads sharing the rasterization; the image does not depend on it "
                    "[the available cores].")
@@ -304,7 +304,7 @@ def estimated_memory(scene: Scene, meshes: dict[Path, MeshData] | None = None
     if meshes is None:
         file_bytes = sum(p.stat().st_size for p in paths if p.is_file())
         return (pixels * BYTES_PER_PIXEL + file_bytes * BYTES_PER_FILE_BYTE,
-                f"{size} and {file_bytes / 1e6:,.0f} MB of mesh files")
+                f"{size} and {file_bytes / 1e6:,.1f} MB of mesh files")
     triangles = sum(len(meshes[o.mesh].faces) for o in scene.objects)
     return (pixels * BYTES_PER_PIXEL + triangles * BYTES_PER_TRIANGLE,
             f"{size} and {triangles:,} triangles")
@@ -441,6 +441,7 @@ def merge_reports(reports: list[dict]) -> dict:
         "triangles": {k: sum(r["triangles"][k] for r in reports) for k in first["triangles"]},
         "timings_s": {k: round(sum(r["timings_s"][k] for r in reports), 6)
                       for k in first["timings_s"]},
+        "warnings": list(dict.fromkeys(w for r in reports for w in r["warnings"])),
         "renders": reports,
     }
 

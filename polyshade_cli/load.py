@@ -1,11 +1,12 @@
 """Read a mesh file into plain arrays (the ``load`` stage).
 
-trimesh parses the formats (but for the common triangle-only ASCII PLY layout, which its
-line-by-line parser reads slowly: ``_read_simple_ascii_ply`` reads those values with a few
-array operations); this module checks what it returns and reduces it to a ``MeshData``:
-triangles (polygons fan-triangulated by trimesh), the file's own vertex normals and its 8-bit
-vertex colours decoded to linear RGB. Every problem with the file is reported as an
-``InputError`` with one line naming the file.
+OBJ (and MTL) is read by ``objfile``; PLY, STL and OFF by trimesh, except the common
+triangle-only ASCII PLY layout, which its line-by-line parser reads slowly
+(``_read_simple_ascii_ply`` reads those values with a few array operations). PLY polygons
+are triangulated again from trimesh's raw lists by ``polygons`` (trimesh fans them; OFF
+polygons stay fanned) and PLY triangle strips are decoded. The result is a ``MeshData``:
+triangles, the file's own vertex normals and its vertex colours in linear RGB. Every
+problem with the file is reported as an ``InputError`` with one line naming the file.
 
 Only attributes the file stores are kept: trimesh is never asked to compute normals (its
 normal code needs scipy, which polyshade does not depend on).
@@ -112,16 +113,16 @@ def load_mesh(path: Path, drop_invalid: bool = False) -> MeshData:
 def _check_regular_file(path: Path) -> None:
     """Refuse anything but an existing regular file (a FIFO would block ``open``)."""
     try:
-        mode = path.stat().st_mode
+        info = path.stat()
     except FileNotFoundError:
         raise InputError(f"{path}: no such file") from None
     except OSError as exc:
         raise InputError(f"{path}: cannot access: {exc.strerror}") from None
-    if stat.S_ISDIR(mode):
+    if stat.S_ISDIR(info.st_mode):
         raise InputError(f"{path}: is a directory")
-    if not stat.S_ISREG(mode):
+    if not stat.S_ISREG(info.st_mode):
         raise InputError(f"{path}: not a regular file")
-    if path.stat().st_size == 0:
+    if info.st_size == 0:
         raise InputError(f"{path}: empty file")
 
 
@@ -143,7 +144,7 @@ def _read_trimeshes(path: Path, file_type: str) -> tuple[list[trimesh.Trimesh], 
     Returns
     -------
     meshes : list of trimesh.Trimesh
-        One per part (OBJ files are split by material); empty if the file has no faces.
+        One per part; empty if the file has no faces.
     ply_elements : dict or None
         trimesh's raw PLY structure ``{name: {"length": n, "data": ...}}`` (None for other
         formats), where ``data`` is a structured array (binary) or a dict of per-property
@@ -293,38 +294,73 @@ def _ply_faces(data: MeshData, elements: dict) -> MeshData:
     from polyshade_cli.polygons import triangulate_polygons
 
     if "face" not in elements:
-        lists = _ply_lists(elements.get("tristrips", {}).get("data"))
-        if not lists or "vertex" not in elements:
+        strips = _ply_lists(elements.get("tristrips", {}).get("data"))
+        if strips is None or "vertex" not in elements:
             return data
+        corners, sizes = strips
+        rows = np.split(corners, np.cumsum(sizes)[:-1])  # rows are strips: restart between
+        joined = np.concatenate([np.append(r, -1) for r in rows]) if rows else corners
         vertex = elements["vertex"]["data"]
-        vertices = np.stack([np.asarray(vertex[k], dtype=np.float64) for k in "xyz"], axis=1)
-        return replace(data, vertices=vertices, faces=strip_triangles(np.concatenate(lists)),
-                       normals=None, colors=None)
+        return replace(data, vertices=_ply_columns(vertex, "x", "y", "z"),
+                       faces=strip_triangles(joined),
+                       normals=_ply_columns(vertex, "nx", "ny", "nz"),
+                       colors=_ply_colors(vertex))
     lists = _ply_lists(elements["face"].get("data"))
-    if lists is None or all(len(p) == 3 for p in lists):
+    if lists is None or (lists[1] == 3).all():
         return data
-    corners = np.concatenate(lists).astype(np.int64)
+    corners, sizes = lists
     if len(corners) and not 0 <= corners.min() <= corners.max() < len(data.vertices):
         return data  # _validate reports the bad indices
-    sizes = np.array([len(p) for p in lists], dtype=np.int64)
     if (sizes < 3).any():
         return data
     return replace(data, faces=triangulate_polygons(data.vertices, corners, sizes))
 
 
-def _ply_lists(data: np.ndarray | dict | None) -> list[np.ndarray] | None:
+def _ply_columns(vertex: np.ndarray | dict, *names: str) -> np.ndarray | None:
+    """(V, len(names)) float64 of PLY vertex properties as trimesh read them, or None if one
+    is missing."""
+    fields = vertex.dtype.names if isinstance(vertex, np.ndarray) else tuple(vertex)
+    if not fields or not set(names) <= set(fields):
+        return None
+    return np.stack([np.asarray(vertex[k], dtype=np.float64).reshape(-1) for k in names],
+                    axis=1)
+
+
+def _ply_colors(vertex: np.ndarray | dict) -> np.ndarray | None:
+    """Linear RGB (V, 3) float32 from uchar PLY vertex colours, or None."""
+    rgb = _ply_columns(vertex, "red", "green", "blue")
+    if rgb is None or not ((rgb >= 0) & (rgb <= 255)).all():
+        return None
+    return _srgb_to_linear(rgb.astype(np.uint8))
+
+
+def _ply_lists(data: np.ndarray | dict | None) -> tuple[np.ndarray, np.ndarray] | None:
     """The vertex-index lists of a PLY ``face`` or ``tristrips`` element as trimesh read it
-    (a structured array of fixed-length lists, or a dict of per-property arrays)."""
+    (a structured array of fixed-length lists, or a dict of per-property arrays): all
+    indices (C,) int64 and each list's length (F,), or None."""
     names = ("vertex_indices", "vertex_index")
     if isinstance(data, dict):
         column = next((data[n] for n in names if n in data), None)
-        return None if column is None else [np.asarray(row).reshape(-1) for row in column]
-    if isinstance(data, np.ndarray) and data.dtype.names:
+        if column is None:
+            return None
+        if column.dtype != object:  # lists of one length: a 2-D array
+            column = np.asarray(column).reshape(len(column), -1)
+            return (column.reshape(-1).astype(np.int64),
+                    np.full(len(column), column.shape[1], dtype=np.int64))
+        rows = [np.asarray(row).reshape(-1) for row in column]
+    elif isinstance(data, np.ndarray) and data.dtype.names:
         name = next((n for n in names if n in data.dtype.names), data.dtype.names[0])
         field = data[name]
-        if field.dtype.names and "f1" in field.dtype.names:
-            return list(field["f1"].reshape(len(field), -1))
-    return None
+        if not (field.dtype.names and "f1" in field.dtype.names):
+            return None
+        rows = field["f1"].reshape(len(field), -1)
+        return (rows.reshape(-1).astype(np.int64),
+                np.full(len(rows), rows.shape[1], dtype=np.int64))
+    else:
+        return None
+    sizes = np.array([len(r) for r in rows], dtype=np.int64)
+    corners = np.concatenate(rows).astype(np.int64) if rows else np.zeros(0, dtype=np.int64)
+    return corners, sizes
 
 
 def strip_triangles(strips: np.ndarray) -> np.ndarray:
@@ -364,7 +400,8 @@ def _concatenate(path: Path, meshes: list[trimesh.Trimesh]) -> MeshData:
     (normals: any part, zero rows for the others)."""
     vertices = [np.asarray(m.vertices, dtype=np.float64) for m in meshes]
     offsets = np.cumsum([0] + [len(v) for v in vertices])[:-1]
-    faces = [np.asarray(m.faces, dtype=np.int64) + o for m, o in zip(meshes, offsets, strict=True)]
+    faces = [np.asarray(m.faces, dtype=np.int64).reshape(-1, 3) + o
+             for m, o in zip(meshes, offsets, strict=True)]
     normals = [_file_normals(m) for m in meshes]
     colors = [_vertex_colors(m) for m in meshes]
 
@@ -443,9 +480,12 @@ def _drop_invalid(data: MeshData) -> MeshData:
     bad_vertex |= (np.abs(np.nan_to_num(data.vertices)) > MAX_COORDINATE).any(axis=1)
     out_of_range = ((faces < 0) | (faces >= vertex_count)).any(axis=1)
     uses_bad = bad_vertex[np.clip(faces, 0, max(vertex_count - 1, 0))].any(axis=1) & ~out_of_range
-    if not (out_of_range.any() or uses_bad.any()):
+    if not (out_of_range.any() or bad_vertex.any()):
         return data
     kept = faces[~(out_of_range | uses_bad)]
+    if len(faces) and not len(kept):
+        raise InputError(f"{data.path}: every face uses invalid vertices or indices: nothing "
+                         "is left after --drop-invalid")
     used = np.unique(kept)
     lookup = np.zeros(vertex_count, dtype=np.int64)
     lookup[used] = np.arange(len(used))
@@ -455,6 +495,9 @@ def _drop_invalid(data: MeshData) -> MeshData:
                      "non-finite or huge coordinates")
     if out_of_range.any():
         parts.append(f"{int(out_of_range.sum())} faces with out-of-range vertex indices")
+    if not parts:  # only unused vertices were invalid
+        parts.append(f"{int(bad_vertex.sum())} unused vertices with non-finite or huge "
+                     "coordinates")
     warning = f"{data.path}: dropped {' and '.join(parts)} (--drop-invalid)"
     return replace(
         data, vertices=data.vertices[used], faces=lookup[kept],

@@ -67,15 +67,16 @@ def read_obj(path: Path, raw: bytes) -> tuple[dict, list[str]]:
         text = raw.decode("utf-8")
     except UnicodeDecodeError:
         text = raw.decode("latin-1")  # names in comments and groups may be in any code page
-    text = text.replace("\r\n", "\n").replace("\r", "\n").replace("\\\n", " ")  # continued
+    text = text.removeprefix("\ufeff").replace("\r\n", "\n").replace("\r", "\n")
+    text = text.replace("\\\n", " ")  # continued lines
     lines = text.split("\n")
     kinds = _classify(text)
     libraries: list[str] = []
     materials: dict[str, int] = {}
     switches: list[tuple[int, int]] = []  # (line index, material) of each usemtl
     for i in np.flatnonzero(kinds == OTHER).tolist():
-        words = lines[i].split()
-        if not words or words[0].startswith("#"):
+        words = _uncommented(lines[i]).split()
+        if not words:
             continue
         if words[0] in ("v", "vn", "vt", "f"):  # indented, or a tab after the keyword
             kinds[i], lines[i] = KINDS[(words[0] + " ")[:2]], " ".join(words)
@@ -161,13 +162,20 @@ def _coordinates(path: Path, lines: list[str], at: np.ndarray, skip: int, need: 
     try:
         return picked.astype(np.float64)
     except ValueError:
-        for row, i in zip(picked, at, strict=True):
-            try:
-                [float(x) for x in row]
-            except ValueError:
-                raise InputError(f"{path}: line {i + 1}: not a number in "
-                                 f"{' '.join(row)!r}") from None
-        raise
+        bad = next(i for row, i in zip(picked.tolist(), at, strict=True)
+                   if not all(_is_number(x) for x in row))
+        row = picked[list(at).index(bad)]
+        raise InputError(f"{path}: line {bad + 1}: not a number in {' '.join(row)!r}"
+                         ) from None
+
+
+def _is_number(word: str) -> bool:
+    """Whether NumPy reads ``word`` as a float."""
+    try:
+        np.float64(word)
+    except ValueError:
+        return False
+    return True
 
 
 FORMS = {(0, 0): (0, None, None), (1, 0): (0, 1, None), (2, 1): (0, None, 1),
@@ -180,7 +188,7 @@ def _face_corner_indices(path: Path, lines: list[str], at: np.ndarray
     (``NO_INDEX`` where a slot is empty) and each face's corner count (F,).
 
     Fast path: faces of one size whose corners all have the form of the first one (checked
-    by each line's count of slashes), read by numpy's C parser; otherwise word by word."""
+    word by word on the bytes), read by numpy's C parser; otherwise from the words."""
     first = _uncommented(lines[at[0]]).split()[1:]
     form = FORMS.get((first[0].count("/"), first[0].count("//"))) if first else None
     if form is not None:
@@ -194,8 +202,8 @@ def _face_corner_indices(path: Path, lines: list[str], at: np.ndarray
             numbers = np.zeros((0, 1), dtype=np.int64)
         n = numbers.shape[1] // fields
         if (len(numbers) == len(at) and numbers.shape[1] == n * fields and n >= 3
-                and _slashes_per_line(joined, len(at), n * first[0].count("/"),
-                                      n * first[0].count("//"))):
+                and _corner_forms_match(joined, len(at), n, first[0].count("/"),
+                                        first[0].count("//"))):
             numbers = numbers.reshape(-1, fields)
             empty = np.full(len(numbers), NO_INDEX)
             v, vt, vn = (empty if f is None else numbers[:, f] for f in form)
@@ -208,15 +216,26 @@ def _face_corner_indices(path: Path, lines: list[str], at: np.ndarray
     return v, vt, vn, sizes
 
 
-def _slashes_per_line(joined: str, count: int, slashes: int, doubles: int) -> bool:
-    """Whether each of the ``count`` lines of ``joined`` has ``slashes`` slashes of which
-    ``doubles`` pairs are adjacent."""
+def _corner_forms_match(joined: str, faces: int, n: int, slashes: int, doubles: int) -> bool:
+    """Whether the ``faces`` lines of ``joined`` (``f`` and its corners) consist of ``faces *
+    (n + 1)`` words, all but the ``f`` ones with ``slashes`` slashes of which ``doubles``
+    adjacent pairs: then, given ``n`` corners' worth of numbers per line, every corner has
+    the form of the first one."""
     b = np.frombuffer(joined.encode("utf-8"), dtype=np.uint8)
-    line = np.cumsum(b == ord("\n"))
+    space = (b == ord(" ")) | ((b >= 9) & (b <= 13))
+    start = ~space & np.concatenate([[True], space[:-1]])
+    if int(start.sum()) != faces * (n + 1):
+        return False
+    if not slashes:
+        return not (b == ord("/")).any()
+    word = np.cumsum(start) - 1
     slash = b == ord("/")
-    pair = slash[:-1] & slash[1:]
-    return bool((np.bincount(line[slash], minlength=count) == slashes).all()
-                and (np.bincount(line[:-1][pair], minlength=count) == doubles).all())
+    pair = np.concatenate([slash[:-1] & slash[1:], [False]])
+    per_word = np.bincount(word[slash], minlength=faces * (n + 1))
+    pairs = np.bincount(word[pair], minlength=faces * (n + 1))
+    corner = per_word == slashes
+    return bool(corner.sum() == faces * n and (per_word[~corner] == 0).all()
+                and (pairs[corner] == doubles).all())
 
 
 def _corner_indices(path: Path, raw: tuple[np.ndarray, np.ndarray, np.ndarray],
@@ -227,6 +246,9 @@ def _corner_indices(path: Path, raw: tuple[np.ndarray, np.ndarray, np.ndarray],
     (C,); ``v_lines`` and ``vn_lines`` are the line indices of the ``v`` and ``vn``
     statements (relative indices count back from the corner's line)."""
     v_idx, vt_idx, vn_idx = raw
+    if (v_idx == NO_INDEX).any():  # only the number itself can say so: f 1 2 -2**63
+        raise InputError(f"{path}: line {line[np.argmax(v_idx == NO_INDEX)] + 1}: face index "
+                         "out of range")
     bad = (v_idx == 0) | (vt_idx == 0) | (vn_idx == 0)
     if bad.any():
         raise InputError(f"{path}: line {line[np.argmax(bad)] + 1}: a face index is 0 (OBJ "
@@ -248,7 +270,20 @@ def _corner_indices(path: Path, raw: tuple[np.ndarray, np.ndarray, np.ndarray],
 def _parse_corners(path: Path, corners: np.ndarray, line: np.ndarray
                    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """v, vt, vn (C,) int64 of corner words ``v``, ``v/vt``, ``v//vn`` or ``v/vt/vn`` on the
-    lines ``line`` (C,) (``NO_INDEX`` where a slot is empty)."""
+    lines ``line`` (C,) (``NO_INDEX`` where a slot is empty): all at once when every corner
+    has the same form, else one by one."""
+    slashes, doubles = np.char.count(corners, "/"), np.char.count(corners, "//")
+    form = FORMS.get((int(slashes[0]), int(doubles[0])))
+    if form is not None and (slashes == slashes[0]).all() and (doubles == doubles[0]).all():
+        fields = sum(f is not None for f in form)
+        text = " ".join(corners.tolist()).replace("//", " ").replace("/", " ")
+        try:
+            numbers = np.array(text.split(), dtype=np.int64).reshape(len(corners), fields)
+        except (ValueError, OverflowError):  # empty slots ("1/"), words that are not numbers
+            pass
+        else:
+            empty = np.full(len(corners), NO_INDEX)
+            return tuple(empty if f is None else numbers[:, f] for f in form)
     out = np.full((len(corners), 3), NO_INDEX, dtype=np.int64)
     for k, corner in enumerate(corners.tolist()):
         parts = corner.split("/")
@@ -308,9 +343,10 @@ def _material_colors(path: Path, libraries: list[str], used: dict[str, int],
                 continue
             if words[0] == "newmtl":
                 current = " ".join(words[1:])
-            elif words[0] == "Kd" and current is not None and len(words) >= 4:
-                try:
-                    rgb = tuple(float(x) for x in words[1:4])
+            elif words[0] == "Kd" and current in used and len(words) >= 2:
+                try:  # "Kd r" means "Kd r r r"
+                    rgb = tuple(float(x) for x in (words[1:4] if len(words) >= 4
+                                                   else words[1:2] * 3))
                 except ValueError:
                     warnings.append(f"{library}: material {current}: Kd is not 3 numbers; "
                                     "ignored")

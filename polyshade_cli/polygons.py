@@ -4,7 +4,7 @@ A fan from the first corner is right only for convex polygons: on a concave one 
 triangles overlap and stick out. Quads choose the diagonal that keeps both triangles facing
 the polygon's way; bigger polygons are cut by ear clipping in their own plane (the plane of
 the Newell normal, which is defined for non-planar polygons too). Every triangle keeps the
-polygon's winding.
+polygon's winding. Convex polygons (most of them) are fanned, all of one size at once.
 """
 
 from __future__ import annotations
@@ -17,7 +17,13 @@ def triangulate_polygons(vertices: np.ndarray, corners: np.ndarray, sizes: np.nd
     """Triangles (T, 3) int64 covering polygons of ``vertices`` (V, 3): polygon k has
     ``sizes[k]`` >= 3 corners, the next ones of ``corners`` (C,) int64 in winding order, and
     gives ``sizes[k] - 2`` triangles, in the polygons' order."""
-    sizes = np.asarray(sizes, dtype=np.int64)
+    with np.errstate(all="ignore"):  # non-finite corners give nonsense, refused later
+        return _triangulate(vertices, corners, np.asarray(sizes, dtype=np.int64))
+
+
+def _triangulate(vertices: np.ndarray, corners: np.ndarray, sizes: np.ndarray
+                 ) -> np.ndarray:
+    """``triangulate_polygons`` without the floating-point warnings."""
     counts = sizes - 2
     first_corner = np.cumsum(sizes) - sizes
     first_tri = np.cumsum(counts) - counts
@@ -31,9 +37,24 @@ def triangulate_polygons(vertices: np.ndarray, corners: np.ndarray, sizes: np.nd
             pairs = triangulate_quads(vertices, polys).reshape(-1, 2, 3)
             out[first_tri[members]], out[first_tri[members] + 1] = pairs[:, 0], pairs[:, 1]
         else:
-            for k, poly in zip(members, polys, strict=True):
+            convex = convex_polygons(vertices[polys])
+            fans = np.stack([np.repeat(polys[convex, :1], size - 2, axis=1), polys[convex, 1:-1],
+                             polys[convex, 2:]], axis=2)  # (n, size - 2, 3)
+            rows = first_tri[members[convex], None] + np.arange(size - 2)
+            out[rows.reshape(-1)] = fans.reshape(-1, 3)
+            for k, poly in zip(members[~convex], polys[~convex], strict=True):
                 out[first_tri[k]:first_tri[k] + size - 2] = ear_clip(vertices, poly)
     return out
+
+
+def convex_polygons(points: np.ndarray) -> np.ndarray:
+    """Mask (N,) of the polygons with corners ``points`` (N, n, 3) that turn the same way
+    as their Newell normal at every corner: a fan from corner 0 triangulates them."""
+    normal = newell_normals(points)
+    before = points - np.roll(points, 1, axis=1)
+    after = np.roll(points, -1, axis=1) - points
+    turn = np.einsum("nkc,nc->nk", np.cross(before, after), normal)
+    return (turn > 0).all(axis=1)
 
 
 def newell_normals(points: np.ndarray) -> np.ndarray:
@@ -61,11 +82,20 @@ def triangulate_quads(vertices: np.ndarray, quads: np.ndarray) -> np.ndarray:
     return out.reshape(-1, 3)
 
 
+EPS = 1e-12  # in the polygon's plane coordinates, scaled to [-1, 1]
+BLOCK = 256  # corners whose ear test is evaluated at once
+
+
 def ear_clip(vertices: np.ndarray, polygon: np.ndarray) -> np.ndarray:
     """Triangles (n - 2, 3) of one polygon (n,) by ear clipping in the plane of its Newell
-    normal. An ear is a convex corner whose triangle holds no other corner (corners at the
-    same position as one of its own, as where a polygon touches itself, do not count); if
-    rounding or a self-intersecting outline leaves no ear, the most convex corner is cut."""
+    normal.
+
+    Corners where the outline does not turn (collinear or doubled back, turn within ``EPS``)
+    are cut first: their triangles have no area. Then the convex corner with the largest
+    triangle that holds no other corner, on its edges included (corners at the same
+    position as one of its own, as where a polygon touches itself, do not count); if rounding
+    or a self-intersecting outline leaves no such ear, the largest convex one is cut. Only
+    the two neighbours of a cut corner are tested again, so n corners cost O(n^2)."""
     points = vertices[polygon]
     normal = newell_normals(points[None])[0]
     length = np.linalg.norm(normal)
@@ -80,33 +110,54 @@ def ear_clip(vertices: np.ndarray, polygon: np.ndarray) -> np.ndarray:
     xy -= xy.mean(axis=0)
     scale = np.abs(xy).max()
     xy /= scale if scale > 0 else 1.0
-    left = list(range(len(polygon)))
+    m = len(polygon)
+    prev, after = np.roll(np.arange(m), 1), np.roll(np.arange(m), -1)
+    alive = np.ones(m, dtype=bool)
+    turn, ear = np.empty(m), np.empty(m, dtype=bool)
+    for start in range(0, m, BLOCK):
+        k = np.arange(start, min(start + BLOCK, m))
+        turn[k], ear[k] = _ear_tests(xy, k, prev, after, alive)
     triangles = []
-    while len(left) > 3:
-        k = _find_ear(xy, left)
-        triangles.append((left[k - 1], left[k], left[(k + 1) % len(left)]))
-        left.pop(k)
-    triangles.append(tuple(left))
+    for _ in range(m - 3):
+        k = _next_cut(turn, ear, alive)
+        p, n = prev[k], after[k]
+        triangles.append((p, k, n))
+        alive[k] = False
+        after[p], prev[n] = n, p
+        both = np.array([p, n])
+        turn[both], ear[both] = _ear_tests(xy, both, prev, after, alive)
+    last = np.flatnonzero(alive)[0]
+    triangles.append((prev[last], last, after[last]))
     return polygon[np.array(triangles)]
 
 
-def _find_ear(xy: np.ndarray, left: list[int]) -> int:
-    """Position in ``left`` of the corner to cut next (see ``ear_clip``)."""
-    ring = np.asarray(left)
-    a, b, c = xy[np.roll(ring, 1)], xy[ring], xy[np.roll(ring, -1)]
-    turn = _cross(b - a, c - a)
-    for k in np.argsort(-turn, kind="stable"):
-        if turn[k] <= 1e-12:
-            break
-        others = xy[ring]
-        corners = np.stack([a[k], b[k], c[k]])
-        same = (others[:, None, :] == corners[None]).all(axis=2).any(axis=1)
-        inside = ((_cross(b[k] - a[k], others - a[k]) >= 0)
-                  & (_cross(c[k] - b[k], others - b[k]) >= 0)
-                  & (_cross(a[k] - c[k], others - c[k]) >= 0) & ~same)
-        if not inside.any():
-            return int(k)
-    return int(np.argmax(turn))
+def _ear_tests(xy: np.ndarray, k: np.ndarray, prev: np.ndarray, after: np.ndarray,
+               alive: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Turn (q,) (twice the signed area of its triangle) and ear flag (q,) of the corners
+    ``k`` (q,) of the outline linked by ``prev`` and ``after`` through the ``alive`` corners
+    (see ``ear_clip``)."""
+    corners = np.stack([xy[prev[k]], xy[k], xy[after[k]]], axis=1)  # (q, 3, 2)
+    turn = _cross(corners[:, 1] - corners[:, 0], corners[:, 2] - corners[:, 0])
+    others = xy[alive]  # (m, 2)
+    inside = np.ones((len(k), len(others)), dtype=bool)
+    for e in range(3):
+        p0, p1 = corners[:, e, None], corners[:, (e + 1) % 3, None]  # (q, 1, 2)
+        inside &= _cross(p1 - p0, others[None] - p0) >= -EPS
+    q, j = np.nonzero(inside)  # the few candidates: drop those at a corner's own position
+    inside[q, j] = ~(others[j, None] == corners[q]).all(axis=2).any(axis=1)
+    return turn, (turn > EPS) & ~inside.any(axis=1)
+
+
+def _next_cut(turn: np.ndarray, ear: np.ndarray, alive: np.ndarray) -> int:
+    """The corner to cut next: a flat one, else the ear with the largest triangle, else the
+    largest convex corner, else the largest turn."""
+    flat = np.flatnonzero(alive & (np.abs(turn) <= EPS))
+    if len(flat):
+        return int(flat[0])
+    for allowed in (alive & ear, alive & (turn > EPS), alive):
+        if allowed.any():
+            return int(np.argmax(np.where(allowed, turn, -np.inf)))
+    raise AssertionError("no corner left")  # unreachable: three corners remain
 
 
 def _cross(p: np.ndarray, q: np.ndarray) -> np.ndarray:

@@ -167,3 +167,9 @@ def test_a_line_or_a_thick_scene_keeps_the_default_direction():
     for points in (line, box):
         camera = build_camera(CameraSettings(), points, 64, 48)
         np.testing.assert_allclose(camera.forward, [0, 0, -1], atol=1e-12)
+
+
+def test_an_explicit_elevation_on_a_flat_scene_is_not_tilted_again():
+    floor = np.random.default_rng(3).uniform(-1, 1, (30, 3)) * [1, 0, 1]
+    camera = build_camera(CameraSettings(elevation=45.0), floor, 64, 48)
+    np.testing.assert_allclose(camera.forward, [0, -np.sqrt(0.5), -np.sqrt(0.5)], atol=1e-9)

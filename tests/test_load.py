@@ -420,3 +420,42 @@ def test_shared_tristrips_decode_to_a_closed_consistently_wound_mesh() -> None:
     p = mesh.vertices[mesh.faces]
     volume = np.einsum("ij,ij->i", p[:, 0], np.cross(p[:, 1], p[:, 2])).sum() / 6
     assert volume > 0  # wound outwards
+
+
+def test_ascii_strips_of_several_rows_restart_and_keep_normals_and_colours(tmp_path: Path
+                                                                           ) -> None:
+    header = ("ply\nformat ascii 1.0\nelement vertex 8\n" + XYZ + "\nproperty float nx\n"
+              "property float ny\nproperty float nz\nproperty uchar red\nproperty uchar green\n"
+              "property uchar blue\nelement tristrips 2\nproperty list int int vertex_indices\n"
+              "end_header\n")
+    rows = [f"{x} {y} 0 0 0 1 255 255 255" for x, y in
+            [(0, 0), (1, 0), (0, 1), (1, 1), (5, 0), (6, 0), (5, 1), (6, 1)]]
+    path = tmp_path / "s.ply"
+    path.write_text(header + "\n".join(rows) + "\n4 0 1 2 3\n4 4 5 6 7\n")
+    mesh = load_mesh(path)
+    np.testing.assert_array_equal(mesh.faces, [[0, 1, 2], [2, 1, 3], [4, 5, 6], [6, 5, 7]])
+    np.testing.assert_array_equal(mesh.normals, [[0, 0, 1]] * 8)
+    np.testing.assert_allclose(mesh.colors, 1.0)
+
+
+def test_drop_invalid_on_a_mesh_without_faces_or_with_unused_bad_vertices(tmp_path: Path
+                                                                         ) -> None:
+    off = tmp_path / "none.off"
+    off.write_text("OFF\n3 0 0\n0 0 0\n1 0 0\n0 1 0\n")
+    with pytest.raises(InputError, match="mesh has no faces"):
+        load_mesh(off, drop_invalid=True)
+    path = write_ply(tmp_path / "u.ply", ["0 0 0", "1 0 0", "0 1 0", "nan 0 0"], ["3 0 1 2"],
+                     XYZ)
+    mesh = load_mesh(path, drop_invalid=True)
+    assert len(mesh.vertices) == 3 and mesh.warnings == (
+        f"{path}: dropped 1 unused vertices with non-finite or huge coordinates "
+        "(--drop-invalid)",)
+    every = write_ply(tmp_path / "e.ply", ["0 0 0", "1 0 0", "nan 1 0"], ["3 0 1 2"], XYZ)
+    assert load_error_dropping(every) == (f"{every}: every face uses invalid vertices or "
+                                          "indices: nothing is left after --drop-invalid")
+
+
+def load_error_dropping(path: Path) -> str:
+    with pytest.raises(InputError) as caught:
+        load_mesh(path, drop_invalid=True)
+    return str(caught.value)

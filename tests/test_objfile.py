@@ -221,3 +221,60 @@ def test_shared_box_and_spider_materials():
     used = {(0.827451, 0.792157, 0.772549), (0.8, 0.8, 0.8), (0.690196, 0.639216, 0.615686)}
     assert {tuple(np.round(c.astype(float), 6)) for c in spider.colors} == used
     assert spider.warnings == (f"{shared('spider.obj')}: texture maps are not applied (map_Kd)",)
+
+
+# --- cases an independent review found ---------------------------------------------------
+
+
+def test_a_corner_lying_on_a_diagonal_blocks_that_ear(tmp_path):
+    corners = [(5, 0), (3, 2), (1, 1), (1, 6), (-1, 2), (-2, 3), (-2, 0), (-3, -1), (-2, -2),
+               (-2, -4), (-1, -6), (1, -2), (5, -4), (3, 0)]
+    text = "".join(f"v {x} {y} 0\n" for x, y in corners) + "f " + " ".join(
+        str(k + 1) for k in range(len(corners))) + "\n"
+    mesh = load_mesh(obj(tmp_path, text))
+    p = mesh.vertices[mesh.faces]
+    areas = np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0])[:, 2] / 2
+    xy = np.array(corners, dtype=float)
+    shoelace = 0.5 * abs(np.sum(xy[:, 0] * np.roll(xy[:, 1], -1) - np.roll(xy[:, 0], -1)
+                                * xy[:, 1]))
+    assert (areas >= 0).all() and areas.sum() == pytest.approx(shoelace)  # 37.5
+
+
+def test_repeated_corners_give_zero_area_triangles_not_overlaps(tmp_path):
+    text = "v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0.5 0.2 0\nv 0 1 0\nf 1 2 2 3 4 5 5\n"
+    mesh = load_mesh(obj(tmp_path, text))
+    p = mesh.vertices[mesh.faces]
+    areas = np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0])[:, 2] / 2
+    assert len(areas) == 5 and (areas >= 0).all() and areas.sum() == pytest.approx(0.6)
+
+
+def test_convex_ngons_are_fanned_in_one_pass(tmp_path):
+    ring = np.linspace(0, 2 * np.pi, 7)[:-1]
+    hexagons = []
+    for k in range(200):
+        hexagons += [f"v {float(np.cos(a)) + 3 * k!r} {float(np.sin(a))!r} 0" for a in ring]
+    faces = [f"f {' '.join(str(6 * k + j + 1) for j in range(6))}" for k in range(200)]
+    mesh = load_mesh(obj(tmp_path, "\n".join(hexagons + faces) + "\n"))
+    assert mesh.faces.shape == (800, 3)
+    np.testing.assert_array_equal(mesh.faces[:4], [[0, 1, 2], [0, 2, 3], [0, 3, 4], [0, 4, 5]])
+
+
+def test_corner_forms_mixed_within_a_face_are_read_one_by_one(tmp_path):
+    text = ("v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nv 2 2 2\nvt 0 0\nvt 1 0\nvt 1 1\nvt 0 1\n"
+            "vt 0.5 0.5\nvn 0 0 1\nf 1/5 2/4 3/3\nf 1 3/2/1 4/1\n")
+    mesh = load_mesh(obj(tmp_path, text))
+    np.testing.assert_array_equal(mesh.vertices[mesh.faces[1]], [[0, 0, 0], [1, 1, 0],
+                                                                 [0, 1, 0]])
+
+
+def test_byte_order_mark_comments_after_mtllib_and_grey_kd(tmp_path):
+    (tmp_path / "g.mtl").write_text("newmtl grey\nKd 0.25\n")
+    text = "\ufeffmtllib g.mtl # the library\nusemtl grey\n" + SQUARE + "f 1 2 3\n"
+    mesh = load_mesh(obj(tmp_path, text))
+    assert mesh.warnings == ()
+    np.testing.assert_array_equal(mesh.colors, [[0.25, 0.25, 0.25]] * 3)
+
+
+def test_the_empty_slot_marker_is_not_a_valid_index(tmp_path):
+    with pytest.raises(InputError, match="line 5: face index out of range"):
+        load_mesh(obj(tmp_path, SQUARE + f"f 1 2 {-2**63}\n"))
