@@ -15,6 +15,7 @@ normal code needs scipy, which polyshade does not depend on).
 from __future__ import annotations
 
 import stat
+import warnings
 from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -211,7 +212,8 @@ def _read_simple_ascii_ply(path: Path) -> MeshData | None:
             continue
         if words[0] == "format":
             ascii_format = words[1:] == ["ascii", "1.0"]
-        elif words[0] == "element" and len(words) == 3 and words[2].isdigit():
+        elif (words[0] == "element" and len(words) == 3 and words[2].isascii()
+              and words[2].isdigit() and len(words[2]) <= 18):
             elements.append((words[1], int(words[2]), []))
         elif words[0] == "property" and elements:
             elements[-1][2].append(words[1:])
@@ -240,29 +242,57 @@ def _read_simple_ascii_ply(path: Path) -> MeshData | None:
         rows = n_vertices + n_faces
         if len(lines) < rows or any(line.strip() for line in lines[rows:]):
             return None
-        # numpy's C parser; it refuses rows of the wrong length
-        values = np.loadtxt(lines[:n_vertices], dtype=np.float64, ndmin=2)
-        corners = np.loadtxt(lines[n_vertices:rows], dtype=np.int64, ndmin=2)
-    except (UnicodeDecodeError, ValueError, OverflowError):
+        values = read_rows(lines[:n_vertices], np.float64)
+        corners = read_rows(lines[n_vertices:rows], np.int64)
+    except UnicodeDecodeError:
+        return None
+    if values is None or corners is None:
         return None
     if (values.shape != (n_vertices, len(names)) or corners.shape != (n_faces, 4)
             or (corners[:, 0] != 3).any()):
         return None
-    # through the declared index type, as trimesh reads them
-    faces = corners[:, 1:].astype(PLY_DTYPES[face_props[0][2]]).astype(np.int64)
+    faces = _as_declared(path, corners[:, 1:], face_props[0][2], "face index").astype(np.int64)
 
-    def columns(*keys: str) -> np.ndarray | None:  # as the declared type, as trimesh reads
+    def columns(*keys: str) -> np.ndarray | None:
         if not set(keys) <= set(names):
             return None
-        return np.stack([values[:, names.index(k)].astype(
-            PLY_DTYPES[vertex_props[names.index(k)][0]]).astype(np.float64) for k in keys],
-            axis=1)
+        return np.stack([_as_declared(path, values[:, names.index(k)],
+                                      vertex_props[names.index(k)][0], f"vertex {k}"
+                                      ).astype(np.float64) for k in keys], axis=1)
 
     colors = columns("red", "green", "blue")
     if colors is not None:
         colors = _srgb_to_linear(colors.astype(np.uint8))
     return MeshData(path=path, vertices=columns("x", "y", "z"), faces=faces,
                     normals=columns("nx", "ny", "nz"), colors=colors)
+
+
+def read_rows(lines: list[str], dtype: type, **options) -> np.ndarray | None:
+    """Rows of numbers (N, k) from text ``lines`` (N,) by NumPy's C parser (``np.loadtxt``
+    with ``options``), or None if they are not numbers, not all of one length or empty."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # "input contained no data" is a UserWarning
+        try:
+            return np.loadtxt(lines, dtype=dtype, ndmin=2, **options)
+        except (ValueError, OverflowError, UserWarning):
+            return None
+
+
+def _as_declared(path: Path, values: np.ndarray, declared: str, what: str) -> np.ndarray:
+    """``values`` cast to their declared PLY type, as a binary file would hold them: floats
+    rounded to float32 (overflowing to inf, refused later) and integers that must be whole
+    and within the type's range."""
+    dtype = np.dtype(PLY_DTYPES[declared])
+    if dtype.kind == "f":
+        with np.errstate(over="ignore"):
+            return values.astype(dtype)
+    info = np.iinfo(dtype)
+    bad = ~np.isfinite(values) | (values != np.round(values)) | (values < info.min) | (
+        values > info.max)
+    if bad.any():
+        raise InputError(f"{path}: {int(bad.sum())} values of {what} are not {declared} "
+                         f"integers (e.g. {values[bad].flat[0]!r})")
+    return values.astype(dtype)
 
 
 def _one_line(exc: Exception) -> str:

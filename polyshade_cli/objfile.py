@@ -19,6 +19,7 @@ from pathlib import Path
 import numpy as np
 
 from polyshade_cli.errors import InputError
+from polyshade_cli.load import read_rows
 from polyshade_cli.polygons import triangulate_polygons
 
 NO_INDEX = np.iinfo(np.int64).min  # an empty slot, as in "f 1//3"
@@ -148,12 +149,11 @@ def _coordinates(path: Path, lines: list[str], at: np.ndarray, skip: int, need: 
     carry a w or a colour after them)."""
     if not len(at):
         return np.zeros((0, 3))
-    try:  # numpy's C parser, for rows of one length (the usual file)
-        rows = np.loadtxt(_joined(lines, at).split("\n"), dtype=np.float64, ndmin=2,
-                          usecols=(1, 2, 3), comments=None)
+    # numpy's C parser, for rows of one length (the usual file); else word by word
+    rows = read_rows(_joined(lines, at).split("\n"), np.float64, usecols=(1, 2, 3),
+                     comments=None)
+    if rows is not None:
         return rows
-    except ValueError:  # fewer than three numbers somewhere, or not numbers
-        pass
     words, counts = _words(lines, at, skip)
     if (counts < 3).any():
         raise InputError(f"{path}: line {at[np.argmax(counts < 3)] + 1}: {need}")
@@ -195,10 +195,8 @@ def _face_corner_indices(path: Path, lines: list[str], at: np.ndarray
         joined = _joined(lines, at)
         fields = sum(f is not None for f in form)
         cleaned = ("\n" + joined.replace("//", " ").replace("/", " ")).replace("\nf", "\n")
-        try:
-            numbers = np.loadtxt(cleaned[1:].split("\n"), dtype=np.int64, ndmin=2,
-                                 comments=None)
-        except ValueError:
+        numbers = read_rows(cleaned[1:].split("\n"), np.int64, comments=None)
+        if numbers is None:
             numbers = np.zeros((0, 1), dtype=np.int64)
         n = numbers.shape[1] // fields
         if (len(numbers) == len(at) and numbers.shape[1] == n * fields and n >= 3

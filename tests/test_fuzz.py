@@ -1,16 +1,21 @@
-"""Bounded fuzz tests of the loading paths: ``load.load_mesh`` on every mesh format and
-``scenefile.load_scene`` on scene files, then the command line on a few fuzzed files.
+"""Bounded fuzz tests of the loading paths: ``load.load_mesh`` (with and without
+``drop_invalid``) on every mesh format and ``scenefile.load_scene`` on scene files, then the
+command line on a few fuzzed files.
 
-Inputs are random bytes and text under each supported suffix, and small valid files written
-here (ASCII and binary little/big-endian PLY, PLY triangle strips, OBJ with v/vn/vt/f,
-usemtl and mtllib, OFF, ASCII and binary STL, a TOML scene naming meshes) mutated by byte
-flips, truncations, insertions, duplicated, deleted and swapped lines, changed header
-counts, huge numbers, NaN, infinities and zero or negative indices.
+Inputs are random bytes and random keyword text under each supported suffix, and small valid
+files written here (ASCII and binary little/big-endian PLY, PLY triangle strips, OBJ with
+v/vn/vt/f, usemtl and mtllib, OFF, ASCII and binary STL, a TOML scene naming meshes) and a
+few real ones of ../shared/meshes (skipped without it), mutated by byte flips, truncations,
+insertions, duplicated, deleted and swapped lines, repeated runs, changed header counts and
+TOML values, huge numbers, NaN, infinities, zero and negative indices.
 
 The invariant: a loader either returns valid data (the arrays ``MeshData`` promises; a
-``Scene`` with existing mesh files) or raises ``InputError`` with one line starting with the
-file's path. Any other exception, a warning, a load that takes longer than ``TIME_LIMIT_S``
-or a message of several lines fails. The runs are derandomized and bounded, for CI.
+``Scene`` whose meshes exist) or raises ``InputError`` with one line starting with the
+file's path. Any other exception, a warning (the command line would print it, a second line
+on stderr), a load that takes ``TIME_LIMIT_S`` or longer, or a message of several lines
+fails; the bugs this file has found are kept as reproductions (``FIXED``). The runs are
+derandomized and bounded, for CI
+(``--hypothesis-show-statistics`` shows how many examples load and how many fail cleanly).
 """
 
 from __future__ import annotations
@@ -27,11 +32,13 @@ import time
 import warnings
 from collections.abc import Callable, Iterator
 from concurrent.futures import ThreadPoolExecutor
+from functools import partial
 from pathlib import Path
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, given, note, settings
+from conftest import shared
+from hypothesis import HealthCheck, currently_in_test_context, event, given, note, settings
 from hypothesis import strategies as st
 
 from polyshade_cli.errors import InputError
@@ -41,7 +48,7 @@ from polyshade_cli.scenefile import load_scene
 
 TIME_LIMIT_S = 10.0  # per load; the seeds below load in milliseconds
 
-FUZZ = settings(max_examples=120, deadline=None, derandomize=True, database=None,
+FUZZ = settings(max_examples=150, deadline=None, derandomize=True, database=None,
                 suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
 
 
@@ -270,7 +277,6 @@ SEEDS: dict[str, tuple[str, bytes, dict[str, bytes]]] = {
     "stl_binary": ("seed.stl", STL_BINARY, {}),
     "scene": ("seed.toml", SCENE, {"tri.obj": TRI_OBJ, "pyramid.off": OFF}),
 }
-MESH_SEEDS = [name for name, (file, _, _) in SEEDS.items() if not file.endswith(".toml")]
 
 
 # --- mutations -----------------------------------------------------------------------------
@@ -295,15 +301,26 @@ PACKED = [struct.pack(fmt, value) for fmt, value in [
     ("<Q", 2**63), ("B", 0), ("B", 1), ("B", 2), ("B", 4), ("B", 255),
 ]]
 
+TOML_VALUES = [b"nan", b"inf", b"-inf", b"1e400", b"-1", b"0", b"0.0", b"1e-7", b"1e9", b"1e10",
+               b"1e308", b"16384", b"16385", b"9223372036854775807", b"9223372036854775808",
+               b"1" * 5000, b"true", b"[]", b"{}", b"[0, 0, 0]", b"[1e9, -1e9, 1e9]",
+               b"[1e308, -1e308, 1e308]", b"[nan, 0, 0]", b"[1, 2]", b"[1, 2, 3, 4]",
+               b"[[1, 2, 3]]", b"[16384, 16384]", b"[0, 1]", b'"flat"', b'"fast-phong"',
+               b'"phong"', b'"point"', b'"Z"', b'"-X"', b'"tri.obj"', b'"/"', b'"sub"',
+               b'"missing.obj"', b'"\\u0000"', b'"\\u2028"', b'""', b'"x' + b"y" * 300 + b'"',
+               b"1979-05-27T07:32:00Z", b"{ color = [1, 1, 1], ns = -1 }", b"[" * 300]
+KEY_VALUE = re.compile(rb"(?m)^(\s*[\w.\"-]+\s*=\s*)(.*)$")
 NUMBER = re.compile(rb"[-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?")
+NUMBER_TOKENS = [t for t in TOKENS if NUMBER.fullmatch(t) or t.lstrip(b"-").isalpha()]
 COUNT_VALUES = [0, 1, 2, 3, 4, 5, 6, 7, 8, 100, 255, 256, 65535, 2**31 - 1, 2**31, 2**32 - 1,
                 2**32, 10**12, -1, -3]
 
-# An operation: (kind, a, b, payload); a and b pick places (taken modulo the sizes), the
-# payload is inserted or written where the kind uses one.
+# An operation: (kind, a, b, payload); a and b pick places and values (taken modulo the
+# sizes), the payload is inserted or written where the kind uses one.
+OP_KINDS = ["flip", "truncate", "insert", "overwrite", "dup_line", "del_line", "swap_lines",
+            "repeat", "number", "value", "header_count", "binary"]
 OP = st.tuples(
-    st.sampled_from(["flip", "truncate", "insert", "overwrite", "dup_line", "del_line",
-                     "swap_lines", "number", "header_count", "binary", "repeat"]),
+    st.sampled_from(OP_KINDS),
     st.integers(0, 2**16),
     st.integers(0, 2**16),
     st.one_of(st.sampled_from(TOKENS), st.binary(min_size=1, max_size=8)),
@@ -363,6 +380,11 @@ def mutate(data: bytes, ops: list[tuple[str, int, int, bytes]]) -> bytes:
             at = a % (size + 1)
             chunk = data[at:at + b % 64 + 1]
             data = data[:at] + chunk * (b % 7 + 2) + data[at:]
+        elif kind == "value":  # the value of a TOML key
+            matches = list(KEY_VALUE.finditer(data))
+            if matches:
+                m = matches[a % len(matches)]
+                data = data[:m.start(2)] + TOML_VALUES[b % len(TOML_VALUES)] + data[m.end(2):]
         elif kind == "number":
             matches = list(NUMBER.finditer(data))
             if matches:
@@ -374,7 +396,10 @@ def mutate(data: bytes, ops: list[tuple[str, int, int, bytes]]) -> bytes:
             if spans:
                 start, end, form = spans[a % len(spans)]
                 digits = data[start:end]
-                old = int(digits) if digits.isdigit() and len(digits) < 30 else 0
+                if form == "u32":
+                    (old,) = struct.unpack("<I", digits)
+                else:
+                    old = int(digits) if digits.isdigit() and len(digits) < 30 else 0
                 new = [old + 1, old - 1, old * 2, *COUNT_VALUES][b % (len(COUNT_VALUES) + 3)]
                 raw = (str(new).encode() if form == "text"
                        else struct.pack("<I", new % 2**32))
@@ -385,8 +410,6 @@ def mutate(data: bytes, ops: list[tuple[str, int, int, bytes]]) -> bytes:
             data = data[:at] + value + data[at + len(value):]
     return data
 
-
-NUMBER_TOKENS = [t for t in TOKENS if NUMBER.fullmatch(t) or t.lstrip(b"-").isalpha()]
 
 
 # --- the invariants ------------------------------------------------------------------------
@@ -399,7 +422,8 @@ class Hang(BaseException):
 
 @contextlib.contextmanager
 def time_limit(seconds: float) -> Iterator[None]:
-    """Interrupt the block with ``Hang`` after ``seconds`` (checked again on the clock)."""
+    """Interrupt the block with ``Hang`` after ``seconds``; fail it, however it ends, if the
+    clock says it took that long (a signal waits for a C function to return)."""
     def on_alarm(signum, frame):
         raise Hang(f"still running after {seconds} s")
 
@@ -411,8 +435,9 @@ def time_limit(seconds: float) -> Iterator[None]:
     finally:
         signal.setitimer(signal.ITIMER_REAL, 0)
         signal.signal(signal.SIGALRM, previous)
-    elapsed = time.monotonic() - start
-    assert elapsed < seconds, f"took {elapsed:.1f} s (limit {seconds} s)"
+        elapsed = time.monotonic() - start
+        if elapsed >= seconds:
+            raise Hang(f"took {elapsed:.1f} s (limit {seconds} s)")
 
 
 def check_message(exc: InputError, path: Path) -> None:
@@ -451,18 +476,20 @@ def check_scene(scene: Scene, path: Path) -> None:
 
 
 def check_load(path: Path, load: Callable[[Path], object],
-               check: Callable[[object, Path], None]) -> str:
-    """Load ``path``; check the result or the ``InputError``. Returns 'ok' or 'error'."""
+               check: Callable[[object, Path], None], *, limit: float = TIME_LIMIT_S) -> str:
+    """Load ``path`` and check the result or the ``InputError``; a warning counts as an
+    exception (the command line would print it, a second line on stderr). Returns 'ok' or
+    'error'."""
     with warnings.catch_warnings():
-        warnings.simplefilter("error")  # a warning would be a second line on stderr
+        warnings.simplefilter("error")
         try:
-            with time_limit(TIME_LIMIT_S):
+            with time_limit(limit):
                 result = load(path)
         except InputError as exc:
             check_message(exc, path)
             return "error"
         except Hang:
-            pytest.fail(f"{path}: {load.__name__} did not return within {TIME_LIMIT_S} s")
+            pytest.fail(f"{path}: loading did not return within {limit} s")
     check(result, path)
     return "ok"
 
@@ -477,16 +504,22 @@ def write_case(folder: Path, name: str, data: bytes, extras: dict[str, bytes]) -
     return path
 
 
-def run_case(name: str, data: bytes, extras: dict[str, bytes]) -> str:
-    """Write and load one fuzzed file (with its reproduction noted for a failure)."""
-    note(f"file {name!r}, contents {data!r}")
-    if extras:
+def run_case(name: str, data: bytes, extras: dict[str, bytes], drop_invalid: bool = False
+             ) -> str:
+    """Write and load one fuzzed file (its contents noted for a failure's report)."""
+    if currently_in_test_context():
+        note(f"file {name!r}, drop_invalid={drop_invalid}, contents {data!r}")
         note(f"next to it: {extras!r}")
     with tempfile.TemporaryDirectory() as folder:
         path = write_case(Path(folder), name, data, extras)
         if path.suffix.lower() == ".toml":
-            return check_load(path, load_scene, check_scene)
-        return check_load(path, load_mesh, check_mesh)
+            outcome = check_load(path, load_scene, check_scene)
+        else:
+            outcome = check_load(path, partial(load_mesh, drop_invalid=drop_invalid),
+                                 check_mesh)
+    if currently_in_test_context():
+        event(f"outcome: {outcome}")  # --hypothesis-show-statistics shows how often
+    return outcome
 
 
 # --- the seeds are valid -------------------------------------------------------------------
@@ -497,16 +530,50 @@ def test_every_seed_loads(seed: str) -> None:
     """The unmutated seeds load (so the mutations start from files that reach the end of
     the parsers)."""
     name, data, extras = SEEDS[seed]
+    assert run_case(name, data, extras) == "ok"
     with tempfile.TemporaryDirectory() as folder:
         path = write_case(Path(folder), name, data, extras)
         if name.endswith(".toml"):
             scene = load_scene(path)
-            check_scene(scene, path)
             assert len(scene.objects) == 2 and len(scene.lights) == 2
         else:
-            mesh = load_mesh(path)
-            check_mesh(mesh, path)
-            assert len(mesh.faces) >= 2
+            assert len(load_mesh(path).faces) >= 2
+
+
+def test_the_checks_can_fail(tmp_path: Path) -> None:
+    """The invariant checks catch what they are for: another exception, a bad message, bad
+    arrays, a warning, a hang."""
+    path = tmp_path / "x.obj"
+    path.write_bytes(TRI_OBJ)
+
+    def raising(exc: BaseException) -> Callable[[Path], object]:
+        def load(p: Path) -> object:
+            raise exc
+        return load
+
+    def warning(p: Path) -> object:
+        warnings.warn("overflow", RuntimeWarning, stacklevel=1)
+        return load_mesh(p)
+
+    def sleeping(p: Path) -> object:
+        time.sleep(3)
+
+    mesh = load_mesh(path)
+    bad_mesh = MeshData(path=path, vertices=mesh.vertices, faces=mesh.faces + 1,
+                        normals=None, colors=None)
+    cases: list[tuple[Callable[[Path], object], type[BaseException]]] = [
+        (raising(IndexError("boom")), IndexError),
+        (raising(InputError("no path in this message")), AssertionError),
+        (raising(InputError(f"{path}: two\nlines")), AssertionError),
+        (lambda p: bad_mesh, AssertionError),
+        (warning, RuntimeWarning),
+    ]
+    for load, expected in cases:
+        with pytest.raises(expected):
+            check_load(path, load, check_mesh)
+    assert check_load(path, load_mesh, check_mesh) == "ok"
+    with pytest.raises(pytest.fail.Exception, match="did not return"):
+        check_load(path, sleeping, check_mesh, limit=0.5)
 
 
 # --- fuzzing -------------------------------------------------------------------------------
@@ -514,14 +581,47 @@ def test_every_seed_loads(seed: str) -> None:
 
 @pytest.mark.parametrize("seed", list(SEEDS))
 @FUZZ
-@given(ops=OPS, companion_ops=st.lists(OP, max_size=2))
-def test_mutated_files(seed: str, ops, companion_ops) -> None:
-    """Mutations of a valid file (and, for OBJ, of its MTL) load or fail cleanly."""
+@given(ops=OPS, companion_ops=st.lists(OP, max_size=2), drop_invalid=st.booleans())
+def test_mutated_files(seed: str, ops, companion_ops, drop_invalid: bool) -> None:
+    """Mutations of a valid file (and of its MTL or meshes) load or fail cleanly."""
     name, data, extras = SEEDS[seed]
     if extras and companion_ops:
         first = next(iter(extras))
         extras = {**extras, first: mutate(extras[first], companion_ops)}
-    run_case(name, mutate(data, ops), extras)
+    run_case(name, mutate(data, ops), extras, drop_invalid)
+
+
+SHARED_CASES = {  # small files of ../shared/meshes, and the files they name
+    "box.obj": ["box.mtl"],
+    "concave_polygon.obj": ["concave_polygon.mtl"],
+    "spider.obj": ["spider.mtl"],
+    "negative_indices.obj": [],
+    "pentagon_nonplanar.obj": [],
+    "vertex_colors_binary.ply": [],
+    "vertex_colors_ascii.ply": [],
+    "cow_binary_be.ply": [],
+    "bad_nonmanifold_bunny_res4.ply": [],
+    "empty_header_only.ply": [],
+}
+
+
+@pytest.fixture(scope="module", params=list(SHARED_CASES))
+def shared_case(request) -> tuple[str, bytes, dict[str, bytes]]:
+    """A real file (skipped without ../shared/meshes) with its companions."""
+    name = request.param
+    return name, shared(name).read_bytes(), {
+        other: shared(other).read_bytes() for other in SHARED_CASES[name]}
+
+
+@settings(FUZZ, max_examples=40)
+@given(ops=OPS, companion_ops=st.lists(OP, max_size=2), drop_invalid=st.booleans())
+def test_mutated_shared_files(shared_case, ops, companion_ops, drop_invalid: bool) -> None:
+    """Mutations of real files (and of their MTL files) load or fail cleanly."""
+    name, data, extras = shared_case
+    if extras and companion_ops:
+        first = next(iter(extras))
+        extras = {**extras, first: mutate(extras[first], companion_ops)}
+    run_case(name, mutate(data, ops), extras, drop_invalid)
 
 
 MAGIC = [b"", b"ply\n", b"ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\n",
@@ -533,10 +633,11 @@ SUFFIXES = [*SUPPORTED_MESH_SUFFIXES, ".toml"]
 
 @FUZZ
 @given(suffix=st.sampled_from(SUFFIXES), magic=st.sampled_from(MAGIC),
-       body=st.binary(max_size=600))
-def test_random_bytes(suffix: str, magic: bytes, body: bytes) -> None:
+       body=st.binary(max_size=600), drop_invalid=st.booleans())
+def test_random_bytes(suffix: str, magic: bytes, body: bytes, drop_invalid: bool) -> None:
     """Random bytes, after a format's opening words or none, under every suffix."""
-    run_case("random" + suffix, magic + body, {"fuzz.mtl": MTL, "tri.obj": TRI_OBJ})
+    run_case("random" + suffix, magic + body, {"fuzz.mtl": MTL, "tri.obj": TRI_OBJ},
+             drop_invalid)
 
 
 ALPHABET = st.sampled_from(["v ", "vn ", "vt ", "f ", "0", "1", "2", "3", "-1", "-", ".", "e",
@@ -549,18 +650,55 @@ ALPHABET = st.sampled_from(["v ", "vn ", "vt ", "f ", "0", "1", "2", "3", "-1", 
 
 
 @FUZZ
-@given(suffix=st.sampled_from(SUFFIXES), words=st.lists(ALPHABET, max_size=120))
-def test_random_text(suffix: str, words: list[str]) -> None:
+@given(suffix=st.sampled_from(SUFFIXES), words=st.lists(ALPHABET, max_size=120),
+       drop_invalid=st.booleans())
+def test_random_text(suffix: str, words: list[str], drop_invalid: bool) -> None:
     """Random text made of the formats' keywords, numbers and separators."""
-    run_case("text" + suffix, "".join(words).encode(), {"fuzz.mtl": MTL, "tri.obj": TRI_OBJ})
+    run_case("text" + suffix, "".join(words).encode(), {"fuzz.mtl": MTL, "tri.obj": TRI_OBJ},
+             drop_invalid)
+
+
+# --- the bugs found, reproduced ------------------------------------------------------------
+
+PLY_XYZ_HEADER = (b"ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\n"
+                  b"property float y\nproperty float z\n")
+PLY_TRIANGLE = b"element face 1\nproperty list uchar int vertex_indices\nend_header\n"
+FIXED = [  # bugs the fuzzing found that have been fixed since: (file name, contents, drop_invalid)
+    # quads and n-gons with non-finite or huge coordinates were triangulated (polygons.py)
+    # before _validate refused them: RuntimeWarnings, several lines on stderr (with
+    # --drop-invalid, exit 0 with them)
+    ("quad.obj", b"v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 inf\nf 1 2 3 4\n", False),
+    ("pentagon.obj", b"v 0 0 0\nv 1e308 0 0\nv 1 1 0\nv 0 1 0\nv 0.5 2 0\nf 1 2 3 4 5\n", True),
+    ("quad.ply", PLY_XYZ_HEADER.replace(b"vertex 3", b"vertex 4") + PLY_TRIANGLE
+     + b"0 0 0\n1 0 0\n1 1 0\n0 1 inf\n4 0 1 2 3\n", False),
+    # load_mesh(drop_invalid=True) of a mesh trimesh read without faces: AxisError in
+    # load._drop_invalid (exit 1 with --drop-invalid)
+    ("empty.off", b"OFF\n0 0 0\n", True),
+    # a PLY element count of more than 4300 digits raised ValueError (int() in the fast
+    # ASCII PLY reader): exit 1
+    ("digits.ply", b"ply\nelement vertex " + b"9" * 4301 + b"\nend_header\n", False),
+    # the fast ASCII PLY reader cast values to their declared type with RuntimeWarnings
+    # (float 1e39; a NaN, inf or huge uchar colour)
+    ("float.ply", PLY_XYZ_HEADER + PLY_TRIANGLE + b"0 0 0\n1 0 0\n0 1 1e39\n3 0 1 2\n", False),
+    ("colour.ply", PLY_XYZ_HEADER + b"property uchar red\nproperty uchar green\n"
+     b"property uchar blue\n" + PLY_TRIANGLE
+     + b"0 0 0 nan 0 0\n1 0 0 0 0 0\n0 1 0 0 0 0\n3 0 1 2\n", False),
+    # OBJ f lines of slashes only reached np.loadtxt with no data: a UserWarning on stderr
+    ("slash.obj", b"f /", False),
+]
+
+
+@pytest.mark.parametrize("name, data, drop_invalid", FIXED)
+def test_fixed_bugs_stay_fixed(name: str, data: bytes, drop_invalid: bool) -> None:
+    """The reproductions of bugs the fuzzing found that have been fixed."""
+    run_case(name, data, {}, drop_invalid)
 
 
 # --- the command line ----------------------------------------------------------------------
 
-
 def cli_cases() -> list[tuple[str, bytes, dict[str, bytes]]]:
-    """15 fuzzed files, the same every run: each seed mutated and some random bytes, and
-    two seeds as they are (which must render)."""
+    """15 fuzzed files, the same every run: two seeds as they are (which must render), each
+    seed mutated, and random bytes."""
     rng = random.Random(20240613)
     cases = [SEEDS["obj_mixed"], SEEDS["scene"]]
     seeds = list(SEEDS.values())
@@ -574,13 +712,10 @@ def cli_cases() -> list[tuple[str, bytes, dict[str, bytes]]]:
     return cases
 
 
-OP_KINDS = ["flip", "truncate", "insert", "overwrite", "dup_line", "del_line", "swap_lines",
-            "number", "header_count", "binary", "repeat"]
-
-
-def run_cli(case: tuple[str, bytes, dict[str, bytes]], folder: Path) -> str | None:
-    """Render one fuzzed file with the command line; a description of what went wrong, or
-    None."""
+def run_cli(case: tuple[str, bytes, dict[str, bytes]], folder: Path,
+            options: tuple[str, ...] = ()) -> tuple[int | None, str | None]:
+    """Render one fuzzed file with the command line: its exit status and what went wrong
+    (None if nothing)."""
     name, data, extras = case
     folder.mkdir()
     path = write_case(folder, name, data, extras)
@@ -588,25 +723,25 @@ def run_cli(case: tuple[str, bytes, dict[str, bytes]], folder: Path) -> str | No
     out.parent.mkdir()
     # a small image: a fuzzed scene file may ask for a huge one
     command = [sys.executable, "-m", "polyshade_cli", "render", str(path), "-o", str(out),
-               "--resolution", "96,72"]
+               "--resolution", "96,72", *options]
     try:
         proc = subprocess.run(command, capture_output=True, text=True, timeout=120,
                               cwd=folder)
     except subprocess.TimeoutExpired:
-        return f"{name} {data!r}: no exit within 120 s"
+        return None, f"{name} {data!r}: no exit within 120 s"
     what = f"{name} {data!r}: exit {proc.returncode}, stderr {proc.stderr!r}"
     lines = proc.stderr.splitlines()
     if "Traceback" in proc.stderr:
-        return what
+        return proc.returncode, what
     if proc.returncode == 0:
-        return None if out.is_file() else what + " (and no out.png)"
+        return 0, None if out.is_file() else what + " (and no out.png)"
     if proc.returncode == 2:
         if len(lines) != 1 or not lines[0].startswith("polyshade: error:"):
-            return what
+            return 2, what
         if out.exists() or list(out.parent.iterdir()):
-            return what + " (and an output was written)"
-        return None
-    return what
+            return 2, what + " (and an output was written)"
+        return 2, None
+    return proc.returncode, what
 
 
 def test_cli_on_fuzzed_files(tmp_path: Path) -> None:
@@ -615,7 +750,17 @@ def test_cli_on_fuzzed_files(tmp_path: Path) -> None:
     cases = cli_cases()
     assert len(cases) == 15
     with ThreadPoolExecutor(max_workers=2) as pool:
-        problems = list(pool.map(run_cli, cases, [tmp_path / f"case{k:02d}"
-                                                  for k in range(len(cases))]))
-    problems = [p for p in problems if p is not None]
+        results = list(pool.map(run_cli, cases, [tmp_path / f"case{k:02d}"
+                                                 for k in range(len(cases))]))
+    problems = [problem for _, problem in results if problem is not None]
     assert not problems, "\n".join(problems)
+    statuses = [status for status, _ in results]
+    assert statuses.count(0) >= 2 and statuses.count(2) >= 2, statuses  # both paths taken
+
+
+@pytest.mark.parametrize("name, data, drop_invalid", FIXED)
+def test_cli_on_fixed_bugs(tmp_path: Path, name: str, data: bytes, drop_invalid: bool) -> None:
+    """The fixed bugs' reproductions through the command line."""
+    options = ("--drop-invalid",) if drop_invalid else ()
+    _, problem = run_cli((name, data, {}), tmp_path / "case", options)
+    assert problem is None, problem
