@@ -269,7 +269,7 @@ def build_camera(settings: CameraSettings, points: np.ndarray, width: int,
     depth = (points - position) @ forward
     aspect_fit = max(1.0, height / width)
     ortho_height = 2.0 * radius * aspect_fit
-    near = _near_plane(depth, radius)
+    near = _near_plane(depth, float(np.linalg.norm(hi - lo)))
     return Camera(position=position, focal_point=focal, forward=forward, right=right, up=up,
                   width=width, height=height, view_angle=float(settings.view_angle),
                   orthographic=settings.orthographic, ortho_height=ortho_height,
@@ -290,11 +290,14 @@ def flat_normal(points: np.ndarray) -> np.ndarray | None:
     return vectors[:, 0]
 
 
-def _near_plane(depth: np.ndarray, radius: float) -> float:
-    """A near-plane depth valid for vertices at ``depth`` (N,): in front of every vertex when
-    the whole scene is ahead of the camera, and otherwise at a small fraction of the scene's
-    depth, so that nothing in front of the camera is lost."""
-    far = max(float(depth.max()), radius)
+def _near_plane(depth: np.ndarray, extent: float) -> float:
+    """A near-plane depth valid for vertices at ``depth`` (N,) of a scene ``extent`` across
+    (its bounding-box diagonal): in front of every vertex when the whole scene is ahead of
+    the camera, and otherwise at a small fraction of the scene's depth ahead (not of the
+    distance to the focal point, which may lie far beyond), so that nothing in front of the
+    camera is lost."""
+    far = float(depth.max())
+    far = far if far > 0.0 else max(extent, 1e-300)
     nearest = float(depth.min())
     near = 0.5 * nearest if nearest > 0.0 else 1e-3 * far
     return max(near, 1e-6 * far)

@@ -79,6 +79,21 @@ class Tolerance(click.ParamType):
         return number
 
 
+class FiniteNumber(click.ParamType):
+    """A finite number (not NaN or an infinity)."""
+
+    name = "X"
+
+    def convert(self, value, param, ctx):
+        try:
+            number = float(value)
+        except (TypeError, ValueError):
+            number = math.nan
+        if not math.isfinite(number):
+            self.fail(f"expected a finite number, got {value!r}", param, ctx)
+        return number
+
+
 class Resolution(click.ParamType):
     """``W,H``: two positive integers."""
 
@@ -193,9 +208,9 @@ def cli() -> None:
 @click.option("--camera-view-angle", type=click.FloatRange(*VIEW_ANGLE_RANGE),
               help="Vertical field of view in degrees [30].")
 @click.option("--camera-orthographic", is_flag=True, help="Parallel projection.")
-@click.option("--camera-azimuth-angle", type=float,
+@click.option("--camera-azimuth-angle", type=FiniteNumber(),
               help="Turn the camera about the view-up axis through the focal point (degrees).")
-@click.option("--camera-elevation-angle", type=float,
+@click.option("--camera-elevation-angle", type=FiniteNumber(),
               help="Turn the camera up about its right axis through the focal point (degrees).")
 @click.option("--up", type=click.Choice(UP_AXES), help="World up axis [+Y].")
 @click.option("--light", "lights", type=LightSpec(), multiple=True,

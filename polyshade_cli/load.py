@@ -291,7 +291,7 @@ def _as_declared(path: Path, values: np.ndarray, declared: str, what: str) -> np
         values > info.max)
     if bad.any():
         raise InputError(f"{path}: {int(bad.sum())} values of {what} are not {declared} "
-                         f"integers (e.g. {values[bad].flat[0]!r})")
+                         f"integers (e.g. {values[bad].flat[0].item():g})")
     return values.astype(dtype)
 
 

@@ -131,6 +131,8 @@ def shade_objects(frags: Fragments, face_offsets: np.ndarray, objects: list[Prep
                   options: ShadingOptions) -> np.ndarray:
     """Colours (3, P) float32 of the visible pixels, each object shaded by its own kernel and
     material."""
+    if not len(frags.face):  # nothing drawn: no kernel needs to run
+        return np.zeros((3, 0), dtype=np.float32)
     if len(objects) == 1:  # the usual case: no selection and scatter
         kernel = KERNELS[scene.objects[0].shading or scene.render.shading]
         return kernel(frags, objects[0], camera, lighting, scene.objects[0].material, options)

@@ -344,8 +344,11 @@ def _error_bound(light, cos_d: np.ndarray, cos_s: np.ndarray, f: np.ndarray,
         near = attenuation(light, np.maximum(distance - geometry.reach, 0.0))
         far = attenuation(light, distance + geometry.reach)
         f_range = np.maximum(near - f, f - far)  # f_att falls with distance
-    bound = scale_d * intensity * (f * _cosine_gap(cos_d, taylor, normal_turn, light_turn)
-                                   + f_range)
+    if scale_d * intensity > 0.0:
+        bound = scale_d * intensity * (f * _cosine_gap(cos_d, taylor, normal_turn, light_turn)
+                                       + f_range)
+    else:  # no diffuse term (and no 0 x inf where the expansion diverges)
+        bound = np.zeros(len(f))
     if material.ks == 0.0:
         return bound
     length = np.sqrt(fastphong.dot3(sum_lv, sum_lv))
@@ -369,7 +372,8 @@ def _error_bound(light, cos_d: np.ndarray, cos_s: np.ndarray, f: np.ndarray,
                           / np.maximum(1.0 - spread, 0.0), np.inf) + light_turn
     lit, dark = cos_d > margin, cos_d < -margin
     specular = np.where(lit, np.minimum(f * slope + f_range, peak), np.where(dark, 0.0, peak))
-    return bound + scale_s * intensity * specular
+    # where the expansion diverges its quadratic is not bounded by the peak either
+    return np.where(np.isfinite(taylor), bound + scale_s * intensity * specular, np.inf)
 
 
 def _cosine_gap(cosine: np.ndarray, taylor: np.ndarray, normal_turn: np.ndarray,

@@ -175,6 +175,8 @@ BAD_CALLS = [
     (["{sphere}", "--resolution", "16000,16000"], "--max-pixels 67,108,864"),
     (["{sphere}", "--resolution", "100,100", "--max-pixels", "9999"], "10,000 pixels"),
     (["{sphere}", "--max-pixels", "0"], "--max-pixels"),
+    (["{sphere}", "--camera-azimuth-angle", "inf"], "--camera-azimuth-angle"),
+    (["{sphere}", "--camera-elevation-angle", "nan"], "--camera-elevation-angle"),
     (["{nan_mesh}"], "1 vertex has non-finite coordinates (NaN or Inf; --drop-invalid"),
 ]
 

@@ -352,13 +352,12 @@ def test_fast_ascii_ply_leaves_textures_odd_indices_and_bad_headers_to_trimesh(
         "property uchar blue"))
     assert _read_simple_ascii_ply(textured) is None  # trimesh makes a texture, not colours
     assert load_mesh(textured).colors is None
-    # indices through the declared type, as trimesh reads them (uchar 258 wraps to 2)
+    # a value its declared type cannot hold (uchar 258; trimesh would wrap it to 2) is an error
     wrap = write_ply(tmp_path / "wrap.ply", [v.rsplit(" ", 5)[0] for v in vertices],
                      ["3 0 1 258"], XYZ)
     wrap.write_text(wrap.read_text().replace("list uchar int", "list uchar uchar"))
-    fast = _read_simple_ascii_ply(wrap)
-    assert fast is not None
-    assert_same_mesh(fast, trimesh_read(wrap))
+    assert load_error(wrap) == (f"{wrap}: 1 values of face index are not uchar integers "
+                                "(e.g. 258)")
     # headers trimesh refuses are not read here either
     plain = [v.rsplit(" ", 5)[0] for v in vertices]
     for bad in ("property list uchar vertex_indices", "property list uchar bogus vertex_indices"):
