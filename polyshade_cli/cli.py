@@ -64,32 +64,22 @@ class NumberList(click.ParamType):
         return numbers
 
 
-class Tolerance(click.ParamType):
-    """A number >= 0, or ``inf``; not NaN."""
+class Number(click.ParamType):
+    """One number, not NaN: finite, or >= 0 with ``inf`` allowed (``tolerance``)."""
 
     name = "X"
+
+    def __init__(self, tolerance: bool = False) -> None:
+        self.tolerance = tolerance
 
     def convert(self, value, param, ctx):
         try:
             number = float(value)
         except (TypeError, ValueError):
             number = math.nan
-        if not number >= 0.0:  # also refuses NaN
+        if self.tolerance and not number >= 0.0:  # also refuses NaN
             self.fail(f"expected a number >= 0 or inf, got {value!r}", param, ctx)
-        return number
-
-
-class FiniteNumber(click.ParamType):
-    """A finite number (not NaN or an infinity)."""
-
-    name = "X"
-
-    def convert(self, value, param, ctx):
-        try:
-            number = float(value)
-        except (TypeError, ValueError):
-            number = math.nan
-        if not math.isfinite(number):
+        if not self.tolerance and not math.isfinite(number):
             self.fail(f"expected a finite number, got {value!r}", param, ctx)
         return number
 
@@ -208,9 +198,9 @@ def cli() -> None:
 @click.option("--camera-view-angle", type=click.FloatRange(*VIEW_ANGLE_RANGE),
               help="Vertical field of view in degrees [30].")
 @click.option("--camera-orthographic", is_flag=True, help="Parallel projection.")
-@click.option("--camera-azimuth-angle", type=FiniteNumber(),
+@click.option("--camera-azimuth-angle", type=Number(),
               help="Turn the camera about the view-up axis through the focal point (degrees).")
-@click.option("--camera-elevation-angle", type=FiniteNumber(),
+@click.option("--camera-elevation-angle", type=Number(),
               help="Turn the camera up about its right axis through the focal point (degrees).")
 @click.option("--up", type=click.Choice(UP_AXES), help="World up axis [+Y].")
 @click.option("--light", "lights", type=LightSpec(), multiple=True,
@@ -228,7 +218,7 @@ def cli() -> None:
 @click.option("--perspective-correct", is_flag=True,
               help="Interpolate attributes perspective-correctly (default: in screen space).")
 @click.option("--backface-culling", is_flag=True, help="Do not draw back faces.")
-@click.option("--fps-tolerance", type=Tolerance(),
+@click.option("--fps-tolerance", type=Number(tolerance=True),
               help="fast-phong: shade a triangle with exact Phong where its estimated error "
                    "exceeds this fraction of full intensity; inf shows the raw method "
                    "[1/255].")
