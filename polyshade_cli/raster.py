@@ -573,18 +573,21 @@ def present(indices: np.ndarray, size: int) -> tuple[np.ndarray, np.ndarray]:
 
 
 def barycentric_planes(setup: RasterSetup, r: np.ndarray) -> np.ndarray:
-    """For triangles ``r`` (U,), (11, U) float64: the screen-space barycentrics as affine
-    functions of the pixel centre relative to corner 0 (rows 0-2: d b_k / dx, 3-5: d b_k / dy,
-    in pixels), corner 0's position (6-7, pixels) and the corners' 1 / W scaled to a maximum
-    of 1 (8-10). float64, because on a sliver with a far corner 0 the plane's terms are
-    large and cancel."""
+    """For triangles ``r`` (U,), (14, U) float32: the screen-space barycentrics as affine
+    functions of the pixel centre's offset from the centre of the first pixel of the
+    triangle's box (rows 0-2: d b_k / dx, 3-5: d b_k / dy, in pixels; 11-13: b_k there,
+    exact from the integer edge functions), that pixel (6-7) and the corners' 1 / W scaled
+    to a maximum of 1 (8-10). The box lies in the image, so the offsets stay small and
+    float32 keeps its precision even on a sliver whose corners lie far off screen."""
     area = setup.area[r, None].astype(np.float64)
     inv_w = setup.inv_w[r]
     inv_w = inv_w / inv_w.max(axis=1, keepdims=True)  # only ratios matter
+    x0, y0 = setup.boxes[r, 0], setup.boxes[r, 1]
+    at_origin = setup.edges_at(r, x0, y0) / area
     return np.ascontiguousarray(np.concatenate([
         -setup.dy[r] * (SUBPIXEL / area), setup.dx[r] * (SUBPIXEL / area),
-        setup.xy[r, 0] / SUBPIXEL, inv_w,
-    ], axis=1).T, dtype=np.float64)
+        np.stack([x0, y0], axis=1), inv_w, at_origin,
+    ], axis=1).T, dtype=np.float32)
 
 
 def pixel_barycentrics(setup: RasterSetup, r: np.ndarray, pixel: np.ndarray, width: int,
@@ -597,11 +600,11 @@ def pixel_barycentrics(setup: RasterSetup, r: np.ndarray, pixel: np.ndarray, wid
     planes = barycentric_planes(setup, used)
     local = np.take(lookup, r)
     plane = np.take(planes[:8], local, axis=1)
-    u = (pixel % width) + 0.5 - plane[6]
-    v = (pixel // width) + 0.5 - plane[7]
+    u = (pixel % width).astype(np.float32) - plane[6]
+    v = (pixel // width).astype(np.float32) - plane[7]
     b = plane[0:3] * u + plane[3:6] * v
-    b[0] += 1.0
+    b += np.take(planes[11:14], local, axis=1)
     if not perspective_correct:
-        return b.astype(np.float32), None
+        return b, None
     bw = b * np.take(planes[8:11], local, axis=1)
-    return b.astype(np.float32), (bw / (bw[0] + bw[1] + bw[2])).astype(np.float32)
+    return b, bw / (bw[0] + bw[1] + bw[2])
