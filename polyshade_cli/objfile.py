@@ -29,6 +29,24 @@ V, VN, VT, F, OTHER, SKIP = range(6)
 KINDS = {"v ": V, "vn": VN, "vt": VT, "f ": F}
 
 
+def _join_continued_lines(text: str) -> str:
+    """``text`` with each line ending in a backslash joined to the next one; the joined
+    statement keeps its first line's number (empty lines take the places of the others)."""
+    out: list[str] = []
+    pending: list[str] = []
+    for line in text.split("\n"):
+        if line.endswith("\\"):
+            pending.append(line[:-1])
+            continue
+        out.append(" ".join([*pending, line]))
+        out.extend([""] * len(pending))
+        pending = []
+    if pending:
+        out.append(" ".join(pending))
+        out.extend([""] * (len(pending) - 1))
+    return "\n".join(out)
+
+
 def _classify(text: str) -> np.ndarray:
     """The kind (L,) int8 of each of the L ``\\n``-separated lines of ``text``, from its first
     two bytes: ``V``, ``VN``, ``VT``, ``F``, ``SKIP`` (empty or a comment) or ``OTHER``
@@ -69,7 +87,8 @@ def read_obj(path: Path, raw: bytes) -> tuple[dict, list[str]]:
     except UnicodeDecodeError:
         text = raw.decode("latin-1")  # names in comments and groups may be in any code page
     text = text.removeprefix("\ufeff").replace("\r\n", "\n").replace("\r", "\n")
-    text = text.replace("\\\n", " ")  # continued lines
+    if "\\\n" in text:
+        text = _join_continued_lines(text)
     lines = text.split("\n")
     kinds = _classify(text)
     libraries: list[str] = []

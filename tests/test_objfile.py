@@ -278,3 +278,12 @@ def test_byte_order_mark_comments_after_mtllib_and_grey_kd(tmp_path):
 def test_the_empty_slot_marker_is_not_a_valid_index(tmp_path):
     with pytest.raises(InputError, match="line 5: face index out of range"):
         load_mesh(obj(tmp_path, SQUARE + f"f 1 2 {-2**63}\n"))
+
+
+def test_errors_after_continued_lines_give_the_physical_line(tmp_path):
+    text = "v 0 0 0\nv 1 0 \\\n0\nv 0 1 0\nf 1 \\\n2 \\\n3\nf 1 2 x\n"
+    with pytest.raises(InputError, match="line 8: bad face corner 'x'"):
+        load_mesh(obj(tmp_path, text))
+    mesh = load_mesh(obj(tmp_path, text.replace("f 1 2 x\n", ""), "ok.obj"))
+    np.testing.assert_array_equal(mesh.vertices, [[0, 0, 0], [1, 0, 0], [0, 1, 0]])
+    np.testing.assert_array_equal(mesh.faces, [[0, 1, 2]])
