@@ -27,6 +27,7 @@ from polyshade_cli.scene import (
     FPS_EVALUATIONS,
     LIGHT_TYPES,
     MAX_COORDINATE,
+    MAX_EXPONENT,
     MAX_INTENSITY,
     MAX_RESOLUTION,
     MAX_THREADS,
@@ -124,7 +125,7 @@ class LightSpec(click.ParamType):
 
 class MaterialSpec(click.ParamType):
     """``ka=..,kd=..,ks=..,ns=..`` (any subset), each a number >= 0 (ka, kd, ks at most
-    ``MAX_INTENSITY``)."""
+    ``MAX_INTENSITY``, ns at most ``MAX_EXPONENT``)."""
 
     name = "ka=..,kd=..,ks=..,ns=.."
     keys = ("ka", "kd", "ks", "ns")
@@ -143,7 +144,7 @@ class MaterialSpec(click.ParamType):
                 out[key] = float(number)
             except ValueError:
                 self.fail(f"{key}: expected a number, got {number!r}", param, ctx)
-            top = math.inf if key == "ns" else MAX_INTENSITY
+            top = MAX_EXPONENT if key == "ns" else MAX_INTENSITY
             if not (math.isfinite(out[key]) and 0.0 <= out[key] <= top):
                 self.fail(f"{key}: expected a finite number in [0, {top:g}], got {number!r}",
                           param, ctx)

@@ -22,6 +22,7 @@ MAX_RESOLUTION = 16384  # largest accepted image width or height, in pixels
 MAX_COORDINATE = 1e9  # positions, directions, translations
 MAX_THREADS = 256
 MAX_INTENSITY = 1e6  # light and ambient colours, ka, kd, ks, attenuation coefficients
+MAX_EXPONENT = 1e6  # specular exponent ns (beyond it x^ns is 0 or 1 in float32 anyway)
 SCALE_RANGE = (1e-6, 1e6)  # |scale| of an object
 VIEW_ANGLE_RANGE = (0.1, 179.0)  # degrees; narrower fields of view run out of depth precision
 

@@ -29,6 +29,7 @@ from polyshade_cli.scene import (
     FPS_EVALUATIONS,
     LIGHT_TYPES,
     MAX_COORDINATE,
+    MAX_EXPONENT,
     MAX_INTENSITY,
     MAX_RESOLUTION,
     SCALE_RANGE,
@@ -75,6 +76,7 @@ COORDINATE = Range(f"a number in [-{MAX_COORDINATE:g}, {MAX_COORDINATE:g}]",
 SCALE = Range(f"a number whose magnitude is in [{SCALE_RANGE[0]:g}, {SCALE_RANGE[1]:g}]",
               lambda x: SCALE_RANGE[0] <= abs(x) <= SCALE_RANGE[1])
 NON_NEGATIVE = Range("a number >= 0", lambda x: x >= 0)
+EXPONENT = Range(f"a number in [0, {MAX_EXPONENT:g}]", lambda x: 0 <= x <= MAX_EXPONENT)
 INTENSITY = Range(f"a number in [0, {MAX_INTENSITY:g}]", lambda x: 0 <= x <= MAX_INTENSITY)
 UNIT = Range("a number in [0, 1]", lambda x: 0 <= x <= 1)
 ANGLE = Range("a number in [0, 180]", lambda x: 0 <= x <= 180)
@@ -449,7 +451,7 @@ _MATERIAL_FIELDS: dict[str, Reader] = {
     "ka": partial(read_number, rng=INTENSITY),
     "kd": partial(read_number, rng=INTENSITY),
     "ks": partial(read_number, rng=INTENSITY),
-    "ns": partial(read_number, rng=NON_NEGATIVE),
+    "ns": partial(read_number, rng=EXPONENT),
     "specular_color": partial(read_vec3, rng=UNIT),
 }
 

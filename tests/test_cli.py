@@ -176,6 +176,7 @@ BAD_CALLS = [
     (["{sphere}", "--resolution", "100,100", "--max-pixels", "9999"], "10,000 pixels"),
     (["{sphere}", "--max-pixels", "0"], "--max-pixels"),
     (["{sphere}", "--camera-azimuth-angle", "inf"], "--camera-azimuth-angle"),
+    (["{sphere}", "--material", "ns=3.4028235677973366e+38"], "--material"),
     (["{sphere}", "--camera-elevation-angle", "nan"], "--camera-elevation-angle"),
     (["{nan_mesh}"], "1 vertex has non-finite coordinates (NaN or Inf; --drop-invalid"),
 ]

@@ -414,7 +414,9 @@ BROKEN_SCENES = [
     (OBJECT + "crease_angle = -1\n", "object[1].crease_angle"),
     (OBJECT + "colour = [1, 0, 0]\n", "unknown key object[1].colour"),
     (OBJECT + "material = 3\n", "object[1].material: expected a table"),
-    (OBJECT + "[object.material]\nns = -1\n", "object[1].material.ns: expected a number >= 0"),
+    (OBJECT + "[object.material]\nns = -1\n",
+     "object[1].material.ns: expected a number in [0, 1e+06]"),
+    (OBJECT + "[object.material]\nns = 3.4028235677973366e+38\n", "object[1].material.ns"),
     (OBJECT + "[object.material]\ncolor = [1, 1, 1.5]\n", "object[1].material.color[3]"),
     (OBJECT + "[object.material]\nshine = 3\n", "unknown key object[1].material.shine"),
     (OBJECT + '[object.material]\nka = "1"\n', "object[1].material.ka"),
@@ -457,7 +459,7 @@ def test_error_names_the_path_as_given(tmp_path: Path, monkeypatch: pytest.Monke
 def test_message_examples(scene_folder: Path) -> None:
     path = write(scene_folder / "a.toml", OBJECT * 2 + "[object.material]\nns = -1\n")
     with pytest.raises(
-        InputError, match=r"object\[2\]\.material\.ns: expected a number >= 0, got -1$"
+        InputError, match=r"object\[2\]\.material\.ns: expected a number in \[0, 1e\+06\], got -1$"
     ):
         load_scene(path)
 
