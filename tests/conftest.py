@@ -1,13 +1,22 @@
-"""Shared helpers: small mesh files written into a test's temporary folder."""
+"""Shared helpers: small mesh files written into a test's temporary folder; the hypothesis
+profiles."""
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 import numpy as np
 import pytest
+from hypothesis import settings
 
 SHARED_MESHES = Path(__file__).resolve().parents[2] / "shared" / "meshes"
+
+# `make test` is the gate every change passes: the same examples every run ("gate"). To look
+# for new failures, run with random examples: HYPOTHESIS_PROFILE=explore make test.
+settings.register_profile("gate", derandomize=True)
+settings.register_profile("explore", derandomize=False)
+settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "gate"))
 
 
 def write_obj(path: Path, vertices, faces, normals=None) -> Path:

@@ -537,6 +537,26 @@ def with_regimes(test):
     return test
 
 
+def test_the_comparisons_are_not_vacuous():
+    """Over 40 random cases of the kind the coverage test draws (images of 64 pixels or
+    more), most pixels lie clear of every projected outline, so the exact comparison of
+    fragment counts covers them; a single case may not (a 1-degree view of a box's edge is
+    all outlines)."""
+    rng = np.random.default_rng(5)
+    fractions = []
+    while len(fractions) < 40:
+        case = Case(shape=str(rng.choice(SHAPES)), mode=str(rng.choice(MODES)),
+                    closeness=rng.uniform(), angle=rng.uniform(1.0, 170.0),
+                    orthographic=bool(rng.integers(2)), offset=False,
+                    scale=rng.uniform(-6.0, 3.0), splits=int(rng.integers(13)),
+                    focal=rng.uniform(-2.0, 1.0), aim=str(rng.choice(["mesh", "face"])),
+                    width=int(rng.integers(8, 33)), height=int(rng.integers(8, 25)),
+                    seed=int(rng.integers(2**32)))
+        mesh, camera, offset = case.camera()
+        fractions.append(reference(mesh, camera, offset).robust.mean())
+    assert np.median(fractions) >= 0.9
+
+
 def test_the_examples_reach_their_regimes():
     """The examples really are adversarial: corners a million pixels off screen, faces
     crossing the near plane and wholly behind the camera, triangles of 1e-4 pixels,
@@ -583,11 +603,7 @@ def test_fragment_counts_equal_the_exact_ray_crossings(case):
     tris = clipped(mesh, camera, offset)
     front, back = fragment_counts(tris, camera)
     ref = reference(mesh, camera, offset)
-    r = ref.robust
-    # the comparison is not vacuous (but a tiny image may be all outlines, and coordinates of
-    # 1e7 seen from 1e-7 away are only good to a fraction of a pixel)
-    if w * h >= 64 and ref.reach_px < 0.05:
-        assert r.mean() >= 0.5
+    r = ref.robust  # (test_the_comparisons_are_not_vacuous checks it is most pixels)
     np.testing.assert_array_equal(front[r], ref.front[r])
     np.testing.assert_array_equal(back[r], ref.back[r])
     # on every pixel, whatever snapping does to faces seen edge-on: a closed mesh's signed
