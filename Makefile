@@ -4,7 +4,7 @@
 PYTHON ?= python3
 VENV := .venv
 BIN := $(VENV)/bin
-SOURCES := pyproject.toml $(wildcard polyshade_cli/*.py)
+SOURCES := pyproject.toml $(shell find polyshade_cli -name "*.py")
 SCENES := $(wildcard scenes/*.toml)
 RENDERS := $(patsubst scenes/%.toml,out/%.png,$(SCENES))
 

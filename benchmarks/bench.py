@@ -34,17 +34,17 @@ from pathlib import Path
 import numpy as np
 
 from polyshade_cli import shapes
-from polyshade_cli.camera import build_camera
-from polyshade_cli.raster import TILE
-from polyshade_cli.render import (
+from polyshade_cli.pipeline.camera import build_camera
+from polyshade_cli.pipeline.raster.coverage import TILE
+from polyshade_cli.pipeline.render import (
     load_meshes,
     prepare_objects,
     rasterize_objects,
     render_scene,
     scene_lighting,
 )
-from polyshade_cli.scene import RenderSettings, Scene, SceneObject
-from polyshade_cli.shade import KERNELS, ShadingOptions
+from polyshade_cli.scene.model import RenderSettings, Scene, SceneObject
+from polyshade_cli.shading import METHODS
 
 ROOT = Path(__file__).resolve().parents[1]
 SHARED = ROOT.parent / "shared" / "meshes"
@@ -86,8 +86,10 @@ def evaluated_pixels(mesh: Path, size: tuple[int, int]) -> tuple[int, int, int, 
     """How much of its boxes the rasterizer evaluates for a mesh: pixels drawn, (triangle,
     row) pairs of the row spans, pixel centres tested in tiles, and the pixel centres in all
     the triangles' boxes."""
-    from polyshade_cli.clip import clip_triangles
-    from polyshade_cli.raster import SpanChunk, cover_chunks, rasterize, setup_triangles
+    from polyshade_cli.pipeline.clip import clip_triangles
+    from polyshade_cli.pipeline.raster.coverage import SpanChunk, cover_chunks
+    from polyshade_cli.pipeline.raster.fragments import rasterize
+    from polyshade_cli.pipeline.raster.setup import setup_triangles
 
     scene = scene_for(mesh, size)
     objects = prepare_objects(scene, load_meshes(scene))
@@ -181,7 +183,7 @@ def renders_section(tmp: Path, repeats: int) -> str:
 
 
 def time_kernels(mesh: Path, size: tuple[int, int], repeats: int,
-                 methods: tuple[str, ...] = tuple(KERNELS)) -> dict:
+                 methods: tuple[str, ...] = tuple(METHODS)) -> dict:
     """Median time of each shading kernel alone on one visibility buffer of ``mesh``, and
     under "report" the fast-phong report with the pixel count."""
     scene = scene_for(mesh, size)
@@ -193,14 +195,14 @@ def time_kernels(mesh: Path, size: tuple[int, int], repeats: int,
     times = {}
     for name in methods:
         samples = []
+        method = METHODS[name]
+        options = method.options_of(scene.render)
         for _ in range(repeats):
-            options = ShadingOptions()
             start = time.perf_counter()
-            KERNELS[name](frags, objects[0], camera, lighting, material, options)
+            _, report = method.kernel(frags, objects[0], camera, lighting, material, options)
             samples.append(time.perf_counter() - start)
         times[name] = statistics.median(samples)
         if name == "fast-phong":
-            report = options.report
             times["report"] = {"pixels": len(frags.face), "triangles": report["triangles"],
                                "error_sampled": report["error_sampled"],
                                "fallback": sum(v for k, v in report.items()

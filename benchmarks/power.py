@@ -8,7 +8,7 @@ import time
 
 import numpy as np
 
-from polyshade_cli.illumination import power
+from polyshade_cli.shading.illumination import power
 
 PIXELS = 672_212  # the 80k icosphere's visible pixels at 1024x1024
 EPS = 1.0 / 1024.0

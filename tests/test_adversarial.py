@@ -29,19 +29,16 @@ from hypothesis import assume, example, given, settings
 from hypothesis import strategies as st
 
 from polyshade_cli import shapes
-from polyshade_cli.camera import Camera, build_camera
-from polyshade_cli.clip import ScreenTriangles, clip_triangles
 from polyshade_cli.errors import InputError
-from polyshade_cli.load import MeshData
-from polyshade_cli.raster import (
-    Fragments,
-    iter_fragments,
-    rasterize,
-    resolve_visibility,
-    setup_triangles,
-)
-from polyshade_cli.render import render_scene
-from polyshade_cli.scene import (
+from polyshade_cli.io.mesh import MeshData
+from polyshade_cli.pipeline.camera import Camera, build_camera
+from polyshade_cli.pipeline.clip import ScreenTriangles, clip_triangles
+from polyshade_cli.pipeline.raster.coverage import iter_fragments
+from polyshade_cli.pipeline.raster.fragments import Fragments, rasterize
+from polyshade_cli.pipeline.raster.setup import setup_triangles
+from polyshade_cli.pipeline.raster.visibility import resolve_visibility
+from polyshade_cli.pipeline.render import render_scene
+from polyshade_cli.scene.model import (
     CameraSettings,
     Light,
     Material,
@@ -49,7 +46,7 @@ from polyshade_cli.scene import (
     Scene,
     SceneObject,
 )
-from polyshade_cli.shade import KERNELS
+from polyshade_cli.shading import METHODS
 
 HUGE_OFFSET = np.array([1e7, -1e7, 1e7])  # the "huge world coordinates" translation
 
@@ -803,7 +800,7 @@ def test_every_method_renders_finite_values_on_adversarial_scenes(
     frags, _ = rasterize(tris, case.width, case.height, perspective=not camera.orthographic,
                          cull_back=culling)
     expected = drawn(frags).reshape(case.height, case.width)
-    for shading in KERNELS:
+    for shading in METHODS:
         scene = Scene(
             objects=(SceneObject(mesh=data.path, translate=tuple(float(c) for c in offset),
                                  material=material),),
@@ -812,8 +809,8 @@ def test_every_method_renders_finite_values_on_adversarial_scenes(
                 background=(0.2, 0.3, 0.4), transparent=transparent,
                 specular_model="blinn" if shading == "fast-phong" else specular_model,
                 perspective_correct=perspective_correct, backface_culling=culling,
-                crease_angle=crease, recompute_normals=recompute, fps_tolerance=fps[0],
-                fps_eval=fps[1], threads=threads),
+                crease_angle=crease, recompute_normals=recompute, fast_phong_tolerance=fps[0],
+                fast_phong_eval=fps[1], threads=threads),
             camera=settings_, lights=lights, ambient=(0.1, 0.1, 10.0 ** power))
         result = render_scene(scene, {data.path: data})
         image, depth = result.image, result.depth
@@ -852,7 +849,7 @@ def sphere_data() -> MeshData:
     return MeshData(path=Path("sphere.obj"), vertices=v, faces=f, normals=n, colors=None)
 
 
-@pytest.mark.parametrize("shading", list(KERNELS))
+@pytest.mark.parametrize("shading", list(METHODS))
 def test_a_view_of_nothing_renders_the_background(shading):
     """A camera looking away from the mesh (or culling every face it sees) draws nothing:
     the image is the background and the depth +inf."""

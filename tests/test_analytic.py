@@ -6,13 +6,20 @@ from pathlib import Path
 
 import numpy as np
 
-from polyshade_cli import metrics
-from polyshade_cli.analytic import Ellipsoid, reference_image
-from polyshade_cli.camera import build_camera
-from polyshade_cli.illumination import Lighting
-from polyshade_cli.load import MeshData
-from polyshade_cli.render import render_scene
-from polyshade_cli.scene import CameraSettings, Light, Material, RenderSettings, Scene, SceneObject
+from polyshade_cli.io.mesh import MeshData
+from polyshade_cli.pipeline.camera import build_camera
+from polyshade_cli.pipeline.render import render_scene
+from polyshade_cli.scene.model import (
+    CameraSettings,
+    Light,
+    Material,
+    RenderSettings,
+    Scene,
+    SceneObject,
+)
+from polyshade_cli.shading.illumination import Lighting
+from polyshade_cli.study import metrics
+from polyshade_cli.study.analytic import Ellipsoid, reference_image
 
 TOP = CameraSettings(position=(0.0, 0.0, 5.0), focal_point=(0.0, 0.0, 0.0),
                      view_up=(0.0, 1.0, 0.0), orthographic=True)

@@ -5,9 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from polyshade_cli.camera import FRAMING_MARGIN, build_camera
 from polyshade_cli.errors import InputError
-from polyshade_cli.scene import CameraSettings
+from polyshade_cli.pipeline.camera import FRAMING_MARGIN, build_camera
+from polyshade_cli.scene.model import CameraSettings
 
 CUBE = np.array([[x, y, z] for x in (-1, 1) for y in (-1, 1) for z in (-1, 1)], dtype=float)
 

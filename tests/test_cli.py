@@ -13,7 +13,7 @@ import pytest
 from conftest import write_obj
 
 from polyshade_cli import shapes
-from polyshade_cli.write import png_pixels
+from polyshade_cli.io.image import png_pixels
 
 REPO = Path(__file__).resolve().parents[1]
 SCENES = REPO / "scenes"
@@ -122,8 +122,8 @@ def test_several_inputs_expand_the_model_template(tmp_path, sphere):
 def test_command_line_options_override_every_object(tmp_path):
     """--shading replaces per-object methods, --color every object's colour, and
     --crease-angle every per-object crease angle."""
-    from polyshade_cli.cli import apply_overrides
-    from polyshade_cli.scene import Scene, SceneObject
+    from polyshade_cli.cli.commands import apply_overrides
+    from polyshade_cli.scene.model import Scene, SceneObject
 
     scene = Scene(objects=(SceneObject(mesh=Path("a.ply"), shading="flat", crease_angle=10.0),
                            SceneObject(mesh=Path("b.ply"))))
@@ -258,10 +258,10 @@ def test_drop_invalid_renders_the_valid_faces_with_a_warning(tmp_path):
 
 
 def test_memory_estimate_refuses_what_cannot_fit(tmp_path, sphere):
-    from polyshade_cli.cli import check_memory
+    from polyshade_cli.cli.commands import check_memory
     from polyshade_cli.errors import InputError
-    from polyshade_cli.load import load_mesh
-    from polyshade_cli.scene import RenderSettings, Scene, SceneObject
+    from polyshade_cli.io.mesh import load_mesh
+    from polyshade_cli.scene.model import RenderSettings, Scene, SceneObject
 
     scene = Scene(objects=(SceneObject(mesh=sphere),),
                   render=RenderSettings(width=1000, height=1000))
@@ -324,7 +324,7 @@ def test_signals_leave_only_complete_outputs(tmp_path, sphere, signame, code, me
 @pytest.mark.parametrize("debug", [False, True])
 def test_internal_errors_exit_1_with_one_line_and_a_traceback_only_with_debug(
         tmp_path, sphere, monkeypatch, capsys, debug):
-    import polyshade_cli.render as render_module
+    import polyshade_cli.cli.reports as render_module
     from polyshade_cli.cli import main
 
     def broken(*args, **kwargs):

@@ -15,8 +15,9 @@ from conftest import write_obj
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from polyshade_cli import raster, shapes
+from polyshade_cli import shapes
 from polyshade_cli.cli import main
+from polyshade_cli.pipeline.raster import coverage as raster
 
 
 @pytest.fixture(scope="module")

@@ -1,10 +1,10 @@
 """Fast Phong's per-triangle error bound against the exact model, densely sampled.
 
-The bound (polyshade_cli.shade._error_bound) decides, without sampling, which triangles the
-quadratics may shade: it must hold for every point of the triangle, with point lights
-(L and f_att vary), a perspective viewer (V varies), specular exponents from 0.5 to 200 and
-triangles near the terminator. Each example builds one triangle, evaluates the exact model
-and the quadratics (with the centroid's L, H and f_att, as the kernel does) on a dense
+The bound (polyshade_cli.shading.fast_phong.bound.error_bound) decides, without sampling,
+which triangles the quadratics may shade: it must hold for every point of the triangle, with
+point lights (L and f_att vary), a perspective viewer (V varies), specular exponents from 0.5
+to 200 and triangles near the terminator. Each example builds one triangle, evaluates the exact
+model and the quadratics (with the centroid's L, H and f_att, as the kernel does) on a dense
 barycentric grid, and compares the worst difference with the bound.
 """
 
@@ -14,10 +14,11 @@ import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from polyshade_cli import fastphong as fp
-from polyshade_cli.illumination import attenuation
-from polyshade_cli.scene import Light, Material
-from polyshade_cli.shade import _error_bound, _Geometry
+from polyshade_cli.conventions import dot3
+from polyshade_cli.scene.model import Light, Material
+from polyshade_cli.shading.fast_phong import taylor as fp
+from polyshade_cli.shading.fast_phong.bound import Geometry, error_bound
+from polyshade_cli.shading.illumination import attenuation
 
 M = 24  # grid divisions: 325 points per triangle
 GRID = np.array([(p, q, M - p - q) for p in range(M + 1) for q in range(M + 1 - p)]) / M
@@ -56,13 +57,13 @@ def worst_error(world, normals, light: Light, eye, material: Material) -> tuple[
     v_c = view(centroid)
     sum_lv = l_c + v_c
     h_c = unit(sum_lv)
-    t_d, t_s = (fp.taylor_coefficients(np.stack([fp.dot3(u, m) for m in (a, b, c)]), radicand)
+    t_d, t_s = (fp.taylor_coefficients(np.stack([dot3(u, m) for m in (a, b, c)]), radicand)
                 for u in (l_c, h_c))
     quad_d, quad_s = fp.evaluate(t_d, x, y)[:, 0], fp.evaluate(t_s, x, y)[:, 0]
     n_hat = unit(np.einsum("sk,kcn->cs", GRID, normals))
     l_p, f_p = toward(points)
-    n_l = fp.dot3(n_hat, l_p)
-    n_h = fp.dot3(n_hat, unit(l_p + view(points)))
+    n_l = dot3(n_hat, l_p)
+    n_h = dot3(n_hat, unit(l_p + view(points)))
     ns = material.ns
 
     def model(f, cos_d, cos_s):
@@ -72,9 +73,9 @@ def worst_error(world, normals, light: Light, eye, material: Material) -> tuple[
     error = np.abs(model(f_c, quad_d, quad_s) - model(f_p, n_l, n_h)).max()
     reach = np.linalg.norm(world[:, :, 0] - centroid[:, 0], axis=1).max()
     view_turn = 0.0 if eye is None else fp.turn_bound(reach, np.linalg.norm(eye - centroid[:, 0]))
-    geometry = _Geometry(spread=fp.normal_spread(normals, c), reach=np.array([reach]),
+    geometry = Geometry(spread=fp.normal_spread(normals, c), reach=np.array([reach]),
                          view_turn=np.atleast_1d(view_turn))
-    bound = _error_bound(light, t_d[0], t_s[0], np.atleast_1d(f_c), centroid, sum_lv,
+    bound = error_bound(light, t_d[0], t_s[0], np.atleast_1d(f_c), centroid, sum_lv,
                          geometry, material, material.kd, material.ks)
     return float(error), float(bound[0])
 

@@ -17,8 +17,15 @@ import pytest
 from conftest import shared, write_obj
 
 from polyshade_cli import shapes
-from polyshade_cli.render import render_scene
-from polyshade_cli.scene import CameraSettings, Light, Material, RenderSettings, Scene, SceneObject
+from polyshade_cli.pipeline.render import render_scene
+from polyshade_cli.scene.model import (
+    CameraSettings,
+    Light,
+    Material,
+    RenderSettings,
+    Scene,
+    SceneObject,
+)
 
 LEVEL = 1.0 / 255.0
 
@@ -34,7 +41,7 @@ def render_pair(mesh, material, lights, size=(160, 160), camera=None, **render):
                       camera=camera, lights=tuple(lights), ambient=(0.05, 0.05, 0.05))
         results[shading] = render_scene(scene)
     return (results["fast-phong"].image, results["phong"].image,
-            results["fast-phong"].shading_report)
+            results["fast-phong"].shading_reports.get("fast-phong", {}))
 
 
 def max_difference(a, b):
@@ -53,7 +60,7 @@ def test_icospheres_within_one_level_of_phong_with_the_default_tolerance(tmp_pat
     fast, exact, report = render_pair(mesh, material, lights)
     assert report["triangles"] > 0
     assert max_difference(fast, exact) <= LEVEL
-    stepped, _, _ = render_pair(mesh, material, lights, fps_eval="forward-difference")
+    stepped, _, _ = render_pair(mesh, material, lights, fast_phong_eval="forward-difference")
     assert max_difference(stepped, fast) <= 0.1 * LEVEL
 
 
@@ -120,7 +127,7 @@ def test_raw_method_follows_the_known_error_curve(tmp_path, tilt, ns, ks, below,
     camera = CameraSettings(orthographic=True)
     light = [Light("directional", tuple(normals[1]))]  # the highlight at a vertex
     fast, exact, _ = render_pair(mesh, material, light, camera=camera,
-                                 fps_tolerance=float("inf"))
+                                 fast_phong_tolerance=float("inf"))
     error = max_difference(fast, exact)
     if below is not None:
         assert error < below
@@ -141,7 +148,8 @@ def test_forward_differences_agree_with_direct_evaluation(tmp_path):
     for evaluation in ("direct", "forward-difference"):
         scene = Scene(objects=(SceneObject(mesh=mesh, material=material),),
                       render=RenderSettings(width=640, height=640, shading="fast-phong",
-                                            fps_eval=evaluation, fps_tolerance=float("inf")),
+                                            fast_phong_eval=evaluation,
+                                            fast_phong_tolerance=float("inf")),
                       camera=CameraSettings(orthographic=True),
                       lights=(Light("directional", (-0.3, 0.5, 0.8)),))
         images.append(render_scene(scene).image)

@@ -11,7 +11,7 @@ import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from polyshade_cli import fastphong as fp
+from polyshade_cli.shading.fast_phong import taylor as fp
 
 EIGHT_BIT = 1 / 255
 

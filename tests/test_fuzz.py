@@ -42,9 +42,10 @@ from hypothesis import HealthCheck, currently_in_test_context, event, given, not
 from hypothesis import strategies as st
 
 from polyshade_cli.errors import InputError
-from polyshade_cli.load import SUPPORTED_MESH_SUFFIXES, MeshData, load_mesh
-from polyshade_cli.scene import Scene
-from polyshade_cli.scenefile import load_scene
+from polyshade_cli.io.mesh import SUPPORTED_MESH_SUFFIXES, MeshData, load_mesh
+from polyshade_cli.scene import reader
+from polyshade_cli.scene.model import Scene
+from polyshade_cli.shading import METHODS
 
 TIME_LIMIT_S = 10.0  # per load; the seeds below load in milliseconds
 
@@ -513,7 +514,7 @@ def run_case(name: str, data: bytes, extras: dict[str, bytes], drop_invalid: boo
     with tempfile.TemporaryDirectory() as folder:
         path = write_case(Path(folder), name, data, extras)
         if path.suffix.lower() == ".toml":
-            outcome = check_load(path, load_scene, check_scene)
+            outcome = check_load(path, partial(reader.load_scene, methods=METHODS), check_scene)
         else:
             outcome = check_load(path, partial(load_mesh, drop_invalid=drop_invalid),
                                  check_mesh)
@@ -534,7 +535,7 @@ def test_every_seed_loads(seed: str) -> None:
     with tempfile.TemporaryDirectory() as folder:
         path = write_case(Path(folder), name, data, extras)
         if name.endswith(".toml"):
-            scene = load_scene(path)
+            scene = reader.load_scene(path, METHODS)
             assert len(scene.objects) == 2 and len(scene.lights) == 2
         else:
             assert len(load_mesh(path).faces) >= 2

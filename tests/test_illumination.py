@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from polyshade_cli.illumination import Lighting, illuminate, power
-from polyshade_cli.scene import Light, Material
+from polyshade_cli.scene.model import Light, Material
+from polyshade_cli.shading.illumination import Lighting, illuminate, power
 
 MATERIAL = Material(color=(0.5, 0.4, 0.3), ka=0.2, kd=0.6, ks=0.5, ns=8.0,
                     specular_color=(1.0, 0.5, 0.25))

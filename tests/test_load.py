@@ -12,7 +12,7 @@ import pytest
 from conftest import shared
 
 from polyshade_cli.errors import InputError
-from polyshade_cli.load import SUPPORTED_MESH_SUFFIXES, MeshData, load_mesh
+from polyshade_cli.io.mesh import SUPPORTED_MESH_SUFFIXES, MeshData, load_mesh
 
 
 def load_error(path: Path) -> str:
@@ -291,7 +291,7 @@ def test_directory_without_suffix(tmp_path: Path) -> None:
 
 def trimesh_read(path: Path) -> MeshData:
     """The same file through trimesh alone (the general path)."""
-    from polyshade_cli.load import _concatenate, _read_trimeshes
+    from polyshade_cli.io.mesh import _concatenate, _read_trimeshes
 
     meshes, _ = _read_trimeshes(path, "ply")
     return _concatenate(path, meshes)
@@ -309,7 +309,7 @@ def assert_same_mesh(a: MeshData, b: MeshData) -> None:
 @pytest.mark.parametrize("name", ["bunny.ply", "vertex_colors_ascii.ply",
                                   "bad_nonmanifold_bunny_res4.ply"])
 def test_fast_ascii_ply_reads_what_trimesh_reads(name: str) -> None:
-    from polyshade_cli.load import _read_simple_ascii_ply
+    from polyshade_cli.io.mesh import _read_simple_ascii_ply
 
     path = shared(name)
     fast = _read_simple_ascii_ply(path)
@@ -318,7 +318,7 @@ def test_fast_ascii_ply_reads_what_trimesh_reads(name: str) -> None:
 
 
 def test_fast_ascii_ply_with_normals_and_colours_and_its_fallbacks(tmp_path: Path) -> None:
-    from polyshade_cli.load import _read_simple_ascii_ply
+    from polyshade_cli.io.mesh import _read_simple_ascii_ply
 
     props = ("property double x\nproperty double y\nproperty double z\nproperty float nx\n"
              "property float ny\nproperty float nz\nproperty uchar red\nproperty uchar green\n"
@@ -344,7 +344,7 @@ def test_fast_ascii_ply_with_normals_and_colours_and_its_fallbacks(tmp_path: Pat
 
 def test_fast_ascii_ply_leaves_textures_odd_indices_and_bad_headers_to_trimesh(
         tmp_path: Path) -> None:
-    from polyshade_cli.load import _read_simple_ascii_ply
+    from polyshade_cli.io.mesh import _read_simple_ascii_ply
 
     vertices = ["0 0 0 0.1 0.2 255 0 0", "1 0 0 0.3 0.4 0 255 0", "0 1 0 0.5 0.6 0 0 255"]
     textured = write_ply(tmp_path / "uv.ply", vertices, ["3 0 1 2"], XYZ + (
@@ -399,7 +399,7 @@ def test_binary_ply_concave_quad_takes_the_other_diagonal(tmp_path: Path) -> Non
 
 
 def test_strips_alternate_their_winding_and_drop_stitches() -> None:
-    from polyshade_cli.load import strip_triangles
+    from polyshade_cli.io.mesh import strip_triangles
 
     # a strip over a row of quads, a stitch (repeated 5), and a second strip after -1
     tris = strip_triangles(np.array([0, 1, 2, 3, 4, 5, 5, -1, 6, 7, 8]))

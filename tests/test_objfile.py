@@ -13,8 +13,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from polyshade_cli.errors import InputError
-from polyshade_cli.load import load_mesh
-from polyshade_cli.polygons import newell_normals, triangulate_polygons
+from polyshade_cli.io.mesh import load_mesh
+from polyshade_cli.io.polygons import newell_normals, triangulate_polygons
 
 
 def obj(tmp_path: Path, text: str, name: str = "m.obj") -> Path:

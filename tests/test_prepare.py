@@ -13,8 +13,8 @@ from conftest import shared
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from polyshade_cli.load import MeshData
-from polyshade_cli.prepare import (
+from polyshade_cli.io.mesh import MeshData
+from polyshade_cli.pipeline.prepare import (
     COS_TOLERANCE,
     FALLBACK_NORMAL,
     PreparedMesh,
@@ -274,7 +274,7 @@ def test_colours_follow_split_vertices() -> None:
 
 
 def test_fandisk_creases() -> None:
-    from polyshade_cli.load import load_mesh
+    from polyshade_cli.io.mesh import load_mesh
 
     mesh = load_mesh(shared("fandisk.obj"))
     smooth = prepare_mesh(mesh, IDENTITY, 180.0, recompute_normals=False)
@@ -324,7 +324,7 @@ def test_bad_file_normals_fall_back_to_computed() -> None:
 
 
 def test_suzanne_file_normals_agree_with_winding() -> None:
-    from polyshade_cli.load import load_mesh
+    from polyshade_cli.io.mesh import load_mesh
 
     mesh = load_mesh(shared("suzanne.obj"))
     from_file = prepare_mesh(mesh, IDENTITY, 60.0, recompute_normals=False)
@@ -468,8 +468,8 @@ import trimesh
 
 attempts.clear()
 logging.getLogger("trimesh").addHandler(Collect(logging.WARNING))
-from polyshade_cli.load import load_mesh
-from polyshade_cli.prepare import object_transform, prepare_mesh
+from polyshade_cli.io.mesh import load_mesh
+from polyshade_cli.pipeline.prepare import object_transform, prepare_mesh
 
 matrix = object_transform((1, 2, 3), (10, 20, 30), (1, -1, 2))
 for name in ("suzanne.obj", "horse.ply", "vertex_colors_binary.ply", "fandisk.obj", "box.obj"):
@@ -484,7 +484,7 @@ assert "scipy" not in sys.modules
 
 @pytest.mark.parametrize("chunk", [1, 7, 100])
 def test_pair_chunks_do_not_change_the_result(monkeypatch, chunk: int) -> None:
-    import polyshade_cli.prepare as prepare
+    import polyshade_cli.pipeline.prepare as prepare
 
     mesh = icosphere()
     fn = face_normals(mesh.vertices, mesh.faces)

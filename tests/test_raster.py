@@ -4,8 +4,10 @@ import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from polyshade_cli.clip import clip_triangles
-from polyshade_cli.raster import iter_fragments, rasterize, setup_triangles
+from polyshade_cli.pipeline.clip import clip_triangles
+from polyshade_cli.pipeline.raster.coverage import iter_fragments
+from polyshade_cli.pipeline.raster.fragments import rasterize
+from polyshade_cli.pipeline.raster.setup import setup_triangles
 
 
 def screen_triangles(points: np.ndarray, faces: np.ndarray, width: int, height: int,
@@ -173,7 +175,7 @@ def test_large_triangle_is_tiled_without_gaps():
 def test_threads_do_not_change_the_visibility_buffer(seed, threads):
     """Random overlapping triangles of every size, resolved by one thread and by several:
     the same keys, so the same image, whatever the scheduling."""
-    from polyshade_cli.raster import resolve_visibility
+    from polyshade_cli.pipeline.raster.visibility import resolve_visibility
 
     rng = np.random.default_rng(seed)
     n = 300
@@ -194,7 +196,7 @@ def test_row_spans_of_big_triangles_equal_the_edge_function_test(seed):
     """Big triangles (fat ones, slivers, corners far off screen) are rasterized by row spans;
     their fragments must be exactly the pixel centres a brute-force integer edge test with the
     top-left rule accepts."""
-    from polyshade_cli.raster import HALF, SUBPIXEL
+    from polyshade_cli.pipeline.raster.setup import HALF, SUBPIXEL
 
     rng = np.random.default_rng(seed)
     n, width, height = 12, 120, 90
@@ -227,9 +229,9 @@ def test_occlusion_culling_of_back_faces_changes_nothing(seed, perspective):
     buffer must be exactly the one without that shortcut: random overlapping soups of both
     windings (orthographic), and spheres seen from outside and from inside (perspective)."""
     from polyshade_cli import shapes
-    from polyshade_cli.camera import build_camera
-    from polyshade_cli.raster import resolve_visibility
-    from polyshade_cli.scene import CameraSettings
+    from polyshade_cli.pipeline.camera import build_camera
+    from polyshade_cli.pipeline.raster.visibility import resolve_visibility
+    from polyshade_cli.scene.model import CameraSettings
 
     rng = np.random.default_rng(seed)
     if perspective:

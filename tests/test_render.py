@@ -13,11 +13,13 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from polyshade_cli import shapes
-from polyshade_cli.camera import build_camera
-from polyshade_cli.clip import clip_triangles
-from polyshade_cli.raster import iter_fragments, setup_triangles
-from polyshade_cli.render import render_scene
-from polyshade_cli.scene import (
+from polyshade_cli.io.image import write_image
+from polyshade_cli.pipeline.camera import build_camera
+from polyshade_cli.pipeline.clip import clip_triangles
+from polyshade_cli.pipeline.raster.coverage import iter_fragments
+from polyshade_cli.pipeline.raster.setup import setup_triangles
+from polyshade_cli.pipeline.render import render_scene
+from polyshade_cli.scene.model import (
     CameraSettings,
     Light,
     Material,
@@ -25,8 +27,7 @@ from polyshade_cli.scene import (
     Scene,
     SceneObject,
 )
-from polyshade_cli.shade import KERNELS
-from polyshade_cli.write import write_image
+from polyshade_cli.shading import METHODS
 
 LIGHT = (0.3, 0.5, 0.8)  # towards the light, not unit on purpose
 MATERIAL = Material(color=(0.9, 0.6, 0.3), ka=0.5, kd=0.8, ks=0.4, ns=20.0,
@@ -238,7 +239,7 @@ def test_closed_meshes_are_watertight_from_any_camera(azimuth, elevation, distan
         assert front.max() <= 1 and front.sum() > 0
 
 
-@pytest.mark.parametrize("shading", list(KERNELS))
+@pytest.mark.parametrize("shading", list(METHODS))
 def test_every_method_renders_finite_values_for_awkward_triangles(tmp_path, shading):
     """Degenerate, sliver and opposed-normal triangles give finite pixels for every method."""
     vertices = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0], [2, 2, 0], [2, 2, 0], [3, 2, 0],
@@ -252,7 +253,7 @@ def test_every_method_renders_finite_values_for_awkward_triangles(tmp_path, shad
     assert result.triangles["skipped_degenerate"] >= 1
 
 
-@pytest.mark.parametrize("shading", list(KERNELS))
+@pytest.mark.parametrize("shading", list(METHODS))
 def test_two_sided_lighting_lights_the_inside_of_a_box(tmp_path, shading):
     """From inside a box, the far wall's outward normal points away from the light behind
     the camera; two-sided lighting turns it around, so the wall gets the full diffuse term

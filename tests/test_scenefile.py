@@ -15,9 +15,9 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from polyshade_cli import shade
 from polyshade_cli.errors import InputError
-from polyshade_cli.scene import (
+from polyshade_cli.scene import reader
+from polyshade_cli.scene.model import (
     DEFAULT_AMBIENT,
     CameraSettings,
     Light,
@@ -26,7 +26,12 @@ from polyshade_cli.scene import (
     Scene,
     SceneObject,
 )
-from polyshade_cli.scenefile import load_scene
+from polyshade_cli.shading import METHODS
+
+
+def load_scene(path: Path) -> Scene:
+    """``reader.load_scene`` with the registered shading methods."""
+    return reader.load_scene(path, METHODS)
 
 # --- helpers -----------------------------------------------------------------------------------
 
@@ -284,7 +289,7 @@ def test_shading_methods_are_looked_up_at_call_time(
     path = write(tmp_path / "a.toml", text)
     with pytest.raises(InputError):
         load_scene(path)
-    monkeypatch.setitem(shade.KERNELS, "toon", shade.shade_phong)
+    monkeypatch.setitem(METHODS, "toon", METHODS["phong"])
     loaded = load_scene(path)
     assert loaded.render.shading == "toon"
     assert loaded.objects[0].shading == "toon"

@@ -10,10 +10,18 @@ from __future__ import annotations
 import numpy as np
 from conftest import write_obj
 
-from polyshade_cli import shapes, study
-from polyshade_cli.render import render_scene
-from polyshade_cli.scene import CameraSettings, Light, Material, RenderSettings, Scene, SceneObject
-from polyshade_cli.study import SCENES, measure
+from polyshade_cli import shapes
+from polyshade_cli.pipeline.render import render_scene
+from polyshade_cli.scene.model import (
+    CameraSettings,
+    Light,
+    Material,
+    RenderSettings,
+    Scene,
+    SceneObject,
+)
+from polyshade_cli.study import sweep as study
+from polyshade_cli.study.sweep import SCENES, measure
 
 ORTHO = CameraSettings(orthographic=True, azimuth=25.0, elevation=20.0)
 

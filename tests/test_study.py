@@ -10,7 +10,8 @@ import sys
 import numpy as np
 import OpenImageIO as oiio
 
-from polyshade_cli.study import COLUMNS, StudySettings, read_csv
+from polyshade_cli.shading import METHODS
+from polyshade_cli.study.sweep import COLUMNS, StudySettings, read_csv
 
 
 def test_quick_study_writes_consistent_results(tmp_path):
@@ -38,7 +39,7 @@ def test_quick_study_writes_consistent_results(tmp_path):
     rows = read_csv(out / "results.csv")
     assert list(rows[0]) == list(COLUMNS)
     settings = StudySettings.quick()
-    assert len(rows) == len(settings.scenes) * len(settings.runs()) * 4
+    assert len(rows) == len(settings.scenes) * len(settings.runs()) * len(METHODS)
     sizes = {(r["width"], r["height"]) for r in rows}
     assert sizes == {settings.size, *settings.other_sizes}
     for scene in {r["scene"] for r in rows}:

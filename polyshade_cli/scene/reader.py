@@ -17,16 +17,16 @@ import os
 import re
 import stat
 import tomllib
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Collection, Mapping, Sequence
 from dataclasses import dataclass
 from functools import partial
 from pathlib import Path
 from typing import Any, NoReturn
 
-from polyshade_cli import scene, shade
 from polyshade_cli.errors import InputError
-from polyshade_cli.scene import (
-    FPS_EVALUATIONS,
+from polyshade_cli.scene import model as scene
+from polyshade_cli.scene.model import (
+    FAST_PHONG_EVALUATIONS,
     LIGHT_TYPES,
     MAX_COORDINATE,
     MAX_EXPONENT,
@@ -335,12 +335,11 @@ def _read_array(value: object, label: str, read_item: Reader) -> tuple[Any, ...]
 # --- sections ----------------------------------------------------------------------------------
 
 
-def _render_fields() -> dict[str, Reader]:
-    """Readers of ``[render]``; the choices are looked up at call time (shading methods are the
-    keys of ``shade.KERNELS``)."""
+def _render_fields(methods: Collection[str]) -> dict[str, Reader]:
+    """Readers of ``[render]``, ``methods`` being the shading methods' names."""
     return {
         "resolution": read_resolution,
-        "shading": partial(read_choice, options=tuple(shade.KERNELS)),
+        "shading": partial(read_choice, options=tuple(methods)),
         "background": partial(read_vec3, rng=UNIT),
         "no_background": read_bool,
         "specular_model": partial(read_choice, options=scene.SPECULAR_MODELS),
@@ -350,17 +349,20 @@ def _render_fields() -> dict[str, Reader]:
         "recompute_normals": read_bool,
         "drop_invalid": read_bool,
         "fps_tolerance": partial(read_number, rng=NON_NEGATIVE),
-        "fps_eval": partial(read_choice, options=FPS_EVALUATIONS),
+        "fps_eval": partial(read_choice, options=FAST_PHONG_EVALUATIONS),
     }
 
 
-def _read_render(value: object, where: str) -> RenderSettings:
+def _read_render(value: object, where: str, methods: Collection[str]) -> RenderSettings:
     """Read ``[render]`` into ``RenderSettings``."""
-    got = read_fields(value, where, _render_fields())
+    got = read_fields(value, where, _render_fields(methods))
     if "resolution" in got:
         got["width"], got["height"] = got.pop("resolution")
     if "no_background" in got:
         got["transparent"] = got.pop("no_background")
+    for key in ("fps_tolerance", "fps_eval"):  # the file's names of fast-phong's options
+        if key in got:
+            got["fast_phong_" + key.removeprefix("fps_")] = got.pop(key)
     return RenderSettings(**got)
 
 
@@ -461,15 +463,14 @@ def _read_material(value: object, where: str) -> Material:
     return Material(**read_fields(value, where, _MATERIAL_FIELDS))
 
 
-def _object_fields() -> dict[str, Reader]:
-    """Readers of ``[[object]]``; the shading choices (``shade.KERNELS``) are looked up at call
-    time."""
+def _object_fields(methods: Collection[str]) -> dict[str, Reader]:
+    """Readers of ``[[object]]``, ``methods`` being the shading methods' names."""
     return {
         "mesh": read_string,
         "translate": partial(read_vec3, rng=COORDINATE),
         "rotate": read_vec3,
         "scale": read_scale,
-        "shading": partial(read_choice, options=tuple(shade.KERNELS)),
+        "shading": partial(read_choice, options=tuple(methods)),
         "crease_angle": partial(read_number, rng=ANGLE),
         "material": _read_material,
     }
@@ -508,23 +509,24 @@ def resolve_mesh(mesh: str, folder: Path, label: str) -> Path:
     return path
 
 
-def _read_object(value: object, where: str, folder: Path) -> SceneObject:
+def _read_object(value: object, where: str, folder: Path, methods: Collection[str]
+                 ) -> SceneObject:
     """Read one ``[[object]]`` into a ``SceneObject``, resolving its mesh against ``folder``."""
-    got = read_fields(value, where, _object_fields())
+    got = read_fields(value, where, _object_fields(methods))
     if "mesh" not in got:
         raise _Invalid(f"{_child(where, 'mesh')}: missing, every [[object]] needs a mesh file")
     got["mesh"] = resolve_mesh(got["mesh"], folder, _child(where, "mesh"))
     return SceneObject(**got)
 
 
-def _read_scene(data: dict[str, object], source: Path) -> Scene:
+def _read_scene(data: dict[str, object], source: Path, methods: Collection[str]) -> Scene:
     """Turn the parsed TOML document of ``source`` into a ``Scene``."""
     reject_unknown(data, "", _TOP_LEVEL_KEYS)
-    render = _read_render(data.get("render", {}), "[render]")
+    render = _read_render(data.get("render", {}), "[render]", methods)
     camera = _read_camera(data.get("camera", {}), "[camera]")
     ambient = _read_ambient(data.get("ambient", {}), "[ambient]")
     lights = _read_array(data.get("light"), "light", _read_light)
-    read_object = partial(_read_object, folder=source.parent)
+    read_object = partial(_read_object, folder=source.parent, methods=methods)
     objects = _read_array(data.get("object"), "object", read_object)
     if not objects:
         raise _Invalid("no [[object]]: a scene needs at least one [[object]] with a mesh")
@@ -562,13 +564,15 @@ def _read_text(path: Path) -> str:
         ) from None
 
 
-def load_scene(path: Path) -> Scene:
+def load_scene(path: Path, methods: Collection[str]) -> Scene:
     """Read and validate a TOML scene file.
 
     Parameters
     ----------
     path : Path
         The scene file. Mesh paths in it are relative to its folder (or absolute).
+    methods : Collection[str]
+        The shading methods' names (``shading.METHODS``): the values ``shading`` may take.
 
     Returns
     -------
@@ -591,6 +595,6 @@ def load_scene(path: Path) -> Scene:
     except RecursionError:
         raise InputError(f"{path}: invalid TOML: arrays or tables nested too deeply") from None
     try:
-        return _read_scene(data, Path(path))
+        return _read_scene(data, Path(path), methods)
     except _Invalid as problem:
         raise InputError(f"{path}: {problem}") from None

@@ -1,4 +1,5 @@
-"""The command line: ``polyshade render INPUT... -o OUTPUT [options]``.
+"""The commands: ``polyshade render INPUT... -o OUTPUT [options]`` and ``polyshade study``,
+and ``main``, which turns errors into exit statuses.
 
 Exit status: 0 on success, 2 for bad input or usage (one line on stderr naming the file or
 option and the problem; nothing written), 1 for an internal error (one line; the traceback
@@ -8,8 +9,6 @@ too with ``--debug``), 130/143 when interrupted.
 from __future__ import annotations
 
 import json
-import math
-import os
 import signal
 import sys
 import time
@@ -21,149 +20,38 @@ import click
 from click.core import ParameterSource
 
 from polyshade_cli import __version__
+from polyshade_cli.cli.guards import (
+    DEFAULT_MAX_PIXELS,
+    available_cores,
+    check_memory,
+    check_pixels,
+    memory_available,
+    plan_outputs,
+)
+from polyshade_cli.cli.params import (
+    RGB,
+    RGB_INTENSITY,
+    XYZ,
+    LightSpec,
+    MaterialSpec,
+    Number,
+    Resolution,
+)
+from polyshade_cli.cli.reports import merge_reports, render_one
 from polyshade_cli.errors import InputError
-from polyshade_cli.load import MeshData
-from polyshade_cli.scene import (
-    FPS_EVALUATIONS,
-    LIGHT_TYPES,
-    MAX_COORDINATE,
-    MAX_EXPONENT,
-    MAX_INTENSITY,
-    MAX_RESOLUTION,
+from polyshade_cli.io.mesh import MeshData
+from polyshade_cli.scene.model import (
+    FAST_PHONG_EVALUATIONS,
     MAX_THREADS,
     SPECULAR_MODELS,
     UP_AXES,
     VIEW_ANGLE_RANGE,
     CameraSettings,
-    Light,
     RenderSettings,
     Scene,
     SceneObject,
 )
-from polyshade_cli.shade import KERNELS
-
-
-class NumberList(click.ParamType):
-    """Comma-separated finite numbers, e.g. ``1,0.5,0``, with a count and a range."""
-
-    def __init__(self, count: int, lo: float = -math.inf, hi: float = math.inf,
-                 what: str = "X,Y,Z") -> None:
-        self.count, self.lo, self.hi, self.name = count, lo, hi, what
-
-    def convert(self, value, param, ctx):
-        if isinstance(value, tuple):
-            return value
-        try:
-            numbers = tuple(float(v) for v in str(value).split(","))
-        except ValueError:
-            self.fail(f"expected {self.name}, got {value!r}", param, ctx)
-        if len(numbers) != self.count or not all(math.isfinite(v) for v in numbers):
-            self.fail(f"expected {self.count} finite numbers {self.name}, got {value!r}",
-                      param, ctx)
-        if not all(self.lo <= v <= self.hi for v in numbers):
-            self.fail(f"values must lie in [{self.lo:g}, {self.hi:g}], got {value!r}", param, ctx)
-        return numbers
-
-
-class Number(click.ParamType):
-    """One number, not NaN: finite, or >= 0 with ``inf`` allowed (``tolerance``)."""
-
-    name = "X"
-
-    def __init__(self, tolerance: bool = False) -> None:
-        self.tolerance = tolerance
-
-    def convert(self, value, param, ctx):
-        try:
-            number = float(value)
-        except (TypeError, ValueError):
-            number = math.nan
-        if self.tolerance and not number >= 0.0:  # also refuses NaN
-            self.fail(f"expected a number >= 0 or inf, got {value!r}", param, ctx)
-        if not self.tolerance and not math.isfinite(number):
-            self.fail(f"expected a finite number, got {value!r}", param, ctx)
-        return number
-
-
-class Resolution(click.ParamType):
-    """``W,H``: two positive integers."""
-
-    name = "W,H"
-
-    def convert(self, value, param, ctx):
-        if isinstance(value, tuple):
-            return value
-        parts = str(value).split(",")
-        if len(parts) != 2 or not all(p.strip().isascii() and p.strip().isdigit()
-                                      for p in parts):
-            self.fail(f"expected W,H (two positive integers), got {value!r}", param, ctx)
-        w, h = int(parts[0]), int(parts[1])
-        if not (0 < w <= MAX_RESOLUTION and 0 < h <= MAX_RESOLUTION):
-            self.fail(f"width and height must be between 1 and {MAX_RESOLUTION}, got {value!r}",
-                      param, ctx)
-        return w, h
-
-
-class LightSpec(click.ParamType):
-    """``directional:X,Y,Z[:R,G,B]`` or ``point:X,Y,Z[:R,G,B]``."""
-
-    name = "TYPE:X,Y,Z[:R,G,B]"
-
-    def convert(self, value, param, ctx):
-        if isinstance(value, Light):
-            return value
-        parts = str(value).split(":")
-        if len(parts) not in (2, 3) or parts[0] not in LIGHT_TYPES:
-            self.fail(f"expected directional:X,Y,Z[:R,G,B] or point:X,Y,Z[:R,G,B], "
-                      f"got {value!r}", param, ctx)
-        vector = XYZ.convert(parts[1], param, ctx)
-        color = RGB_INTENSITY.convert(parts[2], param, ctx) if len(parts) == 3 else (1.0,) * 3
-        if parts[0] == "directional" and not any(vector):
-            self.fail(f"a light direction must not be zero, got {value!r}", param, ctx)
-        return Light(type=parts[0], vector=vector, color=color)
-
-
-class MaterialSpec(click.ParamType):
-    """``ka=..,kd=..,ks=..,ns=..`` (any subset), each a number >= 0 (ka, kd, ks at most
-    ``MAX_INTENSITY``, ns at most ``MAX_EXPONENT``)."""
-
-    name = "ka=..,kd=..,ks=..,ns=.."
-    keys = ("ka", "kd", "ks", "ns")
-
-    def convert(self, value, param, ctx):
-        if isinstance(value, dict):
-            return value
-        out: dict[str, float] = {}
-        for item in str(value).split(","):
-            key, sep, number = item.partition("=")
-            key = key.strip()
-            if not sep or key not in self.keys:
-                self.fail(f"expected keys {', '.join(self.keys)} as key=value, got {item!r}",
-                          param, ctx)
-            try:
-                out[key] = float(number)
-            except ValueError:
-                self.fail(f"{key}: expected a number, got {number!r}", param, ctx)
-            top = MAX_EXPONENT if key == "ns" else MAX_INTENSITY
-            if not (math.isfinite(out[key]) and 0.0 <= out[key] <= top):
-                self.fail(f"{key}: expected a finite number in [0, {top:g}], got {number!r}",
-                          param, ctx)
-        return out
-
-
-XYZ = NumberList(3, -MAX_COORDINATE, MAX_COORDINATE)
-RGB = NumberList(3, 0.0, 1.0, what="R,G,B")
-RGB_INTENSITY = NumberList(3, 0.0, MAX_INTENSITY, what="R,G,B")
-
-DEFAULT_MAX_PIXELS = 8192 * 8192
-# Peak memory of a render, measured by make bench (docs/performance.md) with a margin: per
-# pixel of the image (visibility keys, fragments, shading temporaries, RGBA and depth) and per
-# triangle (the mesh, its prepared copy and the raster set-up); per byte of a mesh file before
-# it is read (binary PLY: about 20 bytes per triangle, ASCII formats more).
-BYTES_PER_PIXEL = 100
-BYTES_PER_TRIANGLE = 1000
-BYTES_PER_FILE_BYTE = 20
-
+from polyshade_cli.shading import METHODS
 
 EXAMPLES = """
 \b
@@ -189,7 +77,7 @@ def cli() -> None:
 @click.option("-o", "--output", required=True,
               help="Output image (.png or .exr). With several inputs it must contain {model}, "
                    "replaced by each input's file name without extension.")
-@click.option("--shading", type=click.Choice(list(KERNELS)), help="Shading method [phong].")
+@click.option("--shading", type=click.Choice(list(METHODS)), help="Shading method [phong].")
 @click.option("--resolution", type=Resolution(), help="Image size in pixels [1024,768].")
 @click.option("--background", type=RGB, help="Background colour, linear RGB in [0, 1] [0,0,0].")
 @click.option("--no-background", is_flag=True, help="Transparent background (alpha 0).")
@@ -223,7 +111,7 @@ def cli() -> None:
               help="fast-phong: shade a triangle with exact Phong where its estimated error "
                    "exceeds this fraction of full intensity; inf shows the raw method "
                    "[1/255].")
-@click.option("--fps-eval", type=click.Choice(FPS_EVALUATIONS),
+@click.option("--fps-eval", type=click.Choice(FAST_PHONG_EVALUATIONS),
               help="fast-phong: evaluate the quadratics directly, or by forward differences "
                    "along scan lines (two float32 additions per pixel) [direct].")
 @click.option("--drop-invalid", is_flag=True,
@@ -245,7 +133,7 @@ def cli() -> None:
 def render(ctx: click.Context, inputs: tuple[str, ...], output: str, **opts) -> None:
     """Render INPUT (a mesh: .obj, .ply, .stl, .off; or a scene: .toml) into OUTPUT.
     Options given here override the scene file."""
-    from polyshade_cli.write import check_output_path
+    from polyshade_cli.io.image import check_output_path
 
     given = {name: value for name, value in opts.items()
              if ctx.get_parameter_source(name) == ParameterSource.COMMANDLINE}
@@ -278,80 +166,12 @@ def render(ctx: click.Context, inputs: tuple[str, ...], output: str, **opts) -> 
         click.echo(json.dumps(reports[0] if len(reports) == 1 else merge_reports(reports)))
 
 
-def check_pixels(scene: Scene, max_pixels: int) -> None:
-    """Refuse an image of more than ``max_pixels`` pixels."""
-    pixels = scene.render.width * scene.render.height
-    if pixels > max_pixels:
-        raise InputError(f"{scene.source or scene.objects[0].mesh}: {scene.render.width}x"
-                         f"{scene.render.height} is {pixels:,} pixels, more than --max-pixels "
-                         f"{max_pixels:,} (raise it to render anyway)")
-
-
-def memory_available() -> int | None:
-    """Bytes of memory available to a new process (Linux ``MemAvailable``), or None if
-    unknown."""
-    try:
-        with open("/proc/meminfo") as file:
-            for line in file:
-                if line.startswith("MemAvailable:"):
-                    return int(line.split()[1]) * 1024
-    except (OSError, ValueError, IndexError):
-        pass
-    return None
-
-
-def estimated_memory(scene: Scene, meshes: dict[Path, MeshData] | None = None
-                     ) -> tuple[int, str]:
-    """Bytes a render of ``scene`` needs at its peak, and what the estimate rests on: the
-    meshes' triangle counts once ``meshes`` holds them, else the mesh files' sizes."""
-    pixels = scene.render.width * scene.render.height
-    paths = dict.fromkeys(o.mesh for o in scene.objects)
-    size = f"{scene.render.width}x{scene.render.height} pixels"
-    if meshes is None:
-        file_bytes = sum(p.stat().st_size for p in paths if p.is_file())
-        return (pixels * BYTES_PER_PIXEL + file_bytes * BYTES_PER_FILE_BYTE,
-                f"{size} and {file_bytes / 1e6:,.1f} MB of mesh files")
-    triangles = sum(len(meshes[o.mesh].faces) for o in scene.objects)
-    return (pixels * BYTES_PER_PIXEL + triangles * BYTES_PER_TRIANGLE,
-            f"{size} and {triangles:,} triangles")
-
-
-def check_memory(scene: Scene, available: int | None,
-                 meshes: dict[Path, MeshData] | None = None) -> None:
-    """Refuse, before the OS would kill it, a render that cannot fit in ``available`` bytes
-    (nothing is checked when that is unknown)."""
-    need, basis = estimated_memory(scene, meshes)
-    if available is not None and need > available:
-        raise InputError(f"{scene.source or scene.objects[0].mesh}: {basis} need about "
-                         f"{need / 2**30:.1f} GiB of memory, {available / 2**30:.1f} GiB "
-                         "available")
-
-
-def available_cores() -> int:
-    """The cores this process may run on."""
-    try:
-        return len(os.sched_getaffinity(0))
-    except AttributeError:  # not on Linux
-        return os.cpu_count() or 1
-
-
-def plan_outputs(inputs: tuple[str, ...], output: str) -> list[tuple[str, Path]]:
-    """Pair each input with its output path, expanding ``{model}`` in the output."""
-    if len(inputs) > 1 and "{model}" not in output:
-        raise InputError(f"{output}: several inputs need an output name containing {{model}}")
-    jobs = [(src, Path(output.replace("{model}", Path(src).stem))) for src in inputs]
-    outs = [out for _, out in jobs]
-    if len(set(outs)) != len(outs):
-        raise InputError(f"{output}: two inputs would write the same output file")
-    return jobs
-
-
 def read_input(path: Path) -> Scene:
     """A scene file, or a bare mesh as a one-object scene."""
     if path.suffix.lower() == ".toml":
-        from polyshade_cli.scenefile import load_scene
+        from polyshade_cli.scene.reader import load_scene
 
-        return load_scene(path)
+        return load_scene(path, METHODS)
     return Scene(objects=(SceneObject(mesh=path),))
 
 
@@ -362,8 +182,8 @@ def apply_overrides(scene: Scene, given: dict) -> Scene:
                   "no_background": "transparent", "specular_model": "specular_model",
                   "crease_angle": "crease_angle", "recompute_normals": "recompute_normals",
                   "perspective_correct": "perspective_correct",
-                  "backface_culling": "backface_culling", "fps_tolerance": "fps_tolerance",
-                  "fps_eval": "fps_eval", "drop_invalid": "drop_invalid"}
+                  "backface_culling": "backface_culling", "fps_tolerance": "fast_phong_tolerance",
+                  "fps_eval": "fast_phong_eval", "drop_invalid": "drop_invalid"}
     camera_map = {"camera_position": "position", "camera_focal_point": "focal_point",
                   "camera_view_up": "view_up", "camera_view_angle": "view_angle",
                   "camera_orthographic": "orthographic", "camera_azimuth_angle": "azimuth",
@@ -397,59 +217,11 @@ def override_object(obj: SceneObject, given: dict) -> SceneObject:
 def load_new_meshes(scene: Scene, meshes: dict[Path, MeshData]) -> float:
     """Load the scene's meshes that are not in ``meshes`` yet into it; return the seconds
     it took."""
-    from polyshade_cli.render import load_meshes
+    from polyshade_cli.pipeline.render import load_meshes
 
     start = time.perf_counter()
     load_meshes(scene, meshes)
     return time.perf_counter() - start
-
-
-def render_one(scene: Scene, meshes: dict[Path, MeshData], load_s: float, output: Path,
-               bit_depth: int) -> dict:
-    """Render one scene, whose meshes are in ``meshes`` (loaded in ``load_s`` seconds), to
-    ``output``; return its JSON report."""
-    from polyshade_cli.render import render_scene
-    from polyshade_cli.write import write_image
-
-    start = time.perf_counter()
-    result = render_scene(scene, meshes)
-    t = time.perf_counter()
-    write_image(output, result.image, result.depth, result.camera, bit_depth=bit_depth,
-                alpha=scene.render.transparent)
-    timings = dict(result.timings_s, load=load_s, write=time.perf_counter() - t)
-    timings["total"] = time.perf_counter() - start + load_s
-    return {
-        "outputs": [str(output)],
-        "width": scene.render.width,
-        "height": scene.render.height,
-        "shading": scene.render.shading,
-        "shading_by_object": [obj.shading or scene.render.shading for obj in scene.objects],
-        "input": str(scene.source or scene.objects[0].mesh),
-        "triangles": result.triangles,
-        **({"fast_phong": result.shading_report} if result.shading_report else {}),
-        "camera": result.camera.describe(),
-        "threads": scene.render.threads,
-        "warnings": [w for path in dict.fromkeys(o.mesh for o in scene.objects)
-                     for w in meshes[path].warnings],
-        "timings_s": {k: round(v, 6) for k, v in timings.items()},
-    }
-
-
-def merge_reports(reports: list[dict]) -> dict:
-    """One report for several renders: the outputs and summed counts and timings, with each
-    render's own report under ``renders``."""
-    first = reports[0]
-    return {
-        "outputs": [o for r in reports for o in r["outputs"]],
-        "width": first["width"],
-        "height": first["height"],
-        "shading": first["shading"],
-        "triangles": {k: sum(r["triangles"][k] for r in reports) for k in first["triangles"]},
-        "timings_s": {k: round(sum(r["timings_s"][k] for r in reports), 6)
-                      for k in first["timings_s"]},
-        "warnings": list(dict.fromkeys(w for r in reports for w in r["warnings"])),
-        "renders": reports,
-    }
 
 
 class Terminated(Exception):
@@ -458,7 +230,6 @@ class Terminated(Exception):
 
 def _on_sigterm(signum, frame) -> None:
     raise Terminated
-
 
 
 @cli.command()
@@ -475,8 +246,8 @@ def study(out_dir: Path, quick: bool, quiet: bool) -> None:
     except ImportError:
         raise InputError("polyshade study needs matplotlib: pip install 'polyshade[study]'"
                          ) from None
-    from polyshade_cli import plots
-    from polyshade_cli.study import (
+    from polyshade_cli.study import plots
+    from polyshade_cli.study.sweep import (
         FAILURE_COLUMNS,
         StudySettings,
         failure_map,
@@ -498,6 +269,7 @@ def study(out_dir: Path, quick: bool, quiet: bool) -> None:
     plots.contact_sheet(out_dir, settings)
     if not quiet:
         click.echo(f"polyshade: wrote {out_dir}/results.csv and its pictures", err=True)
+
 
 def main(argv: list[str] | None = None) -> None:
     """Entry point: run the command line and turn errors into exit statuses."""

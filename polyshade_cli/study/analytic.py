@@ -13,9 +13,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from polyshade_cli import shapes
-from polyshade_cli.camera import Camera
-from polyshade_cli.illumination import Lighting, illuminate
-from polyshade_cli.scene import Material
+from polyshade_cli.pipeline.camera import Camera
+from polyshade_cli.scene.model import Material
+from polyshade_cli.shading.illumination import Lighting, illuminate
 
 
 @dataclass(frozen=True)

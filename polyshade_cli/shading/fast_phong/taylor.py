@@ -32,6 +32,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from polyshade_cli.conventions import dot3
+
 MIN_NORMAL_LENGTH2 = 1e-6  # i = |C|^2 below this: the expansion point has no direction
 MIN_AREA_PX2 = 1e-9  # |twice the screen area| below this (a drawn triangle has >= 2^-16)
 
@@ -52,11 +54,6 @@ def barycentric_normals(normals: np.ndarray) -> tuple[np.ndarray, np.ndarray, np
     corner normals ``normals`` (3, 3, N) (corner, component, triangle)."""
     n0, n1, n2 = normals
     return n1 - n0, n2 - n0, (n0 + n1 + n2) / 3.0
-
-
-def dot3(u: np.ndarray, v: np.ndarray) -> np.ndarray:
-    """Dot products (...) of component-major vectors (3, ...)."""
-    return u[0] * v[0] + u[1] * v[1] + u[2] * v[2]
 
 
 def radicand(a: np.ndarray, b: np.ndarray, c: np.ndarray) -> np.ndarray:

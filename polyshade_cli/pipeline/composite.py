@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from polyshade_cli.raster import Fragments
+from polyshade_cli.pipeline.raster.fragments import Fragments
 
 
 def color_image(frags: Fragments, colors: np.ndarray, background: tuple[float, float, float],

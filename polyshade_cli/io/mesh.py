@@ -23,7 +23,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from polyshade_cli.errors import InputError
-from polyshade_cli.scene import MAX_COORDINATE
+from polyshade_cli.scene.model import MAX_COORDINATE
 
 if TYPE_CHECKING:
     import trimesh
@@ -129,7 +129,7 @@ def _check_regular_file(path: Path) -> None:
 
 def _read_obj(path: Path) -> MeshData:
     """An OBJ file through ``objfile.read_obj``."""
-    from polyshade_cli.objfile import read_obj
+    from polyshade_cli.io.obj import read_obj
 
     try:
         raw = path.read_bytes()
@@ -321,7 +321,7 @@ def _ply_faces(data: MeshData, elements: dict) -> MeshData:
     """The mesh with its PLY polygons triangulated by ``polygons.triangulate_polygons``
     (trimesh fans them, which is wrong for concave ones), or, for a PLY without a ``face``
     element, its ``tristrips`` decoded (trimesh ignores them)."""
-    from polyshade_cli.polygons import triangulate_polygons
+    from polyshade_cli.io.polygons import triangulate_polygons
 
     if "face" not in elements:
         strips = _ply_lists(elements.get("tristrips", {}).get("data"))

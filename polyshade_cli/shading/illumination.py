@@ -19,7 +19,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from polyshade_cli.scene import Light, Material
+from polyshade_cli.conventions import dot3
+from polyshade_cli.scene.model import Light, Material
 
 
 @dataclass(frozen=True)
@@ -36,11 +37,6 @@ class Lighting:
     lights: tuple[Light, ...]
     ambient: np.ndarray
     specular_model: str = "blinn"
-
-
-def dot(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Dot products (N,) of component-major vectors ``a`` and ``b``, each (3, N) or (3,)."""
-    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
 
 
 def power(x: np.ndarray, exponent: float) -> np.ndarray:
@@ -65,10 +61,10 @@ def light_geometry(light: Light, points: np.ndarray | None, normals: np.ndarray,
     (only needed for point lights)."""
     if light.type == "directional":
         direction = np.asarray(light.vector, dtype=np.float32)
-        return dot(normals, direction), dot(to_viewer, direction), np.float32(1.0)
+        return dot3(normals, direction), dot3(to_viewer, direction), np.float32(1.0)
     to_light, f_att = light_directions(light, points)
     to_light = to_light.astype(np.float32)
-    return dot(normals, to_light), dot(to_light, to_viewer), f_att.astype(np.float32)
+    return dot3(normals, to_light), dot3(to_light, to_viewer), f_att.astype(np.float32)
 
 
 def light_directions(light: Light, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -158,7 +154,7 @@ def illuminate(points: np.ndarray | None, normals: np.ndarray, to_viewer: np.nda
     normals = np.asarray(normals, dtype=np.float32)
     to_viewer = np.asarray(to_viewer, dtype=np.float32)
     total = start_total(diffuse_color, material, lighting, normals.shape[1])
-    n_dot_v = dot(normals, to_viewer)
+    n_dot_v = dot3(normals, to_viewer)
     for light in lighting.lights:
         n_dot_l, l_dot_v, f_att = light_geometry(light, points, normals, to_viewer)
         specular = None

@@ -1,14 +1,8 @@
 """Camera and projection: from the user's camera settings and the scene bounds to screen space.
 
-Conventions
------------
-- Camera space: the camera sits at the origin looking down -Z, +X right, +Y up (OpenGL).
-- Screen space: pixels, x to the right and y down from the top-left corner of the image;
-  pixel (i, j) has its centre at (i + 0.5, j + 0.5).
-- Depth: the positive distance along the view axis, ``d = -z_camera``.
-- Projection output is homogeneous screen space ``(X, Y, W, Z)`` with screen position
-  ``(X / W, Y / W)``, ``W = d`` for perspective and ``W = 1`` for orthographic, and ``Z = d``.
-  Every component is affine in the world position, so clipping may interpolate it linearly.
+The spaces (camera, screen, depth) and the homogeneous coordinates are those of
+``polyshade_cli.conventions``. Every homogeneous component is affine in the world position, so
+clipping may interpolate it linearly.
 """
 
 from __future__ import annotations
@@ -17,8 +11,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from polyshade_cli.conventions import unit_vector
 from polyshade_cli.errors import InputError
-from polyshade_cli.scene import CameraSettings
+from polyshade_cli.scene.model import CameraSettings
 
 # How camera problems are named: the option and the scene-file key.
 POSITION = "--camera-position / [camera] position"
@@ -177,13 +172,12 @@ class Camera:
 
 
 def _unit(v: np.ndarray, what: str) -> np.ndarray:
-    """``v`` (3,) scaled to unit length (without underflow), or an InputError naming
+    """``v`` (3,) scaled to unit length (``conventions.unit_vector``), or an InputError naming
     ``what``."""
-    largest = float(np.abs(v).max())
-    if not np.isfinite(largest) or largest == 0.0:
+    unit = unit_vector(v)
+    if unit is None:
         raise InputError(f"{what} has zero length")
-    v = v / largest
-    return v / np.linalg.norm(v)
+    return unit
 
 
 def _rotate(v: np.ndarray, axis: np.ndarray, degrees: float) -> np.ndarray:

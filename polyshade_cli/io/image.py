@@ -17,8 +17,8 @@ from pathlib import Path
 import numpy as np
 
 from polyshade_cli import __version__
-from polyshade_cli.camera import Camera
 from polyshade_cli.errors import InputError
+from polyshade_cli.pipeline.camera import Camera
 
 SUPPORTED_OUTPUT_SUFFIXES = (".png", ".exr")
 

@@ -19,8 +19,8 @@ from pathlib import Path
 import numpy as np
 
 from polyshade_cli.errors import InputError
-from polyshade_cli.load import read_rows
-from polyshade_cli.polygons import triangulate_polygons
+from polyshade_cli.io.mesh import read_rows
+from polyshade_cli.io.polygons import triangulate_polygons
 
 NO_INDEX = np.iinfo(np.int64).min  # an empty slot, as in "f 1//3"
 

@@ -16,7 +16,7 @@ Vec3 = tuple[float, float, float]
 SPECULAR_MODELS = ("blinn", "phong")
 UP_AXES = ("+X", "-X", "+Y", "-Y", "+Z", "-Z")
 LIGHT_TYPES = ("directional", "point")
-FPS_EVALUATIONS = ("direct", "forward-difference")
+FAST_PHONG_EVALUATIONS = ("direct", "forward-difference")
 MAX_RESOLUTION = 16384  # largest accepted image width or height, in pixels
 # Bounds that keep every intermediate finite in float32 (|x| < 3e38):
 MAX_COORDINATE = 1e9  # positions, directions, translations
@@ -100,8 +100,8 @@ class RenderSettings:
     backface_culling: bool = False
     crease_angle: float = 60.0
     recompute_normals: bool = False
-    fps_tolerance: float = 1.0 / 255.0  # fast-phong: error above which exact Phong is used
-    fps_eval: str = "direct"  # fast-phong: "direct" or "forward-difference"
+    fast_phong_tolerance: float = 1.0 / 255.0  # fast-phong: error above which exact Phong is used
+    fast_phong_eval: str = "direct"  # fast-phong: "direct" or "forward-difference"
     threads: int = 1  # rasterization threads (the CLI's default is the available cores)
     drop_invalid: bool = False  # drop faces using non-finite/huge vertices instead of refusing
 

@@ -1,6 +1,7 @@
 """The renderer: composes the pipeline stages for a whole scene.
 
-load -> prepare -> camera and projection -> clip -> rasterize -> shade -> resolve.
+load -> prepare -> camera and projection -> clip -> rasterize -> shade -> composite, each
+object shaded by its registered method (``shading.METHODS``).
 """
 
 from __future__ import annotations
@@ -11,15 +12,16 @@ from pathlib import Path
 
 import numpy as np
 
-from polyshade_cli.camera import Camera, build_camera
-from polyshade_cli.clip import clip_triangles
-from polyshade_cli.illumination import Lighting
-from polyshade_cli.load import MeshData, load_mesh
-from polyshade_cli.prepare import PreparedMesh, object_transform, prepare_mesh
-from polyshade_cli.raster import Fragments, rasterize
-from polyshade_cli.resolve import color_image, depth_image
-from polyshade_cli.scene import DEFAULT_AMBIENT, Light, Scene
-from polyshade_cli.shade import KERNELS, ShadingOptions
+from polyshade_cli.conventions import unit_vector
+from polyshade_cli.io.mesh import MeshData, load_mesh
+from polyshade_cli.pipeline.camera import Camera, build_camera
+from polyshade_cli.pipeline.clip import clip_triangles
+from polyshade_cli.pipeline.composite import color_image, depth_image
+from polyshade_cli.pipeline.prepare import PreparedMesh, object_transform, prepare_mesh
+from polyshade_cli.pipeline.raster.fragments import Fragments, rasterize
+from polyshade_cli.scene.model import DEFAULT_AMBIENT, Light, Scene
+from polyshade_cli.shading import METHODS, ShadingMethod
+from polyshade_cli.shading.illumination import Lighting
 
 
 @dataclass(frozen=True)
@@ -40,7 +42,9 @@ class RenderResult:
         ``culled`` (back faces, with back-face culling).
     timings_s : seconds per stage: ``load``, ``prepare``, ``raster`` (projection, clipping
         and rasterization), ``shade`` (shading and resolve).
-    shading_report : counts the kernels reported (fast-phong: triangles and fallbacks).
+    shading_reports : the counts each method's kernel reported, by method name, summed over
+        the objects it shaded (fast-phong: triangles and fallbacks); methods that reported
+        nothing are absent.
     """
 
     image: np.ndarray
@@ -48,7 +52,7 @@ class RenderResult:
     camera: Camera
     triangles: dict[str, int]
     timings_s: dict[str, float]
-    shading_report: dict[str, int]
+    shading_reports: dict[str, dict[str, int]]
 
 
 def load_meshes(scene: Scene, meshes: dict[Path, MeshData] | None = None
@@ -77,10 +81,8 @@ def scene_lighting(scene: Scene, camera: Camera) -> Lighting:
     """The scene's lights with unit directions; the default key light if there are none."""
     lights = []
     for light in scene.lights:
-        if light.type == "directional":
-            v = np.asarray(light.vector, dtype=np.float64)
-            v /= np.abs(v).max()  # no underflow for tiny vectors
-            light = replace(light, vector=tuple(float(c) for c in v / np.linalg.norm(v)))
+        if light.type == "directional":  # tiny vectors neither underflow nor overflow
+            light = replace(light, vector=tuple(float(c) for c in unit_vector(light.vector)))
         lights.append(light)
     if not lights:
         key = tuple(float(c) for c in camera.key_light_direction())
@@ -126,32 +128,55 @@ def rasterize_objects(objects: list[PreparedMesh], camera: Camera, scene: Scene
     return frags, face_offsets, counts
 
 
+def object_method(scene: Scene, k: int) -> ShadingMethod:
+    """The registered method that shades object ``k`` of the scene."""
+    return METHODS[scene.objects[k].shading or scene.render.shading]
+
+
+def validate_scene(scene: Scene) -> None:
+    """Raise ``InputError`` if a method cannot render its object (``ShadingMethod.validate``):
+    run before anything is rendered."""
+    for k, obj in enumerate(scene.objects):
+        object_method(scene, k).validate(scene.render, obj.material)
+
+
 def shade_objects(frags: Fragments, face_offsets: np.ndarray, objects: list[PreparedMesh],
-                  scene: Scene, camera: Camera, lighting: Lighting,
-                  options: ShadingOptions) -> np.ndarray:
-    """Colours (3, P) float32 of the visible pixels, each object shaded by its own kernel and
-    material."""
+                  scene: Scene, camera: Camera, lighting: Lighting
+                  ) -> tuple[np.ndarray, dict[str, dict[str, int]]]:
+    """Colours (3, P) float32 of the visible pixels, each object shaded by its own method and
+    material, and the methods' reports (``RenderResult.shading_reports``)."""
+    reports: dict[str, dict[str, int]] = {}
+
+    def shade(k: int, sub: Fragments) -> np.ndarray:
+        method = object_method(scene, k)
+        colors, report = method.kernel(sub, objects[k], camera, lighting,
+                                       scene.objects[k].material,
+                                       method.options_of(scene.render))
+        if report:
+            total = reports.setdefault(method.name, dict.fromkeys(report, 0))
+            for key, count in report.items():
+                total[key] = total.get(key, 0) + count
+        return colors
+
     if not len(frags.face):  # nothing drawn: no kernel needs to run
-        return np.zeros((3, 0), dtype=np.float32)
+        return np.zeros((3, 0), dtype=np.float32), reports
     if len(objects) == 1:  # the usual case: no selection and scatter
-        kernel = KERNELS[scene.objects[0].shading or scene.render.shading]
-        return kernel(frags, objects[0], camera, lighting, scene.objects[0].material, options)
+        return shade(0, frags), reports
     colors = np.zeros((3, len(frags.face)), dtype=np.float32)
     owner = np.searchsorted(face_offsets, frags.face, side="right") - 1
-    for k, (obj, mesh) in enumerate(zip(scene.objects, objects, strict=True)):
+    for k in range(len(objects)):
         mask = owner == k
         if not mask.any():
             continue
         sub = frags if mask.all() else frags.select(mask)
-        sub = replace(sub, face=sub.face - face_offsets[k])
-        kernel = KERNELS[obj.shading or scene.render.shading]
-        colors[:, mask] = kernel(sub, mesh, camera, lighting, obj.material, options)
-    return colors
+        colors[:, mask] = shade(k, replace(sub, face=sub.face - face_offsets[k]))
+    return colors, reports
 
 
 def render_scene(scene: Scene, meshes: dict[Path, MeshData] | None = None) -> RenderResult:
     """Render a scene into linear RGBA and depth images; ``meshes`` holds its meshes already
     loaded (by path), or None to load them here."""
+    validate_scene(scene)
     clock = time.perf_counter
     timings: dict[str, float] = {}
     t0 = clock()
@@ -165,8 +190,7 @@ def render_scene(scene: Scene, meshes: dict[Path, MeshData] | None = None) -> Re
     frags, face_offsets, counts = rasterize_objects(objects, camera, scene)
     t3 = clock()
     lighting = scene_lighting(scene, camera)
-    options = ShadingOptions(fps_tolerance=settings.fps_tolerance, fps_eval=settings.fps_eval)
-    colors = shade_objects(frags, face_offsets, objects, scene, camera, lighting, options)
+    colors, reports = shade_objects(frags, face_offsets, objects, scene, camera, lighting)
     if not np.isfinite(colors).all():
         raise RuntimeError(f"{int((~np.isfinite(colors)).any(axis=0).sum())} pixels have "
                            "non-finite colours")
@@ -175,4 +199,4 @@ def render_scene(scene: Scene, meshes: dict[Path, MeshData] | None = None) -> Re
     t4 = clock()
     timings.update(load=t1 - t0, prepare=t2 - t1, raster=t3 - t2, shade=t4 - t3)
     return RenderResult(image=image, depth=depth, camera=camera, triangles=counts,
-                        timings_s=timings, shading_report=dict(options.report))
+                        timings_s=timings, shading_reports=reports)

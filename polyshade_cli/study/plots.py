@@ -11,11 +11,8 @@ from pathlib import Path
 
 import numpy as np
 
-from polyshade_cli.shade import KERNELS
-from polyshade_cli.study import SCENES, StudySettings, measure
-
-COLORS = {"flat": "tab:gray", "gouraud": "tab:blue", "phong": "tab:green",
-          "fast-phong": "tab:red"}
+from polyshade_cli.shading import METHODS
+from polyshade_cli.study.sweep import SCENES, StudySettings, measure
 
 
 def pyplot():
@@ -36,7 +33,7 @@ def by_method(rows: list[dict], scene: str, size: tuple[float, float] | None = N
     size = size or (rows[0]["width"], rows[0]["height"])
     rows = [r for r in rows if (r["width"], r["height"]) == size]
     return {m: sorted((r for r in rows if r["method"] == m), key=lambda r: r["triangles"])
-            for m in KERNELS}
+            for m in METHODS}
 
 
 def speed_vs_accuracy(rows: list[dict], out: Path) -> None:
@@ -48,7 +45,7 @@ def speed_vs_accuracy(rows: list[dict], out: Path) -> None:
         for method, series in by_method(rows, scene).items():
             t = [r["time_s"] for r in series]
             e = [max(r["rms_error_levels"], 1e-3) for r in series]
-            ax.plot(t, e, "o-", color=COLORS[method], label=method)
+            ax.plot(t, e, "o-", color=METHODS[method].color, label=method)
             for r, x, y in zip(series, t, e, strict=True):
                 if method == "phong":
                     ax.annotate(f"{int(r['triangles'])}", (x, y), fontsize=7,
@@ -105,19 +102,19 @@ def failures(rows: list[dict], failure_rows: list[dict], out: Path) -> None:
     for ax, key, methods, ylabel, title in (
             (axes[1, 0], "mach_band", ("gouraud", "phong", "fast-phong"),
              "Mach-band strength (levels)", f"Mach bands against tessellation ({scene})"),
-            (axes[1, 1], "highlight_error", tuple(KERNELS), "peak error (levels)",
+            (axes[1, 1], "highlight_error", tuple(METHODS), "peak error (levels)",
              "missed highlights: brightest pixel against the exact one")):
         for method in methods:
             ax.plot([r["triangles"] for r in sweep[method]],
-                    positive([r[key] for r in sweep[method]]), "o-", color=COLORS[method],
+                    positive([r[key] for r in sweep[method]]), "o-", color=METHODS[method].color,
                     label=method)
         ax.set(xscale="log", yscale="log", xlabel="triangles", ylabel=ylabel, title=title)
         ax.legend(fontsize=8)
     ax = axes[1, 2]
     for _, x, y in series("flat-light-distance"):
         finite = [(a, b) for a, b in zip(x, y, strict=True) if np.isfinite(a)]
-        ax.plot(*zip(*finite, strict=True), "o-", color=COLORS["flat"], label="point light")
-        ax.axhline(y[x.index(np.inf)], color=COLORS["flat"], ls=":",
+        ax.plot(*zip(*finite, strict=True), "o-", color=METHODS["flat"].color, label="point light")
+        ax.axhline(y[x.index(np.inf)], color=METHODS["flat"].color, ls=":",
                    label=f"directional light: {y[x.index(np.inf)]:.1g}")
     ax.set(xscale="log", yscale="log", xlabel="light distance (circumradii)",
            ylabel="max error (levels)", title="flat shading of an icosahedron")
@@ -133,9 +130,9 @@ def contact_sheet(out: Path, settings: StudySettings, level: int = 3) -> None:
     plt = pyplot()
     scene = settings.scenes[0] if settings.scenes else SCENES[0]
     size = settings.size
-    fig, axes = plt.subplots(2, len(KERNELS), figsize=(3.2 * len(KERNELS), 6.6))
+    fig, axes = plt.subplots(2, len(METHODS), figsize=(3.2 * len(METHODS), 6.6))
     exact = None
-    for k, method in enumerate(KERNELS):
+    for k, method in enumerate(METHODS):
         row, image, exact = measure(scene, level, method, size, 1, exact)
         reference = exact[0]
         axes[0, k].imshow(np.clip(image, 0, 1) ** (1 / 2.2))

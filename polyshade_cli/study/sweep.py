@@ -19,11 +19,10 @@ from pathlib import Path
 
 import numpy as np
 
-from polyshade_cli import fastphong, metrics, shapes
-from polyshade_cli.analytic import Ellipsoid, reference_image
-from polyshade_cli.load import MeshData
-from polyshade_cli.render import render_scene, scene_lighting
-from polyshade_cli.scene import (
+from polyshade_cli import shapes
+from polyshade_cli.io.mesh import MeshData
+from polyshade_cli.pipeline.render import render_scene, scene_lighting
+from polyshade_cli.scene.model import (
     CameraSettings,
     Light,
     Material,
@@ -31,7 +30,10 @@ from polyshade_cli.scene import (
     Scene,
     SceneObject,
 )
-from polyshade_cli.shade import KERNELS
+from polyshade_cli.shading import METHODS
+from polyshade_cli.shading.fast_phong import taylor as fastphong
+from polyshade_cli.study import metrics
+from polyshade_cli.study.analytic import Ellipsoid, reference_image
 
 COLUMNS = ("scene", "triangles", "method", "width", "height", "time_s", "kernel_s",
            "max_error_levels", "rms_error_levels", "mach_band", "highlight_error",
@@ -136,7 +138,8 @@ def measure(study: StudyScene, level: int, method: str, size: tuple[int, int],
         "max_error_levels": worst, "rms_error_levels": rms,
         "mach_band": metrics.mach_band(image, reference, interior(both, 2)),
         "highlight_error": metrics.highlight_error(image, reference, both),
-        "fallback_triangles": sum(n for k, n in result.shading_report.items()
+        "fallback_triangles": sum(n for report in result.shading_reports.values()
+                                  for k, n in report.items()
                                   if k.startswith("fallback_")),
     }
     return row, image, exact
@@ -166,7 +169,7 @@ def run_study(settings: StudySettings, progress: Callable[[str], None] = lambda 
         for size, level in settings.runs():
             if size != exact_size:
                 exact, exact_size = None, size
-            for method in KERNELS:
+            for method in METHODS:
                 row, _, exact = measure(study, level, method, size, settings.repeats, exact)
                 rows.append(row)
                 progress(f"{study.name} {row['triangles']} {method} {size[0]}x{size[1]}: "
@@ -279,7 +282,7 @@ def fast_phong_spread_error(spread_deg: float, ns: float, tolerance: float) -> f
         scene = Scene(objects=(SceneObject(mesh=mesh.path, material=Material(
                           color=(1.0, 1.0, 1.0), ka=0.0, kd=0.5, ks=0.5, ns=ns)),),
                       render=RenderSettings(width=96, height=96, shading=method,
-                                            fps_tolerance=tolerance),
+                                            fast_phong_tolerance=tolerance),
                       camera=CameraSettings(position=(0.0, 0.0, 5.0), focal_point=(0, 0, 0),
                                             view_up=(0.0, 1.0, 0.0), orthographic=True),
                       lights=(Light("directional", tuple(normals[1])),), ambient=(0, 0, 0))

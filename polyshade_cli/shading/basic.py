@@ -1,0 +1,121 @@
+"""The basic kernels: constant intensity (flat), intensity interpolation (Gouraud) and
+normal-vector interpolation (Phong), with the helpers every kernel shares.
+
+Two-sided lighting: a pixel of a back-facing face (``frags.front`` False) is shaded with its
+normals negated, so open and inconsistently wound meshes show their inner side lit correctly.
+Gathers use ``np.take``, several times faster than fancy indexing for these shapes.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from polyshade_cli.pipeline.camera import Camera
+from polyshade_cli.pipeline.prepare import PreparedMesh
+from polyshade_cli.pipeline.raster.fragments import Fragments, present
+from polyshade_cli.scene.model import Material
+from polyshade_cli.shading.illumination import Lighting, illuminate, needs_points
+from polyshade_cli.shading.registry import Options, Shaded, ShadingMethod, register
+
+
+def diffuse_colors(mesh: PreparedMesh, material: Material) -> np.ndarray:
+    """Diffuse colour Od: (3,) float32 for a mesh without vertex colours, else (V, 3) float32
+    per vertex, the material colour times the vertex colours."""
+    base = np.asarray(material.color, dtype=np.float32)
+    return base if mesh.colors is None else mesh.colors * base
+
+
+def interpolate_over_faces(values: np.ndarray, faces: np.ndarray, face: np.ndarray,
+                           bary: np.ndarray) -> np.ndarray:
+    """Per-vertex ``values`` (C, V), component-major, interpolated over pixels: (C, P)
+    float32, from the pixels' faces ``face`` (P,) (rows of ``faces`` (F, 3)) and barycentrics
+    (3, P), through a (3 C, F) table of each face's corner values: one gather per row by the
+    pixels' faces, instead of gathering the corners' vertex indices first."""
+    table = np.take(np.ascontiguousarray(values, dtype=np.float32), faces.T, axis=1)
+    table = table.transpose(1, 0, 2).reshape(-1, len(faces))  # row k C + c: corner k
+    c = len(values)
+    out = np.take(table[:c], face, axis=1) * bary[0]
+    for k in (1, 2):
+        out += np.take(table[k * c:(k + 1) * c], face, axis=1) * bary[k]
+    return out
+
+
+def face_sides(frags: Fragments, lookup: np.ndarray, count: int) -> np.ndarray:
+    """(count,) +1 for the present faces seen from their front, -1 for those seen from the
+    back (two-sided lighting turns their normals); ``lookup`` maps mesh faces to their
+    position among the ``count`` present ones."""
+    side = np.ones(count)
+    side[lookup[frags.face[~frags.front]]] = -1.0
+    return side
+
+
+def shade_flat(frags: Fragments, mesh: PreparedMesh, camera: Camera, lighting: Lighting,
+               material: Material, options: Options) -> Shaded:
+    """Constant-intensity shading: one intensity per face, evaluated at its centroid with the
+    geometric face normal (turned towards the viewer), L and V at the centroid, and the mean
+    of its corners' diffuse colours."""
+    faces, lookup = present(frags.face, len(mesh.faces))
+    corners = mesh.faces[faces]
+    centroid = mesh.vertices[corners].mean(axis=1).T  # (3, n)
+    to_viewer = camera.to_viewer(centroid)
+    normal = (mesh.face_normals[faces] * face_sides(frags, lookup, len(faces))[:, None]
+              ).T.astype(np.float32)
+    od = diffuse_colors(mesh, material)
+    od = od if od.ndim == 1 else od[corners].mean(axis=1).T
+    intensity = illuminate(centroid, normal, to_viewer, od, material, lighting)
+    return np.take(intensity, lookup[frags.face], axis=1), {}
+
+
+def shade_gouraud(frags: Fragments, mesh: PreparedMesh, camera: Camera, lighting: Lighting,
+                  material: Material, options: Options) -> Shaded:
+    """Intensity interpolation: the illumination model at the vertices (vertex normal, L and
+    V at the vertex), intensities interpolated over the face."""
+    faces, face_lookup = present(frags.face, len(mesh.faces))
+    corners = mesh.faces[faces]  # (n, 3), only the faces drawn
+    used, lookup = present(corners, len(mesh.vertices))
+    points = mesh.vertices[used].T
+    to_viewer = camera.to_viewer(points)
+    normals = mesh.vertex_normals[used].T
+    od = diffuse_colors(mesh, material)
+    od = od if od.ndim == 1 else od[used].T
+    local_faces = np.take(lookup, corners)
+    face = np.take(face_lookup, frags.face)
+    front = illuminate(points, normals, to_viewer, od, material, lighting)
+    if frags.front.all():  # the usual case: no back face visible
+        return interpolate_over_faces(front, local_faces, face, frags.bary), {}
+    back = illuminate(points, -normals, to_viewer, od, material, lighting)
+    out = np.empty((3, len(frags.face)), dtype=np.float32)
+    for side, intensity in ((frags.front, front), (~frags.front, back)):
+        out[:, side] = interpolate_over_faces(intensity, local_faces, face[side],
+                                              frags.bary[:, side])
+    return out, {}
+
+
+def shade_phong(frags: Fragments, mesh: PreparedMesh, camera: Camera, lighting: Lighting,
+                material: Material, options: Options) -> Shaded:
+    """Normal-vector interpolation: vertex normals interpolated and renormalized per pixel,
+    the illumination model at the pixel's surface point (the point under the pixel centre at
+    its depth, so V and L are exact there). Where the interpolated normal vanishes (opposed
+    vertex normals) the face normal is used."""
+    normals = interpolate_over_faces(mesh.vertex_normals.T, mesh.faces, frags.face, frags.bary)
+    length = np.sqrt((normals * normals).sum(axis=0))
+    degenerate = length < 1e-6
+    normals[:, degenerate] = mesh.face_normals[frags.face[degenerate]].T
+    length[degenerate] = 1.0
+    normals *= np.where(frags.front, 1.0, -1.0).astype(np.float32) / length
+    points, to_viewer = camera.unproject(frags.pixel, frags.depth, needs_points(lighting))
+    od = diffuse_colors(mesh, material)
+    od = od if od.ndim == 1 else interpolate_over_faces(od.T, mesh.faces, frags.face,
+                                                        frags.bary)
+    return illuminate(points, normals, to_viewer, od, material, lighting), {}
+
+
+FLAT = register(ShadingMethod(
+    name="flat", kernel=shade_flat, color="tab:gray",
+    summary="constant intensity per face, at its centroid"))
+GOURAUD = register(ShadingMethod(
+    name="gouraud", kernel=shade_gouraud, color="tab:blue",
+    summary="intensities at the vertices, interpolated"))
+PHONG = register(ShadingMethod(
+    name="phong", kernel=shade_phong, color="tab:green",
+    summary="normals interpolated, the model evaluated per pixel"))
