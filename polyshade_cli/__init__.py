@@ -1,10 +1,15 @@
 """polyshade: a command-line renderer of polygon meshes.
 
-The package is laid out as the pipeline it implements::
+The package is laid out as the pipeline it implements; each stage imports only from the
+stages before it::
 
-    load -> prepare -> camera -> clip -> raster -> shade -> resolve -> write
+    scene (model, schema, reader) -> io (load) -> pipeline (prepare -> camera -> clip ->
+    raster) -> shading (registered methods) -> pipeline (composite; render composes) ->
+    io (write) -> study, cli
 
-``render.render_scene`` composes the stages; ``cli`` is the command line.
+``pipeline.render.render_scene`` renders a scene; ``cli`` is the command line. The shared
+helpers sit at the top: ``errors``, ``conventions`` (array layouts, spaces, colour spaces),
+``files`` and ``shapes``.
 """
 
 __version__ = "0.1.0"

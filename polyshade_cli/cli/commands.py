@@ -21,36 +21,23 @@ from click.core import ParameterSource
 
 from polyshade_cli import __version__
 from polyshade_cli.cli.guards import (
-    DEFAULT_MAX_PIXELS,
     available_cores,
     check_memory,
     check_pixels,
+    ignored_method_options,
     memory_available,
     plan_outputs,
 )
-from polyshade_cli.cli.params import (
-    RGB,
-    RGB_INTENSITY,
-    XYZ,
-    LightSpec,
-    MaterialSpec,
-    Number,
-    Resolution,
-)
+from polyshade_cli.cli.params import schema_options
 from polyshade_cli.cli.reports import merge_reports, render_one
 from polyshade_cli.errors import InputError
+from polyshade_cli.io.image import check_output_path
 from polyshade_cli.io.mesh import MeshData
-from polyshade_cli.scene.model import (
-    FAST_PHONG_EVALUATIONS,
-    MAX_THREADS,
-    SPECULAR_MODELS,
-    UP_AXES,
-    VIEW_ANGLE_RANGE,
-    CameraSettings,
-    RenderSettings,
-    Scene,
-    SceneObject,
-)
+from polyshade_cli.pipeline.render import load_meshes, validate_scene
+from polyshade_cli.scene import schema
+from polyshade_cli.scene.model import Scene, SceneObject
+from polyshade_cli.scene.reader import load_scene
+from polyshade_cli.scene.schema import apply_overrides
 from polyshade_cli.shading import METHODS
 
 EXAMPLES = """
@@ -72,90 +59,40 @@ def cli() -> None:
     Fast Phong shading."""
 
 
-@cli.command(epilog=EXAMPLES)
+@cli.command(epilog=EXAMPLES, short_help="Render meshes or scene files into PNG or EXR images.")
 @click.argument("inputs", metavar="INPUT...", nargs=-1, required=True)
 @click.option("-o", "--output", required=True,
               help="Output image (.png or .exr). With several inputs it must contain {model}, "
                    "replaced by each input's file name without extension.")
-@click.option("--shading", type=click.Choice(list(METHODS)), help="Shading method [phong].")
-@click.option("--resolution", type=Resolution(), help="Image size in pixels [1024,768].")
-@click.option("--background", type=RGB, help="Background colour, linear RGB in [0, 1] [0,0,0].")
-@click.option("--no-background", is_flag=True, help="Transparent background (alpha 0).")
-@click.option("--camera-position", type=XYZ, help="Camera position (world).")
-@click.option("--camera-focal-point", type=XYZ, help="Point the camera looks at.")
-@click.option("--camera-view-up", type=XYZ, help="Camera view-up direction.")
-@click.option("--camera-view-angle", type=click.FloatRange(*VIEW_ANGLE_RANGE),
-              help="Vertical field of view in degrees [30].")
-@click.option("--camera-orthographic", is_flag=True, help="Parallel projection.")
-@click.option("--camera-azimuth-angle", type=Number(),
-              help="Turn the camera about the view-up axis through the focal point (degrees).")
-@click.option("--camera-elevation-angle", type=Number(),
-              help="Turn the camera up about its right axis through the focal point (degrees).")
-@click.option("--up", type=click.Choice(UP_AXES), help="World up axis [+Y].")
-@click.option("--light", "lights", type=LightSpec(), multiple=True,
-              help="directional:X,Y,Z[:R,G,B] (direction towards the light) or "
-                   "point:X,Y,Z[:R,G,B] (position). Repeatable. Replaces the scene's lights.")
-@click.option("--ambient", type=RGB_INTENSITY, help="Ambient intensity Ia [0.1,0.1,0.1].")
-@click.option("--color", type=RGB, help="Diffuse colour Od of every object.")
-@click.option("--material", type=MaterialSpec(), help="ka=..,kd=..,ks=..,ns=.. of every object.")
-@click.option("--specular-color", type=RGB, help="Specular colour Os of every object.")
-@click.option("--specular-model", type=click.Choice(SPECULAR_MODELS),
-              help="blinn: (N.H)^ns; phong: (R.V)^ns [blinn].")
-@click.option("--crease-angle", type=click.FloatRange(0, 180),
-              help="Split vertex normals where faces meet at more than this angle [60].")
-@click.option("--recompute-normals", is_flag=True, help="Ignore the normals stored in the file.")
-@click.option("--perspective-correct", is_flag=True,
-              help="Interpolate attributes perspective-correctly (default: in screen space).")
-@click.option("--backface-culling", is_flag=True, help="Do not draw back faces.")
-@click.option("--fps-tolerance", type=Number(tolerance=True),
-              help="fast-phong: shade a triangle with exact Phong where its estimated error "
-                   "exceeds this fraction of full intensity; inf shows the raw method "
-                   "[1/255].")
-@click.option("--fps-eval", type=click.Choice(FAST_PHONG_EVALUATIONS),
-              help="fast-phong: evaluate the quadratics directly, or by forward differences "
-                   "along scan lines (two float32 additions per pixel) [direct].")
-@click.option("--drop-invalid", is_flag=True,
-              help="Drop the faces that use vertices with NaN, infinite or huge coordinates "
-                   "(or out-of-range indices), with a warning, instead of refusing the mesh.")
-@click.option("--max-pixels", type=click.IntRange(1), default=DEFAULT_MAX_PIXELS,
-              show_default=True,
-              help="Refuse images with more pixels than this (a guard against typos such as "
-                   "--resolution 10000,10000).")
-@click.option("--threads", type=click.IntRange(1, MAX_THREADS),
-              help="Threads sharing the rasterization; the image does not depend on it "
-                   "[the available cores].")
-@click.option("--bit-depth", type=click.Choice(["8", "16"]), default="8", show_default=True,
-              help="PNG bits per channel.")
-@click.option("--json", "as_json", is_flag=True, help="Print a JSON report on stdout.")
-@click.option("--quiet", "-q", is_flag=True, help="Print nothing but errors.")
-@click.option("--debug", is_flag=True, help="Show tracebacks of internal errors.")
+@schema_options(METHODS)
 @click.pass_context
 def render(ctx: click.Context, inputs: tuple[str, ...], output: str, **opts) -> None:
     """Render INPUT (a mesh: .obj, .ply, .stl, .off; or a scene: .toml) into OUTPUT.
     Options given here override the scene file."""
-    from polyshade_cli.io.image import check_output_path
-
     given = {name: value for name, value in opts.items()
              if ctx.get_parameter_source(name) == ParameterSource.COMMANDLINE}
+    schema.check_combinations(given)
     jobs = plan_outputs(inputs, output)
     for _, out in jobs:
         check_output_path(out)
+        schema.check_output(given, out.suffix)
     threads = opts["threads"] or available_cores()
     scenes = [apply_overrides(read_input(Path(src)), given) for src, _ in jobs]
     scenes = [replace(s, render=replace(s.render, threads=threads)) for s in scenes]
     for scene in scenes:
+        validate_scene(scene)
         check_pixels(scene, opts["max_pixels"])
         check_memory(scene, memory_available())
+    ignored = ignored_method_options(given, scenes, METHODS)
     # Every input is read before any output is written: a bad input writes nothing.
     meshes: dict[Path, MeshData] = {}
     load_s = [load_new_meshes(scene, meshes) for scene in scenes]
     for scene in scenes:
         check_memory(scene, memory_available(), meshes)
     if not opts["quiet"]:
-        for mesh in meshes.values():
-            for warning in mesh.warnings:
-                click.echo(f"polyshade: warning: {warning}", err=True)
-    reports = [render_one(scene, meshes, seconds, out, int(opts["bit_depth"]))
+        for warning in [*ignored, *(w for mesh in meshes.values() for w in mesh.warnings)]:
+            click.echo(f"polyshade: warning: {warning}", err=True)
+    reports = [render_one(scene, meshes, seconds, out, int(opts["bit_depth"]), ignored)
                for scene, seconds, (_, out) in zip(scenes, load_s, jobs, strict=True)]
     if not opts["quiet"]:
         for r in reports:
@@ -169,56 +106,13 @@ def render(ctx: click.Context, inputs: tuple[str, ...], output: str, **opts) -> 
 def read_input(path: Path) -> Scene:
     """A scene file, or a bare mesh as a one-object scene."""
     if path.suffix.lower() == ".toml":
-        from polyshade_cli.scene.reader import load_scene
-
         return load_scene(path, METHODS)
     return Scene(objects=(SceneObject(mesh=path),))
-
-
-def apply_overrides(scene: Scene, given: dict) -> Scene:
-    """The scene with the command-line options in ``given`` (only those actually given)
-    replacing its values."""
-    render_map = {"shading": "shading", "background": "background",
-                  "no_background": "transparent", "specular_model": "specular_model",
-                  "crease_angle": "crease_angle", "recompute_normals": "recompute_normals",
-                  "perspective_correct": "perspective_correct",
-                  "backface_culling": "backface_culling", "fps_tolerance": "fast_phong_tolerance",
-                  "fps_eval": "fast_phong_eval", "drop_invalid": "drop_invalid"}
-    camera_map = {"camera_position": "position", "camera_focal_point": "focal_point",
-                  "camera_view_up": "view_up", "camera_view_angle": "view_angle",
-                  "camera_orthographic": "orthographic", "camera_azimuth_angle": "azimuth",
-                  "camera_elevation_angle": "elevation", "up": "up"}
-    render_settings: RenderSettings = replace(
-        scene.render, **{render_map[k]: v for k, v in given.items() if k in render_map})
-    if "resolution" in given:
-        render_settings = replace(render_settings, width=given["resolution"][0],
-                                  height=given["resolution"][1])
-    camera: CameraSettings = replace(
-        scene.camera, **{camera_map[k]: v for k, v in given.items() if k in camera_map})
-    objects = tuple(override_object(obj, given) for obj in scene.objects)
-    return replace(scene, render=render_settings, camera=camera, objects=objects,
-                   lights=tuple(given["lights"]) if given.get("lights") else scene.lights,
-                   ambient=given.get("ambient", scene.ambient))
-
-
-def override_object(obj: SceneObject, given: dict) -> SceneObject:
-    """One object with the command-line material, shading and crease options applied."""
-    material = obj.material
-    if "color" in given:
-        material = replace(material, color=given["color"])
-    if "specular_color" in given:
-        material = replace(material, specular_color=given["specular_color"])
-    material = replace(material, **given.get("material", {}))
-    return replace(obj, material=material,
-                   shading=None if "shading" in given else obj.shading,
-                   crease_angle=None if "crease_angle" in given else obj.crease_angle)
 
 
 def load_new_meshes(scene: Scene, meshes: dict[Path, MeshData]) -> float:
     """Load the scene's meshes that are not in ``meshes`` yet into it; return the seconds
     it took."""
-    from polyshade_cli.pipeline.render import load_meshes
-
     start = time.perf_counter()
     load_meshes(scene, meshes)
     return time.perf_counter() - start
@@ -232,7 +126,7 @@ def _on_sigterm(signum, frame) -> None:
     raise Terminated
 
 
-@cli.command()
+@cli.command(short_help="Measure every method's speed against its accuracy (docs/study).")
 @click.option("-o", "--output", "out_dir", type=click.Path(file_okay=False, path_type=Path),
               default=Path("docs/study"), show_default=True, help="Folder for the results.")
 @click.option("--quick", is_flag=True, help="A small sweep (under two minutes), for CI.")

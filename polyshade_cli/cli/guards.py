@@ -1,28 +1,25 @@
-"""Guards that refuse a render before it starts: outputs that would collide, images too
-large for ``--max-pixels`` or for the memory available."""
+"""Guards that refuse a render before it starts (outputs that would collide, images too
+large for ``--max-pixels`` or for the memory available) and warn of options that change
+nothing."""
 
 from __future__ import annotations
 
 import os
+from collections.abc import Mapping
 from pathlib import Path
+from typing import Any
 
 from polyshade_cli.errors import InputError
 from polyshade_cli.io.mesh import MeshData
+from polyshade_cli.scene import schema
 from polyshade_cli.scene.model import Scene
-
-DEFAULT_MAX_PIXELS = 8192 * 8192
-
 
 # Peak memory of a render, measured by make bench (docs/performance.md) with a margin: per
 # pixel of the image (visibility keys, fragments, shading temporaries, RGBA and depth) and per
 # triangle (the mesh, its prepared copy and the raster set-up); per byte of a mesh file before
 # it is read (binary PLY: about 20 bytes per triangle, ASCII formats more).
 BYTES_PER_PIXEL = 100
-
-
 BYTES_PER_TRIANGLE = 1000
-
-
 BYTES_PER_FILE_BYTE = 20
 
 
@@ -92,3 +89,19 @@ def plan_outputs(inputs: tuple[str, ...], output: str) -> list[tuple[str, Path]]
     if len(set(outs)) != len(outs):
         raise InputError(f"{output}: two inputs would write the same output file")
     return jobs
+
+
+def ignored_method_options(given: Mapping[str, Any], scenes: list[Scene],
+                           methods: Mapping[str, Any]) -> list[str]:
+    """Warnings (one line each) for the options given that are some shading method's own
+    (``ShadingMethod.options``) while no object of ``scenes`` is shaded by such a method,
+    e.g. ``--fps-eval`` without fast-phong: they change nothing."""
+    used = {obj.shading or scene.render.shading for scene in scenes for obj in scene.objects}
+    warnings = []
+    for name in given:
+        field = schema.BY_NAME[name].field
+        owners = [m for m in methods.values() if field in m.options]
+        if owners and not any(m.name in used for m in owners):
+            shown = " or ".join(f"--shading {m.name}" for m in owners)
+            warnings.append(f"{schema.spell(name)}: ignored, it applies to {shown} only")
+    return warnings

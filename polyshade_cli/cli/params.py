@@ -1,28 +1,27 @@
-"""Parameter types of the command line: comma-separated numbers, resolutions, lights and
-materials, each refusing what it cannot convert with a one-line message naming the option."""
+"""The command line's parameters, made from the settings schema (``scene.schema``): a click
+parameter type for each kind of value, each refusing what it cannot convert with a one-line
+message naming the option, and ``schema_options``, which adds every setting's option to a
+command."""
 
 from __future__ import annotations
 
 import math
+from collections.abc import Callable, Mapping
 
 import click
 
-from polyshade_cli.scene.model import (
-    LIGHT_TYPES,
-    MAX_COORDINATE,
-    MAX_EXPONENT,
-    MAX_INTENSITY,
-    MAX_RESOLUTION,
-    Light,
-)
+from polyshade_cli.scene import schema
+from polyshade_cli.scene.model import LIGHT_TYPES, Light
 
 
 class NumberList(click.ParamType):
-    """Comma-separated finite numbers, e.g. ``1,0.5,0``, with a count and a range."""
+    """Comma-separated finite numbers, e.g. ``1,0.5,0``, with a count and a range (and, if
+    ``nonzero``, not all zero)."""
 
     def __init__(self, count: int, lo: float = -math.inf, hi: float = math.inf,
-                 what: str = "X,Y,Z") -> None:
+                 what: str = "X,Y,Z", nonzero: bool = False) -> None:
         self.count, self.lo, self.hi, self.name = count, lo, hi, what
+        self.nonzero = nonzero
 
     def convert(self, value, param, ctx):
         if isinstance(value, tuple):
@@ -36,6 +35,8 @@ class NumberList(click.ParamType):
                       param, ctx)
         if not all(self.lo <= v <= self.hi for v in numbers):
             self.fail(f"values must lie in [{self.lo:g}, {self.hi:g}], got {value!r}", param, ctx)
+        if self.nonzero and not any(numbers):
+            self.fail(f"must not be all zeros, got {value!r}", param, ctx)
         return numbers
 
 
@@ -60,9 +61,12 @@ class Number(click.ParamType):
 
 
 class Resolution(click.ParamType):
-    """``W,H``: two positive integers."""
+    """``W,H``: two positive integers, each at most ``largest``."""
 
     name = "W,H"
+
+    def __init__(self, largest: int) -> None:
+        self.largest = largest
 
     def convert(self, value, param, ctx):
         if isinstance(value, tuple):
@@ -72,10 +76,45 @@ class Resolution(click.ParamType):
                                       for p in parts):
             self.fail(f"expected W,H (two positive integers), got {value!r}", param, ctx)
         w, h = int(parts[0]), int(parts[1])
-        if not (0 < w <= MAX_RESOLUTION and 0 < h <= MAX_RESOLUTION):
-            self.fail(f"width and height must be between 1 and {MAX_RESOLUTION}, got {value!r}",
+        if not (0 < w <= self.largest and 0 < h <= self.largest):
+            self.fail(f"width and height must be between 1 and {self.largest}, got {value!r}",
                       param, ctx)
         return w, h
+
+
+class Choice(click.Choice):
+    """One of a kind's choices, compared case-insensitively, after the kind's own
+    normalization (an axis may leave out its sign)."""
+
+    def __init__(self, kind: schema.Choice) -> None:
+        super().__init__(kind.options, case_sensitive=False)
+        self.kind = kind
+
+    def convert(self, value, param, ctx):
+        if isinstance(value, str):
+            value = self.kind.normalize(value)
+        return super().convert(value, param, ctx)
+
+    def get_metavar(self, param, ctx) -> str:
+        return "[" + "|".join(self.choices) + "]"  # as declared, not case-folded
+
+
+class MethodChoice(click.Choice):
+    """The name of a registered shading method, compared case-insensitively; the choices
+    are looked up when a value is converted, so methods registered after the command was
+    built are accepted too."""
+
+    def __init__(self, methods: Mapping[str, object]) -> None:
+        super().__init__((), case_sensitive=False)
+        self.methods = methods
+
+    @property
+    def choices(self) -> tuple[str, ...]:
+        return tuple(self.methods)
+
+    @choices.setter
+    def choices(self, _value) -> None:  # click's __init__ assigns them: they are live
+        pass
 
 
 class LightSpec(click.ParamType):
@@ -90,19 +129,22 @@ class LightSpec(click.ParamType):
         if len(parts) not in (2, 3) or parts[0] not in LIGHT_TYPES:
             self.fail(f"expected directional:X,Y,Z[:R,G,B] or point:X,Y,Z[:R,G,B], "
                       f"got {value!r}", param, ctx)
-        vector = XYZ.convert(parts[1], param, ctx)
-        color = RGB_INTENSITY.convert(parts[2], param, ctx) if len(parts) == 3 else (1.0,) * 3
+        vector = click_type(schema.POSITION).convert(parts[1], param, ctx)
+        color = (click_type(schema.INTENSITY_COLOR).convert(parts[2], param, ctx)
+                 if len(parts) == 3 else (1.0,) * 3)
         if parts[0] == "directional" and not any(vector):
             self.fail(f"a light direction must not be zero, got {value!r}", param, ctx)
         return Light(type=parts[0], vector=vector, color=color)
 
 
 class MaterialSpec(click.ParamType):
-    """``ka=..,kd=..,ks=..,ns=..`` (any subset), each a number >= 0 (ka, kd, ks at most
-    ``MAX_INTENSITY``, ns at most ``MAX_EXPONENT``)."""
+    """``ka=..,kd=..,ks=..,ns=..`` (any subset), each a number in its range
+    (``schema.MATERIAL_TERMS``)."""
 
     name = "ka=..,kd=..,ks=..,ns=.."
-    keys = ("ka", "kd", "ks", "ns")
+
+    def __init__(self) -> None:
+        self.ranges = {s.name: s.kind for s in schema.MATERIAL_TERMS}
 
     def convert(self, value, param, ctx):
         if isinstance(value, dict):
@@ -111,24 +153,63 @@ class MaterialSpec(click.ParamType):
         for item in str(value).split(","):
             key, sep, number = item.partition("=")
             key = key.strip()
-            if not sep or key not in self.keys:
-                self.fail(f"expected keys {', '.join(self.keys)} as key=value, got {item!r}",
+            if not sep or key not in self.ranges:
+                self.fail(f"expected keys {', '.join(self.ranges)} as key=value, got {item!r}",
                           param, ctx)
             try:
                 out[key] = float(number)
             except ValueError:
                 self.fail(f"{key}: expected a number, got {number!r}", param, ctx)
-            top = MAX_EXPONENT if key == "ns" else MAX_INTENSITY
-            if not (math.isfinite(out[key]) and 0.0 <= out[key] <= top):
-                self.fail(f"{key}: expected a finite number in [0, {top:g}], got {number!r}",
-                          param, ctx)
+            rng = self.ranges[key]
+            if not (math.isfinite(out[key]) and rng.accepts(out[key])):
+                self.fail(f"{key}: expected a finite number in [{rng.lo:g}, {rng.hi:g}], got "
+                          f"{number!r}", param, ctx)
         return out
 
 
-XYZ = NumberList(3, -MAX_COORDINATE, MAX_COORDINATE)
+def click_type(kind: schema.Kind, methods: Mapping[str, object] | None = None
+               ) -> click.ParamType:
+    """The click parameter type of a kind of value (``methods``: the registry the
+    ``schema.Method`` kind chooses from)."""
+    match kind:
+        case schema.Number(cli_inf=True):
+            return Number(tolerance=True)
+        case schema.Number(lo=lo, hi=hi) if math.isinf(lo) and math.isinf(hi):
+            return Number()
+        case schema.Number(lo=lo, hi=hi):
+            return click.FloatRange(lo, hi)
+        case schema.Integer(lo=lo, hi=hi):
+            return click.IntRange(lo, hi)
+        case schema.Vector(component=c, nonzero=nonzero, what=what):
+            return NumberList(3, c.lo, c.hi, what=what, nonzero=nonzero)
+        case schema.Resolution(largest=largest):
+            return Resolution(largest)
+        case schema.Choice():
+            return Choice(kind)
+        case schema.Method():
+            return MethodChoice(methods if methods is not None else {})
+        case schema.LightSpec():
+            return LightSpec()
+        case schema.MaterialTerms():
+            return MaterialSpec()
+    raise TypeError(f"no command-line type for {kind}")
 
 
-RGB = NumberList(3, 0.0, 1.0, what="R,G,B")
-
-
-RGB_INTENSITY = NumberList(3, 0.0, MAX_INTENSITY, what="R,G,B")
+def schema_options(methods: Mapping[str, object]) -> Callable:
+    """A decorator adding every schema setting that has a flag to a click command, in the
+    schema's order (flags become ``is_flag`` options; defaults are shown)."""
+    def decorate(command: Callable) -> Callable:
+        for setting in reversed([s for s in schema.SETTINGS if s.flag is not None]):
+            names = [setting.flag, setting.name]
+            if setting.short_flag:
+                names.insert(1, setting.short_flag)
+            if isinstance(setting.kind, schema.Flag):
+                extra = {"is_flag": True}
+            else:
+                extra = {"type": click_type(setting.kind, methods),
+                         "multiple": setting.multiple}
+                if setting.default is not None:
+                    extra.update(default=setting.default, show_default=True)
+            command = click.option(*names, help=setting.help, **extra)(command)
+        return command
+    return decorate

@@ -12,9 +12,10 @@ from polyshade_cli.scene.model import Scene
 
 
 def render_one(scene: Scene, meshes: dict[Path, MeshData], load_s: float, output: Path,
-               bit_depth: int) -> dict:
+               bit_depth: int, warnings: tuple[str, ...] | list[str] = ()) -> dict:
     """Render one scene, whose meshes are in ``meshes`` (loaded in ``load_s`` seconds), to
-    ``output``; return its JSON report."""
+    ``output``; return its JSON report, whose ``warnings`` are the run's ``warnings`` and
+    those of the scene's meshes."""
     start = time.perf_counter()
     result = render_scene(scene, meshes)
     t = time.perf_counter()
@@ -33,8 +34,8 @@ def render_one(scene: Scene, meshes: dict[Path, MeshData], load_s: float, output
         **{name.replace("-", "_"): report for name, report in result.shading_reports.items()},
         "camera": result.camera.describe(),
         "threads": scene.render.threads,
-        "warnings": [w for path in dict.fromkeys(o.mesh for o in scene.objects)
-                     for w in meshes[path].warnings],
+        "warnings": [*warnings, *(w for path in dict.fromkeys(o.mesh for o in scene.objects)
+                                  for w in meshes[path].warnings)],
         "timings_s": {k: round(v, 6) for k, v in timings.items()},
     }
 

@@ -41,7 +41,7 @@ class RenderResult:
         1/256-pixel grid or edge-on), ``skipped_no_pixel`` (no pixel centre in their box) and
         ``culled`` (back faces, with back-face culling).
     timings_s : seconds per stage: ``load``, ``prepare``, ``raster`` (projection, clipping
-        and rasterization), ``shade`` (shading and resolve).
+        and rasterization), ``shade`` (shading and compositing).
     shading_reports : the counts each method's kernel reported, by method name, summed over
         the objects it shaded (fast-phong: triangles and fallbacks); methods that reported
         nothing are absent.

@@ -2,8 +2,8 @@
 
 Everything a render needs and nothing more: no scene graph, no plug-ins. Colours are linear
 RGB: surface colours in [0, 1], light and ambient intensities >= 0 (they may exceed 1). All
-positions and directions are in world space. The shading methods are the keys of
-``shade.KERNELS``.
+positions and directions are in world space. The shading methods are the names registered in
+``shading.METHODS``; the settings' ranges and defaults are declared in ``scene.schema``.
 """
 
 from __future__ import annotations

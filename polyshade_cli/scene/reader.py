@@ -23,17 +23,13 @@ from functools import partial
 from pathlib import Path
 from typing import Any, NoReturn
 
+from polyshade_cli.conventions import unit_vector
 from polyshade_cli.errors import InputError
-from polyshade_cli.scene import model as scene
+from polyshade_cli.scene import schema
 from polyshade_cli.scene.model import (
-    FAST_PHONG_EVALUATIONS,
     LIGHT_TYPES,
-    MAX_COORDINATE,
-    MAX_EXPONENT,
-    MAX_INTENSITY,
     MAX_RESOLUTION,
     SCALE_RANGE,
-    VIEW_ANGLE_RANGE,
     CameraSettings,
     Light,
     Material,
@@ -63,25 +59,23 @@ class _Invalid(Exception):
 
 
 @dataclass(frozen=True)
-class Range:
-    """An accepted set of finite numbers: ``text`` describes it, ``test`` checks it."""
+class _Magnitude:
+    """Finite numbers whose magnitude lies in [``lo``, ``hi``] (an object's scale, whose sign
+    mirrors)."""
 
-    text: str
-    test: Callable[[float], bool]
+    lo: float
+    hi: float
+
+    @property
+    def text(self) -> str:
+        return f"a number whose magnitude is in [{self.lo:g}, {self.hi:g}]"
+
+    def accepts(self, x: float) -> bool:
+        return self.lo <= abs(x) <= self.hi
 
 
-ANY = Range("a finite number", lambda x: True)
-COORDINATE = Range(f"a number in [-{MAX_COORDINATE:g}, {MAX_COORDINATE:g}]",
-                   lambda x: abs(x) <= MAX_COORDINATE)
-SCALE = Range(f"a number whose magnitude is in [{SCALE_RANGE[0]:g}, {SCALE_RANGE[1]:g}]",
-              lambda x: SCALE_RANGE[0] <= abs(x) <= SCALE_RANGE[1])
-NON_NEGATIVE = Range("a number >= 0", lambda x: x >= 0)
-EXPONENT = Range(f"a number in [0, {MAX_EXPONENT:g}]", lambda x: 0 <= x <= MAX_EXPONENT)
-INTENSITY = Range(f"a number in [0, {MAX_INTENSITY:g}]", lambda x: 0 <= x <= MAX_INTENSITY)
-UNIT = Range("a number in [0, 1]", lambda x: 0 <= x <= 1)
-ANGLE = Range("a number in [0, 180]", lambda x: 0 <= x <= 180)
-FIELD_OF_VIEW = Range(f"a number in [{VIEW_ANGLE_RANGE[0]:g}, {VIEW_ANGLE_RANGE[1]:g}]",
-                      lambda x: VIEW_ANGLE_RANGE[0] <= x <= VIEW_ANGLE_RANGE[1])
+ANY = schema.Number()
+SCALE = _Magnitude(*SCALE_RANGE)
 
 
 # --- message helpers ---------------------------------------------------------------------------
@@ -174,7 +168,7 @@ def _is_number(value: object) -> bool:
     return isinstance(value, int | float) and not isinstance(value, bool)
 
 
-def read_number(value: object, label: str, rng: Range = ANY) -> float:
+def read_number(value: object, label: str, rng: schema.Number | _Magnitude = ANY) -> float:
     """Read a finite number (TOML integer or float) within ``rng``.
 
     Parameters
@@ -183,7 +177,7 @@ def read_number(value: object, label: str, rng: Range = ANY) -> float:
         The raw TOML value.
     label : str
         The key's label for messages.
-    rng : Range
+    rng : schema.Number or _Magnitude
         The accepted numbers.
 
     Returns
@@ -197,12 +191,12 @@ def read_number(value: object, label: str, rng: Range = ANY) -> float:
         number = float(value)
     except OverflowError:
         _fail(label, rng.text, value)
-    if not math.isfinite(number) or not rng.test(number):
+    if not math.isfinite(number) or not rng.accepts(number):
         _fail(label, rng.text, value)
     return number
 
 
-def read_vec3(value: object, label: str, rng: Range = ANY) -> Vec3:
+def read_vec3(value: object, label: str, rng: schema.Number | _Magnitude = ANY) -> Vec3:
     """Read an array of exactly three numbers, each within ``rng``.
 
     Parameters
@@ -211,7 +205,7 @@ def read_vec3(value: object, label: str, rng: Range = ANY) -> Vec3:
         The raw TOML value.
     label : str
         The key's label for messages; elements are labelled ``label[1]`` to ``label[3]``.
-    rng : Range
+    rng : schema.Number or _Magnitude
         The accepted numbers.
 
     Returns
@@ -225,7 +219,7 @@ def read_vec3(value: object, label: str, rng: Range = ANY) -> Vec3:
     return (x, y, z)
 
 
-def read_nonzero_vec3(value: object, label: str, rng: Range = ANY) -> Vec3:
+def read_nonzero_vec3(value: object, label: str, rng: schema.Number = ANY) -> Vec3:
     """Read three numbers within ``rng`` that are not all zero (see ``read_vec3``)."""
     vector = read_vec3(value, label, rng)
     if not any(vector):
@@ -240,20 +234,38 @@ def read_bool(value: object, label: str) -> bool:
     return value
 
 
-def read_choice(value: object, label: str, options: Sequence[str]) -> str:
-    """Read a string that is exactly one of ``options`` (case-sensitive)."""
-    if not isinstance(value, str) or value not in options:
-        _fail(label, "one of " + ", ".join(_quote(option) for option in options), value)
-    return value
+def read_choice(value: object, label: str, options: Sequence[str],
+                normalize: Callable[[str], str] = str) -> str:
+    """Read a string that is exactly one of ``options`` (case-sensitive) once normalized."""
+    if isinstance(value, str) and normalize(value) in options:
+        return normalize(value)
+    _fail(label, "one of " + ", ".join(_quote(option) for option in options), value)
 
 
-def read_up(value: object, label: str) -> str:
-    """Read an up axis, one of ``scene.UP_AXES``; a missing sign means ``+`` (``"Y"``)."""
-    if isinstance(value, str):
-        axis = value if value.startswith(("+", "-")) else "+" + value
-        if axis in scene.UP_AXES:
-            return axis
-    _fail(label, "one of " + ", ".join(_quote(axis) for axis in scene.UP_AXES), value)
+def reader_of(kind: schema.Kind, methods: Collection[str]) -> Reader:
+    """The reader of a scene-file value of ``kind`` (``methods``: the shading methods'
+    names, the choices of ``schema.Method``)."""
+    match kind:
+        case schema.Number():
+            return partial(read_number, rng=kind)
+        case schema.Vector(nonzero=True):
+            return partial(read_nonzero_vec3, rng=kind.component)
+        case schema.Vector():
+            return partial(read_vec3, rng=kind.component)
+        case schema.Resolution():
+            return read_resolution
+        case schema.Choice():
+            return partial(read_choice, options=kind.options, normalize=kind.normalize)
+        case schema.Method():
+            return partial(read_choice, options=tuple(methods))
+        case schema.Flag():
+            return read_bool
+    raise TypeError(f"no scene-file reader for {kind}")
+
+
+def section_fields(section: str, methods: Collection[str]) -> dict[str, Reader]:
+    """Readers of the schema's settings that live in the scene file's ``section``, by key."""
+    return {key: reader_of(s.kind, methods) for key, s in schema.in_file(section).items()}
 
 
 def read_string(value: object, label: str) -> str:
@@ -335,73 +347,30 @@ def _read_array(value: object, label: str, read_item: Reader) -> tuple[Any, ...]
 # --- sections ----------------------------------------------------------------------------------
 
 
-def _render_fields(methods: Collection[str]) -> dict[str, Reader]:
-    """Readers of ``[render]``, ``methods`` being the shading methods' names."""
-    return {
-        "resolution": read_resolution,
-        "shading": partial(read_choice, options=tuple(methods)),
-        "background": partial(read_vec3, rng=UNIT),
-        "no_background": read_bool,
-        "specular_model": partial(read_choice, options=scene.SPECULAR_MODELS),
-        "perspective_correct": read_bool,
-        "backface_culling": read_bool,
-        "crease_angle": partial(read_number, rng=ANGLE),
-        "recompute_normals": read_bool,
-        "drop_invalid": read_bool,
-        "fps_tolerance": partial(read_number, rng=NON_NEGATIVE),
-        "fps_eval": partial(read_choice, options=FAST_PHONG_EVALUATIONS),
-    }
-
-
 def _read_render(value: object, where: str, methods: Collection[str]) -> RenderSettings:
-    """Read ``[render]`` into ``RenderSettings``."""
-    got = read_fields(value, where, _render_fields(methods))
-    if "resolution" in got:
-        got["width"], got["height"] = got.pop("resolution")
-    if "no_background" in got:
-        got["transparent"] = got.pop("no_background")
-    for key in ("fps_tolerance", "fps_eval"):  # the file's names of fast-phong's options
-        if key in got:
-            got["fast_phong_" + key.removeprefix("fps_")] = got.pop(key)
-    return RenderSettings(**got)
+    """Read ``[render]`` into ``RenderSettings`` (the schema's ``render`` settings)."""
+    settings = schema.in_file("render")
+    got = read_fields(value, where, section_fields("render", methods))
+    fields = {settings[key].field: v for key, v in got.items()}
+    if "resolution" in fields:
+        fields["width"], fields["height"] = fields.pop("resolution")
+    return RenderSettings(**fields)
 
 
-_CAMERA_FIELDS: dict[str, Reader] = {
-    "position": partial(read_vec3, rng=COORDINATE),
-    "focal_point": partial(read_vec3, rng=COORDINATE),
-    "view_up": partial(read_nonzero_vec3, rng=COORDINATE),
-    "view_angle": partial(read_number, rng=FIELD_OF_VIEW),
-    "orthographic": read_bool,
-    "azimuth": read_number,
-    "elevation": read_number,
-    "up": read_up,
-}
-
-
-def _direction(vector: Vec3) -> Vec3 | None:
-    """``vector`` normalised to unit length without overflow, or None if it is zero."""
-    largest = max(abs(c) for c in vector)
-    if largest == 0:
-        return None
-    scaled = [c / largest for c in vector]
-    length = math.hypot(*scaled)
-    x, y, z = (c / length for c in scaled)
-    return (x, y, z)
-
-
-def _read_camera(value: object, where: str) -> CameraSettings:
+def _read_camera(value: object, where: str, methods: Collection[str]) -> CameraSettings:
     """Read ``[camera]`` into ``CameraSettings``, checking position, focal point and view up
     against each other."""
-    camera = CameraSettings(**read_fields(value, where, _CAMERA_FIELDS))
+    settings = schema.in_file("camera")
+    got = read_fields(value, where, section_fields("camera", methods))
+    camera = CameraSettings(**{settings[key].field: v for key, v in got.items()})
     if camera.position is None or camera.focal_point is None:
         return camera
     # Halving first keeps the difference finite for any finite inputs.
-    sight = _direction(
-        tuple(f / 2 - p / 2 for f, p in zip(camera.focal_point, camera.position, strict=True))
-    )
+    sight = unit_vector([f / 2 - p / 2 for f, p in zip(camera.focal_point, camera.position,
+                                                       strict=True)])
     if sight is None:
         raise _Invalid(f"{_child(where, 'position')}: must differ from focal_point")
-    up = None if camera.view_up is None else _direction(camera.view_up)
+    up = None if camera.view_up is None else unit_vector(camera.view_up)
     if up is not None:
         sx, sy, sz = sight
         ux, uy, uz = up
@@ -413,18 +382,17 @@ def _read_camera(value: object, where: str) -> CameraSettings:
     return camera
 
 
-def _read_ambient(value: object, where: str) -> Vec3 | None:
+def _read_ambient(value: object, where: str, methods: Collection[str]) -> Vec3 | None:
     """Read ``[ambient]``: its colour, or None (the default) if it gives none."""
-    got = read_fields(value, where, {"color": partial(read_vec3, rng=INTENSITY)})
-    return got.get("color")
+    return read_fields(value, where, section_fields("ambient", methods)).get("color")
 
 
 _LIGHT_FIELDS: dict[str, Reader] = {
     "type": partial(read_choice, options=LIGHT_TYPES),
-    "color": partial(read_vec3, rng=INTENSITY),
-    "direction": partial(read_nonzero_vec3, rng=COORDINATE),
-    "position": partial(read_vec3, rng=COORDINATE),
-    "attenuation": partial(read_nonzero_vec3, rng=INTENSITY),
+    "color": reader_of(schema.INTENSITY_COLOR, ()),
+    "direction": reader_of(schema.DIRECTION, ()),
+    "position": reader_of(schema.POSITION, ()),
+    "attenuation": reader_of(schema.Vector(schema.INTENSITY, nonzero=True), ()),
 }
 
 
@@ -448,30 +416,25 @@ def _read_light(value: object, where: str) -> Light:
     return Light(**got)
 
 
-_MATERIAL_FIELDS: dict[str, Reader] = {
-    "color": partial(read_vec3, rng=UNIT),
-    "ka": partial(read_number, rng=INTENSITY),
-    "kd": partial(read_number, rng=INTENSITY),
-    "ks": partial(read_number, rng=INTENSITY),
-    "ns": partial(read_number, rng=EXPONENT),
-    "specular_color": partial(read_vec3, rng=UNIT),
-}
-
-
 def _read_material(value: object, where: str) -> Material:
-    """Read an object's ``material`` table into a ``Material``."""
-    return Material(**read_fields(value, where, _MATERIAL_FIELDS))
+    """Read an object's ``material`` table into a ``Material`` (the schema's ``material``
+    settings)."""
+    settings = schema.in_file("material")
+    got = read_fields(value, where, section_fields("material", ()))
+    return Material(**{settings[key].field: v for key, v in got.items()})
 
 
 def _object_fields(methods: Collection[str]) -> dict[str, Reader]:
-    """Readers of ``[[object]]``, ``methods`` being the shading methods' names."""
+    """Readers of ``[[object]]``: its mesh and transform, and its own ``shading`` and
+    ``crease_angle`` (read as the ``[render]`` settings of those names)."""
+    render = schema.in_file("render")
     return {
         "mesh": read_string,
-        "translate": partial(read_vec3, rng=COORDINATE),
+        "translate": reader_of(schema.POSITION, methods),
         "rotate": read_vec3,
         "scale": read_scale,
-        "shading": partial(read_choice, options=tuple(methods)),
-        "crease_angle": partial(read_number, rng=ANGLE),
+        "shading": reader_of(render["shading"].kind, methods),
+        "crease_angle": reader_of(render["crease_angle"].kind, methods),
         "material": _read_material,
     }
 
@@ -523,8 +486,8 @@ def _read_scene(data: dict[str, object], source: Path, methods: Collection[str])
     """Turn the parsed TOML document of ``source`` into a ``Scene``."""
     reject_unknown(data, "", _TOP_LEVEL_KEYS)
     render = _read_render(data.get("render", {}), "[render]", methods)
-    camera = _read_camera(data.get("camera", {}), "[camera]")
-    ambient = _read_ambient(data.get("ambient", {}), "[ambient]")
+    camera = _read_camera(data.get("camera", {}), "[camera]", methods)
+    ambient = _read_ambient(data.get("ambient", {}), "[ambient]", methods)
     lights = _read_array(data.get("light"), "light", _read_light)
     read_object = partial(_read_object, folder=source.parent, methods=methods)
     objects = _read_array(data.get("object"), "object", read_object)

@@ -31,7 +31,7 @@ from polyshade_cli.scene.model import (
     SceneObject,
 )
 from polyshade_cli.shading import METHODS
-from polyshade_cli.shading.fast_phong import taylor as fastphong
+from polyshade_cli.shading.fast_phong import taylor
 from polyshade_cli.study import metrics
 from polyshade_cli.study.analytic import Ellipsoid, reference_image
 
@@ -242,7 +242,7 @@ def forward_difference_drift(length: int, dtype: type) -> float:
     r = rng.normal(size=(3, 64))
     start, p = r[0] * 0.1 + 0.5, r[1] * 0.1 / (length - 1)
     q = r[2] * 0.1 / (length - 1) ** 2
-    walked = fastphong.forward_difference(start.astype(dtype), (p + q).astype(dtype),
+    walked = taylor.forward_difference(start.astype(dtype), (p + q).astype(dtype),
                                           (2 * q).astype(dtype), length, dtype=dtype)
     exact = start[:, None] + p[:, None] * k + q[:, None] * k * k
     return float(np.abs(walked - exact).max() * metrics.LEVELS)

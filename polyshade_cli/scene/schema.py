@@ -1,0 +1,357 @@
+"""The settings schema: every render setting declared once.
+
+A ``Setting`` gives a setting's name, its kind of value (type with its range or choices), its
+default, where it lives in a scene file (section and key) and on the command line (flag), its
+help text, and the settings it conflicts with. From this one table
+
+- ``cli.params`` makes the ``polyshade render`` options (click parameter types and ranges),
+- ``scene.reader`` reads and validates the scene file's ``[render]``, ``[camera]``,
+  ``[ambient]`` and ``material`` tables,
+- ``apply_overrides`` applies the options given on the command line to a scene,
+- ``check_combinations`` refuses settings that contradict each other.
+
+Settings that only apply with some shading methods are the methods' own options
+(``shading.registry.ShadingMethod.options``); given on the command line while no object uses
+such a method they are reported as ignored (a warning, not an error: a scene file may keep
+them for a later ``--shading``).
+
+Kinds say what a value is, not how a syntax spells it: the command line reads ``1,0,0`` where
+a scene file has ``[1, 0, 0]``, each with its own wording of the same range.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, replace
+from typing import Any
+
+from polyshade_cli.errors import InputError
+from polyshade_cli.scene.model import (
+    FAST_PHONG_EVALUATIONS,
+    MAX_COORDINATE,
+    MAX_EXPONENT,
+    MAX_INTENSITY,
+    MAX_RESOLUTION,
+    MAX_THREADS,
+    SPECULAR_MODELS,
+    UP_AXES,
+    VIEW_ANGLE_RANGE,
+    Scene,
+)
+
+# --- kinds of values ---------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class Number:
+    """A number in [``lo``, ``hi``]; ``inf`` is also accepted on the command line if
+    ``cli_inf`` (scene files accept finite numbers only)."""
+
+    lo: float = -math.inf
+    hi: float = math.inf
+    cli_inf: bool = False
+
+    @property
+    def text(self) -> str:
+        """The accepted numbers, as messages and the docs describe them."""
+        if math.isinf(self.lo) and math.isinf(self.hi):
+            return "a finite number"
+        if math.isinf(self.hi):
+            return f"a number >= {self.lo:g}"
+        return f"a number in [{self.lo:g}, {self.hi:g}]"
+
+    def accepts(self, x: float) -> bool:
+        """Whether the finite number ``x`` is in range."""
+        return self.lo <= x <= self.hi
+
+
+@dataclass(frozen=True)
+class Integer:
+    """An integer in [``lo``, ``hi``] (``hi`` None: no upper bound)."""
+
+    lo: int
+    hi: int | None = None
+
+
+@dataclass(frozen=True)
+class Vector:
+    """Three numbers, each in ``component``'s range, not all zero if ``nonzero``; ``what``
+    names the components on the command line (``X,Y,Z`` or ``R,G,B``)."""
+
+    component: Number
+    nonzero: bool = False
+    what: str = "X,Y,Z"
+
+
+@dataclass(frozen=True)
+class Resolution:
+    """``[width, height]``: two integers in [1, ``MAX_RESOLUTION``]."""
+
+    largest: int = MAX_RESOLUTION
+
+
+@dataclass(frozen=True)
+class Choice:
+    """One of ``options``. The command line compares case-insensitively; scene files exactly.
+    ``signs`` lets an axis leave out its ``+`` (``Y`` for ``+Y``)."""
+
+    options: tuple[str, ...]
+    signs: bool = False
+
+    def normalize(self, text: str) -> str:
+        """``text`` as it is compared with the options."""
+        if self.signs and not text.startswith(("+", "-")):
+            return "+" + text
+        return text
+
+
+@dataclass(frozen=True)
+class Method:
+    """The name of a registered shading method (the choices are ``shading.METHODS``, which
+    the reader and the command line are given)."""
+
+
+@dataclass(frozen=True)
+class Flag:
+    """A boolean: a flag on the command line, ``true``/``false`` in a scene file."""
+
+
+@dataclass(frozen=True)
+class LightSpec:
+    """``TYPE:X,Y,Z[:R,G,B]`` lights on the command line (``[[light]]`` tables in a scene
+    file, read with ``LIGHT_FIELDS``)."""
+
+
+@dataclass(frozen=True)
+class MaterialTerms:
+    """``ka=..,kd=..,ks=..,ns=..`` on the command line: the ``MATERIAL_TERMS`` settings."""
+
+
+Kind = Number | Integer | Vector | Resolution | Choice | Method | Flag | LightSpec | MaterialTerms
+
+COORDINATE = Number(-MAX_COORDINATE, MAX_COORDINATE)
+INTENSITY = Number(0.0, MAX_INTENSITY)
+UNIT = Number(0.0, 1.0)
+ANGLE = Number(0.0, 180.0)
+POSITION = Vector(COORDINATE)
+DIRECTION = Vector(COORDINATE, nonzero=True)
+COLOR = Vector(UNIT, what="R,G,B")
+INTENSITY_COLOR = Vector(INTENSITY, what="R,G,B")
+
+# --- settings ----------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class Setting:
+    """One setting.
+
+    Attributes
+    ----------
+    name : the option's parameter name (``--camera-position`` gives ``camera_position``).
+    section : what it sets: ``render`` (``RenderSettings``), ``camera`` (``CameraSettings``),
+        ``material`` (every object's ``Material``), ``ambient`` and ``lights`` (the scene's)
+        or ``run`` (the command line's own: threads, reports, limits); also the scene file's
+        table that holds it.
+    field : the attribute it sets (``RenderSettings.transparent`` for ``no_background``);
+        ``resolution`` sets ``width`` and ``height``.
+    kind : the kind of value.
+    help : the help text, ending in the default in brackets where there is one.
+    toml : its key in the scene file's ``[section]`` table (an object's ``material`` table
+        for material settings), or None if the command line alone has it.
+    flag : its command-line option, or None if scene files alone have it.
+    default : the command line's default (None: the scene's value, or the model's default).
+    conflicts : names of settings that contradict it when given together.
+    overrides_objects : the ``SceneObject`` field that the command line's value replaces in
+        every object too (``shading``, ``crease_angle``).
+    short_flag : a one-letter alias of ``flag``.
+    multiple : the option may be repeated (its values are collected).
+    """
+
+    name: str
+    section: str
+    field: str
+    kind: Kind
+    help: str
+    toml: str | None = None
+    flag: str | None = None
+    default: Any = None
+    conflicts: tuple[str, ...] = ()
+    overrides_objects: str | None = None
+    short_flag: str | None = None
+    multiple: bool = False
+
+
+SETTINGS: tuple[Setting, ...] = (
+    Setting("shading", "render", "shading", Method(), "Shading method [phong].",
+            toml="shading", flag="--shading", overrides_objects="shading"),
+    Setting("resolution", "render", "resolution", Resolution(),
+            "Image size in pixels [1024,768].", toml="resolution", flag="--resolution"),
+    Setting("background", "render", "background", COLOR,
+            "Background colour, linear RGB in [0, 1] [0,0,0].", toml="background",
+            flag="--background", conflicts=("no_background",)),
+    Setting("no_background", "render", "transparent", Flag(),
+            "Transparent background (alpha 0).", toml="no_background", flag="--no-background"),
+    Setting("camera_position", "camera", "position", POSITION, "Camera position (world).",
+            toml="position", flag="--camera-position"),
+    Setting("camera_focal_point", "camera", "focal_point", POSITION,
+            "Point the camera looks at.", toml="focal_point", flag="--camera-focal-point"),
+    Setting("camera_view_up", "camera", "view_up", DIRECTION, "Camera view-up direction.",
+            toml="view_up", flag="--camera-view-up"),
+    Setting("camera_view_angle", "camera", "view_angle", Number(*VIEW_ANGLE_RANGE),
+            "Vertical field of view in degrees [30].", toml="view_angle",
+            flag="--camera-view-angle"),
+    Setting("camera_orthographic", "camera", "orthographic", Flag(), "Parallel projection.",
+            toml="orthographic", flag="--camera-orthographic"),
+    Setting("camera_azimuth_angle", "camera", "azimuth", Number(),
+            "Turn the camera about the view-up axis through the focal point (degrees).",
+            toml="azimuth", flag="--camera-azimuth-angle"),
+    Setting("camera_elevation_angle", "camera", "elevation", Number(),
+            "Turn the camera up about its right axis through the focal point (degrees).",
+            toml="elevation", flag="--camera-elevation-angle"),
+    Setting("up", "camera", "up", Choice(UP_AXES, signs=True), "World up axis [+Y].",
+            toml="up", flag="--up"),
+    Setting("lights", "lights", "lights", LightSpec(),
+            "directional:X,Y,Z[:R,G,B] (direction towards the light) or point:X,Y,Z[:R,G,B] "
+            "(position). Repeatable. Replaces the scene's lights.", flag="--light",
+            multiple=True),
+    Setting("ambient", "ambient", "ambient", INTENSITY_COLOR,
+            "Ambient intensity Ia [0.1,0.1,0.1].", toml="color", flag="--ambient"),
+    Setting("color", "material", "color", COLOR, "Diffuse colour Od of every object.",
+            toml="color", flag="--color"),
+    Setting("material", "material", "terms", MaterialTerms(),
+            "ka=..,kd=..,ks=..,ns=.. of every object.", flag="--material"),
+    Setting("ka", "material", "ka", INTENSITY, "Ambient weight ka [1].", toml="ka"),
+    Setting("kd", "material", "kd", INTENSITY, "Diffuse weight kd [0.9].", toml="kd"),
+    Setting("ks", "material", "ks", INTENSITY, "Specular weight ks [0.3].", toml="ks"),
+    Setting("ns", "material", "ns", Number(0.0, MAX_EXPONENT), "Specular exponent ns [40].",
+            toml="ns"),
+    Setting("specular_color", "material", "specular_color", COLOR,
+            "Specular colour Os of every object.", toml="specular_color",
+            flag="--specular-color"),
+    Setting("specular_model", "render", "specular_model", Choice(SPECULAR_MODELS),
+            "blinn: (N.H)^ns; phong: (R.V)^ns [blinn].", toml="specular_model",
+            flag="--specular-model"),
+    Setting("crease_angle", "render", "crease_angle", ANGLE,
+            "Split vertex normals where faces meet at more than this angle [60].",
+            toml="crease_angle", flag="--crease-angle", overrides_objects="crease_angle"),
+    Setting("recompute_normals", "render", "recompute_normals", Flag(),
+            "Ignore the normals stored in the file.", toml="recompute_normals",
+            flag="--recompute-normals"),
+    Setting("perspective_correct", "render", "perspective_correct", Flag(),
+            "Interpolate attributes perspective-correctly (default: in screen space).",
+            toml="perspective_correct", flag="--perspective-correct"),
+    Setting("backface_culling", "render", "backface_culling", Flag(),
+            "Do not draw back faces.", toml="backface_culling", flag="--backface-culling"),
+    Setting("fps_tolerance", "render", "fast_phong_tolerance", Number(0.0, cli_inf=True),
+            "fast-phong: shade a triangle with exact Phong where its estimated error exceeds "
+            "this fraction of full intensity; inf shows the raw method [1/255].",
+            toml="fps_tolerance", flag="--fps-tolerance"),
+    Setting("fps_eval", "render", "fast_phong_eval", Choice(FAST_PHONG_EVALUATIONS),
+            "fast-phong: evaluate the quadratics directly, or by forward differences along "
+            "scan lines (two float32 additions per pixel) [direct].", toml="fps_eval",
+            flag="--fps-eval"),
+    Setting("drop_invalid", "render", "drop_invalid", Flag(),
+            "Drop the faces that use vertices with NaN, infinite or huge coordinates (or "
+            "out-of-range indices), with a warning, instead of refusing the mesh.",
+            toml="drop_invalid", flag="--drop-invalid"),
+    Setting("max_pixels", "run", "max_pixels", Integer(1),
+            "Refuse images with more pixels than this (a guard against typos such as "
+            "--resolution 10000,10000).", flag="--max-pixels", default=8192 * 8192),
+    Setting("threads", "run", "threads", Integer(1, MAX_THREADS),
+            "Threads sharing the rasterization; the image does not depend on it [the "
+            "available cores].", flag="--threads"),
+    Setting("bit_depth", "run", "bit_depth", Choice(("8", "16")),
+            "PNG bits per channel (an EXR is always 32-bit float).", flag="--bit-depth",
+            default="8"),
+    Setting("as_json", "run", "as_json", Flag(), "Print a JSON report on stdout.",
+            flag="--json"),
+    Setting("quiet", "run", "quiet", Flag(), "Print nothing but errors.", flag="--quiet",
+            short_flag="-q"),
+    Setting("debug", "run", "debug", Flag(), "Show tracebacks of internal errors.",
+            flag="--debug"),
+)
+"""Every setting, in the order ``polyshade render --help`` lists them."""
+
+BY_NAME: dict[str, Setting] = {s.name: s for s in SETTINGS}
+
+MATERIAL_TERMS = tuple(BY_NAME[name] for name in ("ka", "kd", "ks", "ns"))
+"""The material's scalar terms, given together by ``--material``."""
+
+
+def in_file(section: str) -> dict[str, Setting]:
+    """The settings a scene file's ``section`` table holds, by key."""
+    return {s.toml: s for s in SETTINGS if s.section == section and s.toml is not None}
+
+
+# --- combinations ------------------------------------------------------------------------------
+
+OUTPUT_ONLY: dict[str, tuple[tuple[str, ...], Callable[[Any], bool]]] = {
+    "bit_depth": ((".png",), lambda value: value != "8"),
+}
+"""Settings that apply to some output formats only: the suffixes, and which values matter
+(``--bit-depth 8`` changes nothing on an EXR, ``--bit-depth 16`` would be ignored)."""
+
+
+def check_combinations(given: Mapping[str, Any]) -> None:
+    """Refuse command-line options given together that contradict each other
+    (``Setting.conflicts``): one ``InputError`` naming both, e.g. ``--background: cannot be
+    combined with --no-background``. ``given`` maps setting names to the values given
+    (flags count when true). A scene file may hold both: its settings are defaults, which
+    the command line overrides."""
+    for name, value in given.items():
+        if value is False:
+            continue
+        for other in BY_NAME[name].conflicts:
+            if given.get(other, False) is not False:
+                raise InputError(f"{spell(name)}: cannot be combined with {spell(other)}")
+
+
+def check_output(given: Mapping[str, Any], suffix: str) -> None:
+    """Refuse a setting given for an output format it does not apply to (``OUTPUT_ONLY``),
+    e.g. ``--bit-depth 16`` with an ``.exr`` output."""
+    for name, (suffixes, matters) in OUTPUT_ONLY.items():
+        if name in given and matters(given[name]) and suffix.lower() not in suffixes:
+            raise InputError(f"{spell(name)}: applies to {', '.join(suffixes)} outputs only, "
+                             f"not {suffix}")
+
+
+def spell(name: str) -> str:
+    """How a setting is named on the command line: its flag (else its scene-file key)."""
+    setting = BY_NAME[name]
+    return setting.flag or setting.toml or name
+
+
+# --- the command line's values applied to a scene ----------------------------------------------
+
+
+def apply_overrides(scene: Scene, given: Mapping[str, Any]) -> Scene:
+    """The scene with the settings in ``given`` (by name: those actually given on the command
+    line) replacing its values; ``run`` settings are the command line's own and change
+    nothing here.
+
+    ``render`` and ``camera`` settings replace their fields; ``material`` settings every
+    object's material (``--material`` its terms); ``--light`` the scene's lights (when any is
+    given) and ``--ambient`` its ambient term; a setting with ``overrides_objects`` also
+    clears that field of every object, so the command line's value applies to all of them.
+    """
+    sections: dict[str, dict[str, Any]] = {"render": {}, "camera": {}, "material": {}}
+    cleared = {}
+    for name, value in given.items():
+        setting = BY_NAME[name]
+        if setting.section not in sections:
+            continue
+        if setting.field == "resolution":
+            sections["render"].update(width=value[0], height=value[1])
+        elif setting.field == "terms":
+            sections["material"].update(value)
+        else:
+            sections[setting.section][setting.field] = value
+        if setting.overrides_objects:
+            cleared[setting.overrides_objects] = None
+    objects = tuple(replace(obj, material=replace(obj.material, **sections["material"]),
+                            **cleared) for obj in scene.objects)
+    return replace(scene, render=replace(scene.render, **sections["render"]),
+                   camera=replace(scene.camera, **sections["camera"]), objects=objects,
+                   lights=tuple(given["lights"]) if given.get("lights") else scene.lights,
+                   ambient=given.get("ambient", scene.ambient))

@@ -1,0 +1,170 @@
+"""The package's layout is the pipeline: no import cycle, and no stage importing a later one.
+
+Every ``import`` of every module is read with ``ast``, those inside functions included (only
+those under ``if TYPE_CHECKING:`` are skipped: they never run), and resolved to the modules of
+``polyshade_cli`` they load (``from polyshade_cli.x import y`` loads ``x.y`` if that is a
+module, else ``x``; importing a package also runs its ``__init__``).
+"""
+
+from __future__ import annotations
+
+import ast
+from pathlib import Path
+
+import pytest
+
+PACKAGE = Path(__file__).resolve().parents[1] / "polyshade_cli"
+
+STAGES = (
+    # the shared helpers and the scene model, which every stage may use
+    ("polyshade_cli", "polyshade_cli.errors", "polyshade_cli.conventions", "polyshade_cli.files",
+     "polyshade_cli.shapes", "polyshade_cli.scene"),
+    ("polyshade_cli.io",),
+    ("polyshade_cli.pipeline.prepare", "polyshade_cli.pipeline.transform",
+     "polyshade_cli.pipeline.normals"),
+    ("polyshade_cli.pipeline.camera",),
+    ("polyshade_cli.pipeline.clip",),
+    ("polyshade_cli.pipeline.raster",),
+    ("polyshade_cli.shading",),
+    ("polyshade_cli.pipeline.composite",),
+    ("polyshade_cli.pipeline.render", "polyshade_cli.pipeline"),
+    ("polyshade_cli.study",),
+    ("polyshade_cli.cli", "polyshade_cli.__main__"),
+)
+"""The stages in the order the data flows through them: load (``io``) -> prepare -> camera
+-> clip -> raster -> shade -> composite, composed by ``pipeline.render``; the study and the
+command line use them all. A module belongs to the stage of its longest matching prefix; it
+may import its own stage's modules and those of earlier stages."""
+
+
+def module_name(path: Path) -> str:
+    """The dotted name of the module at ``path``."""
+    parts = path.relative_to(PACKAGE.parent).with_suffix("").parts
+    return ".".join(parts[:-1] if parts[-1] == "__init__" else parts)
+
+
+MODULES = {module_name(p): p for p in sorted(PACKAGE.rglob("*.py"))}
+
+
+def is_type_checking(node: ast.If) -> bool:
+    """Whether ``node`` is ``if TYPE_CHECKING:``."""
+    test = node.test
+    return (isinstance(test, ast.Name) and test.id == "TYPE_CHECKING") or (
+        isinstance(test, ast.Attribute) and test.attr == "TYPE_CHECKING")
+
+
+def imported_names(tree: ast.AST, module: str, is_package: bool) -> set[str]:
+    """Absolute names of what ``module`` imports, anywhere but under TYPE_CHECKING."""
+    found: set[str] = set()
+
+    def visit(node: ast.AST) -> None:
+        if isinstance(node, ast.If) and is_type_checking(node):
+            for child in node.orelse:
+                visit(child)
+            return
+        if isinstance(node, ast.Import):
+            found.update(alias.name for alias in node.names)
+        elif isinstance(node, ast.ImportFrom):
+            if node.level:
+                base = module.split(".")
+                base = base if is_package else base[:-1]
+                base = base[:len(base) - node.level + 1]
+                prefix = ".".join(base + ([node.module] if node.module else []))
+            else:
+                prefix = node.module or ""
+            found.update(f"{prefix}.{alias.name}" for alias in node.names)
+        for child in ast.iter_child_nodes(node):
+            visit(child)
+
+    visit(tree)
+    return found
+
+
+def import_graph() -> dict[str, set[str]]:
+    """Each module of the package and the modules of the package it imports."""
+    graph = {}
+    for module, path in MODULES.items():
+        names = imported_names(ast.parse(path.read_text()), module, path.name == "__init__.py")
+        # ``from x import y``: the module x.y, or x itself if y is a name in it
+        targets = {name if name in MODULES else name.rpartition(".")[0] for name in names}
+        graph[module] = (targets & set(MODULES)) - {module}
+    return graph
+
+
+GRAPH = import_graph()
+
+
+def stage(module: str) -> int:
+    """The rank (in ``STAGES``) of ``module``'s stage."""
+    best, rank = -1, None
+    for k, members in enumerate(STAGES):
+        for prefix in members:
+            if (module == prefix or module.startswith(prefix + ".")) and len(prefix) > best:
+                best, rank = len(prefix), k
+    if rank is None:
+        raise AssertionError(f"{module} belongs to no stage: add it to STAGES")
+    return rank
+
+
+def cycles(graph: dict[str, set[str]]) -> list[list[str]]:
+    """The strongly connected components of more than one module (Tarjan)."""
+    index: dict[str, int] = {}
+    low: dict[str, int] = {}
+    stack: list[str] = []
+    on_stack: set[str] = set()
+    found = []
+
+    def connect(v: str) -> None:
+        index[v] = low[v] = len(index)
+        stack.append(v)
+        on_stack.add(v)
+        for w in graph[v]:
+            if w not in index:
+                connect(w)
+                low[v] = min(low[v], low[w])
+            elif w in on_stack:
+                low[v] = min(low[v], index[w])
+        if low[v] == index[v]:
+            component = []
+            while True:
+                w = stack.pop()
+                on_stack.discard(w)
+                component.append(w)
+                if w == v:
+                    break
+            if len(component) > 1:
+                found.append(sorted(component))
+
+    for v in graph:
+        if v not in index:
+            connect(v)
+    return found
+
+
+def test_the_graph_is_read():
+    """Non-vacuity: known edges are found, those inside functions included."""
+    assert "polyshade_cli.pipeline.raster.setup" in GRAPH["polyshade_cli.pipeline.raster.coverage"]
+    assert "polyshade_cli.shading.registry" in GRAPH["polyshade_cli.shading.basic"]
+    assert "polyshade_cli.shading" in GRAPH["polyshade_cli.pipeline.render"]
+    tree = ast.parse("def f():\n    from polyshade_cli.study import plots\n"
+                     "if TYPE_CHECKING:\n    import polyshade_cli.cli\n")
+    assert imported_names(tree, "polyshade_cli.x", False) == {"polyshade_cli.study.plots"}
+
+
+def test_no_import_cycle():
+    assert cycles(GRAPH) == []
+
+
+def test_cycles_are_found():
+    assert cycles({"a": {"b"}, "b": {"c"}, "c": {"a"}, "d": {"a"}}) == [["a", "b", "c"]]
+
+
+@pytest.mark.parametrize("module", sorted(MODULES))
+def test_no_stage_imports_a_later_one(module):
+    late = sorted(t for t in GRAPH[module] if stage(t) > stage(module))
+    assert not late, f"{module} (stage {stage(module)}) imports later stages: {late}"
+
+
+def test_few_modules_at_the_top_level():
+    top = sorted(p.name for p in PACKAGE.glob("*.py"))
+    assert len(top) <= 6, top
