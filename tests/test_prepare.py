@@ -14,16 +14,14 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from polyshade_cli.io.mesh import MeshData
-from polyshade_cli.pipeline.prepare import (
+from polyshade_cli.pipeline.normals import (
     COS_TOLERANCE,
     FALLBACK_NORMAL,
-    PreparedMesh,
     crease_normals,
     face_normals,
-    object_transform,
-    prepare_mesh,
-    transform_mesh,
 )
+from polyshade_cli.pipeline.prepare import PreparedMesh, prepare_mesh
+from polyshade_cli.pipeline.transform import object_transform, transform_mesh
 
 REPO = Path(__file__).resolve().parents[1]
 IDENTITY = np.eye(4)
@@ -469,7 +467,8 @@ import trimesh
 attempts.clear()
 logging.getLogger("trimesh").addHandler(Collect(logging.WARNING))
 from polyshade_cli.io.mesh import load_mesh
-from polyshade_cli.pipeline.prepare import object_transform, prepare_mesh
+from polyshade_cli.pipeline.prepare import prepare_mesh
+from polyshade_cli.pipeline.transform import object_transform
 
 matrix = object_transform((1, 2, 3), (10, 20, 30), (1, -1, 2))
 for name in ("suzanne.obj", "horse.ply", "vertex_colors_binary.ply", "fandisk.obj", "box.obj"):
@@ -484,7 +483,7 @@ assert "scipy" not in sys.modules
 
 @pytest.mark.parametrize("chunk", [1, 7, 100])
 def test_pair_chunks_do_not_change_the_result(monkeypatch, chunk: int) -> None:
-    import polyshade_cli.pipeline.prepare as prepare
+    import polyshade_cli.pipeline.normals as prepare
 
     mesh = icosphere()
     fn = face_normals(mesh.vertices, mesh.faces)

@@ -17,8 +17,9 @@ from polyshade_cli.io.mesh import MeshData, load_mesh
 from polyshade_cli.pipeline.camera import Camera, build_camera
 from polyshade_cli.pipeline.clip import clip_triangles
 from polyshade_cli.pipeline.composite import color_image, depth_image
-from polyshade_cli.pipeline.prepare import PreparedMesh, object_transform, prepare_mesh
+from polyshade_cli.pipeline.prepare import PreparedMesh, prepare_mesh
 from polyshade_cli.pipeline.raster.fragments import Fragments, rasterize
+from polyshade_cli.pipeline.transform import object_transform
 from polyshade_cli.scene.model import DEFAULT_AMBIENT, Light, Scene
 from polyshade_cli.shading import METHODS, ShadingMethod
 from polyshade_cli.shading.illumination import Lighting
