@@ -98,8 +98,8 @@ class Camera:
         return np.diag([1.0 / self.width, 1.0 / self.height, 1.0, 1.0]) @ self.world_to_screen
 
     def project(self, points: np.ndarray) -> np.ndarray:
-        """World points (N, 3) -> homogeneous screen coordinates (N, 4) float64 ``(X, Y, W, Z)``
-        (see the module docstring)."""
+        """World points (N, 3) -> homogeneous screen coordinates (N, 4) float64 in
+        ``conventions.HOMOGENEOUS_ORDER``, (X, Y, W, Z)."""
         m = self.world_to_screen
         p = np.asarray(points, dtype=np.float64)
         x, y, z, w = (p @ m[k, :3] + m[k, 3] for k in range(4))
