@@ -7,7 +7,8 @@ import OpenImageIO as oiio
 import pytest
 
 from polyshade_cli.errors import InputError
-from polyshade_cli.io.image import png_pixels, srgb_encode, write_image
+from polyshade_cli.io.color import srgb_encode
+from polyshade_cli.io.image import png_pixels, write_image
 from polyshade_cli.pipeline.camera import build_camera
 from polyshade_cli.scene.model import CameraSettings
 
@@ -77,7 +78,7 @@ def test_unsupported_extension_is_refused_before_writing(tmp_path, camera):
 def test_srgb8_table_equals_the_definition_everywhere():
     """The 8-bit table against rint(encode(x) * 255): at every level boundary and one float32
     step either side, on a dense grid, below 0 and above 1."""
-    from polyshade_cli.io.image import _srgb8_table, srgb8, srgb8_exact
+    from polyshade_cli.io.color import _srgb8_table, srgb8, srgb8_exact
 
     _, inside = _srgb8_table()
     bounds = inside[np.isfinite(inside)]
@@ -90,6 +91,6 @@ def test_srgb8_table_equals_the_definition_everywhere():
 
 
 def test_srgb8_of_nan_is_zero():
-    from polyshade_cli.io.image import srgb8
+    from polyshade_cli.io.color import srgb8
 
     assert srgb8(np.array([np.nan, 0.5], dtype=np.float32)).tolist() == [0, 188]

@@ -11,16 +11,36 @@ from __future__ import annotations
 import json
 import os
 import secrets
-from functools import lru_cache
 from pathlib import Path
+from typing import Protocol
 
 import numpy as np
 
 from polyshade_cli import __version__
 from polyshade_cli.errors import InputError
-from polyshade_cli.pipeline.camera import Camera
+from polyshade_cli.io.color import srgb8, srgb_encode
 
 SUPPORTED_OUTPUT_SUFFIXES = (".png", ".exr")
+
+
+class ImageCamera(Protocol):
+    """What ``write_image`` stores of the camera (``pipeline.camera.Camera`` has it)."""
+
+    @property
+    def exr_world_to_camera(self) -> np.ndarray:
+        """(4, 4) float64 world-to-camera matrix for column vectors, in OpenEXR's
+        conventions (the EXR ``worldToCamera`` attribute)."""
+        ...
+
+    @property
+    def exr_world_to_ndc(self) -> np.ndarray:
+        """(4, 4) float64 world-to-NDC matrix for column vectors, in OpenEXR's conventions
+        (the EXR ``worldToNDC`` attribute)."""
+        ...
+
+    def describe(self) -> dict:
+        """The camera as JSON-ready values (the images' ``ImageDescription``)."""
+        ...
 
 
 def check_output_path(path: Path) -> None:
@@ -36,60 +56,23 @@ def check_output_path(path: Path) -> None:
         raise InputError(f"{path}: output folder {path.parent} does not exist")
 
 
-def srgb_encode(linear: np.ndarray) -> np.ndarray:
-    """The sRGB transfer function applied to linear values (any shape), clamped to [0, 1]."""
-    x = np.clip(linear, 0.0, 1.0).astype(np.float64)
-    return np.where(x <= 0.0031308, 12.92 * x, 1.055 * np.power(x, 1.0 / 2.4) - 0.055)
-
-
-def srgb8_exact(linear: np.ndarray) -> np.ndarray:
-    """``rint(srgb_encode(linear) * 255)`` as uint8, the definition, for float32 values."""
-    return np.rint(srgb_encode(np.asarray(linear, dtype=np.float32)) * 255).astype(np.uint8)
-
-
-SRGB8_CELLS = 65536  # cells of [0, 1] in the 8-bit table: narrower than any 8-bit step
-
-
-def _cell(linear: np.ndarray) -> np.ndarray:
-    """The table cell (int32, same shape) of float32 linear values, clamped to [0, 1] (NaN:
-    cell 0, which encodes to 0)."""
-    x = np.fmin(np.fmax(linear, np.float32(0.0)), np.float32(1.0))  # NaN -> 0
-    return (x * np.float32(SRGB8_CELLS - 1)).astype(np.int32)
-
-
-@lru_cache(maxsize=1)
-def _srgb8_table() -> tuple[np.ndarray, np.ndarray]:
-    """The 8-bit sRGB encoding as a table: for each cell, how many of the 255 level
-    boundaries lie in earlier cells (uint8), and the boundary inside the cell (float32; NaN,
-    which no value reaches, if none). A boundary is the smallest float32 whose
-    ``srgb8_exact`` reaches a level, found by bisection over the ordered float32 bit
-    patterns, so the table is exact."""
-    low = np.zeros(255, dtype=np.uint32)  # bits of 0.0
-    high = np.full(255, np.float32(1.0).view(np.uint32))
-    levels = np.arange(1, 256)
-    while (high - low > 1).any():
-        mid = low + (high - low) // 2
-        reached = srgb8_exact(mid.view(np.float32)) >= levels
-        high, low = np.where(reached, mid, high), np.where(reached, low, mid)
-    boundaries = high.view(np.float32)
-    cells = _cell(boundaries)
-    assert (np.diff(cells) > 0).all()  # at most one boundary per cell
-    before = np.searchsorted(cells, np.arange(SRGB8_CELLS), side="left").astype(np.uint8)
-    inside = np.full(SRGB8_CELLS, np.nan, dtype=np.float32)
-    inside[cells] = boundaries
-    return before, inside
-
-
-def srgb8(linear: np.ndarray) -> np.ndarray:
-    """``srgb8_exact`` by table: two gathers and a comparison per value instead of a power
-    in float64 (a 1024 x 1024 image: ~10x faster), with identical results."""
-    before, inside = _srgb8_table()
-    cell = _cell(linear)
-    return np.take(before, cell) + (linear >= np.take(inside, cell)).astype(np.uint8)
-
-
 def png_pixels(image: np.ndarray, bit_depth: int, alpha: bool) -> np.ndarray:
-    """Quantize a linear RGBA image (H, W, 4) to sRGB-encoded uint8 or uint16 (H, W, 3 or 4)."""
+    """Quantize a linear image to sRGB-encoded PNG pixels.
+
+    Parameters
+    ----------
+    image : (H, W, 4) float
+        Linear RGBA.
+    bit_depth : int
+        8 or 16.
+    alpha : bool
+        Keep the alpha channel (not sRGB-encoded).
+
+    Returns
+    -------
+    (H, W, 3 or 4) uint8 or uint16
+        RGB, or RGBA with ``alpha``.
+    """
     image = np.asarray(image, dtype=np.float32)
     if bit_depth == 8:
         rgb = srgb8(image[..., :3])
@@ -107,18 +90,30 @@ def imath_matrix(m: np.ndarray) -> tuple[float, ...]:
     return tuple(float(v) for v in np.asarray(m).T.ravel())
 
 
-def write_image(path: Path, image: np.ndarray, depth: np.ndarray, camera: Camera,
+def write_image(path: Path, image: np.ndarray, depth: np.ndarray, camera: ImageCamera,
                 bit_depth: int = 8, alpha: bool = False) -> None:
     """Write a render to ``path`` (.png or .exr) atomically.
 
     Parameters
     ----------
-    image : (H, W, 4) float32 linear RGBA.
-    depth : (H, W) float32 view depth (EXR channel Z; +inf where nothing is drawn).
-    camera : the camera, stored as metadata (EXR: the standard worldToCamera and worldToNDC
+    path : Path
+        The destination (see ``check_output_path``).
+    image : (H, W, 4) float32
+        Linear RGBA.
+    depth : (H, W) float32
+        View depth (EXR channel Z; +inf where nothing is drawn).
+    camera : ImageCamera
+        The camera, stored as metadata (EXR: the standard worldToCamera and worldToNDC
         matrices, in OpenEXR's conventions).
-    bit_depth : 8 or 16, PNG only.
-    alpha : PNG only: write RGBA instead of RGB.
+    bit_depth : int
+        8 or 16, PNG only.
+    alpha : bool
+        PNG only: write RGBA instead of RGB.
+
+    Raises
+    ------
+    InputError
+        The path cannot be written as an image, or writing failed.
     """
     import OpenImageIO as oiio
 
