@@ -30,7 +30,7 @@ from hypothesis import strategies as st
 
 from polyshade_cli import shapes
 from polyshade_cli.errors import InputError
-from polyshade_cli.io.mesh import MeshData
+from polyshade_cli.io.meshdata import MeshData
 from polyshade_cli.pipeline.camera import Camera, build_camera
 from polyshade_cli.pipeline.clip import ScreenTriangles, clip_triangles
 from polyshade_cli.pipeline.raster.coverage import iter_fragments

@@ -42,7 +42,8 @@ from hypothesis import HealthCheck, currently_in_test_context, event, given, not
 from hypothesis import strategies as st
 
 from polyshade_cli.errors import InputError
-from polyshade_cli.io.mesh import SUPPORTED_MESH_SUFFIXES, MeshData, load_mesh
+from polyshade_cli.io.mesh import SUPPORTED_MESH_SUFFIXES, load_mesh
+from polyshade_cli.io.meshdata import MeshData
 from polyshade_cli.scene import reader
 from polyshade_cli.scene.model import Scene
 from polyshade_cli.shading import METHODS

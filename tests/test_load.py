@@ -12,7 +12,8 @@ import pytest
 from conftest import shared
 
 from polyshade_cli.errors import InputError
-from polyshade_cli.io.mesh import SUPPORTED_MESH_SUFFIXES, MeshData, load_mesh
+from polyshade_cli.io.mesh import SUPPORTED_MESH_SUFFIXES, load_mesh
+from polyshade_cli.io.meshdata import MeshData
 
 
 def load_error(path: Path) -> str:
@@ -309,16 +310,16 @@ def assert_same_mesh(a: MeshData, b: MeshData) -> None:
 @pytest.mark.parametrize("name", ["bunny.ply", "vertex_colors_ascii.ply",
                                   "bad_nonmanifold_bunny_res4.ply"])
 def test_fast_ascii_ply_reads_what_trimesh_reads(name: str) -> None:
-    from polyshade_cli.io.mesh import _read_simple_ascii_ply
+    from polyshade_cli.io.ply import read_simple_ascii_ply
 
     path = shared(name)
-    fast = _read_simple_ascii_ply(path)
+    fast = read_simple_ascii_ply(path)
     assert fast is not None
     assert_same_mesh(fast, trimesh_read(path))
 
 
 def test_fast_ascii_ply_with_normals_and_colours_and_its_fallbacks(tmp_path: Path) -> None:
-    from polyshade_cli.io.mesh import _read_simple_ascii_ply
+    from polyshade_cli.io.ply import read_simple_ascii_ply
 
     props = ("property double x\nproperty double y\nproperty double z\nproperty float nx\n"
              "property float ny\nproperty float nz\nproperty uchar red\nproperty uchar green\n"
@@ -326,7 +327,7 @@ def test_fast_ascii_ply_with_normals_and_colours_and_its_fallbacks(tmp_path: Pat
     vertices = ["0 0 0 0 0 1 255 0 0", "1 0 0 0 0.6 0.8 0 128 0", "0 1 0.1 0 0 1 0 0 7",
                 "1 1 0.3 0.1 0.2 0.3 9 9 9"]
     good = write_ply(tmp_path / "good.ply", vertices, ["3 0 1 2", "3 1 3 2"], props)
-    fast = _read_simple_ascii_ply(good)
+    fast = read_simple_ascii_ply(good)
     assert fast is not None and fast.normals is not None and fast.colors is not None
     assert_same_mesh(fast, trimesh_read(good))
     assert_same_mesh(load_mesh(good), trimesh_read(good))
@@ -336,7 +337,7 @@ def test_fast_ascii_ply_with_normals_and_colours_and_its_fallbacks(tmp_path: Pat
     short.write_text(short.read_text().rsplit("3 1 3 2", 1)[0])  # the last face cut off
     garbage = write_ply(tmp_path / "garbage.ply", vertices, ["3 0 1 x", "3 1 3 2"], props)
     for path in (quad, short, garbage):
-        assert _read_simple_ascii_ply(path) is None
+        assert read_simple_ascii_ply(path) is None
     assert len(load_mesh(quad).faces) == 2
     assert "header declares 2 faces, file has 1" in load_error(short)
     assert load_error(garbage)
@@ -344,13 +345,13 @@ def test_fast_ascii_ply_with_normals_and_colours_and_its_fallbacks(tmp_path: Pat
 
 def test_fast_ascii_ply_leaves_textures_odd_indices_and_bad_headers_to_trimesh(
         tmp_path: Path) -> None:
-    from polyshade_cli.io.mesh import _read_simple_ascii_ply
+    from polyshade_cli.io.ply import read_simple_ascii_ply
 
     vertices = ["0 0 0 0.1 0.2 255 0 0", "1 0 0 0.3 0.4 0 255 0", "0 1 0 0.5 0.6 0 0 255"]
     textured = write_ply(tmp_path / "uv.ply", vertices, ["3 0 1 2"], XYZ + (
         "\nproperty float s\nproperty float t\nproperty uchar red\nproperty uchar green\n"
         "property uchar blue"))
-    assert _read_simple_ascii_ply(textured) is None  # trimesh makes a texture, not colours
+    assert read_simple_ascii_ply(textured) is None  # trimesh makes a texture, not colours
     assert load_mesh(textured).colors is None
     # a value its declared type cannot hold (uchar 258; trimesh would wrap it to 2) is an error
     wrap = write_ply(tmp_path / "wrap.ply", [v.rsplit(" ", 5)[0] for v in vertices],
@@ -363,13 +364,13 @@ def test_fast_ascii_ply_leaves_textures_odd_indices_and_bad_headers_to_trimesh(
     for bad in ("property list uchar vertex_indices", "property list uchar bogus vertex_indices"):
         path = write_ply(tmp_path / "bad.ply", plain, ["3 0 1 2"], XYZ)
         path.write_text(path.read_text().replace("property list uchar int vertex_indices", bad))
-        assert _read_simple_ascii_ply(path) is None
+        assert read_simple_ascii_ply(path) is None
     no_format = write_ply(tmp_path / "nofmt.ply", plain, ["3 0 1 2"], XYZ)
     no_format.write_text(no_format.read_text().replace("format ascii 1.0\n", ""))
-    assert _read_simple_ascii_ply(no_format) is None
+    assert read_simple_ascii_ply(no_format) is None
     # rows of the wrong length, even with the right total
     split = write_ply(tmp_path / "split.ply", ["0 0 0 1", "0 0 1 0 0", "1 0"], ["3 0 1 2"], XYZ)
-    assert _read_simple_ascii_ply(split) is None
+    assert read_simple_ascii_ply(split) is None
 
 
 # --- polygons and triangle strips in PLY -------------------------------------------------
@@ -399,7 +400,7 @@ def test_binary_ply_concave_quad_takes_the_other_diagonal(tmp_path: Path) -> Non
 
 
 def test_strips_alternate_their_winding_and_drop_stitches() -> None:
-    from polyshade_cli.io.mesh import strip_triangles
+    from polyshade_cli.io.ply import strip_triangles
 
     # a strip over a row of quads, a stitch (repeated 5), and a second strip after -1
     tris = strip_triangles(np.array([0, 1, 2, 3, 4, 5, 5, -1, 6, 7, 8]))

@@ -13,7 +13,7 @@ from conftest import shared
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from polyshade_cli.io.mesh import MeshData
+from polyshade_cli.io.meshdata import MeshData
 from polyshade_cli.pipeline.prepare import (
     COS_TOLERANCE,
     FALLBACK_NORMAL,

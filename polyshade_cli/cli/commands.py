@@ -39,7 +39,7 @@ from polyshade_cli.cli.params import (
 )
 from polyshade_cli.cli.reports import merge_reports, render_one
 from polyshade_cli.errors import InputError
-from polyshade_cli.io.mesh import MeshData
+from polyshade_cli.io.meshdata import MeshData
 from polyshade_cli.scene.model import (
     FAST_PHONG_EVALUATIONS,
     MAX_THREADS,

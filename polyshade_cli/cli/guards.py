@@ -7,7 +7,7 @@ import os
 from pathlib import Path
 
 from polyshade_cli.errors import InputError
-from polyshade_cli.io.mesh import MeshData
+from polyshade_cli.io.meshdata import MeshData
 from polyshade_cli.scene.model import Scene
 
 DEFAULT_MAX_PIXELS = 8192 * 8192

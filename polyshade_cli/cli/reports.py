@@ -6,7 +6,7 @@ import time
 from pathlib import Path
 
 from polyshade_cli.io.image import write_image
-from polyshade_cli.io.mesh import MeshData
+from polyshade_cli.io.meshdata import MeshData
 from polyshade_cli.pipeline.render import render_scene
 from polyshade_cli.scene.model import Scene
 

@@ -13,14 +13,15 @@ corners, so positions that are not used by a face are dropped.
 
 from __future__ import annotations
 
-import stat
 from pathlib import Path
 
 import numpy as np
 
 from polyshade_cli.errors import InputError
-from polyshade_cli.io.mesh import read_rows
+from polyshade_cli.files import FileKind, file_status
+from polyshade_cli.io.meshdata import MeshData
 from polyshade_cli.io.polygons import triangulate_polygons
+from polyshade_cli.io.text import read_rows
 
 NO_INDEX = np.iinfo(np.int64).min  # an empty slot, as in "f 1//3"
 
@@ -64,15 +65,22 @@ def _classify(text: str) -> np.ndarray:
     return kinds
 
 
-def read_obj(path: Path, raw: bytes) -> tuple[dict, list[str]]:
+def read_obj(path: Path, raw: bytes) -> MeshData:
     """Parse OBJ bytes ``raw`` read from ``path``.
+
+    Parameters
+    ----------
+    path : Path
+        The file, for messages and to find its material libraries.
+    raw : bytes
+        Its contents.
 
     Returns
     -------
-    arrays : dict with ``vertices`` (V, 3) float64, ``faces`` (F, 3) int64, ``normals``
-        (V, 3) float64 or None (zero rows where a corner has no ``vn``), ``colors`` (V, 3)
-        float32 linear or None (MTL ``Kd``; white where a face has no material).
-    warnings : one line each, naming the file.
+    MeshData
+        ``normals`` zero where a corner has no ``vn`` (None if none has); ``colors`` from
+        MTL ``Kd`` (white where a face has no material; None if no material has a colour);
+        ``warnings`` about the material libraries. No faces give an empty mesh.
 
     Raises
     ------
@@ -80,36 +88,15 @@ def read_obj(path: Path, raw: bytes) -> tuple[dict, list[str]]:
         Binary data, a malformed statement (with its line number), an index of 0 or out of
         range.
     """
-    if b"\0" in raw:
-        raise InputError(f"{path}: binary data, not a text OBJ file")
-    try:
-        text = raw.decode("utf-8")
-    except UnicodeDecodeError:
-        text = raw.decode("latin-1")  # names in comments and groups may be in any code page
-    text = text.removeprefix("\ufeff").replace("\r\n", "\n").replace("\r", "\n")
-    if "\\\n" in text:
-        text = _join_continued_lines(text)
-    lines = text.split("\n")
-    kinds = _classify(text)
-    libraries: list[str] = []
-    materials: dict[str, int] = {}
-    switches: list[tuple[int, int]] = []  # (line index, material) of each usemtl
-    for i in np.flatnonzero(kinds == OTHER).tolist():
-        words = _uncommented(lines[i]).split()
-        if not words:
-            continue
-        if words[0] in ("v", "vn", "vt", "f"):  # indented, or a tab after the keyword
-            kinds[i], lines[i] = KINDS[(words[0] + " ")[:2]], " ".join(words)
-        elif words[0] == "usemtl":
-            switches.append((i, materials.setdefault(" ".join(words[1:]), len(materials))))
-        elif words[0] == "mtllib":
-            libraries.extend(words[1:])
+    text = _decoded(path, raw)
+    lines, kinds = text.split("\n"), _classify(text)
+    libraries, materials, switches = _read_statements(lines, kinds)
     at = {k: np.flatnonzero(kinds == k) for k in (V, VN, F)}
     v = _coordinates(path, lines, at[V], 1, "a vertex needs 3 coordinates")
     vn = _coordinates(path, lines, at[VN], 2, "a normal needs 3 components")
     if not len(at[F]):
-        return {"vertices": np.zeros((0, 3)), "faces": np.zeros((0, 3), dtype=np.int64),
-                "normals": None, "colors": None}, []
+        return MeshData(path=path, vertices=np.zeros((0, 3)),
+                        faces=np.zeros((0, 3), dtype=np.int64), normals=None, colors=None)
     *raw_indices, sizes = _face_corner_indices(path, lines, at[F])
     corner_line = np.repeat(at[F], sizes)
     corner_v, corner_vn = _corner_indices(path, raw_indices, corner_line, at[V], at[VN])
@@ -117,27 +104,88 @@ def read_obj(path: Path, raw: bytes) -> tuple[dict, list[str]]:
     kd = _material_colors(path, libraries, materials, warnings)
     use_colors = any(name in kd for name in materials)
     has_normals = bool((corner_vn >= 0).any())
-    corner_mtl = np.zeros_like(corner_v)
-    if use_colors:  # the material of the last usemtl before each corner's face; -1: none
-        lines_at, ids = (np.array(x, dtype=np.int64) for x in zip(*switches, strict=True))
-        before = np.searchsorted(lines_at, corner_line)
-        corner_mtl = np.where(before > 0, ids[np.maximum(before - 1, 0)], -1)
+    corner_mtl = (_corner_materials(switches, corner_line) if use_colors
+                  else np.zeros_like(corner_v))
     unique, inverse = _distinct_triples(corner_v, np.maximum(corner_vn + 1, 0) * has_normals,
                                         corner_mtl + 1)
     vertices = v[unique[:, 0]]
-    normal_rows = None
-    if has_normals:
-        normal_rows = np.zeros((len(unique), 3))
-        known = unique[:, 1] > 0
-        normal_rows[known] = vn[unique[known, 1] - 1]
-    colors = None
-    if use_colors:
-        names = {index: name for name, index in materials.items()}
-        table = np.array([kd.get(names.get(m, ""), (1.0, 1.0, 1.0))
-                          for m in range(-1, len(materials))], dtype=np.float32)
-        colors = table[unique[:, 2]]
-    return {"vertices": vertices, "faces": triangulate_polygons(vertices, inverse, sizes),
-            "normals": normal_rows, "colors": colors}, warnings
+    return MeshData(
+        path=path, vertices=vertices, faces=triangulate_polygons(vertices, inverse, sizes),
+        normals=_normal_rows(vn, unique[:, 1]) if has_normals else None,
+        colors=_material_rows(kd, materials, unique[:, 2]) if use_colors else None,
+        warnings=tuple(warnings))
+
+
+def _decoded(path: Path, raw: bytes) -> str:
+    """The text of OBJ bytes ``raw``: UTF-8 (else Latin-1) without a byte order mark, lines
+    ended by ``\\n`` alone, continued lines joined; binary data is refused."""
+    if b"\0" in raw:
+        raise InputError(f"{path}: binary data, not a text OBJ file")
+    try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError:
+        text = raw.decode("latin-1")  # names in comments and groups may be in any code page
+    text = text.removeprefix("\ufeff").replace("\r\n", "\n").replace("\r", "\n")
+    return _join_continued_lines(text) if "\\\n" in text else text
+
+
+def _read_statements(lines: list[str], kinds: np.ndarray
+                     ) -> tuple[list[str], dict[str, int], list[tuple[int, int]]]:
+    """Read the ``OTHER`` lines: those that are ``v``, ``vn``, ``vt`` or ``f`` after all
+    (indented, or a tab after the keyword) get their kind in ``kinds`` (L,) and their words
+    rejoined in ``lines`` (L,), in place; ``usemtl`` and ``mtllib`` are collected.
+
+    Returns
+    -------
+    libraries : list of str
+        The material library names, in order.
+    materials : dict of str to int
+        Each material used, numbered in order of first use.
+    switches : list of (int, int)
+        The line index and material number of each ``usemtl``.
+    """
+    libraries: list[str] = []
+    materials: dict[str, int] = {}
+    switches: list[tuple[int, int]] = []
+    for i in np.flatnonzero(kinds == OTHER).tolist():
+        words = _uncommented(lines[i]).split()
+        if not words:
+            continue
+        if words[0] in ("v", "vn", "vt", "f"):
+            kinds[i], lines[i] = KINDS[(words[0] + " ")[:2]], " ".join(words)
+        elif words[0] == "usemtl":
+            switches.append((i, materials.setdefault(" ".join(words[1:]), len(materials))))
+        elif words[0] == "mtllib":
+            libraries.extend(words[1:])
+    return libraries, materials, switches
+
+
+def _corner_materials(switches: list[tuple[int, int]], corner_line: np.ndarray
+                      ) -> np.ndarray:
+    """The material (C,) int64 of the last ``usemtl`` of ``switches`` before each corner's
+    line ``corner_line`` (C,); -1 before the first one."""
+    lines_at, ids = (np.array(x, dtype=np.int64) for x in zip(*switches, strict=True))
+    before = np.searchsorted(lines_at, corner_line)
+    return np.where(before > 0, ids[np.maximum(before - 1, 0)], -1)
+
+
+def _normal_rows(vn: np.ndarray, index: np.ndarray) -> np.ndarray:
+    """The normals (U, 3) float64 of the result's vertices: rows of ``vn`` (N, 3) by
+    ``index`` (U,), 1-based, zero rows where it is 0 (no ``vn``)."""
+    rows = np.zeros((len(index), 3))
+    known = index > 0
+    rows[known] = vn[index[known] - 1]
+    return rows
+
+
+def _material_rows(kd: dict[str, tuple[float, float, float]], materials: dict[str, int],
+                   index: np.ndarray) -> np.ndarray:
+    """The colours (U, 3) float32 of the result's vertices: the ``Kd`` of material
+    ``index - 1`` (U,) of ``materials``, white without material or ``Kd``."""
+    names = {number: name for name, number in materials.items()}
+    table = np.array([kd.get(names.get(m, ""), (1.0, 1.0, 1.0))
+                      for m in range(-1, len(materials))], dtype=np.float32)
+    return table[index]
 
 
 def _words(lines: list[str], at: np.ndarray, skip: int) -> tuple[np.ndarray, np.ndarray]:
@@ -332,52 +380,73 @@ def _distinct_triples(a: np.ndarray, b: np.ndarray, c: np.ndarray
 
 def _material_colors(path: Path, libraries: list[str], used: dict[str, int],
                      warnings: list[str]) -> dict[str, tuple[float, float, float]]:
-    """``Kd`` of the materials in the OBJ's libraries (resolved against its folder); a
-    library that is missing or not a regular file, and texture maps, become warnings."""
+    """``Kd`` of the ``used`` materials in the OBJ's ``libraries`` (resolved against its
+    folder), by name; a library that is missing or not a regular file, and texture maps,
+    become ``warnings`` (appended to)."""
     kd: dict[str, tuple[float, float, float]] = {}
-    textures = set()
+    textures: set[str] = set()
     for name in libraries:
         library = path.parent / name
-        try:
-            mode = library.stat().st_mode
-        except OSError:
-            warnings.append(f"{path}: material library {name} not found; using the scene's "
-                            "material")
-            continue
-        if not stat.S_ISREG(mode):
-            warnings.append(f"{path}: material library {name} is not a regular file; "
-                            "ignored")
-            continue
-        try:
-            text = library.read_bytes().decode("utf-8", errors="replace")
-        except OSError as exc:
-            warnings.append(f"{path}: cannot read material library {name}: {exc.strerror}")
-            continue
-        current = None
-        for line in text.splitlines():
-            words = line.split()
-            if not words:
-                continue
-            if words[0] == "newmtl":
-                current = " ".join(words[1:])
-            elif words[0] == "Kd" and current in used and len(words) >= 2:
-                try:  # "Kd r" means "Kd r r r"
-                    rgb = tuple(float(x) for x in (words[1:4] if len(words) >= 4
-                                                   else words[1:2] * 3))
-                except ValueError:
-                    warnings.append(f"{library}: material {current}: Kd is not 3 numbers; "
-                                    "ignored")
-                    continue
-                if all(np.isfinite(rgb)) and all(0.0 <= c <= 1.0 for c in rgb):
-                    kd[current] = rgb
-                else:
-                    warnings.append(f"{library}: material {current}: Kd outside [0, 1]; "
-                                    "ignored")
-            elif words[0].lower().startswith("map_") and current in used:
-                textures.add(words[0])
+        text = _library_text(path, name, library, warnings)
+        if text is not None:
+            textures |= _read_library(library, text, used, kd, warnings)
     if textures:
         warnings.append(f"{path}: texture maps are not applied ({', '.join(sorted(textures))})")
     missing = sorted(set(used) - set(kd))
     if kd and missing:
         warnings.append(f"{path}: materials without a Kd colour: {', '.join(missing)}")
     return kd
+
+
+def _library_text(path: Path, name: str, library: Path, warnings: list[str]) -> str | None:
+    """The text of the material library ``name`` of the OBJ ``path``, at ``library``; None,
+    with a warning, if it is missing, not a regular file or unreadable."""
+    status = file_status(library)
+    if status.kind in (FileKind.MISSING, FileKind.INACCESSIBLE, FileKind.INVALID):
+        warnings.append(f"{path}: material library {name} not found; using the scene's "
+                        "material")
+        return None
+    if not status.regular:
+        warnings.append(f"{path}: material library {name} is not a regular file; ignored")
+        return None
+    try:
+        return library.read_bytes().decode("utf-8", errors="replace")
+    except OSError as exc:
+        warnings.append(f"{path}: cannot read material library {name}: {exc.strerror}")
+        return None
+
+
+def _read_library(library: Path, text: str, used: dict[str, int],
+                  kd: dict[str, tuple[float, float, float]], warnings: list[str]) -> set[str]:
+    """Add the ``Kd`` of the ``used`` materials of the MTL ``text`` to ``kd``; a bad ``Kd``
+    is a warning. Returns the texture-map keywords of those materials."""
+    textures = set()
+    current = None
+    for line in text.splitlines():
+        words = line.split()
+        if not words:
+            continue
+        if words[0] == "newmtl":
+            current = " ".join(words[1:])
+        elif words[0] == "Kd" and current in used and len(words) >= 2:
+            rgb = _kd(library, current, words, warnings)
+            if rgb is not None:
+                kd[current] = rgb
+        elif words[0].lower().startswith("map_") and current in used:
+            textures.add(words[0])
+    return textures
+
+
+def _kd(library: Path, material: str, words: list[str], warnings: list[str]
+        ) -> tuple[float, float, float] | None:
+    """The colour of a ``Kd`` statement ``words`` of ``material``, or None with a warning if
+    it is not 3 numbers in [0, 1] (``Kd r`` means ``Kd r r r``)."""
+    try:
+        rgb = tuple(float(x) for x in (words[1:4] if len(words) >= 4 else words[1:2] * 3))
+    except ValueError:
+        warnings.append(f"{library}: material {material}: Kd is not 3 numbers; ignored")
+        return None
+    if all(np.isfinite(rgb)) and all(0.0 <= c <= 1.0 for c in rgb):
+        return rgb
+    warnings.append(f"{library}: material {material}: Kd outside [0, 1]; ignored")
+    return None

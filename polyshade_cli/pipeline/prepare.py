@@ -26,7 +26,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from polyshade_cli.io.mesh import MeshData
+from polyshade_cli.io.meshdata import MeshData
 
 FALLBACK_NORMAL = np.array([0.0, 0.0, 1.0])
 """World-space normal of a vertex that has no usable normal."""

@@ -13,7 +13,8 @@ from pathlib import Path
 import numpy as np
 
 from polyshade_cli.conventions import unit_vector
-from polyshade_cli.io.mesh import MeshData, load_mesh
+from polyshade_cli.io.mesh import load_mesh
+from polyshade_cli.io.meshdata import MeshData
 from polyshade_cli.pipeline.camera import Camera, build_camera
 from polyshade_cli.pipeline.clip import clip_triangles
 from polyshade_cli.pipeline.composite import color_image, depth_image

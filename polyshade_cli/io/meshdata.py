@@ -1,0 +1,41 @@
+"""``MeshData``: a triangle mesh as the readers of ``io`` return it."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class MeshData:
+    """A triangle mesh as read from a file, in object space.
+
+    Attributes
+    ----------
+    path : Path
+        The file it was read from.
+    vertices : (V, 3) float64
+        Positions.
+    faces : (F, 3) int64
+        Indices into ``vertices``, counter-clockwise (right-hand rule) when seen from outside.
+    normals : (V, 3) float64 or None
+        Per-vertex normals stored in the file (OBJ ``vn``, PLY ``nx ny nz``), as stored (not
+        renormalised; rows of vertices the file gave no normal are zero). None if the file
+        has none.
+    colors : (V, 3) float32 or None
+        Linear RGB in [0, 1], decoded from the file's 8-bit sRGB vertex colours (PLY
+        ``red green blue``; alpha is ignored) or an OBJ's material colours (MTL ``Kd``).
+        None if absent.
+    warnings : tuple of str
+        Problems that did not stop the reading (a missing material library, dropped faces),
+        one line each naming the file.
+    """
+
+    path: Path
+    vertices: np.ndarray
+    faces: np.ndarray
+    normals: np.ndarray | None
+    colors: np.ndarray | None
+    warnings: tuple[str, ...] = ()
