@@ -11,6 +11,7 @@ from pathlib import Path
 
 import numpy as np
 
+from polyshade_cli.io.color import srgb_encode
 from polyshade_cli.shading import METHODS
 from polyshade_cli.study.sweep import SCENES, StudySettings, measure
 
@@ -135,7 +136,7 @@ def contact_sheet(out: Path, settings: StudySettings, level: int = 3) -> None:
     for k, method in enumerate(METHODS):
         row, image, exact = measure(scene, level, method, size, 1, exact)
         reference = exact[0]
-        axes[0, k].imshow(np.clip(image, 0, 1) ** (1 / 2.2))
+        axes[0, k].imshow(srgb_encode(image))
         axes[0, k].set_title(f"{method}\n{row['triangles']} triangles", fontsize=9)
         shown = axes[1, k].imshow(np.abs(image - reference).max(axis=2) * 255, cmap="magma",
                                   vmin=0, vmax=8)
