@@ -12,13 +12,16 @@ import json
 import os
 import secrets
 from pathlib import Path
-from typing import Protocol
+from typing import TYPE_CHECKING, Protocol
 
 import numpy as np
 
 from polyshade_cli import __version__
 from polyshade_cli.errors import InputError
 from polyshade_cli.io.color import srgb8, srgb_encode
+
+if TYPE_CHECKING:
+    import OpenImageIO as oiio
 
 SUPPORTED_OUTPUT_SUFFIXES = (".png", ".exr")
 
@@ -115,28 +118,55 @@ def write_image(path: Path, image: np.ndarray, depth: np.ndarray, camera: ImageC
     InputError
         The path cannot be written as an image, or writing failed.
     """
-    import OpenImageIO as oiio
-
     check_output_path(path)
-    height, width = depth.shape
     if path.suffix.lower() == ".exr":
-        pixels = np.concatenate([image, depth[..., None]], axis=2).astype(np.float32)
-        spec = oiio.ImageSpec(width, height, 5, oiio.FLOAT)
-        spec.channelnames = ("R", "G", "B", "A", "Z")
-        spec.alpha_channel, spec.z_channel = 3, 4
-        spec.attribute("compression", "zip")
-        spec.attribute("worldtocamera", oiio.TypeDesc("matrix"),
-                       imath_matrix(camera.exr_world_to_camera))
-        spec.attribute("worldToNDC", oiio.TypeDesc("matrix"), imath_matrix(camera.exr_world_to_ndc))
+        pixels, spec = _exr_layout(image, depth, camera)
     else:
-        pixels = png_pixels(image, bit_depth, alpha)
-        spec = oiio.ImageSpec(width, height, pixels.shape[2],
-                              oiio.UINT8 if bit_depth == 8 else oiio.UINT16)
-        if alpha:
-            spec.alpha_channel = 3
+        pixels, spec = _png_layout(image, depth.shape, bit_depth, alpha)
     spec.attribute("DateTime", "")  # no time stamp: identical inputs give identical bytes
     spec.attribute("Software", f"polyshade {__version__}")
     spec.attribute("ImageDescription", json.dumps({"camera": camera.describe()}))
+    _write_atomically(path, pixels, spec)
+
+
+def _exr_layout(image: np.ndarray, depth: np.ndarray, camera: ImageCamera
+                ) -> tuple[np.ndarray, oiio.ImageSpec]:
+    """The EXR pixels (H, W, 5) float32 (RGBA and Z) of ``image`` (H, W, 4) and ``depth``
+    (H, W), and their ImageSpec: zip-compressed, with the camera's matrices."""
+    import OpenImageIO as oiio
+
+    height, width = depth.shape
+    pixels = np.concatenate([image, depth[..., None]], axis=2).astype(np.float32)
+    spec = oiio.ImageSpec(width, height, 5, oiio.FLOAT)
+    spec.channelnames = ("R", "G", "B", "A", "Z")
+    spec.alpha_channel, spec.z_channel = 3, 4
+    spec.attribute("compression", "zip")
+    spec.attribute("worldtocamera", oiio.TypeDesc("matrix"),
+                   imath_matrix(camera.exr_world_to_camera))
+    spec.attribute("worldToNDC", oiio.TypeDesc("matrix"), imath_matrix(camera.exr_world_to_ndc))
+    return pixels, spec
+
+
+def _png_layout(image: np.ndarray, shape: tuple[int, int], bit_depth: int, alpha: bool
+                ) -> tuple[np.ndarray, oiio.ImageSpec]:
+    """The PNG pixels (H, W, 3 or 4) of ``image`` (H, W, 4) (``png_pixels``) and their
+    ImageSpec, for an image of ``shape`` (H, W)."""
+    import OpenImageIO as oiio
+
+    height, width = shape
+    pixels = png_pixels(image, bit_depth, alpha)
+    spec = oiio.ImageSpec(width, height, pixels.shape[2],
+                          oiio.UINT8 if bit_depth == 8 else oiio.UINT16)
+    if alpha:
+        spec.alpha_channel = 3
+    return pixels, spec
+
+
+def _write_atomically(path: Path, pixels: np.ndarray, spec: oiio.ImageSpec) -> None:
+    """Write ``pixels`` (H, W, C) as ``spec`` says into a temporary file next to ``path``,
+    then rename it over ``path``; the temporary file never outlives the call."""
+    import OpenImageIO as oiio
+
     tmp = path.parent / f".{path.name}.{os.getpid()}.{secrets.token_hex(4)}.tmp{path.suffix}"
     try:
         out = oiio.ImageOutput.create(str(tmp))
