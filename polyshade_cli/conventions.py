@@ -3,7 +3,7 @@
 Array layouts
 -------------
 - *Rows*: meshes and everything per vertex or per face before shading are (N, 3) arrays,
-  one point, normal or colour per row (``io.mesh.MeshData``, ``pipeline.prepare``,
+  one point, normal or colour per row (``io.meshdata.MeshData``, ``pipeline.prepare``,
   ``Camera.project``'s input).
 - *Components*: shading works on (3, N) arrays, one component per row and the pixels or
   triangles along the last axis, so that each component is a contiguous 1-D array

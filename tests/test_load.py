@@ -247,6 +247,14 @@ def test_fifo_is_not_opened(tmp_path: Path) -> None:
     assert load_error(path) == f"{path}: not a regular file"  # and does not block
 
 
+def test_paths_stat_cannot_take(tmp_path: Path) -> None:
+    (tmp_path / "f").write_text("v 0 0 0\n")
+    through_a_file = tmp_path / "f" / "x.obj"
+    assert load_error(through_a_file) == f"{through_a_file}: cannot access: Not a directory"
+    with_nul = tmp_path / "a\0.obj"  # an uncaught ValueError before files.file_status
+    assert load_error(with_nul) == f"{with_nul}: cannot access: embedded null byte"
+
+
 def test_unsupported_suffix(tmp_path: Path) -> None:
     path = tmp_path / "x.xyz"
     path.write_text("0 0 0\n")
