@@ -118,6 +118,13 @@ def _read_with_trimesh(path: Path, suffix: str) -> MeshData:
 def _read_trimeshes(path: Path, file_type: str) -> tuple[list[trimesh.Trimesh], dict | None]:
     """Parse the file with trimesh.
 
+    Parameters
+    ----------
+    path : Path
+        A regular file.
+    file_type : str
+        trimesh's name of its format: ``ply``, ``stl`` or ``off``.
+
     Returns
     -------
     meshes : list of trimesh.Trimesh
@@ -244,6 +251,18 @@ def _drop_invalid(data: MeshData) -> MeshData:
     used = np.unique(kept)
     lookup = np.zeros(vertex_count, dtype=np.int64)
     lookup[used] = np.arange(len(used))
+    dropped = _dropped(uses_bad, bad_vertex, out_of_range)
+    warning = f"{data.path}: dropped {dropped} (--drop-invalid)"
+    return replace(
+        data, vertices=data.vertices[used], faces=lookup[kept],
+        normals=None if data.normals is None else data.normals[used],
+        colors=None if data.colors is None else data.colors[used],
+        warnings=(*data.warnings, warning))
+
+
+def _dropped(uses_bad: np.ndarray, bad_vertex: np.ndarray, out_of_range: np.ndarray) -> str:
+    """What ``_drop_invalid`` dropped, from its masks of the faces (F,) using bad vertices,
+    of the bad vertices (V,) and of the faces (F,) with out-of-range indices."""
     parts = []
     if uses_bad.any():
         parts.append(f"{int(uses_bad.sum())} faces using {int(bad_vertex.sum())} vertices with "
@@ -253,12 +272,7 @@ def _drop_invalid(data: MeshData) -> MeshData:
     if not parts:  # only unused vertices were invalid
         parts.append(f"{int(bad_vertex.sum())} unused vertices with non-finite or huge "
                      "coordinates")
-    warning = f"{data.path}: dropped {' and '.join(parts)} (--drop-invalid)"
-    return replace(
-        data, vertices=data.vertices[used], faces=lookup[kept],
-        normals=None if data.normals is None else data.normals[used],
-        colors=None if data.colors is None else data.colors[used],
-        warnings=(*data.warnings, warning))
+    return " and ".join(parts)
 
 
 def _validate(data: MeshData) -> None:
