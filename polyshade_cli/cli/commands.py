@@ -32,7 +32,7 @@ from polyshade_cli.cli.params import schema_options
 from polyshade_cli.cli.reports import merge_reports, render_one
 from polyshade_cli.errors import InputError
 from polyshade_cli.io.image import check_output_path
-from polyshade_cli.io.mesh import MeshData
+from polyshade_cli.io.meshdata import MeshData
 from polyshade_cli.pipeline.render import load_meshes, validate_scene
 from polyshade_cli.scene import schema
 from polyshade_cli.scene.model import Scene, SceneObject

@@ -10,7 +10,7 @@ from pathlib import Path
 from typing import Any
 
 from polyshade_cli.errors import InputError
-from polyshade_cli.io.mesh import MeshData
+from polyshade_cli.io.meshdata import MeshData
 from polyshade_cli.scene import schema
 from polyshade_cli.scene.model import Scene
 

@@ -10,7 +10,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from polyshade_cli.io.mesh import MeshData
+from polyshade_cli.io.meshdata import MeshData
 from polyshade_cli.pipeline.normals import face_normals, welded_crease_normals
 from polyshade_cli.pipeline.transform import transform_mesh
 
