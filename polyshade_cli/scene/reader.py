@@ -13,9 +13,7 @@ from __future__ import annotations
 import difflib
 import json
 import math
-import os
 import re
-import stat
 import tomllib
 from collections.abc import Callable, Collection, Mapping, Sequence
 from dataclasses import dataclass
@@ -25,6 +23,7 @@ from typing import Any, NoReturn
 
 from polyshade_cli.conventions import unit_vector
 from polyshade_cli.errors import InputError
+from polyshade_cli.files import FileKind, file_status
 from polyshade_cli.scene import schema
 from polyshade_cli.scene.model import (
     LIGHT_TYPES,
@@ -458,16 +457,14 @@ def resolve_mesh(mesh: str, folder: Path, label: str) -> Path:
         the ones the user wrote).
     """
     path = (folder / mesh).absolute()
-    try:
-        mode = os.stat(path).st_mode
-    except FileNotFoundError:
-        raise _Invalid(f"{label}: mesh file not found: {_show_path(path)}") from None
-    except OSError as error:
-        reason = error.strerror or type(error).__name__
-        raise _Invalid(f"{label}: cannot access mesh file {_show_path(path)}: {reason}") from None
-    except ValueError as error:  # e.g. an embedded NUL character
-        raise _Invalid(f"{label}: invalid mesh path {_quote(mesh)}: {error}") from None
-    if not stat.S_ISREG(mode):
+    status = file_status(path)
+    if status.kind is FileKind.MISSING:
+        raise _Invalid(f"{label}: mesh file not found: {_show_path(path)}")
+    if status.kind is FileKind.INACCESSIBLE:
+        raise _Invalid(f"{label}: cannot access mesh file {_show_path(path)}: {status.reason}")
+    if status.kind is FileKind.INVALID:
+        raise _Invalid(f"{label}: invalid mesh path {_quote(mesh)}: {status.reason}")
+    if not status.regular:
         raise _Invalid(f"{label}: mesh is not a regular file: {_show_path(path)}")
     return path
 
@@ -508,17 +505,15 @@ def _read_scene(data: dict[str, object], source: Path, methods: Collection[str])
 
 def _read_text(path: Path) -> str:
     """Read the scene file as UTF-8 text, refusing anything but a regular file."""
+    status = file_status(path)
+    problem = {FileKind.MISSING: "no such file"}.get(status.kind, status.reason)
+    if not status.regular:
+        raise InputError(f"{path}: cannot read scene file: {problem or 'not a regular file'}")
     try:
-        if not stat.S_ISREG(os.stat(path).st_mode):
-            raise InputError(f"{path}: cannot read scene file: not a regular file")
         data = Path(path).read_bytes()
-    except FileNotFoundError:
-        raise InputError(f"{path}: cannot read scene file: no such file") from None
-    except OSError as error:
+    except OSError as error:  # removed or made unreadable since
         reason = error.strerror or type(error).__name__
         raise InputError(f"{path}: cannot read scene file: {reason}") from None
-    except ValueError as error:  # e.g. an embedded NUL character
-        raise InputError(f"{path}: cannot read scene file: {error}") from None
     try:
         return data.decode("utf-8")
     except UnicodeDecodeError as error:
