@@ -1,4 +1,5 @@
-"""Fast Phong mathematics (polyshade_cli.fastphong) against independent references.
+"""Fast Phong mathematics (polyshade_cli.shading.fast_phong.taylor) against independent
+references.
 
 Reference numbers are from ../shared/notes/fast-phong-and-illumination.md, sections 1.2, 2.1 and 4.
 """

@@ -1,4 +1,4 @@
-"""Tests of polyshade_cli.load: reading meshes, their normals and colours, and refusing bad
+"""Tests of polyshade_cli.io.mesh: reading meshes, their normals and colours, and refusing bad
 files with one-line messages."""
 
 from __future__ import annotations

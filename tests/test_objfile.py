@@ -1,5 +1,5 @@
-"""Tests of the OBJ reader (polyshade_cli.objfile) and of polygon triangulation
-(polyshade_cli.polygons)."""
+"""Tests of the OBJ reader (polyshade_cli.io.obj) and of polygon triangulation
+(polyshade_cli.io.polygons)."""
 
 from __future__ import annotations
 

@@ -1,4 +1,5 @@
-"""Tests of polyshade_cli.prepare: transforms, face normals and crease-split vertex normals."""
+"""Tests of polyshade_cli.pipeline.prepare (transform, normals): transforms, face normals and
+crease-split vertex normals."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""Tests of polyshade_cli.scenefile: TOML scene files into validated scenes."""
+"""Tests of polyshade_cli.scene.reader: TOML scene files into validated scenes."""
 
 from __future__ import annotations
 
