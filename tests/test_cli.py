@@ -1,16 +1,26 @@
-"""The command line: success paths, JSON report, outputs, and every error path."""
+"""The command line: success paths, JSON report, outputs, and every error path.
+
+Most tests run the command line in this process (``run``: ``inprocess.run_cli``, which
+reports the exit status and stderr a fresh interpreter would); the tests of the process
+boundary itself start ``python -m polyshade_cli`` (``run_interpreter``): the entry point's
+success and error exits, byte-identical outputs across fresh interpreters, concurrent
+writers and signals.
+"""
 
 from __future__ import annotations
 
 import json
+import signal
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import numpy as np
 import OpenImageIO as oiio
 import pytest
 from conftest import write_obj
+from inprocess import CliRun, run_cli
 
 from polyshade_cli import shapes
 from polyshade_cli.io.image import png_pixels
@@ -19,7 +29,13 @@ REPO = Path(__file__).resolve().parents[1]
 SCENES = REPO / "scenes"
 
 
-def run(*args: str, cwd: Path | None = None) -> subprocess.CompletedProcess:
+def run(*args: str, cwd: Path | None = None) -> CliRun:
+    """``polyshade ARGS`` in this process."""
+    return run_cli(*args, cwd=cwd)
+
+
+def run_interpreter(*args: str, cwd: Path | None = None) -> subprocess.CompletedProcess:
+    """``polyshade ARGS`` in a fresh interpreter, ``python -m polyshade_cli``."""
     return subprocess.run([sys.executable, "-m", "polyshade_cli", *args], capture_output=True,
                           text=True, cwd=cwd, timeout=120)
 
@@ -39,9 +55,11 @@ def read(path: Path) -> tuple[np.ndarray, oiio.ImageSpec]:
 
 
 def test_render_png_with_json_report(tmp_path, sphere):
+    """Through the entry point, ``python -m polyshade_cli``: exit 0, nothing on stderr (not
+    even a warning while importing), the JSON report on stdout."""
     out = tmp_path / "s.png"
-    proc = run("render", str(sphere), "-o", str(out), "--resolution", "120,90", "--json",
-               "--quiet")
+    proc = run_interpreter("render", str(sphere), "-o", str(out), "--resolution", "120,90",
+                           "--json", "--quiet")
     assert proc.returncode == 0, proc.stderr
     assert proc.stderr == ""
     report = json.loads(proc.stdout)
@@ -55,9 +73,10 @@ def test_render_png_with_json_report(tmp_path, sphere):
 
 
 def test_outputs_are_byte_identical_across_runs(tmp_path, sphere):
+    """Each run a fresh interpreter (its own hash seed, nothing cached from a previous run)."""
     for name in ("a.png", "b.png", "a.exr", "b.exr"):
-        assert run("render", str(sphere), "-o", str(tmp_path / name), "--resolution", "64,48",
-                   "--quiet").returncode == 0
+        assert run_interpreter("render", str(sphere), "-o", str(tmp_path / name),
+                               "--resolution", "64,48", "--quiet").returncode == 0
     assert (tmp_path / "a.png").read_bytes() == (tmp_path / "b.png").read_bytes()
     assert (tmp_path / "a.exr").read_bytes() == (tmp_path / "b.exr").read_bytes()
     assert not list(tmp_path.glob(".*"))  # no temporary files left behind
@@ -182,10 +201,10 @@ BAD_CALLS = [
 ]
 
 
-@pytest.mark.parametrize("args, needle", BAD_CALLS)
-@pytest.mark.parametrize("suffix", [".png", ".exr"])
-def test_bad_input_exits_2_with_one_line_and_writes_nothing(tmp_path, sphere, args, needle,
-                                                            suffix):
+def bad_call(tmp_path: Path, sphere: Path, args: list[str], suffix: str
+             ) -> tuple[list[str], Path]:
+    """The files of the BAD_CALLS in ``tmp_path``, the arguments after ``polyshade`` of one
+    call, and the output that exists before it (and must stay as it is)."""
     (tmp_path / "d").mkdir()
     bad_scene = tmp_path / "bad.toml"
     bad_scene.write_text(f'[render]\nresolutoin = [4, 4]\n[[object]]\nmesh = "{sphere}"\n')
@@ -200,7 +219,12 @@ def test_bad_input_exits_2_with_one_line_and_writes_nothing(tmp_path, sphere, ar
     argv = [a.format(**names) if a.startswith("{") and "model" not in a else a for a in args]
     if "-o" in argv:  # a batch: its outputs go next to the inputs' names
         argv[argv.index("-o") + 1] = str(tmp_path / argv[argv.index("-o") + 1])
-    proc = run("render", *argv, *([] if "-o" in argv else ["-o", str(out)]))
+    return ["render", *argv, *([] if "-o" in argv else ["-o", str(out)])], out
+
+
+def check_bad_call(proc: CliRun | subprocess.CompletedProcess, tmp_path: Path, out: Path,
+                   needle: str) -> None:
+    """Exit 2, one line naming the problem, no traceback, nothing written."""
     assert proc.returncode == 2, proc.stderr
     lines = proc.stderr.strip().splitlines()
     assert len(lines) == 1 and needle in lines[0], proc.stderr
@@ -208,6 +232,27 @@ def test_bad_input_exits_2_with_one_line_and_writes_nothing(tmp_path, sphere, ar
     assert out.read_bytes() == b"previous"
     assert sorted(p.name for p in tmp_path.iterdir()) == ["bad.toml", "d", "garbage.ply",
                                                           "nan.obj", out.name]
+
+
+@pytest.mark.parametrize("args, needle", BAD_CALLS)
+@pytest.mark.parametrize("suffix", [".png", ".exr"])
+def test_bad_input_exits_2_with_one_line_and_writes_nothing(tmp_path, sphere, args, needle,
+                                                            suffix):
+    argv, out = bad_call(tmp_path, sphere, args, suffix)
+    check_bad_call(run(*argv), tmp_path, out, needle)
+
+
+@pytest.mark.parametrize("args, needle", [
+    (["{sphere}", "--resolution", "abc"], "--resolution"),
+    (["{garbage}"], "garbage.ply"),
+], ids=["usage-error", "input-error"])
+def test_the_interpreter_exits_2_with_one_line_and_writes_nothing(tmp_path, sphere, args,
+                                                                  needle):
+    """The same through ``python -m polyshade_cli``: a bad option value (click's usage
+    error) and a broken mesh file (an ``InputError`` of the loader): the process's status is
+    2, and no traceback or warning reaches stderr."""
+    argv, out = bad_call(tmp_path, sphere, args, ".png")
+    check_bad_call(run_interpreter(*argv), tmp_path, out, needle)
 
 
 @pytest.mark.parametrize("output", ["x.jpg", "nofolder/x.png", "d"])
@@ -287,7 +332,7 @@ def test_two_processes_writing_one_output_leave_one_complete_file(tmp_path, sphe
     pixels, spec = read(out)
     assert (spec.width, spec.height) == (800, 600) and pixels.any()
     singles = []
-    for shading in ("phong", "flat"):
+    for shading in ("phong", "flat"):  # a single writer's file, made in this process
         one = tmp_path / f"{shading}.png"
         assert run("render", str(sphere), "-o", str(one), "--resolution", "800,600",
                    "--shading", shading).returncode == 0
@@ -299,19 +344,27 @@ def test_two_processes_writing_one_output_leave_one_complete_file(tmp_path, sphe
                                                     ("SIGINT", 130, "interrupted")])
 def test_signals_leave_only_complete_outputs(tmp_path, sphere, signame, code, message):
     """A signal in the middle of a batch: exit 143 or 130, no temporary file, and every output
-    that exists is a complete image."""
-    import signal
-    import time
-
+    that exists is a complete image. The signal is sent once the batch's first image is
+    written (every input is read before the first output)."""
     inputs = []
     for k in range(40):
         link = tmp_path / f"m{k:02d}.obj"
         link.symlink_to(sphere)
         inputs.append(str(link))
+    # SIGINT as the default: a background job of a non-interactive shell inherits SIGINT
+    # ignored, and Python keeps it ignored (no KeyboardInterrupt); the command line rightly
+    # respects that, but here the signal must arrive
     proc = subprocess.Popen([sys.executable, "-m", "polyshade_cli", "render", *inputs, "-o",
                              str(tmp_path / "{model}.png"), "--resolution", "1024,1024",
-                             "--quiet"], stderr=subprocess.PIPE, text=True)
-    time.sleep(2.5)
+                             "--quiet"], stderr=subprocess.PIPE, text=True,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
+    first = tmp_path / "m00.png"
+    deadline = time.monotonic() + 60
+    while not first.exists() and proc.poll() is None and time.monotonic() < deadline:
+        time.sleep(0.01)
+    if not first.exists():
+        proc.kill()
+        pytest.fail(f"no first image within 60 s (exit {proc.wait()}): {proc.stderr.read()}")
     proc.send_signal(getattr(signal, signame))
     _, err = proc.communicate(timeout=60)
     assert proc.returncode == code, err
@@ -323,19 +376,17 @@ def test_signals_leave_only_complete_outputs(tmp_path, sphere, signame, code, me
 
 @pytest.mark.parametrize("debug", [False, True])
 def test_internal_errors_exit_1_with_one_line_and_a_traceback_only_with_debug(
-        tmp_path, sphere, monkeypatch, capsys, debug):
+        tmp_path, sphere, monkeypatch, debug):
     import polyshade_cli.cli.reports as render_module
-    from polyshade_cli.cli import main
 
     def broken(*args, **kwargs):
         raise ZeroDivisionError("simulated bug")
 
     monkeypatch.setattr(render_module, "render_scene", broken)
     out = tmp_path / "x.png"
-    with pytest.raises(SystemExit) as exit_info:
-        main(["render", str(sphere), "-o", str(out), *(["--debug"] if debug else [])])
-    err = capsys.readouterr().err
-    assert exit_info.value.code == 1
+    proc = run("render", str(sphere), "-o", str(out), *(["--debug"] if debug else []))
+    err = proc.stderr
+    assert proc.returncode == 1
     assert err.splitlines()[0] == "polyshade: internal error: ZeroDivisionError: simulated bug"
     assert ("Traceback" in err) == debug
     assert len(err.splitlines()) == 1 or debug
