@@ -12,8 +12,6 @@ property, fuzz and fault tests of the suite (read from the test modules).
 from __future__ import annotations
 
 import ast
-import contextlib
-import io
 import json
 import os
 import re
@@ -23,6 +21,8 @@ import tempfile
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
+
+from inprocess import run_cli
 
 REPO = Path(__file__).resolve().parents[1]
 SHARED_MESHES = REPO.parent / "shared" / "meshes"
@@ -246,23 +246,18 @@ class Outcome:
 
 
 def run_case(case: Case, folder: Path) -> Outcome:
-    """Build ``case`` in ``folder`` and run the CLI on it in this process."""
-    from polyshade_cli.cli import main
-
+    """Build ``case`` in ``folder`` and run the CLI on it in this process (``run_cli``:
+    stderr with the warnings a fresh interpreter would print)."""
     out = folder / "out.png"
     argv = ["render", *case.build(folder), "-o", str(out), "--resolution", "32,24"]
     if "--resolution" in argv[2:-2]:
         argv = argv[:-2]  # the case sets its own
-    err = io.StringIO()
-    with contextlib.redirect_stderr(err), contextlib.redirect_stdout(io.StringIO()) as std:
-        try:
-            main(argv)
-        except SystemExit as exit_info:
-            status = int(exit_info.code)
-    lines = [line.replace(str(folder), "DIR") for line in err.getvalue().splitlines()
+    proc = run_cli(*argv)
+    status = proc.returncode
+    lines = [line.replace(str(folder), "DIR") for line in proc.stderr.splitlines()
              if not line.startswith("wrote ")]
     if "--json" in argv and status == 0:
-        counts = json.loads(std.getvalue())["triangles"]
+        counts = json.loads(proc.stdout)["triangles"]
         lines.append("triangles: " + json.dumps(counts))
     return Outcome(status, tuple(lines), out.exists())
 

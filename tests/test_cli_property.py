@@ -4,8 +4,6 @@ whatever the threads and chunk sizes."""
 
 from __future__ import annotations
 
-import contextlib
-import io
 import math
 from pathlib import Path
 
@@ -14,9 +12,9 @@ import pytest
 from conftest import write_obj
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
+from inprocess import run_cli
 
 from polyshade_cli import shapes
-from polyshade_cli.cli import main
 from polyshade_cli.pipeline.raster import coverage as raster
 
 
@@ -29,14 +27,10 @@ def folder(tmp_path_factory) -> Path:
 
 
 def run_main(argv: list[str]) -> tuple[int, str]:
-    """Exit status and stderr of the CLI run in this process."""
-    err = io.StringIO()
-    with contextlib.redirect_stderr(err), contextlib.redirect_stdout(io.StringIO()):
-        try:
-            main(argv)
-        except SystemExit as exit_info:
-            code = exit_info.code
-    return code, err.getvalue()
+    """Exit status and stderr of the CLI run in this process (with the warnings a fresh
+    interpreter would print)."""
+    proc = run_cli(*argv)
+    return proc.returncode, proc.stderr
 
 
 NUMBER = st.one_of(st.floats(allow_nan=True, allow_infinity=True).map(repr),

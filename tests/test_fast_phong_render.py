@@ -8,13 +8,12 @@ differences, float32 drift).
 from __future__ import annotations
 
 import json
-import subprocess
-import sys
 from dataclasses import replace
 
 import numpy as np
 import pytest
 from conftest import shared, write_obj
+from inprocess import run_cli
 
 from polyshade_cli import shapes
 from polyshade_cli.pipeline.render import render_scene
@@ -177,15 +176,12 @@ def test_a_face_cut_by_the_near_plane_falls_back_and_stays_finite(tmp_path):
 def test_json_reports_fallbacks_and_blinn_is_required(tmp_path):
     v, f, _ = shapes.icosphere(1)
     mesh = write_obj(tmp_path / "ico.obj", v, f)
-    base = [sys.executable, "-m", "polyshade_cli", "render", str(mesh), "--resolution", "64,48",
-            "--shading", "fast-phong", "--quiet"]
-    proc = subprocess.run([*base, "-o", str(tmp_path / "a.png"), "--json",
-                           "--crease-angle", "180"], capture_output=True, text=True)
+    base = ["render", str(mesh), "--resolution", "64,48", "--shading", "fast-phong", "--quiet"]
+    proc = run_cli(*base, "-o", str(tmp_path / "a.png"), "--json", "--crease-angle", "180")
     assert proc.returncode == 0, proc.stderr
     report = json.loads(proc.stdout)["fast_phong"]
     assert report["triangles"] > 0 and report["fallback_taylor_error"] > 0
-    proc = subprocess.run([*base, "-o", str(tmp_path / "b.png"), "--specular-model", "phong"],
-                          capture_output=True, text=True)
+    proc = run_cli(*base, "-o", str(tmp_path / "b.png"), "--specular-model", "phong")
     assert proc.returncode == 2 and "blinn" in proc.stderr
     assert not (tmp_path / "b.png").exists()
 

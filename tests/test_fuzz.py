@@ -25,13 +25,10 @@ import random
 import re
 import signal
 import struct
-import subprocess
-import sys
 import tempfile
 import time
 import warnings
 from collections.abc import Callable, Iterator
-from concurrent.futures import ThreadPoolExecutor
 from functools import partial
 from pathlib import Path
 
@@ -40,6 +37,7 @@ import pytest
 from conftest import shared
 from hypothesis import HealthCheck, currently_in_test_context, event, given, note, settings
 from hypothesis import strategies as st
+from inprocess import CliTimeout, run_cli
 
 from polyshade_cli.errors import InputError
 from polyshade_cli.io.mesh import SUPPORTED_MESH_SUFFIXES, MeshData, load_mesh
@@ -713,9 +711,10 @@ def cli_cases() -> list[tuple[str, bytes, dict[str, bytes]]]:
     return cases
 
 
-def run_cli(case: tuple[str, bytes, dict[str, bytes]], folder: Path,
+def render_case(case: tuple[str, bytes, dict[str, bytes]], folder: Path,
             options: tuple[str, ...] = ()) -> tuple[int | None, str | None]:
-    """Render one fuzzed file with the command line: its exit status and what went wrong
+    """Render one fuzzed file with the command line (in this process: ``run_cli`` gives
+    what a fresh interpreter would, warnings included): its exit status and what went wrong
     (None if nothing)."""
     name, data, extras = case
     folder.mkdir()
@@ -723,12 +722,10 @@ def run_cli(case: tuple[str, bytes, dict[str, bytes]], folder: Path,
     out = folder / "out" / "out.png"
     out.parent.mkdir()
     # a small image: a fuzzed scene file may ask for a huge one
-    command = [sys.executable, "-m", "polyshade_cli", "render", str(path), "-o", str(out),
-               "--resolution", "96,72", *options]
     try:
-        proc = subprocess.run(command, capture_output=True, text=True, timeout=120,
-                              cwd=folder)
-    except subprocess.TimeoutExpired:
+        proc = run_cli("render", str(path), "-o", str(out), "--resolution", "96,72",
+                       *options, cwd=folder, timeout=120)
+    except CliTimeout:
         return None, f"{name} {data!r}: no exit within 120 s"
     what = f"{name} {data!r}: exit {proc.returncode}, stderr {proc.stderr!r}"
     lines = proc.stderr.splitlines()
@@ -750,9 +747,7 @@ def test_cli_on_fuzzed_files(tmp_path: Path) -> None:
     image; never a traceback or another status."""
     cases = cli_cases()
     assert len(cases) == 15
-    with ThreadPoolExecutor(max_workers=2) as pool:
-        results = list(pool.map(run_cli, cases, [tmp_path / f"case{k:02d}"
-                                                 for k in range(len(cases))]))
+    results = [render_case(case, tmp_path / f"case{k:02d}") for k, case in enumerate(cases)]
     problems = [problem for _, problem in results if problem is not None]
     assert not problems, "\n".join(problems)
     statuses = [status for status, _ in results]
@@ -763,5 +758,5 @@ def test_cli_on_fuzzed_files(tmp_path: Path) -> None:
 def test_cli_on_fixed_bugs(tmp_path: Path, name: str, data: bytes, drop_invalid: bool) -> None:
     """The fixed bugs' reproductions through the command line."""
     options = ("--drop-invalid",) if drop_invalid else ()
-    _, problem = run_cli((name, data, {}), tmp_path / "case", options)
+    _, problem = render_case((name, data, {}), tmp_path / "case", options)
     assert problem is None, problem
