@@ -1,22 +1,43 @@
-"""Shared helpers: small mesh files written into a test's temporary folder; the hypothesis
-profiles."""
+"""Shared helpers: small mesh files written into a test's temporary folder, the real ones of
+../shared/meshes; the hypothesis profiles; the one-line summary of the skipped tests."""
 
 from __future__ import annotations
 
 import os
+from collections import Counter
 from pathlib import Path
 
 import numpy as np
 import pytest
 from hypothesis import settings
 
+# ../shared/meshes: real and deliberately broken meshes, in a folder beside the repository
+# that CI and the developers have; the tests that read them are skipped without it
 SHARED_MESHES = Path(__file__).resolve().parents[2] / "shared" / "meshes"
+SHARED_ABSENT = "../shared/meshes not found (a user's clone has no ../shared; CI has it)"
 
 # `make test` is the gate every change passes: the same examples every run ("gate"). To look
-# for new failures, run with random examples: HYPOTHESIS_PROFILE=explore make test.
+# for new failures, run with random examples: HYPOTHESIS_PROFILE=explore make test. `make
+# test-fast`, the edit loop, runs the property tests with a tenth of their examples ("fast":
+# the gate's examples, scaled below since a test's own @settings overrides any profile).
+FAST_EXAMPLES = 0.1
 settings.register_profile("gate", derandomize=True)
 settings.register_profile("explore", derandomize=False)
-settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "gate"))
+settings.register_profile("fast", derandomize=True)
+PROFILE = os.environ.get("HYPOTHESIS_PROFILE", "gate")
+settings.load_profile(PROFILE)
+
+
+def pytest_collection_modifyitems(items) -> None:
+    """With the "fast" profile, every property test runs ``FAST_EXAMPLES`` of its examples
+    (its own ``@settings(max_examples=...)`` or the default 100), at least one."""
+    if PROFILE != "fast":
+        return
+    for test in {id(item.obj): item.obj for item in items if hasattr(item, "obj")}.values():
+        own = getattr(test, "_hypothesis_internal_use_settings", None)  # hypothesis's own
+        if getattr(test, "is_hypothesis_test", False) and own is not None:
+            test._hypothesis_internal_use_settings = settings(
+                own, max_examples=max(1, round(own.max_examples * FAST_EXAMPLES)))
 
 
 def write_obj(path: Path, vertices, faces, normals=None) -> Path:
@@ -35,5 +56,19 @@ def shared(name: str) -> Path:
     """A file of ../shared/meshes; skips the test when the folder is absent (a user's clone
     of the repository does not have it)."""
     if not SHARED_MESHES.is_dir():
-        pytest.skip(f"test meshes not found at {SHARED_MESHES}")
+        pytest.skip(SHARED_ABSENT)
     return SHARED_MESHES / name
+
+
+@pytest.hookimpl(trylast=True)  # after --durations: just above pytest's last line
+def pytest_terminal_summary(terminalreporter) -> None:
+    """One line: how many tests were skipped, and why (``-rs`` lists them one by one)."""
+    reasons = Counter()
+    for report in terminalreporter.stats.get("skipped", []):
+        reason = report.longrepr[2] if isinstance(report.longrepr, tuple) else "skipped"
+        reasons[reason.removeprefix("Skipped: ")] += 1
+    total = sum(reasons.values())
+    why = "; ".join(reason if n == total else f"{n} {reason}" for reason, n in
+                    reasons.most_common())
+    terminalreporter.write_line(f"skipped {total} test{'' if total == 1 else 's'}"
+                                + (f": {why}" if why else ""))
