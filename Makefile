@@ -1,4 +1,5 @@
-# polyshade: `make render` renders every scene in scenes/ into out/, `make test` runs the tests.
+# polyshade: `make render` renders every scene in scenes/ into out/, `make test` runs the tests
+# (the gate), `make test-fast` most of them in under a minute (the edit loop).
 # Both create the virtual environment .venv and install what they need on first use.
 
 PYTHON ?= python3
@@ -8,7 +9,7 @@ SOURCES := pyproject.toml $(shell find polyshade_cli -name "*.py")
 SCENES := $(wildcard scenes/*.toml)
 RENDERS := $(patsubst scenes/%.toml,out/%.png,$(SCENES))
 
-.PHONY: render test bench study reliability lint clean docs
+.PHONY: render test test-fast bench study reliability lint clean docs
 .DELETE_ON_ERROR:
 
 render: $(RENDERS)
@@ -31,9 +32,17 @@ out:
 out/%.png: scenes/%.toml $(wildcard scenes/meshes/*) $(SOURCES) $(VENV)/.installed | out
 	$(BIN)/polyshade render $< -o $@ --quiet
 
+# The gate: lint, then every test; the 15 slowest, and one line of how many were skipped and
+# why (the tests of ../shared/meshes, without that folder beside the repository).
 test: $(VENV)/.installed-test
 	$(BIN)/ruff check .
-	$(BIN)/python -m pytest
+	$(BIN)/python -m pytest --durations=15
+
+# The edit loop: the same without the tests marked slow (long renders, several fresh
+# interpreters) and with a tenth of the property tests' examples; stops at the first failure.
+test-fast: $(VENV)/.installed-test
+	$(BIN)/ruff check .
+	HYPOTHESIS_PROFILE=fast $(BIN)/python -m pytest -m "not slow" -x --durations=5
 
 bench: $(VENV)/.installed
 	$(BIN)/python benchmarks/bench.py

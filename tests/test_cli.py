@@ -72,6 +72,7 @@ def test_render_png_with_json_report(tmp_path, sphere):
     assert pixels.shape == (90, 120, 3) and spec.format == oiio.UINT8
 
 
+@pytest.mark.slow
 def test_outputs_are_byte_identical_across_runs(tmp_path, sphere):
     """Each run a fresh interpreter (its own hash seed, nothing cached from a previous run)."""
     for name in ("a.png", "b.png", "a.exr", "b.exr"):
@@ -321,6 +322,7 @@ def test_memory_estimate_refuses_what_cannot_fit(tmp_path, sphere):
         check_memory(scene, 50 * 10**6)
 
 
+@pytest.mark.slow
 def test_two_processes_writing_one_output_leave_one_complete_file(tmp_path, sphere):
     out = tmp_path / "same.png"
     procs = [subprocess.Popen([sys.executable, "-m", "polyshade_cli", "render", str(sphere),
@@ -340,6 +342,7 @@ def test_two_processes_writing_one_output_leave_one_complete_file(tmp_path, sphe
     assert out.read_bytes() in singles  # one writer's whole file, not a mixture
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("signame, code, message", [("SIGTERM", 143, "terminated"),
                                                     ("SIGINT", 130, "interrupted")])
 def test_signals_leave_only_complete_outputs(tmp_path, sphere, signame, code, message):

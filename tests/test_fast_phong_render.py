@@ -47,7 +47,7 @@ def max_difference(a, b):
     return float(np.abs(a[..., :3] - b[..., :3]).max())
 
 
-@pytest.mark.parametrize("level", [3, 4, 5, 6])
+@pytest.mark.parametrize("level", [3, 4, 5, pytest.param(6, marks=pytest.mark.slow)])
 @pytest.mark.parametrize("ns", [1.0, 20.0, 200.0])
 def test_icospheres_within_one_level_of_phong_with_the_default_tolerance(tmp_path, level, ns):
     """... and forward differences agree with direct evaluation on every one of them."""

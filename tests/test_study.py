@@ -9,11 +9,13 @@ import sys
 
 import numpy as np
 import OpenImageIO as oiio
+import pytest
 
 from polyshade_cli.shading import METHODS
 from polyshade_cli.study.sweep import COLUMNS, StudySettings, read_csv
 
 
+@pytest.mark.slow
 def test_quick_study_writes_consistent_results(tmp_path):
     out = tmp_path / "study"
     proc = subprocess.run([sys.executable, "-m", "polyshade_cli", "study", "-o", str(out),
