@@ -6,13 +6,14 @@ from __future__ import annotations
 from pathlib import Path
 
 import pytest
+from conftest import SHARED_ABSENT
 from reliability import CASES, REPO, SHARED_MESHES, run_case
 
 
 @pytest.mark.parametrize("case", CASES, ids=[c.name for c in CASES])
 def test_case_outcome(tmp_path: Path, case) -> None:
     if case.shared and not SHARED_MESHES.is_dir():
-        pytest.skip(f"test meshes not found at {SHARED_MESHES}")
+        pytest.skip(SHARED_ABSENT)
     out = tmp_path / "out.png"
     outcome = run_case(case, tmp_path)
     assert outcome.status == case.status, outcome.lines
