@@ -3,9 +3,9 @@
 The package is laid out as the pipeline it implements; each stage imports only from the
 stages before it::
 
-    scene (model, schema, reader) -> io (load) -> pipeline (prepare -> camera -> clip ->
-    raster) -> shading (registered methods) -> pipeline (composite; render composes) ->
-    io (write) -> study, cli
+    scene (model, schema, reader) -> io (load and write) -> pipeline (prepare -> camera ->
+    clip -> raster) -> shading (registered methods) -> pipeline (composite; render
+    composes) -> study, cli
 
 ``pipeline.render.render_scene`` renders a scene; ``cli`` is the command line. The shared
 helpers sit at the top: ``errors``, ``conventions`` (array layouts, spaces, colour spaces),

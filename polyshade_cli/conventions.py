@@ -21,8 +21,8 @@ Spaces and homogeneous coordinates
 - Homogeneous screen coordinates: ``Camera.world_to_screen`` maps (x, y, z, 1) to
   ``(X, Y, Z, W)`` (the matrix's row order), the screen position being (X / W, Y / W), Z the
   view depth and W = d (perspective) or 1 (orthographic). ``Camera.project`` and the clipper
-  store them per vertex as ``(X, Y, W, Z)`` (``HOMOGENEOUS_ORDER``), so that the first three
-  are what the perspective divide needs.
+  store them per vertex as ``(X, Y, W, Z)``, so that the first three are what the
+  perspective divide needs.
 
 Colour spaces
 -------------
@@ -34,9 +34,6 @@ PNGs are encoded on writing (``io.color``); EXRs hold linear values.
 from __future__ import annotations
 
 import numpy as np
-
-HOMOGENEOUS_ORDER = ("X", "Y", "W", "Z")
-"""The components of a projected vertex, in the order ``Camera.project`` returns them."""
 
 
 def dot3(u: np.ndarray, v: np.ndarray) -> np.ndarray:

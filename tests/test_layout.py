@@ -1,9 +1,10 @@
 """The package's layout is the pipeline: no import cycle, and no stage importing a later one.
 
 Every ``import`` of every module is read with ``ast``, those inside functions included (only
-those under ``if TYPE_CHECKING:`` are skipped: they never run), and resolved to the modules of
-``polyshade_cli`` they load (``from polyshade_cli.x import y`` loads ``x.y`` if that is a
-module, else ``x``; importing a package also runs its ``__init__``).
+those under ``if TYPE_CHECKING:`` are skipped: they never run), and resolved to the module of
+``polyshade_cli`` it names (``from polyshade_cli.x import y`` names ``x.y`` if that is a
+module, else ``x``) and to the packages above it, whose ``__init__`` runs first (except the
+importer's own packages, already running when it is imported).
 """
 
 from __future__ import annotations
@@ -20,14 +21,15 @@ STAGES = (
     ("polyshade_cli", "polyshade_cli.errors", "polyshade_cli.conventions", "polyshade_cli.files",
      "polyshade_cli.shapes", "polyshade_cli.scene"),
     ("polyshade_cli.io",),
-    ("polyshade_cli.pipeline.prepare", "polyshade_cli.pipeline.transform",
-     "polyshade_cli.pipeline.normals"),
+    # a module of pipeline/ not listed below belongs here, the earliest of its stages
+    ("polyshade_cli.pipeline", "polyshade_cli.pipeline.prepare",
+     "polyshade_cli.pipeline.transform", "polyshade_cli.pipeline.normals"),
     ("polyshade_cli.pipeline.camera",),
     ("polyshade_cli.pipeline.clip",),
     ("polyshade_cli.pipeline.raster",),
     ("polyshade_cli.shading",),
     ("polyshade_cli.pipeline.composite",),
-    ("polyshade_cli.pipeline.render", "polyshade_cli.pipeline"),
+    ("polyshade_cli.pipeline.render",),
     ("polyshade_cli.study",),
     ("polyshade_cli.cli", "polyshade_cli.__main__"),
 )
@@ -80,14 +82,28 @@ def imported_names(tree: ast.AST, module: str, is_package: bool) -> set[str]:
     return found
 
 
+def packages_above(name: str) -> set[str]:
+    """The packages ``polyshade_cli.a.b.c`` lies in: ``polyshade_cli``, ``polyshade_cli.a``,
+    ``polyshade_cli.a.b``."""
+    parts = name.split(".")
+    return {".".join(parts[:k]) for k in range(1, len(parts))}
+
+
+def dependencies(module: str, names: set[str], modules: set[str]) -> set[str]:
+    """The modules of ``modules`` that importing ``names`` from ``module`` runs: each named
+    module (``from x import y``: the module x.y, or x itself if y is a name in it) and the
+    packages above it, but not ``module`` itself nor the packages it lies in."""
+    targets = {name if name in modules else name.rpartition(".")[0] for name in names}
+    targets |= {p for t in targets for p in packages_above(t)}
+    return (targets & modules) - packages_above(module) - {module}
+
+
 def import_graph() -> dict[str, set[str]]:
     """Each module of the package and the modules of the package it imports."""
     graph = {}
     for module, path in MODULES.items():
         names = imported_names(ast.parse(path.read_text()), module, path.name == "__init__.py")
-        # ``from x import y``: the module x.y, or x itself if y is a name in it
-        targets = {name if name in MODULES else name.rpartition(".")[0] for name in names}
-        graph[module] = (targets & set(MODULES)) - {module}
+        graph[module] = dependencies(module, names, set(MODULES))
     return graph
 
 
@@ -153,6 +169,19 @@ def test_the_graph_is_read():
 
 def test_no_import_cycle():
     assert cycles(GRAPH) == []
+
+
+def test_a_cycle_through_a_package_init_is_found():
+    """A package whose ``__init__`` imports a module that imports back into the package's
+    modules: importing them runs the ``__init__`` first, a real cycle."""
+    modules = {"p", "p.pipeline", "p.pipeline.camera", "p.pipeline.render", "p.shading"}
+    graph = {"p": set(), "p.pipeline.camera": set(),
+             "p.pipeline": dependencies("p.pipeline", {"p.pipeline.render.render"}, modules),
+             "p.pipeline.render": dependencies("p.pipeline.render", {"p.shading.METHODS"},
+                                               modules),
+             "p.shading": dependencies("p.shading", {"p.pipeline.camera.Camera"}, modules)}
+    assert graph["p.shading"] == {"p.pipeline", "p.pipeline.camera"}
+    assert cycles(graph) == [["p.pipeline", "p.pipeline.render", "p.shading"]]
 
 
 def test_cycles_are_found():

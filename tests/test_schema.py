@@ -6,6 +6,7 @@ from __future__ import annotations
 import io
 import json
 from contextlib import redirect_stderr, redirect_stdout
+from fractions import Fraction
 from pathlib import Path
 
 import numpy as np
@@ -16,10 +17,17 @@ from conftest import write_obj
 from polyshade_cli import shapes
 from polyshade_cli.cli import main
 from polyshade_cli.cli.commands import render as render_command
+from polyshade_cli.errors import InputError
 from polyshade_cli.io.image import srgb8
 from polyshade_cli.scene import reader, schema
-from polyshade_cli.scene.model import Material, RenderSettings, Scene, SceneObject
-from polyshade_cli.shading import METHODS, ShadingMethod
+from polyshade_cli.scene.model import (
+    CameraSettings,
+    Material,
+    RenderSettings,
+    Scene,
+    SceneObject,
+)
+from polyshade_cli.shading import METHODS, ShadingMethod, register
 from polyshade_cli.study import plots
 
 
@@ -53,7 +61,21 @@ def test_every_flag_of_the_schema_is_an_option_of_render_and_nothing_else_is():
     assert set(options) - {"inputs", "output"} == set(declared)
     for name, setting in declared.items():
         assert setting.flag in options[name].opts
-        assert options[name].help == setting.help
+        assert options[name].help == schema.help_text(setting)
+
+
+def test_help_shows_the_models_defaults():
+    """The defaults in the help are the scene model's (declared once, in the dataclasses)."""
+    helps = {s.name: schema.help_text(s) for s in schema.SETTINGS}
+    defaults = RenderSettings()
+    assert helps["resolution"].endswith(f"[{defaults.width},{defaults.height}].")
+    assert helps["crease_angle"].endswith("[60].") and defaults.crease_angle == 60.0
+    assert helps["shading"] == "Shading method [phong]."
+    assert helps["ambient"].endswith("[0.1,0.1,0.1].")
+    assert helps["camera_view_angle"].endswith(f"[{CameraSettings().view_angle:g}].")
+    shown = schema.BY_NAME["fast_phong_tolerance"].shown_default
+    assert float(Fraction(shown)) == defaults.fast_phong_tolerance
+    assert helps["no_background"] == schema.BY_NAME["no_background"].help  # flags: none
 
 
 def test_every_scene_file_key_of_the_schema_is_read(tmp_path):
@@ -80,16 +102,18 @@ def test_every_scene_file_key_of_the_schema_is_read(tmp_path):
             where = {"render": scene.render, "camera": scene.camera,
                      "material": scene.objects[0].material}[section]
             field = setting.field if setting.field != "resolution" else "width"
-            assert getattr(where, field) not in (None,), key
+            expected = {schema.Number: 1.0, schema.Vector: (0.5, 0.25, 1.0), schema.Flag: True,
+                        schema.Resolution: 8}.get(type(kind), value.strip('"'))
+            assert getattr(where, field) == expected, key
             path.write_text(table.replace(value, '"bad value"') + obj.replace(value, '"bad"'))
-            with pytest.raises(Exception, match=key):
+            with pytest.raises(InputError, match=key):
                 reader.load_scene(path, METHODS)
 
 
 def test_overrides_come_from_the_schema():
     scene = Scene(objects=(SceneObject(mesh=Path("a.ply"), shading="flat"),))
     out = schema.apply_overrides(scene, {"resolution": (10, 20), "no_background": True,
-                                         "fps_eval": "forward-difference",
+                                         "fast_phong_eval": "forward-difference",
                                          "camera_view_angle": 12.0, "up": "+Z",
                                          "ambient": (0.2, 0.2, 0.2), "threads": 3})
     assert (out.render.width, out.render.height, out.render.transparent) == (10, 20, True)
@@ -169,11 +193,22 @@ def toon_problem(settings, material):
 
 
 @pytest.fixture
-def toon(monkeypatch):
-    method = ShadingMethod(name="toon", kernel=shade_toon, color="tab:orange",
-                           summary="one colour", problem=toon_problem)
-    monkeypatch.setitem(METHODS, "toon", method)
-    return method
+def toon():
+    method = register(ShadingMethod(name="toon", kernel=shade_toon, color="tab:orange",
+                                    problem=toon_problem))
+    yield method
+    del METHODS["toon"]
+
+
+def test_register_refuses_taken_names_and_unknown_options():
+    with pytest.raises(ValueError, match="taken"):
+        register(ShadingMethod(name="phong", kernel=shade_toon, color="k"))
+    with pytest.raises(ValueError, match="taken"):  # the JSON report's own key
+        register(ShadingMethod(name="camera", kernel=shade_toon, color="k"))
+    with pytest.raises(ValueError, match="RenderSettings"):
+        register(ShadingMethod(name="typo", kernel=shade_toon, color="k",
+                               options=("fast_phong_tolerence",)))
+    assert "typo" not in METHODS and "camera" not in METHODS
 
 
 def test_a_registered_method_renders_through_the_cli(tmp_path, sphere, toon):
@@ -221,3 +256,30 @@ def test_fast_phong_refuses_the_phong_specular_model_before_rendering(tmp_path, 
     assert not list(tmp_path.glob("*.png"))
     assert METHODS["fast-phong"].problem(RenderSettings(specular_model="phong"),
                                          Material(ks=0.0)) is None  # no specular term
+
+
+def test_camera_errors_come_before_any_image_is_written(tmp_path, sphere):
+    """A camera that cannot be built for the second input refuses the whole run: looking
+    straight down the world's up axis leaves no view-up."""
+    first = tmp_path / "a.obj"
+    first.write_bytes(sphere.read_bytes())
+    second = tmp_path / "b.toml"
+    second.write_text(f'[camera]\nposition = [0, 5, 0]\nfocal_point = [0, 0, 0]\n'
+                      f'[[object]]\nmesh = "{sphere}"\n')
+    code, err, _ = run_main(["render", str(first), str(second), "-o",
+                             str(tmp_path / "{model}.png"), "--resolution", "16,12"])
+    assert code == 2
+    assert err.splitlines() == ["polyshade: error: --camera-view-up / [camera] view_up: is "
+                                "parallel to the view direction"]
+    assert not list(tmp_path.glob("*.png"))
+
+
+def test_background_on_the_command_line_overrides_a_transparent_scene(tmp_path, sphere):
+    scene = tmp_path / "clear.toml"
+    scene.write_text(f'[render]\nno_background = true\nresolution = [16, 12]\n'
+                     f'[[object]]\nmesh = "{sphere}"\nscale = 0.01\n')
+    out = tmp_path / "x.png"
+    assert run_main(["render", str(scene), "-o", str(out), "--background", "1,0,0",
+                     "--quiet"])[0] == 0
+    pixels = read_pixels(out)
+    assert pixels.shape == (12, 16, 3) and tuple(pixels[0, 0]) == (255, 0, 0)

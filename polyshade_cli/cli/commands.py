@@ -33,7 +33,7 @@ from polyshade_cli.cli.reports import merge_reports, render_one
 from polyshade_cli.errors import InputError
 from polyshade_cli.io.image import check_output_path
 from polyshade_cli.io.meshdata import MeshData
-from polyshade_cli.pipeline.render import load_meshes, validate_scene
+from polyshade_cli.pipeline.render import check_camera, load_meshes, validate_scene
 from polyshade_cli.scene import schema
 from polyshade_cli.scene.model import Scene, SceneObject
 from polyshade_cli.scene.reader import load_scene
@@ -89,6 +89,7 @@ def render(ctx: click.Context, inputs: tuple[str, ...], output: str, **opts) -> 
     load_s = [load_new_meshes(scene, meshes) for scene in scenes]
     for scene in scenes:
         check_memory(scene, memory_available(), meshes)
+        check_camera(scene, meshes)
     if not opts["quiet"]:
         for warning in [*ignored, *(w for mesh in meshes.values() for w in mesh.warnings)]:
             click.echo(f"polyshade: warning: {warning}", err=True)

@@ -100,8 +100,8 @@ def ignored_method_options(given: Mapping[str, Any], scenes: list[Scene],
     warnings = []
     for name in given:
         field = schema.BY_NAME[name].field
-        owners = [m for m in methods.values() if field in m.options]
-        if owners and not any(m.name in used for m in owners):
-            shown = " or ".join(f"--shading {m.name}" for m in owners)
+        owners = [key for key, m in methods.items() if field in m.options]
+        if owners and not used & set(owners):
+            shown = " or ".join(f"--shading {key}" for key in owners)
             warnings.append(f"{schema.spell(name)}: ignored, it applies to {shown} only")
     return warnings

@@ -15,13 +15,11 @@ from polyshade_cli.scene.model import LIGHT_TYPES, Light
 
 
 class NumberList(click.ParamType):
-    """Comma-separated finite numbers, e.g. ``1,0.5,0``, with a count and a range (and, if
-    ``nonzero``, not all zero)."""
+    """Comma-separated finite numbers, e.g. ``1,0.5,0``, with a count and a range."""
 
     def __init__(self, count: int, lo: float = -math.inf, hi: float = math.inf,
-                 what: str = "X,Y,Z", nonzero: bool = False) -> None:
+                 what: str = "X,Y,Z") -> None:
         self.count, self.lo, self.hi, self.name = count, lo, hi, what
-        self.nonzero = nonzero
 
     def convert(self, value, param, ctx):
         if isinstance(value, tuple):
@@ -35,8 +33,6 @@ class NumberList(click.ParamType):
                       param, ctx)
         if not all(self.lo <= v <= self.hi for v in numbers):
             self.fail(f"values must lie in [{self.lo:g}, {self.hi:g}], got {value!r}", param, ctx)
-        if self.nonzero and not any(numbers):
-            self.fail(f"must not be all zeros, got {value!r}", param, ctx)
         return numbers
 
 
@@ -91,9 +87,11 @@ class Choice(click.Choice):
         self.kind = kind
 
     def convert(self, value, param, ctx):
-        if isinstance(value, str):
-            value = self.kind.normalize(value)
-        return super().convert(value, param, ctx)
+        normalized = self.kind.normalize(value) if isinstance(value, str) else value
+        for choice in self.choices:
+            if str(normalized).casefold() == choice.casefold():
+                return choice
+        self.fail(f"{value!r} is not one of {', '.join(map(repr, self.choices))}.", param, ctx)
 
     def get_metavar(self, param, ctx) -> str:
         return "[" + "|".join(self.choices) + "]"  # as declared, not case-folded
@@ -126,6 +124,7 @@ class LightSpec(click.ParamType):
         if isinstance(value, Light):
             return value
         parts = str(value).split(":")
+        parts[0] = parts[0].strip().lower()
         if len(parts) not in (2, 3) or parts[0] not in LIGHT_TYPES:
             self.fail(f"expected directional:X,Y,Z[:R,G,B] or point:X,Y,Z[:R,G,B], "
                       f"got {value!r}", param, ctx)
@@ -152,7 +151,7 @@ class MaterialSpec(click.ParamType):
         out: dict[str, float] = {}
         for item in str(value).split(","):
             key, sep, number = item.partition("=")
-            key = key.strip()
+            key = key.strip().lower()
             if not sep or key not in self.ranges:
                 self.fail(f"expected keys {', '.join(self.ranges)} as key=value, got {item!r}",
                           param, ctx)
@@ -180,8 +179,9 @@ def click_type(kind: schema.Kind, methods: Mapping[str, object] | None = None
             return click.FloatRange(lo, hi)
         case schema.Integer(lo=lo, hi=hi):
             return click.IntRange(lo, hi)
-        case schema.Vector(component=c, nonzero=nonzero, what=what):
-            return NumberList(3, c.lo, c.hi, what=what, nonzero=nonzero)
+        case schema.Vector(component=c, what=what):
+            # a zero view-up is refused by the camera, naming the option and the scene key
+            return NumberList(3, c.lo, c.hi, what=what)
         case schema.Resolution(largest=largest):
             return Resolution(largest)
         case schema.Choice():
@@ -210,6 +210,6 @@ def schema_options(methods: Mapping[str, object]) -> Callable:
                          "multiple": setting.multiple}
                 if setting.default is not None:
                     extra.update(default=setting.default, show_default=True)
-            command = click.option(*names, help=setting.help, **extra)(command)
+            command = click.option(*names, help=schema.help_text(setting), **extra)(command)
         return command
     return decorate

@@ -9,6 +9,7 @@ from polyshade_cli.io.image import write_image
 from polyshade_cli.io.meshdata import MeshData
 from polyshade_cli.pipeline.render import render_scene
 from polyshade_cli.scene.model import Scene
+from polyshade_cli.shading import METHODS
 
 
 def render_one(scene: Scene, meshes: dict[Path, MeshData], load_s: float, output: Path,
@@ -31,7 +32,7 @@ def render_one(scene: Scene, meshes: dict[Path, MeshData], load_s: float, output
         "shading_by_object": [obj.shading or scene.render.shading for obj in scene.objects],
         "input": str(scene.source or scene.objects[0].mesh),
         "triangles": result.triangles,
-        **{name.replace("-", "_"): report for name, report in result.shading_reports.items()},
+        **{METHODS[name].report_key: report for name, report in result.shading_reports.items()},
         "camera": result.camera.describe(),
         "threads": scene.render.threads,
         "warnings": [*warnings, *(w for path in dict.fromkeys(o.mesh for o in scene.objects)

@@ -1,2 +1,4 @@
-"""Files in and out: ``mesh`` loads meshes (PLY, OBJ + MTL, STL, OFF) into ``MeshData``,
-``image`` writes PNG and EXR images through OpenImageIO."""
+"""Files in and out: ``mesh`` loads meshes into ``meshdata.MeshData`` (``ply``, ``obj`` with
+its MTL libraries, ``polygons`` to triangulate, trimesh for STL and OFF, ``text`` for rows of
+numbers); ``image`` writes PNG and EXR images through OpenImageIO, in the encodings of
+``color``."""

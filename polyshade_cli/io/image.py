@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import json
 import os
-import secrets
 from pathlib import Path
 from typing import TYPE_CHECKING, Protocol
 
@@ -167,7 +166,7 @@ def _write_atomically(path: Path, pixels: np.ndarray, spec: oiio.ImageSpec) -> N
     then rename it over ``path``; the temporary file never outlives the call."""
     import OpenImageIO as oiio
 
-    tmp = path.parent / f".{path.name}.{os.getpid()}.{secrets.token_hex(4)}.tmp{path.suffix}"
+    tmp = path.parent / f".{path.name}.{os.getpid()}.{os.urandom(4).hex()}.tmp{path.suffix}"
     try:
         out = oiio.ImageOutput.create(str(tmp))
         if out is None or not out.open(str(tmp), spec):

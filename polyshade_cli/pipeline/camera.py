@@ -13,11 +13,12 @@ import numpy as np
 
 from polyshade_cli.conventions import unit_vector
 from polyshade_cli.errors import InputError
+from polyshade_cli.scene import schema
 from polyshade_cli.scene.model import CameraSettings
 
 # How camera problems are named: the option and the scene-file key.
-POSITION = "--camera-position / [camera] position"
-VIEW_UP = "--camera-view-up / [camera] view_up"
+POSITION = schema.both_names("camera_position")
+VIEW_UP = schema.both_names("camera_view_up")
 FRAMING_MARGIN = 1.1  # the bounding sphere fills 1/1.1 of the shorter image side
 UP_VECTORS = {
     "+X": (1.0, 0.0, 0.0), "-X": (-1.0, 0.0, 0.0),
@@ -99,7 +100,7 @@ class Camera:
 
     def project(self, points: np.ndarray) -> np.ndarray:
         """World points (N, 3) -> homogeneous screen coordinates (N, 4) float64 in
-        ``conventions.HOMOGENEOUS_ORDER``, (X, Y, W, Z)."""
+        the order of ``conventions`` (X, Y, W, Z)."""
         m = self.world_to_screen
         p = np.asarray(points, dtype=np.float64)
         x, y, z, w = (p @ m[k, :3] + m[k, 3] for k in range(4))

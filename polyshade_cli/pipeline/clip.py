@@ -71,7 +71,7 @@ def clip_triangles(hom: np.ndarray, faces: np.ndarray, width: int, height: int,
     Parameters
     ----------
     hom : (V, 4) float64 homogeneous screen coordinates of the vertices, in
-        ``conventions.HOMOGENEOUS_ORDER`` (X, Y, W, Z) (``Camera.project``).
+        the order of ``conventions`` (X, Y, W, Z) (``Camera.project``).
     faces : (F, 3) int64 vertex indices.
     width, height : image size in pixels.
     near : near-plane depth: geometry closer to the camera (or behind it) is cut away.

@@ -1,4 +1,5 @@
-"""Resolve: from shaded visible pixels to full images (colour with alpha, depth)."""
+"""Compositing (the resolve stage): from shaded visible pixels to full images (colour with
+alpha, depth)."""
 
 from __future__ import annotations
 

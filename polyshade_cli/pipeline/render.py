@@ -20,7 +20,7 @@ from polyshade_cli.pipeline.clip import clip_triangles
 from polyshade_cli.pipeline.composite import color_image, depth_image
 from polyshade_cli.pipeline.prepare import PreparedMesh, prepare_mesh
 from polyshade_cli.pipeline.raster.fragments import Fragments, rasterize
-from polyshade_cli.pipeline.transform import object_transform
+from polyshade_cli.pipeline.transform import object_transform, transform_mesh
 from polyshade_cli.scene.model import DEFAULT_AMBIENT, Light, Scene
 from polyshade_cli.shading import METHODS, ShadingMethod
 from polyshade_cli.shading.illumination import Lighting
@@ -77,6 +77,18 @@ def prepare_objects(scene: Scene, meshes: dict[Path, MeshData]) -> list[Prepared
         prepared.append(prepare_mesh(meshes[obj.mesh], transform, crease,
                                      scene.render.recompute_normals))
     return prepared
+
+
+def check_camera(scene: Scene, meshes: dict[Path, MeshData]) -> None:
+    """Raise the ``InputError`` the scene's camera would raise (a position at the focal
+    point, a view-up along the view direction), from the objects' world positions alone:
+    run for every input before any image is written."""
+    points = []
+    for obj in scene.objects:
+        mesh = meshes[obj.mesh]
+        transform = object_transform(obj.translate, obj.rotate, obj.scale)
+        points.append(transform_mesh(mesh.vertices, mesh.faces, None, transform)[0])
+    build_camera(scene.camera, np.concatenate(points), scene.render.width, scene.render.height)
 
 
 def scene_lighting(scene: Scene, camera: Camera) -> Lighting:

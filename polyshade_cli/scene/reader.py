@@ -27,7 +27,6 @@ from polyshade_cli.files import FileKind, file_status
 from polyshade_cli.scene import schema
 from polyshade_cli.scene.model import (
     LIGHT_TYPES,
-    MAX_RESOLUTION,
     SCALE_RANGE,
     CameraSettings,
     Light,
@@ -252,7 +251,7 @@ def reader_of(kind: schema.Kind, methods: Collection[str]) -> Reader:
         case schema.Vector():
             return partial(read_vec3, rng=kind.component)
         case schema.Resolution():
-            return read_resolution
+            return partial(read_resolution, largest=kind.largest)
         case schema.Choice():
             return partial(read_choice, options=kind.options, normalize=kind.normalize)
         case schema.Method():
@@ -281,13 +280,13 @@ def read_table(value: object, label: str) -> dict[str, object]:
     return value
 
 
-def read_resolution(value: object, label: str) -> tuple[int, int]:
-    """Read ``[width, height]``: two integers in [1, ``MAX_RESOLUTION``]."""
-    expected = f"an integer in [1, {MAX_RESOLUTION}]"
+def read_resolution(value: object, label: str, largest: int) -> tuple[int, int]:
+    """Read ``[width, height]``: two integers in [1, ``largest``]."""
+    expected = f"an integer in [1, {largest}]"
     if not isinstance(value, list) or len(value) != 2:
         _fail(label, f"an array of 2 items, each {expected}", value)
     for i, size in enumerate(value, 1):
-        if not isinstance(size, int) or isinstance(size, bool) or not 1 <= size <= MAX_RESOLUTION:
+        if not isinstance(size, int) or isinstance(size, bool) or not 1 <= size <= largest:
             _fail(f"{label}[{i}]", expected, size)
     width, height = value
     return width, height

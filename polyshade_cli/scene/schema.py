@@ -24,10 +24,11 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, replace
-from typing import Any
+from typing import Any, NamedTuple
 
 from polyshade_cli.errors import InputError
 from polyshade_cli.scene.model import (
+    DEFAULT_AMBIENT,
     FAST_PHONG_EVALUATIONS,
     MAX_COORDINATE,
     MAX_EXPONENT,
@@ -37,14 +38,18 @@ from polyshade_cli.scene.model import (
     SPECULAR_MODELS,
     UP_AXES,
     VIEW_ANGLE_RANGE,
+    CameraSettings,
+    Material,
+    RenderSettings,
     Scene,
 )
 
 # --- kinds of values ---------------------------------------------------------------------------
+# Named tuples rather than dataclasses: they are made at every start of the command line, and a
+# frozen dataclass costs several times as much to create.
 
 
-@dataclass(frozen=True)
-class Number:
+class Number(NamedTuple):
     """A number in [``lo``, ``hi``]; ``inf`` is also accepted on the command line if
     ``cli_inf`` (scene files accept finite numbers only)."""
 
@@ -66,16 +71,14 @@ class Number:
         return self.lo <= x <= self.hi
 
 
-@dataclass(frozen=True)
-class Integer:
+class Integer(NamedTuple):
     """An integer in [``lo``, ``hi``] (``hi`` None: no upper bound)."""
 
     lo: int
     hi: int | None = None
 
 
-@dataclass(frozen=True)
-class Vector:
+class Vector(NamedTuple):
     """Three numbers, each in ``component``'s range, not all zero if ``nonzero``; ``what``
     names the components on the command line (``X,Y,Z`` or ``R,G,B``)."""
 
@@ -84,15 +87,13 @@ class Vector:
     what: str = "X,Y,Z"
 
 
-@dataclass(frozen=True)
-class Resolution:
+class Resolution(NamedTuple):
     """``[width, height]``: two integers in [1, ``MAX_RESOLUTION``]."""
 
     largest: int = MAX_RESOLUTION
 
 
-@dataclass(frozen=True)
-class Choice:
+class Choice(NamedTuple):
     """One of ``options``. The command line compares case-insensitively; scene files exactly.
     ``signs`` lets an axis leave out its ``+`` (``Y`` for ``+Y``)."""
 
@@ -106,25 +107,21 @@ class Choice:
         return text
 
 
-@dataclass(frozen=True)
-class Method:
+class Method(NamedTuple):
     """The name of a registered shading method (the choices are ``shading.METHODS``, which
     the reader and the command line are given)."""
 
 
-@dataclass(frozen=True)
-class Flag:
+class Flag(NamedTuple):
     """A boolean: a flag on the command line, ``true``/``false`` in a scene file."""
 
 
-@dataclass(frozen=True)
-class LightSpec:
+class LightSpec(NamedTuple):
     """``TYPE:X,Y,Z[:R,G,B]`` lights on the command line (``[[light]]`` tables in a scene
-    file, read with ``LIGHT_FIELDS``)."""
+    file, read by ``scene.reader``)."""
 
 
-@dataclass(frozen=True)
-class MaterialTerms:
+class MaterialTerms(NamedTuple):
     """``ka=..,kd=..,ks=..,ns=..`` on the command line: the ``MATERIAL_TERMS`` settings."""
 
 
@@ -133,7 +130,7 @@ Kind = Number | Integer | Vector | Resolution | Choice | Method | Flag | LightSp
 COORDINATE = Number(-MAX_COORDINATE, MAX_COORDINATE)
 INTENSITY = Number(0.0, MAX_INTENSITY)
 UNIT = Number(0.0, 1.0)
-ANGLE = Number(0.0, 180.0)
+ANGLE = Number(0, 180)  # integers: the messages say [0, 180] and 0<=x<=180
 POSITION = Vector(COORDINATE)
 DIRECTION = Vector(COORDINATE, nonzero=True)
 COLOR = Vector(UNIT, what="R,G,B")
@@ -156,16 +153,22 @@ class Setting:
     field : the attribute it sets (``RenderSettings.transparent`` for ``no_background``);
         ``resolution`` sets ``width`` and ``height``.
     kind : the kind of value.
-    help : the help text, ending in the default in brackets where there is one.
+    help : the help text (``help_text`` adds the default).
     toml : its key in the scene file's ``[section]`` table (an object's ``material`` table
         for material settings), or None if the command line alone has it.
     flag : its command-line option, or None if scene files alone have it.
-    default : the command line's default (None: the scene's value, or the model's default).
+    default : the command line's own default, for ``run`` settings (the others default to
+        the scene's value, else the model's: ``model_default``).
     conflicts : names of settings that contradict it when given together.
     overrides_objects : the ``SceneObject`` field that the command line's value replaces in
         every object too (``shading``, ``crease_angle``).
     short_flag : a one-letter alias of ``flag``.
     multiple : the option may be repeated (its values are collected).
+    implies : other fields of its section that the command line's value sets too
+        (``--background`` makes the background opaque, even where the file has
+        ``no_background = true``).
+    shown_default : how help texts show the default, where it is not the model's value
+        written out (``1/255``, ``the available cores``).
     """
 
     name: str
@@ -180,16 +183,19 @@ class Setting:
     overrides_objects: str | None = None
     short_flag: str | None = None
     multiple: bool = False
+    implies: tuple[tuple[str, Any], ...] = ()
+    shown_default: str | None = None
 
 
 SETTINGS: tuple[Setting, ...] = (
-    Setting("shading", "render", "shading", Method(), "Shading method [phong].",
+    Setting("shading", "render", "shading", Method(), "Shading method.",
             toml="shading", flag="--shading", overrides_objects="shading"),
     Setting("resolution", "render", "resolution", Resolution(),
-            "Image size in pixels [1024,768].", toml="resolution", flag="--resolution"),
+            "Image size in pixels.", toml="resolution", flag="--resolution"),
     Setting("background", "render", "background", COLOR,
-            "Background colour, linear RGB in [0, 1] [0,0,0].", toml="background",
-            flag="--background", conflicts=("no_background",)),
+            "Background colour, linear RGB in [0, 1].", toml="background",
+            flag="--background", conflicts=("no_background",),
+            implies=(("transparent", False),)),
     Setting("no_background", "render", "transparent", Flag(),
             "Transparent background (alpha 0).", toml="no_background", flag="--no-background"),
     Setting("camera_position", "camera", "position", POSITION, "Camera position (world).",
@@ -199,7 +205,7 @@ SETTINGS: tuple[Setting, ...] = (
     Setting("camera_view_up", "camera", "view_up", DIRECTION, "Camera view-up direction.",
             toml="view_up", flag="--camera-view-up"),
     Setting("camera_view_angle", "camera", "view_angle", Number(*VIEW_ANGLE_RANGE),
-            "Vertical field of view in degrees [30].", toml="view_angle",
+            "Vertical field of view in degrees.", toml="view_angle",
             flag="--camera-view-angle"),
     Setting("camera_orthographic", "camera", "orthographic", Flag(), "Parallel projection.",
             toml="orthographic", flag="--camera-orthographic"),
@@ -209,31 +215,31 @@ SETTINGS: tuple[Setting, ...] = (
     Setting("camera_elevation_angle", "camera", "elevation", Number(),
             "Turn the camera up about its right axis through the focal point (degrees).",
             toml="elevation", flag="--camera-elevation-angle"),
-    Setting("up", "camera", "up", Choice(UP_AXES, signs=True), "World up axis [+Y].",
+    Setting("up", "camera", "up", Choice(UP_AXES, signs=True), "World up axis.",
             toml="up", flag="--up"),
     Setting("lights", "lights", "lights", LightSpec(),
             "directional:X,Y,Z[:R,G,B] (direction towards the light) or point:X,Y,Z[:R,G,B] "
             "(position). Repeatable. Replaces the scene's lights.", flag="--light",
             multiple=True),
     Setting("ambient", "ambient", "ambient", INTENSITY_COLOR,
-            "Ambient intensity Ia [0.1,0.1,0.1].", toml="color", flag="--ambient"),
+            "Ambient intensity Ia.", toml="color", flag="--ambient"),
     Setting("color", "material", "color", COLOR, "Diffuse colour Od of every object.",
             toml="color", flag="--color"),
     Setting("material", "material", "terms", MaterialTerms(),
             "ka=..,kd=..,ks=..,ns=.. of every object.", flag="--material"),
-    Setting("ka", "material", "ka", INTENSITY, "Ambient weight ka [1].", toml="ka"),
-    Setting("kd", "material", "kd", INTENSITY, "Diffuse weight kd [0.9].", toml="kd"),
-    Setting("ks", "material", "ks", INTENSITY, "Specular weight ks [0.3].", toml="ks"),
-    Setting("ns", "material", "ns", Number(0.0, MAX_EXPONENT), "Specular exponent ns [40].",
+    Setting("ka", "material", "ka", INTENSITY, "Ambient weight ka.", toml="ka"),
+    Setting("kd", "material", "kd", INTENSITY, "Diffuse weight kd.", toml="kd"),
+    Setting("ks", "material", "ks", INTENSITY, "Specular weight ks.", toml="ks"),
+    Setting("ns", "material", "ns", Number(0.0, MAX_EXPONENT), "Specular exponent ns.",
             toml="ns"),
     Setting("specular_color", "material", "specular_color", COLOR,
             "Specular colour Os of every object.", toml="specular_color",
             flag="--specular-color"),
     Setting("specular_model", "render", "specular_model", Choice(SPECULAR_MODELS),
-            "blinn: (N.H)^ns; phong: (R.V)^ns [blinn].", toml="specular_model",
+            "blinn: (N.H)^ns; phong: (R.V)^ns.", toml="specular_model",
             flag="--specular-model"),
     Setting("crease_angle", "render", "crease_angle", ANGLE,
-            "Split vertex normals where faces meet at more than this angle [60].",
+            "Split vertex normals where faces meet at more than this angle.",
             toml="crease_angle", flag="--crease-angle", overrides_objects="crease_angle"),
     Setting("recompute_normals", "render", "recompute_normals", Flag(),
             "Ignore the normals stored in the file.", toml="recompute_normals",
@@ -243,13 +249,14 @@ SETTINGS: tuple[Setting, ...] = (
             toml="perspective_correct", flag="--perspective-correct"),
     Setting("backface_culling", "render", "backface_culling", Flag(),
             "Do not draw back faces.", toml="backface_culling", flag="--backface-culling"),
-    Setting("fps_tolerance", "render", "fast_phong_tolerance", Number(0.0, cli_inf=True),
+    Setting("fast_phong_tolerance", "render", "fast_phong_tolerance",
+            Number(0.0, cli_inf=True),
             "fast-phong: shade a triangle with exact Phong where its estimated error exceeds "
-            "this fraction of full intensity; inf shows the raw method [1/255].",
-            toml="fps_tolerance", flag="--fps-tolerance"),
-    Setting("fps_eval", "render", "fast_phong_eval", Choice(FAST_PHONG_EVALUATIONS),
+            "this fraction of full intensity; inf shows the raw method.",
+            toml="fps_tolerance", flag="--fps-tolerance", shown_default="1/255"),
+    Setting("fast_phong_eval", "render", "fast_phong_eval", Choice(FAST_PHONG_EVALUATIONS),
             "fast-phong: evaluate the quadratics directly, or by forward differences along "
-            "scan lines (two float32 additions per pixel) [direct].", toml="fps_eval",
+            "scan lines (two float32 additions per pixel).", toml="fps_eval",
             flag="--fps-eval"),
     Setting("drop_invalid", "render", "drop_invalid", Flag(),
             "Drop the faces that use vertices with NaN, infinite or huge coordinates (or "
@@ -259,8 +266,8 @@ SETTINGS: tuple[Setting, ...] = (
             "Refuse images with more pixels than this (a guard against typos such as "
             "--resolution 10000,10000).", flag="--max-pixels", default=8192 * 8192),
     Setting("threads", "run", "threads", Integer(1, MAX_THREADS),
-            "Threads sharing the rasterization; the image does not depend on it [the "
-            "available cores].", flag="--threads"),
+            "Threads sharing the rasterization; the image does not depend on it.",
+            flag="--threads", shown_default="the available cores"),
     Setting("bit_depth", "run", "bit_depth", Choice(("8", "16")),
             "PNG bits per channel (an EXR is always 32-bit float).", flag="--bit-depth",
             default="8"),
@@ -274,6 +281,43 @@ SETTINGS: tuple[Setting, ...] = (
 """Every setting, in the order ``polyshade render --help`` lists them."""
 
 BY_NAME: dict[str, Setting] = {s.name: s for s in SETTINGS}
+
+_MODELS = {"render": RenderSettings, "camera": CameraSettings, "material": Material}
+
+
+def model_default(setting: Setting) -> Any:
+    """The setting's default: the scene model's (``RenderSettings``, ``CameraSettings``,
+    ``Material``, ``DEFAULT_AMBIENT``) or, for the command line's own settings, ``default``;
+    None where there is none (the camera frames the scene, the scene's lights are used)."""
+    if setting.section == "ambient":
+        return DEFAULT_AMBIENT
+    model = _MODELS.get(setting.section)
+    if model is None:
+        return setting.default
+    if setting.field == "resolution":
+        defaults = model()
+        return (defaults.width, defaults.height)
+    return getattr(model(), setting.field, None)
+
+
+def help_text(setting: Setting) -> str:
+    """The help text with the default in brackets (not for flags, nor where click shows
+    the command line's own default)."""
+    value = model_default(setting)
+    if setting.shown_default is not None:
+        shown = setting.shown_default
+    elif value is None or isinstance(value, bool) or setting.default is not None:
+        return setting.help
+    else:
+        shown = _shown(value)
+    return f"{setting.help.removesuffix('.')} [{shown}]."
+
+
+def _shown(value: Any) -> str:
+    """A default as the command line writes it: ``1024,768``, ``0.1,0.1,0.1``, ``30``."""
+    if isinstance(value, tuple):
+        return ",".join(_shown(v) for v in value)
+    return f"{value:g}" if isinstance(value, float) else str(value)
 
 MATERIAL_TERMS = tuple(BY_NAME[name] for name in ("ka", "kd", "ks", "ns"))
 """The material's scalar terms, given together by ``--material``."""
@@ -316,6 +360,13 @@ def check_output(given: Mapping[str, Any], suffix: str) -> None:
                              f"not {suffix}")
 
 
+def both_names(name: str) -> str:
+    """A setting's flag and its scene-file key together, for the messages of checks that
+    cannot tell which the value came from: ``--camera-position / [camera] position``."""
+    setting = BY_NAME[name]
+    return f"{setting.flag} / [{setting.section}] {setting.toml}"
+
+
 def spell(name: str) -> str:
     """How a setting is named on the command line: its flag (else its scene-file key)."""
     setting = BY_NAME[name]
@@ -347,6 +398,8 @@ def apply_overrides(scene: Scene, given: Mapping[str, Any]) -> Scene:
             sections["material"].update(value)
         else:
             sections[setting.section][setting.field] = value
+        sections[setting.section].update(
+            {f: v for f, v in setting.implies if f not in sections[setting.section]})
         if setting.overrides_objects:
             cleared[setting.overrides_objects] = None
     objects = tuple(replace(obj, material=replace(obj.material, **sections["material"]),

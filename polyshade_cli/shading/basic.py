@@ -110,12 +110,6 @@ def shade_phong(frags: Fragments, mesh: PreparedMesh, camera: Camera, lighting: 
     return illuminate(points, normals, to_viewer, od, material, lighting), {}
 
 
-FLAT = register(ShadingMethod(
-    name="flat", kernel=shade_flat, color="tab:gray",
-    summary="constant intensity per face, at its centroid"))
-GOURAUD = register(ShadingMethod(
-    name="gouraud", kernel=shade_gouraud, color="tab:blue",
-    summary="intensities at the vertices, interpolated"))
-PHONG = register(ShadingMethod(
-    name="phong", kernel=shade_phong, color="tab:green",
-    summary="normals interpolated, the model evaluated per pixel"))
+register(ShadingMethod(name="flat", kernel=shade_flat, color="tab:gray"))
+register(ShadingMethod(name="gouraud", kernel=shade_gouraud, color="tab:blue"))
+register(ShadingMethod(name="phong", kernel=shade_phong, color="tab:green"))

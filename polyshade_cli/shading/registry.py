@@ -8,13 +8,15 @@ count (empty for most methods). ``options`` holds the method's own settings, by 
 (``ShadingMethod.options``; their types, ranges and flags are declared in
 ``scene.schema``).
 
-Adding a method is writing its kernel in a module and registering it::
+Adding a method is writing its kernel in a module that registers it::
 
-    register(ShadingMethod(name="toon", kernel=shade_toon, color="tab:orange",
-                           summary="two tones"))
+    register(ShadingMethod(name="toon", kernel=shade_toon, color="tab:orange"))
 
-The command line's choices, the scene files' ``shading`` values, the study and its plots
-and the tests all enumerate ``METHODS``.
+and importing that module in ``shading/__init__.py`` (so that importing ``shading``
+registers every built-in method). The command line's choices, the scene files' ``shading``
+values, the renderer, the study and its plots and the tests all enumerate ``METHODS``. A
+method with options of its own also declares them: a ``RenderSettings`` field and a
+``scene.schema`` setting each.
 """
 
 from __future__ import annotations
@@ -57,7 +59,6 @@ class ShadingMethod:
     name : the name users give (``--shading NAME``, ``shading = "NAME"``).
     kernel : the kernel (see the module docstring).
     color : its colour in the study's plots (a matplotlib colour).
-    summary : one line for help texts and the docs.
     options : the render settings (``RenderSettings`` field names, declared in
         ``scene.schema``) the kernel reads; settings listed by no method in use are
         reported as ignored.
@@ -69,9 +70,13 @@ class ShadingMethod:
     name: str
     kernel: Kernel
     color: str
-    summary: str
     options: tuple[str, ...] = ()
     problem: Callable[[RenderSettings, Material], str | None] = _always_valid
+
+    @property
+    def report_key(self) -> str:
+        """The key of its report in the JSON report: its name with ``_`` for ``-``."""
+        return self.name.replace("-", "_")
 
     def options_of(self, settings: RenderSettings) -> dict[str, Any]:
         """This method's options, read off the scene's render settings."""
@@ -86,10 +91,29 @@ class ShadingMethod:
 
 
 METHODS: dict[str, ShadingMethod] = {}
-"""Every registered method by name, in registration order."""
+"""Every registered method by name, in registration order (add to it with ``register``)."""
+
+RESERVED_REPORT_KEYS = frozenset({
+    "outputs", "width", "height", "shading", "shading_by_object", "input", "triangles",
+    "camera", "threads", "warnings", "timings_s", "renders"})
+"""The JSON report's own keys, which no method's report may take."""
 
 
 def register(method: ShadingMethod) -> ShadingMethod:
-    """Add ``method`` to ``METHODS`` (replacing one of the same name) and return it."""
+    """Add ``method`` to ``METHODS`` and return it.
+
+    Raises
+    ------
+    ValueError
+        Its name is taken (or its report key is), or an option is not a ``RenderSettings``
+        field.
+    """
+    taken = {m.report_key for m in METHODS.values()} | RESERVED_REPORT_KEYS
+    if method.name in METHODS or method.report_key in taken:
+        raise ValueError(f"shading method {method.name!r}: the name is taken")
+    unknown = [o for o in method.options if o not in RenderSettings.__dataclass_fields__]
+    if unknown:
+        raise ValueError(f"shading method {method.name!r}: options {unknown} are not "
+                         "RenderSettings fields")
     METHODS[method.name] = method
     return method

@@ -1,7 +1,7 @@
 """The study's pictures (matplotlib, imported only here: ``pip install 'polyshade[study]'``).
 
 ``speed-vs-accuracy``: time against RMS error, one curve per method over tessellations.
-``failures``: where each method breaks, from the study's rows and ``study.failure_map``.
+``failures``: where each method breaks, from the study's rows and ``sweep.failure_map``.
 ``contact-sheet``: one scene by every method, with error maps.
 """
 
@@ -64,7 +64,7 @@ def speed_vs_accuracy(rows: list[dict], out: Path) -> None:
 
 def failures(rows: list[dict], failure_rows: list[dict], out: Path) -> None:
     """``failures.png``: the failure map, six panels, from the sweep's ``rows`` and the
-    ``study.failure_map`` rows."""
+    ``sweep.failure_map`` rows."""
     plt = pyplot()
     fig, axes = plt.subplots(2, 3, figsize=(16, 8.5))
     floor = 1e-3  # log axes: exact zeros are drawn here

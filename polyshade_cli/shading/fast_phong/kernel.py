@@ -387,8 +387,6 @@ def length_buckets(longest: int) -> list[tuple[int, int]]:
     return buckets
 
 
-FAST_PHONG = register(ShadingMethod(
-    name="fast-phong", kernel=shade_fast_phong, color="tab:red",
-    summary="second-order Taylor form of the lighting per triangle, exact Phong where it "
-            "errs",
-    options=("fast_phong_tolerance", "fast_phong_eval"), problem=specular_model_problem))
+register(ShadingMethod(name="fast-phong", kernel=shade_fast_phong, color="tab:red",
+                      options=("fast_phong_tolerance", "fast_phong_eval"),
+                      problem=specular_model_problem))
