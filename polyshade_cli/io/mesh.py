@@ -195,7 +195,7 @@ def _concatenate(path: Path, meshes: list[trimesh.Trimesh]) -> MeshData:
 
 
 def _file_normals(mesh: trimesh.Trimesh) -> np.ndarray | None:
-    """The normals the loader stored, or None.
+    """The (V, 3) float64 normals the loader stored, or None.
 
     trimesh keeps loaded normals in its cache; ``mesh.vertex_normals`` would compute them
     when absent (with scipy), so the cache is read directly.

@@ -23,7 +23,8 @@ def triangulate_polygons(vertices: np.ndarray, corners: np.ndarray, sizes: np.nd
 
 def _triangulate(vertices: np.ndarray, corners: np.ndarray, sizes: np.ndarray
                  ) -> np.ndarray:
-    """``triangulate_polygons`` without the floating-point warnings."""
+    """``triangulate_polygons`` without the floating-point warnings: (T, 3) int64 triangles
+    of the polygons ``sizes`` (P,) of ``corners`` (C,) into ``vertices`` (V, 3)."""
     counts = sizes - 2
     first_corner = np.cumsum(sizes) - sizes
     first_tri = np.cumsum(counts) - counts

@@ -196,6 +196,40 @@ def default_view_direction(up: np.ndarray) -> np.ndarray:
     return -np.cross(up, right)
 
 
+def framing_direction(points: np.ndarray, world_up: np.ndarray, settings: CameraSettings
+                      ) -> np.ndarray:
+    """Unit direction (3,) from the focal point towards the automatic camera position for
+    the scene's points (N, 3): the default one, turned by 45 degrees towards the normal of a
+    flat scene it would see edge-on, unless an azimuth or elevation is given."""
+    direction = default_view_direction(world_up)
+    normal = flat_normal(points)
+    if (normal is not None and abs(normal @ direction) < EDGE_ON
+            and not settings.azimuth and not settings.elevation):
+        # a flat scene seen edge-on would draw nothing: look at it from 45 degrees, from
+        # above (or the right) of its plane
+        side = normal @ world_up
+        side = side if abs(side) > 1e-6 else normal @ np.cross(world_up, direction)
+        normal = normal if side > 0 else -normal
+        direction = (direction + normal) / np.linalg.norm(direction + normal)
+    return direction
+
+
+def orbit(offset: np.ndarray, view_up: np.ndarray, azimuth: float, elevation: float
+          ) -> tuple[np.ndarray, np.ndarray]:
+    """The camera's offset (3,) from the focal point turned by ``azimuth`` degrees about
+    ``view_up`` (3,), then by ``elevation`` about its right axis (as VTK's ``Azimuth`` and
+    ``Elevation``), and the view-up turned with the elevation (the fallback where the kept
+    view-up ends parallel to the view direction)."""
+    if azimuth:
+        offset = _rotate(offset, view_up, azimuth)
+    fallback_up = view_up
+    if elevation:
+        axis = _unit(np.cross(view_up, offset), f"{VIEW_UP} (parallel to the view direction)")
+        offset = _rotate(offset, axis, -elevation)
+        fallback_up = _rotate(view_up, axis, -elevation)
+    return offset, fallback_up
+
+
 def build_camera(settings: CameraSettings, points: np.ndarray, width: int,
                  height: int) -> Camera:
     """Make the concrete camera for a scene.
@@ -228,28 +262,12 @@ def build_camera(settings: CameraSettings, points: np.ndarray, width: int,
     if settings.position is not None:
         position = np.array(settings.position, dtype=np.float64)
     else:
-        distance = radius / np.sin(half_min)
-        direction = default_view_direction(world_up)
-        normal = flat_normal(points)
-        if (normal is not None and abs(normal @ direction) < EDGE_ON
-                and not settings.azimuth and not settings.elevation):
-            # a flat scene seen edge-on would draw nothing: look at it from 45 degrees,
-            # from above (or the right) of its plane
-            side = normal @ world_up
-            side = side if abs(side) > 1e-6 else normal @ np.cross(world_up, direction)
-            normal = normal if side > 0 else -normal
-            direction = (direction + normal) / np.linalg.norm(direction + normal)
-        position = focal + distance * direction
+        position = focal + radius / np.sin(half_min) * framing_direction(points, world_up,
+                                                                         settings)
     offset = position - focal
     if not np.linalg.norm(offset) > 0.0:
         raise InputError(f"{POSITION}: equals the focal point")
-    if settings.azimuth:
-        offset = _rotate(offset, view_up, settings.azimuth)
-    fallback_up = view_up
-    if settings.elevation:
-        axis = _unit(np.cross(view_up, offset), f"{VIEW_UP} (parallel to the view direction)")
-        offset = _rotate(offset, axis, -settings.elevation)
-        fallback_up = _rotate(view_up, axis, -settings.elevation)
+    offset, fallback_up = orbit(offset, view_up, settings.azimuth, settings.elevation)
     position = focal + offset
     forward = -offset / np.linalg.norm(offset)
     # As VTK (f3d): elevation keeps the view-up, which is then made orthogonal to the view

@@ -86,8 +86,9 @@ def transform_mesh(
 
 
 def _normal_matrix(linear: np.ndarray, determinant: float) -> np.ndarray:
-    """The inverse transpose of ``linear`` up to a positive factor: its cofactor matrix with
-    the sign of the determinant. Unlike the inverse it exists for singular matrices too."""
+    """(3, 3): the inverse transpose of ``linear`` (3, 3) up to a positive factor, its
+    cofactor matrix with the sign of the determinant. Unlike the inverse it exists for
+    singular matrices too."""
     a0, a1, a2 = linear.T
     cofactor = np.column_stack([np.cross(a1, a2), np.cross(a2, a0), np.cross(a0, a1)])
     return -cofactor if determinant < 0 else cofactor

@@ -40,8 +40,9 @@ class Lighting:
 
 
 def power(x: np.ndarray, exponent: float) -> np.ndarray:
-    """``x ** exponent`` for x >= 0; integer exponents up to 1024 by repeated squaring, which
-    is several times faster than ``np.power`` in float32."""
+    """``x ** exponent`` (any shape, float32) for x >= 0; integer exponents up to 1024 by
+    repeated squaring, which is several times faster than ``np.power`` in float32. Returns a
+    new array; ``x`` is not modified."""
     if exponent != int(exponent) or not 0 <= exponent <= 1024:
         return np.power(x, np.float32(exponent))
     n, result, base = int(exponent), None, x

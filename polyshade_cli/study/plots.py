@@ -7,6 +7,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Iterator
 from pathlib import Path
 
 import numpy as np
@@ -62,32 +63,20 @@ def speed_vs_accuracy(rows: list[dict], out: Path) -> None:
     plt.close(fig)
 
 
+FLOOR = 1e-3
+"""Where log axes draw exact zeros."""
+
+
 def failures(rows: list[dict], failure_rows: list[dict], out: Path) -> None:
     """``failures.png``: the failure map, six panels, from the sweep's ``rows`` and the
     ``sweep.failure_map`` rows."""
     plt = pyplot()
     fig, axes = plt.subplots(2, 3, figsize=(16, 8.5))
-    floor = 1e-3  # log axes: exact zeros are drawn here
 
-    def positive(values):
-        return [v if v > 0 else floor for v in values]
+    def series(panel: str) -> Iterator[tuple[str, list[float], list[float]]]:
+        return failure_series(failure_rows, panel)
 
-    def series(panel):
-        names = dict.fromkeys(r["series"] for r in failure_rows if r["panel"] == panel)
-        for name in names:
-            points = [r for r in failure_rows if r["panel"] == panel and r["series"] == name]
-            yield name, [p["x"] for p in points], positive([p["y"] for p in points])
-
-    ax = axes[0, 0]
-    colors = {}
-    for name, x, y in series("fast-phong-spread"):
-        ns = name.split()[0]
-        colors.setdefault(ns, f"C{len(colors)}")
-        ax.plot(x, y, ":" if "fallback" in name else "-", color=colors[ns], label=name)
-    ax.axhline(1.0, color="k", lw=0.6, ls="--")
-    ax.set(yscale="log", xlabel="normal spread (degrees)", ylabel="max error (levels)",
-           title="fast-phong against Phong: raw, and with the fallback (0 at 1e-3)")
-    ax.legend(fontsize=6, ncol=2)
+    spread_panel(axes[0, 0], series("fast-phong-spread"))
     for ax, panel, xlabel, ylabel, title in (
             (axes[0, 1], "forward-difference-drift", "span length (pixels)",
              "max drift (levels)", "forward differences: drift along a span"),
@@ -97,13 +86,49 @@ def failures(rows: list[dict], failure_rows: list[dict], out: Path) -> None:
             ax.plot(x, y, "o-", label=name)
         ax.set(xscale="log", yscale="log", xlabel=xlabel, ylabel=ylabel, title=title)
         ax.legend(fontsize=8)
+    sweep_panels(axes[1, 0], axes[1, 1], rows)
+    flat_panel(axes[1, 2], series("flat-light-distance"))
+    fig.tight_layout()
+    fig.savefig(out / "failures.png", dpi=110)
+    plt.close(fig)
 
+
+def positive(values: list[float]) -> list[float]:
+    """``values`` with zeros (and below) at ``FLOOR``, for log axes."""
+    return [v if v > 0 else FLOOR for v in values]
+
+
+def failure_series(failure_rows: list[dict], panel: str
+                   ) -> Iterator[tuple[str, list[float], list[float]]]:
+    """Each series of a panel of ``failures.csv``: its name, x and (``positive``) y."""
+    names = dict.fromkeys(r["series"] for r in failure_rows if r["panel"] == panel)
+    for name in names:
+        points = [r for r in failure_rows if r["panel"] == panel and r["series"] == name]
+        yield name, [p["x"] for p in points], positive([p["y"] for p in points])
+
+
+def spread_panel(ax, series: Iterator[tuple[str, list[float], list[float]]]) -> None:
+    """fast-phong against Phong over the normals' spread, raw and with the fallback."""
+    colors: dict[str, str] = {}
+    for name, x, y in series:
+        ns = name.split()[0]
+        colors.setdefault(ns, f"C{len(colors)}")
+        ax.plot(x, y, ":" if "fallback" in name else "-", color=colors[ns], label=name)
+    ax.axhline(1.0, color="k", lw=0.6, ls="--")
+    ax.set(yscale="log", xlabel="normal spread (degrees)", ylabel="max error (levels)",
+           title="fast-phong against Phong: raw, and with the fallback (0 at 1e-3)")
+    ax.legend(fontsize=6, ncol=2)
+
+
+def sweep_panels(mach_ax, highlight_ax, rows: list[dict]) -> None:
+    """From the sweep's first scene: Mach bands of the interpolating methods and missed
+    highlights of every method, against the triangle count."""
     scene = rows[0]["scene"]
     sweep = by_method(rows, scene)
     for ax, key, methods, ylabel, title in (
-            (axes[1, 0], "mach_band", ("gouraud", "phong", "fast-phong"),
+            (mach_ax, "mach_band", ("gouraud", "phong", "fast-phong"),
              "Mach-band strength (levels)", f"Mach bands against tessellation ({scene})"),
-            (axes[1, 1], "highlight_error", tuple(METHODS), "peak error (levels)",
+            (highlight_ax, "highlight_error", tuple(METHODS), "peak error (levels)",
              "missed highlights: brightest pixel against the exact one")):
         for method in methods:
             ax.plot([r["triangles"] for r in sweep[method]],
@@ -111,8 +136,11 @@ def failures(rows: list[dict], failure_rows: list[dict], out: Path) -> None:
                     label=method)
         ax.set(xscale="log", yscale="log", xlabel="triangles", ylabel=ylabel, title=title)
         ax.legend(fontsize=8)
-    ax = axes[1, 2]
-    for _, x, y in series("flat-light-distance"):
+
+
+def flat_panel(ax, series: Iterator[tuple[str, list[float], list[float]]]) -> None:
+    """Flat shading of a polyhedron against the light's distance (directional: a line)."""
+    for _, x, y in series:
         finite = [(a, b) for a, b in zip(x, y, strict=True) if np.isfinite(a)]
         ax.plot(*zip(*finite, strict=True), "o-", color=METHODS["flat"].color, label="point light")
         ax.axhline(y[x.index(np.inf)], color=METHODS["flat"].color, ls=":",
@@ -120,9 +148,6 @@ def failures(rows: list[dict], failure_rows: list[dict], out: Path) -> None:
     ax.set(xscale="log", yscale="log", xlabel="light distance (circumradii)",
            ylabel="max error (levels)", title="flat shading of an icosahedron")
     ax.legend(fontsize=8)
-    fig.tight_layout()
-    fig.savefig(out / "failures.png", dpi=110)
-    plt.close(fig)
 
 
 def contact_sheet(out: Path, settings: StudySettings, level: int = 3) -> None:

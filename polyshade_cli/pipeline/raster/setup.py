@@ -123,8 +123,9 @@ def edge_coefficients(xy: np.ndarray, orientation: np.ndarray
 
 
 def top_left_bias(dx: np.ndarray, dy: np.ndarray) -> np.ndarray:
-    """0 for top and left edges, -1 for the others: a pixel centre exactly on an edge is
-    inside only if the edge is top or left (``E + bias >= 0``)."""
+    """(R, 3) int64: 0 for top and left edges, -1 for the others, from the edge functions'
+    ``dx``, ``dy`` (R, 3): a pixel centre exactly on an edge is inside only if the edge is top
+    or left (``E + bias >= 0``)."""
     return np.where((dy < 0) | ((dy == 0) & (dx > 0)), 0, -1).astype(np.int64)
 
 

@@ -172,9 +172,10 @@ def normal_spread(normals: np.ndarray, c: np.ndarray) -> np.ndarray:
 
 
 def turn_bound(offset: np.ndarray, distance: np.ndarray) -> np.ndarray:
-    """The largest angle (radians) between the directions from a fixed point at ``distance``
-    to points within ``offset`` of its foot: ``asin(offset / distance)``, or pi where the
-    points may reach the fixed point. Also bounds the chord between the unit vectors."""
+    """The largest angle (radians, shape of the broadcast inputs) between the directions from
+    a fixed point at ``distance`` to points within ``offset`` of its foot (both (N,) or
+    scalars): ``asin(offset / distance)``, or pi where the points may reach the fixed point.
+    Also bounds the chord between the unit vectors."""
     ratio = np.asarray(offset, dtype=np.float64) / np.maximum(distance, 1e-300)
     return np.where(ratio < 1.0, np.arcsin(np.minimum(ratio, 1.0)), np.pi)
 
