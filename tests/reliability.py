@@ -53,6 +53,15 @@ def text_file(name: str, text: str, *extra: str) -> Callable[[Path], list[str]]:
     return build
 
 
+def output_named(name: str) -> Callable[[Path], list[str]]:
+    """A triangle rendered to ``name`` in the case's folder (the output the runner appends
+    comes later on the command line and is overridden by this one)."""
+    def build(folder: Path) -> list[str]:
+        (folder / "t.obj").write_text(TRIANGLE)
+        return [str(folder / "t.obj"), "--resolution", "8,8", "-o", str(folder / name)]
+    return build
+
+
 def bytes_file(name: str, data: bytes, *extra: str) -> Callable[[Path], list[str]]:
     def build(folder: Path) -> list[str]:
         (folder / name).write_bytes(data)
@@ -222,6 +231,22 @@ CASES = [
          text_file("t.obj", TRIANGLE, "--resolution", "16000,16000"), 2, "--max-pixels"),
     Case(OPTION, "an option's value out of range",
          text_file("t.obj", TRIANGLE, "--material", "ns=-1"), 2, "--material"),
+    Case(OPTION, "NaN for a ranged number (--crease-angle, --camera-view-angle)",
+         text_file("t.obj", TRIANGLE, "--crease-angle", "nan"), 2, "--crease-angle"),
+    Case(OPTION, "NaN for the field of view, with no camera position given",
+         text_file("t.obj", TRIANGLE, "--camera-view-angle", "nan"), 2, "--camera-view-angle"),
+    Case(OPTION, "a 5,000-digit --resolution",
+         text_file("t.obj", TRIANGLE, "--resolution", "9" * 5000 + ",10"), 2, "--resolution"),
+    Case(OPTION, "a 5,000-digit integer option",
+         text_file("t.obj", TRIANGLE, "--threads", "9" * 5000), 2, "--threads"),
+    Case(OPTION, "Arabic-Indic digits in a number",
+         text_file("t.obj", TRIANGLE, "--crease-angle", "\u0661\u0660"), 2, "--crease-angle"),
+    Case(OPTION, "1_0 (Python's digit separator) in a number",
+         text_file("t.obj", TRIANGLE, "--background", "0.1_0,0,0"), 2, "--background"),
+    Case(OPTION, "an output file name longer than the file system takes",
+         output_named("a" * 300 + ".png"), 2, "File name too long"),
+    Case(OPTION, "an output file name just within the file system's 255 bytes",
+         output_named("a" * 251 + ".png"), 0),
     Case(SAFETY, "mesh path is a directory", scene_naming(directory), 2,
          "mesh is not a regular file"),
     Case(SAFETY, "mesh path is a FIFO (not opened: it would block)", scene_naming(fifo), 2,
@@ -248,10 +273,11 @@ class Outcome:
 def run_case(case: Case, folder: Path) -> Outcome:
     """Build ``case`` in ``folder`` and run the CLI on it in this process (``run_cli``:
     stderr with the warnings a fresh interpreter would print)."""
-    out = folder / "out.png"
-    argv = ["render", *case.build(folder), "-o", str(out), "--resolution", "32,24"]
-    if "--resolution" in argv[2:-2]:
-        argv = argv[:-2]  # the case sets its own
+    args = case.build(folder)
+    out = Path(args[args.index("-o") + 1]) if "-o" in args else folder / "out.png"
+    argv = ["render", *args]
+    argv += [] if "-o" in args else ["-o", str(out)]  # the case may name its own
+    argv += [] if "--resolution" in args else ["--resolution", "32,24"]
     proc = run_cli(*argv)
     status = proc.returncode
     lines = [line.replace(str(folder), "DIR") for line in proc.stderr.splitlines()
@@ -259,7 +285,7 @@ def run_case(case: Case, folder: Path) -> Outcome:
     if "--json" in argv and status == 0:
         counts = json.loads(proc.stdout)["triangles"]
         lines.append("triangles: " + json.dumps(counts))
-    return Outcome(status, tuple(lines), out.exists())
+    return Outcome(status, tuple(lines), os.path.exists(out))  # False for names too long
 
 
 def test_functions(path: Path) -> list[tuple[str, str, str]]:

@@ -14,6 +14,26 @@ from polyshade_cli.scene import schema
 from polyshade_cli.scene.model import LIGHT_TYPES, Light
 
 
+def ascii_float(text: str) -> float:
+    """``float(text)`` for numbers written in ASCII (Python would also take ``1_0`` and
+    other scripts' digits, such as Arabic-Indic ones); ``ValueError`` otherwise. ``nan`` and
+    ``inf`` pass: the callers refuse them with their own messages."""
+    text = str(text).strip()
+    if not text.isascii() or "_" in text:
+        raise ValueError(f"not an ASCII number: {text!r}")
+    return float(text)
+
+
+def ascii_int(text: str) -> int:
+    """``int(text)`` for at most 18 ASCII digits with an optional sign; ``ValueError``
+    otherwise (also for numbers Python's digit limit would refuse from inside)."""
+    text = str(text).strip()
+    digits = text.removeprefix("-").removeprefix("+")
+    if not (digits.isascii() and digits.isdigit() and len(digits) <= 18):
+        raise ValueError(f"not an ASCII integer: {text!r}")
+    return int(text)
+
+
 class NumberList(click.ParamType):
     """Comma-separated finite numbers, e.g. ``1,0.5,0``, with a count and a range."""
 
@@ -25,7 +45,7 @@ class NumberList(click.ParamType):
         if isinstance(value, tuple):
             return value
         try:
-            numbers = tuple(float(v) for v in str(value).split(","))
+            numbers = tuple(ascii_float(v) for v in str(value).split(","))
         except ValueError:
             self.fail(f"expected {self.name}, got {value!r}", param, ctx)
         if len(numbers) != self.count or not all(math.isfinite(v) for v in numbers):
@@ -46,7 +66,7 @@ class Number(click.ParamType):
 
     def convert(self, value, param, ctx):
         try:
-            number = float(value)
+            number = ascii_float(value)
         except (TypeError, ValueError):
             number = math.nan
         if self.tolerance and not number >= 0.0:  # also refuses NaN
@@ -71,11 +91,43 @@ class Resolution(click.ParamType):
         if len(parts) != 2 or not all(p.strip().isascii() and p.strip().isdigit()
                                       for p in parts):
             self.fail(f"expected W,H (two positive integers), got {value!r}", param, ctx)
+        if any(len(p.strip().lstrip("0")) > len(str(self.largest)) for p in parts):
+            self.fail(f"width and height must be between 1 and {self.largest}, got "
+                      f"{value[:40] + '...' if len(value) > 40 else value!r}", param, ctx)
         w, h = int(parts[0]), int(parts[1])
         if not (0 < w <= self.largest and 0 < h <= self.largest):
             self.fail(f"width and height must be between 1 and {self.largest}, got {value!r}",
                       param, ctx)
         return w, h
+
+
+class FloatRange(click.FloatRange):
+    """click's ``FloatRange`` for ASCII numbers, refusing NaN (which compares as in any
+    range) with the range's own message."""
+
+    def convert(self, value, param, ctx):
+        if isinstance(value, str):
+            try:
+                value = ascii_float(value)
+            except ValueError:
+                self.fail(f"{value!r} is not a valid float.", param, ctx)
+        number = super().convert(value, param, ctx)
+        if math.isnan(number):
+            self.fail(f"{number} is not in the range {self._describe_range()}.", param, ctx)
+        return number
+
+
+class IntRange(click.IntRange):
+    """click's ``IntRange`` for ASCII integers of at most 18 digits."""
+
+    def convert(self, value, param, ctx):
+        if isinstance(value, str):
+            try:
+                value = ascii_int(value)
+            except ValueError:
+                self.fail(f"{value[:40] + '...' if len(value) > 40 else value!r} is not a "
+                          "valid integer.", param, ctx)
+        return super().convert(value, param, ctx)
 
 
 class Choice(click.Choice):
@@ -156,7 +208,7 @@ class MaterialSpec(click.ParamType):
                 self.fail(f"expected keys {', '.join(self.ranges)} as key=value, got {item!r}",
                           param, ctx)
             try:
-                out[key] = float(number)
+                out[key] = ascii_float(number)
             except ValueError:
                 self.fail(f"{key}: expected a number, got {number!r}", param, ctx)
             rng = self.ranges[key]
@@ -176,9 +228,9 @@ def click_type(kind: schema.Kind, methods: Mapping[str, object] | None = None
         case schema.Number(lo=lo, hi=hi) if math.isinf(lo) and math.isinf(hi):
             return Number()
         case schema.Number(lo=lo, hi=hi):
-            return click.FloatRange(lo, hi)
+            return FloatRange(lo, hi)
         case schema.Integer(lo=lo, hi=hi):
-            return click.IntRange(lo, hi)
+            return IntRange(lo, hi)
         case schema.Vector(component=c, what=what):
             # a zero view-up is refused by the camera, naming the option and the scene key
             return NumberList(3, c.lo, c.hi, what=what)

@@ -52,10 +52,33 @@ def check_output_path(path: Path) -> None:
     if suffix not in SUPPORTED_OUTPUT_SUFFIXES:
         raise InputError(f"{path}: unsupported output format '{path.suffix}' "
                          f"(supported: {', '.join(SUPPORTED_OUTPUT_SUFFIXES)})")
-    if path.is_dir():
-        raise InputError(f"{path}: output path is a directory")
-    if not path.parent.is_dir():
-        raise InputError(f"{path}: output folder {path.parent} does not exist")
+    try:
+        if path.is_dir():
+            raise InputError(f"{path}: output path is a directory")
+        if not path.parent.is_dir():
+            raise InputError(f"{path}: output folder {path.parent} does not exist")
+        name_max = os.pathconf(path.parent, "PC_NAME_MAX")
+    except OSError as error:  # e.g. a name longer than the file system takes
+        raise InputError(f"{_shown(path)}: cannot write image: {error.strerror}") from None
+    if len(os.fsencode(path.name)) > name_max:
+        raise InputError(f"{_shown(path)}: cannot write image: the file name is longer than "
+                         f"{name_max} bytes")
+
+
+def _shown(path: Path) -> str:
+    """A path for a one-line message, the middle of its file name left out when that is
+    long."""
+    name = path.name
+    return str(path if len(name) <= 80 else path.parent / f"{name[:40]}...{name[-20:]}")
+
+
+def temporary_path(path: Path) -> Path:
+    """A new hidden file name beside ``path`` to write it into: the output's name (cut so
+    that the whole stays within any file system's 255 bytes), the process and a random
+    tag."""
+    tag = f".{os.getpid()}.{os.urandom(4).hex()}.tmp{path.suffix}"
+    stem = os.fsencode(path.name)[:255 - 1 - len(tag)].decode(errors="ignore")
+    return path.parent / f".{stem}{tag}"
 
 
 def png_pixels(image: np.ndarray, bit_depth: int, alpha: bool) -> np.ndarray:
@@ -166,7 +189,7 @@ def _write_atomically(path: Path, pixels: np.ndarray, spec: oiio.ImageSpec) -> N
     then rename it over ``path``; the temporary file never outlives the call."""
     import OpenImageIO as oiio
 
-    tmp = path.parent / f".{path.name}.{os.getpid()}.{os.urandom(4).hex()}.tmp{path.suffix}"
+    tmp = temporary_path(path)
     try:
         out = oiio.ImageOutput.create(str(tmp))
         if out is None or not out.open(str(tmp), spec):
