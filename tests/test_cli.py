@@ -377,6 +377,46 @@ def test_signals_leave_only_complete_outputs(tmp_path, sphere, signame, code, me
         assert read(png)[0].shape == (1024, 1024, 3)
 
 
+def catches(pid: int, signum: int) -> bool:
+    """Whether process ``pid`` has a handler for ``signum`` (its /proc status' SigCgt)."""
+    try:
+        with open(f"/proc/{pid}/status") as status:
+            for line in status:
+                if line.startswith("SigCgt:"):
+                    return bool(int(line.split()[1], 16) >> (signum - 1) & 1)
+    except OSError:
+        pass
+    return False
+
+
+@pytest.mark.skipif(not Path("/proc/self/status").exists(), reason="needs Linux's /proc")
+@pytest.mark.parametrize("command", ["script", "module"])
+@pytest.mark.parametrize("signame, code, message", [("SIGTERM", 143, "terminated"),
+                                                    ("SIGINT", 130, "interrupted")])
+def test_signals_during_start_up_end_with_one_line(tmp_path, sphere, command, signame, code,
+                                                   message):
+    """The handlers are the command's first statements: a signal sent as soon as the
+    process handles SIGTERM (while click and NumPy are still being imported) ends as one at
+    any later time does, with one line and 130 / 143, not a traceback."""
+    entry = ([str(Path(sys.executable).parent / "polyshade")] if command == "script"
+             else [sys.executable, "-m", "polyshade_cli"])
+    if not Path(entry[0]).exists():
+        pytest.skip("the polyshade script is not installed beside this interpreter")
+    start = time.monotonic()
+    proc = subprocess.Popen([*entry, "render", str(sphere), "-o", str(tmp_path / "x.png")],
+                            stderr=subprocess.PIPE, text=True,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
+    while not catches(proc.pid, signal.SIGTERM) and proc.poll() is None:
+        assert time.monotonic() - start < 30
+        time.sleep(0.001)
+    maps = Path(f"/proc/{proc.pid}/maps").read_text()
+    assert "_multiarray_umath" not in maps  # the handler came before NumPy
+    proc.send_signal(getattr(signal, signame))
+    _, err = proc.communicate(timeout=60)
+    assert (proc.returncode, err) == (code, f"polyshade: {message}\n")
+    assert sorted(p.name for p in tmp_path.iterdir()) == []
+
+
 @pytest.mark.parametrize("debug", [False, True])
 def test_internal_errors_exit_1_with_one_line_and_a_traceback_only_with_debug(
         tmp_path, sphere, monkeypatch, debug):

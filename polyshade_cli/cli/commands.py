@@ -30,7 +30,7 @@ from polyshade_cli.cli.guards import (
 )
 from polyshade_cli.cli.params import schema_options
 from polyshade_cli.cli.reports import merge_reports, render_one
-from polyshade_cli.errors import InputError
+from polyshade_cli.errors import InputError, Terminated, raise_terminated
 from polyshade_cli.io.image import check_output_path
 from polyshade_cli.io.meshdata import MeshData
 from polyshade_cli.pipeline.render import check_camera, load_meshes, validate_scene
@@ -119,14 +119,6 @@ def load_new_meshes(scene: Scene, meshes: dict[Path, MeshData]) -> float:
     return time.perf_counter() - start
 
 
-class Terminated(Exception):
-    """SIGTERM arrived: unwind (removing any temporary output) and exit 143."""
-
-
-def _on_sigterm(signum, frame) -> None:
-    raise Terminated
-
-
 @cli.command(short_help="Measure every method's speed against its accuracy (docs/study).")
 @click.option("-o", "--output", "out_dir", type=click.Path(file_okay=False, path_type=Path),
               default=Path("docs/study"), show_default=True, help="Folder for the results.")
@@ -169,7 +161,7 @@ def study(out_dir: Path, quick: bool, quiet: bool) -> None:
 def main(argv: list[str] | None = None) -> None:
     """Entry point: run the command line and turn errors into exit statuses."""
     args = sys.argv[1:] if argv is None else argv
-    signal.signal(signal.SIGTERM, _on_sigterm)
+    signal.signal(signal.SIGTERM, raise_terminated)
     try:
         code = cli.main(args=args, prog_name="polyshade", standalone_mode=False)
     except click.UsageError as exc:
