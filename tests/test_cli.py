@@ -449,3 +449,39 @@ def test_output_bytes_do_not_depend_on_threads(tmp_path, sphere):
     proc = run("render", str(sphere), "-o", str(tmp_path / "x.png"), "--threads", "0")
     assert proc.returncode == 2 and "--threads" in proc.stderr
     assert not (tmp_path / "x.png").exists()
+
+
+def test_cgroup_memory_limits_are_read_in_both_versions(tmp_path):
+    from polyshade_cli.cli.guards import cgroup_memory_left
+
+    v2 = tmp_path / "v2"
+    (v2 / "a" / "b").mkdir(parents=True)
+    for folder, cap, used in ((v2 / "a", "3000", "1000"), (v2 / "a" / "b", "max", "900")):
+        (folder / "memory.max").write_text(cap + "\n")
+        (folder / "memory.current").write_text(used + "\n")
+    assert cgroup_memory_left(v2, "0::/a/b\n") == 2000  # the parent's limit holds
+    v1 = tmp_path / "v1" / "memory" / "job"
+    v1.mkdir(parents=True)
+    (v1 / "memory.limit_in_bytes").write_text("5000\n")
+    (v1 / "memory.usage_in_bytes").write_text("4000\n")
+    (v1.parent / "memory.limit_in_bytes").write_text(f"{2**63 - 4096}\n")  # no limit
+    (v1.parent / "memory.usage_in_bytes").write_text("4000\n")
+    assert cgroup_memory_left(tmp_path / "v1", "4:memory:/job\n3:cpu:/\n") == 1000
+    assert cgroup_memory_left(tmp_path / "v1", "3:cpu:/\n") is None
+
+
+def test_the_address_space_limit_refuses_up_front(tmp_path, sphere):
+    """Under ``ulimit -v`` (RLIMIT_AS) an image that cannot fit is refused before anything
+    is allocated, not ended by a MemoryError."""
+    import resource
+
+    def limit() -> None:
+        resource.setrlimit(resource.RLIMIT_AS, (4 * 10**9, 4 * 10**9))
+
+    out = tmp_path / "big.png"
+    proc = subprocess.run([sys.executable, "-m", "polyshade_cli", "render", str(sphere), "-o",
+                           str(out), "--resolution", "16384,4096"], capture_output=True,
+                          text=True, timeout=120, preexec_fn=limit)
+    assert proc.returncode == 2, proc.stderr
+    assert len(proc.stderr.splitlines()) == 1 and "GiB available" in proc.stderr
+    assert not out.exists()

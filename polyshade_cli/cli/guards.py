@@ -32,17 +32,81 @@ def check_pixels(scene: Scene, max_pixels: int) -> None:
                          f"{max_pixels:,} (raise it to render anyway)")
 
 
+CGROUP_ROOT = Path("/sys/fs/cgroup")
+
+
 def memory_available() -> int | None:
-    """Bytes of memory available to a new process (Linux ``MemAvailable``), or None if
-    unknown."""
+    """Bytes this process may still take, or None if unknown: the least of the machine's
+    ``MemAvailable``, what the address-space limit (``RLIMIT_AS``, ``ulimit -v``) leaves
+    beyond the process's present size, and what its cgroup's memory limit leaves beyond the
+    cgroup's present use (``memory.max`` in cgroup v2, ``memory.limit_in_bytes`` in v1)."""
+    known = [b for b in (meminfo("MemAvailable"), address_space_left(), cgroup_memory_left())
+             if b is not None]
+    return min(known) if known else None
+
+
+def meminfo(key: str, path: str = "/proc/meminfo") -> int | None:
+    """Bytes of a ``/proc/meminfo``-style ``key: N kB`` line (also ``/proc/self/status``)."""
     try:
-        with open("/proc/meminfo") as file:
+        with open(path) as file:
             for line in file:
-                if line.startswith("MemAvailable:"):
+                if line.startswith(key + ":"):
                     return int(line.split()[1]) * 1024
     except (OSError, ValueError, IndexError):
         pass
     return None
+
+
+def address_space_left() -> int | None:
+    """Bytes of address space the soft ``RLIMIT_AS`` leaves beyond the process's size
+    (``VmSize``), or None without a limit."""
+    try:
+        import resource
+    except ImportError:  # not on Unix
+        return None
+    soft, _ = resource.getrlimit(resource.RLIMIT_AS)
+    size = meminfo("VmSize", "/proc/self/status")
+    if soft == resource.RLIM_INFINITY or size is None:
+        return None
+    return max(soft - size, 0)
+
+
+def cgroup_memory_left(root: Path = CGROUP_ROOT, membership: str | None = None
+                       ) -> int | None:
+    """Bytes the process's memory cgroups (the one it is in and those above it) leave beyond
+    their present use, or None where none sets a limit. ``membership`` is the text of
+    ``/proc/self/cgroup`` (read if None); ``root`` where the cgroup file systems are."""
+    if membership is None:
+        try:
+            membership = Path("/proc/self/cgroup").read_text()
+        except OSError:
+            return None
+    left = []
+    for line in membership.splitlines():
+        _, controllers, path = line.split(":", 2)
+        if controllers == "":  # v2: one hierarchy
+            limit, usage, base = "memory.max", "memory.current", root
+        elif "memory" in controllers.split(","):
+            limit, usage, base = "memory.limit_in_bytes", "memory.usage_in_bytes", root / "memory"
+        else:
+            continue
+        folder = base / path.lstrip("/")
+        while True:
+            cap, used = _read_int(folder / limit), _read_int(folder / usage)
+            if cap is not None and used is not None and cap < 2**60:  # "max" or v1's 2^63
+                left.append(max(cap - used, 0))
+            if folder == base or base not in folder.parents:
+                break
+            folder = folder.parent
+    return min(left) if left else None
+
+
+def _read_int(path: Path) -> int | None:
+    """The integer a cgroup file holds, or None (absent, unreadable, or ``max``)."""
+    try:
+        return int(path.read_text().split()[0])
+    except (OSError, ValueError, IndexError):
+        return None
 
 
 def estimated_memory(scene: Scene, meshes: dict[Path, MeshData] | None = None
