@@ -90,9 +90,15 @@ def read_simple_ascii_ply(path: Path) -> MeshData | None:
         raw = path.read_bytes()
     except OSError:
         return None
+    header = _checked_header(path, raw)
+    if header is None:
+        return None
+    if header.format != "ascii":
+        return read_mixed_binary_ply(path, raw, header)
     layout = _simple_layout(raw)
     table = None if layout is None else _simple_table(raw[layout.body:], layout)
     if table is None:
+        check_ascii_rows(path, raw[header.body:], header)
         return None
     return _simple_mesh(path, layout, *table)
 
@@ -220,6 +226,380 @@ def _as_declared(path: Path, values: np.ndarray, declared: str, what: str) -> np
         raise InputError(f"{path}: {int(bad.sum())} values of {what} are not {declared} "
                          f"integers (e.g. {values[bad].flat[0].item():g})")
     return values.astype(dtype)
+
+
+# --- every PLY: the header's counts, ASCII rows and binary lists ---------------------------
+
+
+class _Element(NamedTuple):
+    """One element of a PLY header.
+
+    Attributes
+    ----------
+    name : str
+    count : int
+    properties : list of list of str
+        The words after ``property``: ``[type, name]`` or ``["list", count_type,
+        index_type, name]``.
+    """
+
+    name: str
+    count: int
+    properties: list[list[str]]
+
+
+class _Header(NamedTuple):
+    """A PLY header: its format (``ascii``, ``binary_little_endian``...), the offset of the
+    data, the line number of the first data line and the elements."""
+
+    format: str
+    body: int
+    first_line: int
+    elements: list[_Element]
+
+
+def _checked_header(path: Path, raw: bytes) -> _Header | None:
+    """The header of the PLY file ``raw``, or None if it is not one this module reads
+    (trimesh then reports it).
+
+    Raises
+    ------
+    InputError
+        An element count is written with other than ASCII digits (``١``, ``1_0``).
+    """
+    end = raw.find(b"end_header")
+    start = raw.find(b"\n", end)
+    if not raw.startswith(b"ply") or end < 0 or start < 0:
+        return None
+    text = raw[:end].decode("utf-8", errors="replace")
+    elements: list[_Element] = []
+    fmt = ""
+    for line in text.split("\n")[1:]:
+        words = line.split()
+        if words[:1] == ["format"] and len(words) == 3:
+            fmt = words[1]
+        elif words[:1] == ["element"] and len(words) == 3:
+            elements.append(_Element(words[1], _element_count(path, words), []))
+        elif words[:1] == ["property"] and elements:
+            elements[-1].properties.append(words[1:])
+    if any(e.count < 0 for e in elements):
+        return None
+    return _Header(fmt, start + 1, text.count("\n") + 2, elements)
+
+
+def _element_count(path: Path, words: list[str]) -> int:
+    """The count of an ``element`` line's ``words`` (-1 if not a number at all)."""
+    if not words[2].isascii() or "_" in words[2]:
+        raise InputError(f"{path}: header: element '{words[1]}' count '{words[2]}' is not "
+                         "an ASCII number")
+    return int(words[2]) if words[2].isdigit() and len(words[2]) <= 18 else -1
+
+
+def _property_kinds(props: list[list[str]]) -> list[tuple[str, ...]] | None:
+    """``props`` as ``(type, name)`` scalars and ``(count_type, index_type, name)`` lists,
+    or None if a type is unknown."""
+    kinds: list[tuple[str, ...]] = []
+    for p in props:
+        if len(p) == 2 and p[0] in PLY_DTYPES:
+            kinds.append((p[0], p[1]))
+        elif len(p) == 4 and p[0] == "list" and p[1] in PLY_DTYPES and p[2] in PLY_DTYPES:
+            kinds.append((p[1], p[2], p[3]))
+        else:
+            return None
+    return kinds
+
+
+def _value_name(element: str, name: str) -> str:
+    """How messages name the values of property ``name`` of ``element``."""
+    return "face index" if element == "face" and name in PLY_INDEX_NAMES else f"{element} {name}"
+
+
+# --- ASCII rows, as the spec has them: one element per line -------------------------------
+
+
+def check_ascii_rows(path: Path, body: bytes, header: _Header) -> None:
+    """Refuse ASCII PLY data whose rows contradict the header (a list count that is not the
+    number of values after it, extra or missing values on a row), numbers that are not ASCII,
+    or values that are not of their declared type (as ``_as_declared`` refuses them).
+
+    Parameters
+    ----------
+    path : Path
+        The file, for the messages.
+    body : bytes
+        The data after ``end_header``.
+    header : _Header
+        Its header.
+
+    Raises
+    ------
+    InputError
+        One of these problems, naming the line.
+    """
+    lines = body.split(b"\n")
+    row = 0
+    for element in header.elements:
+        kinds = _property_kinds(element.properties)
+        if kinds is None:
+            return
+        columns: list[list[str]] = [[] for _ in kinds]
+        taken = 0
+        while taken < element.count and row < len(lines):
+            tokens = lines[row].split()
+            row += 1
+            if not tokens:
+                continue
+            _split_row(path, header.first_line + row - 1, element.name, taken, tokens, kinds,
+                       columns)
+            taken += 1
+        for kind, column in zip(kinds, columns, strict=True):
+            _check_column(path, element.name, kind, column)
+
+
+def _split_row(path: Path, line: int, element: str, index: int, tokens: list[bytes],
+               kinds: list[tuple[str, ...]], columns: list[list[str]]) -> None:
+    """Append the values of one row ``tokens`` to the property ``columns``; an InputError if
+    their number is not the one the properties ``kinds`` and the row's list counts give."""
+    for word in tokens:
+        if not word.isascii() or b"_" in word:
+            raise InputError(f"{path}: line {line}: '{word.decode(errors='replace')}' is not "
+                             "an ASCII number")
+    at = 0
+    for kind, column in zip(kinds, columns, strict=True):
+        if len(kind) == 2:
+            column.extend(t.decode() for t in tokens[at:at + 1])
+            at += 1
+            continue
+        count = _list_count(path, line, element, index, tokens[at:at + 1], kind)
+        column.extend(t.decode() for t in tokens[at + 1:at + 1 + count])
+        at += 1 + count
+    if at != len(tokens):
+        raise InputError(f"{path}: line {line}: {element} {index} has {len(tokens)} values, "
+                         f"its properties and list counts make {at}")
+
+
+def _list_count(path: Path, line: int, element: str, index: int, token: list[bytes],
+                kind: tuple[str, ...]) -> int:
+    """The list count ``token`` (one word or none) of a row, which must be a whole number
+    of the list's count type."""
+    try:
+        value = float(token[0]) if token else np.nan
+    except ValueError:
+        value = np.nan
+    info = np.iinfo(PLY_DTYPES[kind[0]]) if np.dtype(PLY_DTYPES[kind[0]]).kind in "iu" else None
+    if not (np.isfinite(value) and value == int(value) and value >= 0
+            and (info is None or value <= info.max)):
+        shown = token[0].decode() if token else "nothing"
+        raise InputError(f"{path}: line {line}: {element} {index}: list count {shown} is not "
+                         f"a {kind[0]} count")
+    return int(value)
+
+
+def _check_column(path: Path, element: str, kind: tuple[str, ...], column: list[str]) -> None:
+    """``_as_declared`` on the values ``column`` of one property (numbers trimesh does not
+    read are left to trimesh's message)."""
+    try:
+        values = np.array(column, dtype=np.float64)
+    except ValueError:
+        return
+    _as_declared(path, values, kind[-2], _value_name(element, kind[-1]))
+
+
+# --- binary lists of mixed lengths (trimesh reads only lists of one length) ----------------
+
+
+class _Lists(NamedTuple):
+    """A binary element of scalars and at most one list, its rows located.
+
+    Attributes
+    ----------
+    scalars : np.ndarray or None
+        (N,) structured array of the scalar properties before the list (all of them if
+        there is no list), or None when there is a list.
+    corners : (C,) int64 or float64
+        The lists' values, row after row (float64 for a float index type).
+    sizes : (N,) int64
+        Each row's list length.
+    end : int
+        Offset after the element.
+    """
+
+    scalars: np.ndarray | None
+    corners: np.ndarray
+    sizes: np.ndarray
+    end: int
+
+
+def read_mixed_binary_ply(path: Path, raw: bytes, header: _Header) -> MeshData | None:
+    """Read a binary PLY whose ``face`` or ``tristrips`` lists are not all of one length.
+
+    Parameters
+    ----------
+    path : Path
+        The file.
+    raw : bytes
+        Its contents.
+    header : _Header
+        Its header (binary).
+
+    Returns
+    -------
+    MeshData or None
+        None for files trimesh reads (lists of one length) or that this function does not
+        (truncated data, several lists in an element, no x, y, z): trimesh then reads them
+        or reports why not.
+
+    Raises
+    ------
+    InputError
+        A float index list holds values that are not whole numbers.
+    """
+    order = {"binary_little_endian": "<", "binary_big_endian": ">"}.get(header.format)
+    if order is None:
+        return None
+    found: dict[str, _Lists] = {}
+    at = header.body
+    for element in header.elements:
+        lists = _binary_element(raw, at, element, order)
+        if lists is None:
+            return None
+        found[element.name], at = lists, lists.end
+        if {"vertex", "face"} <= set(found) or {"vertex", "tristrips"} <= set(found):
+            break
+    name = "face" if "face" in found else "tristrips"
+    if "vertex" not in found or name not in found or found["vertex"].scalars is None:
+        return None
+    faces = found[name]
+    if faces.corners.dtype.kind == "f":
+        _as_declared(path, faces.corners, "int", _value_name(name, "vertex_indices"))
+    if len(faces.sizes) == 0 or (faces.sizes == faces.sizes[0]).all():
+        return None
+    return _mixed_mesh(path, found["vertex"].scalars, name, faces)
+
+
+def _mixed_mesh(path: Path, vertex: np.ndarray, name: str, lists: _Lists) -> MeshData | None:
+    """The mesh of the ``vertex`` rows (V,) structured and the ``face`` or ``tristrips``
+    lists (polygons triangulated by ``polygons.triangulate_polygons``, strips decoded)."""
+    vertices = _ply_columns(vertex, "x", "y", "z")
+    if vertices is None:
+        return None
+    corners, sizes = lists.corners.astype(np.int64), lists.sizes
+    if name == "tristrips":
+        rows = np.split(corners, np.cumsum(sizes)[:-1])
+        faces = strip_triangles(np.concatenate([np.append(r, -1) for r in rows]))
+    elif (sizes < 3).any():
+        return None  # trimesh refuses them
+    elif len(corners) and not 0 <= corners.min() <= corners.max() < len(vertices):
+        faces = _fans(corners, sizes)  # load_mesh reports the bad indices
+    else:
+        faces = triangulate_polygons(vertices, corners, sizes)
+    return MeshData(path=path, vertices=vertices, faces=faces,
+                    normals=_ply_columns(vertex, "nx", "ny", "nz"), colors=_ply_colors(vertex))
+
+
+def _fans(corners: np.ndarray, sizes: np.ndarray) -> np.ndarray:
+    """Fan triangles (T, 3) int64 of the polygons ``sizes`` (P,) >= 3 of ``corners`` (C,)."""
+    first = np.repeat(np.cumsum(sizes) - sizes, sizes - 2)
+    step = np.arange(len(first)) - np.repeat(np.cumsum(sizes - 2) - (sizes - 2), sizes - 2)
+    return np.stack([corners[first], corners[first + step + 1], corners[first + step + 2]],
+                    axis=1)
+
+
+def _binary_element(raw: bytes, at: int, element: _Element, order: str) -> _Lists | None:
+    """The rows of the binary ``element`` starting at offset ``at`` (byte ``order`` ``<``
+    or ``>``), or None if truncated or with more than one list."""
+    kinds = _property_kinds(element.properties)
+    if kinds is None or sum(len(k) == 3 for k in kinds) > 1:
+        return None
+    split = next((i for i, k in enumerate(kinds) if len(k) == 3), len(kinds))
+    before = np.dtype([(k[1], order + np.dtype(PLY_DTYPES[k[0]]).str[1:]) for k in kinds[:split]])
+    if split == len(kinds):
+        if at + before.itemsize * element.count > len(raw):
+            return None
+        scalars = np.frombuffer(raw, before, element.count, at)
+        return _Lists(scalars, np.zeros(0, np.int64), np.zeros(element.count, np.int64),
+                      at + before.itemsize * element.count)
+    after = sum(np.dtype(PLY_DTYPES[k[0]]).itemsize for k in kinds[split + 1:])
+    count = np.dtype(PLY_DTYPES[kinds[split][0]]).newbyteorder(order)
+    index = np.dtype(PLY_DTYPES[kinds[split][1]]).newbyteorder(order)
+    rows = _list_rows(raw, at, element.count, (before.itemsize, count, index, after))
+    if rows is None:
+        return None
+    return _Lists(None, *rows)
+
+
+def _list_rows(raw: bytes, at: int, n: int, layout: tuple[int, np.dtype, np.dtype, int]
+               ) -> tuple[np.ndarray, np.ndarray, int] | None:
+    """The lists of ``n`` rows from offset ``at``, each ``layout`` = (bytes before the count,
+    count type, index type, bytes after the list): all values (C,), the lengths (N,) and the
+    end offset; None if the data is shorter.
+
+    Runs of rows of one length are read as strided views (all their counts compared at
+    once); after a short run, the next rows are walked one by one.
+    """
+    pre, count, index, post = layout
+    runs: list[np.ndarray] = []
+    sizes: list[np.ndarray] = []
+    done, window = 0, 4096
+    while done < n:
+        run = _uniform_run(raw, at, min(n - done, window), layout)
+        if run is None:
+            return None
+        values, stride = run
+        if len(values) < 16:
+            walked = _walk_rows(raw, at, min(n - done, 256), layout)
+            if walked is None:
+                return None
+            values_list, at = walked
+            runs.extend(values_list)
+            sizes.append(np.array([len(v) for v in values_list], dtype=np.int64))
+            done += len(values_list)
+            continue
+        window = window * 2 if len(values) == window else 4096
+        runs.append(values.reshape(-1))
+        sizes.append(np.full(len(values), values.shape[1], dtype=np.int64))
+        at += stride * len(values)
+        done += len(values)
+    kind = np.float64 if index.kind == "f" else np.int64
+    corners = np.concatenate(runs).astype(kind) if runs else np.zeros(0, kind)
+    return corners, (np.concatenate(sizes) if sizes else np.zeros(0, np.int64)), at
+
+
+def _uniform_run(raw: bytes, at: int, n: int, layout: tuple[int, np.dtype, np.dtype, int]
+                 ) -> tuple[np.ndarray, int] | None:
+    """The leading rows (R, k) from offset ``at`` (at most ``n``) whose list length is the
+    first row's, k, and their stride; None if not even that row fits."""
+    pre, count, index, post = layout
+    if at + pre + count.itemsize > len(raw):
+        return None
+    k = int(np.frombuffer(raw, count, 1, at + pre)[0])
+    stride = pre + count.itemsize + k * index.itemsize + post
+    fit = min(n, (len(raw) - at) // stride)
+    if k < 0 or fit < 1:
+        return None
+    counts = np.ndarray((fit,), count, raw, at + pre, (stride,))
+    differ = np.flatnonzero(counts != k)
+    rows = int(differ[0]) if len(differ) else fit
+    values = np.ndarray((rows, k), index, raw, at + pre + count.itemsize,
+                        (stride, index.itemsize))
+    return values, stride
+
+
+def _walk_rows(raw: bytes, at: int, n: int, layout: tuple[int, np.dtype, np.dtype, int]
+               ) -> tuple[list[np.ndarray], int] | None:
+    """``n`` rows from offset ``at`` one by one: their lists and the offset after them."""
+    pre, count, index, post = layout
+    values = []
+    for _ in range(n):
+        if at + pre + count.itemsize > len(raw):
+            return None
+        k = int(np.frombuffer(raw, count, 1, at + pre)[0])
+        start = at + pre + count.itemsize
+        at = start + k * index.itemsize + post
+        if k < 0 or at > len(raw):
+            return None
+        values.append(np.frombuffer(raw, index, k, start))
+    return values, at
 
 
 # --- trimesh's raw elements --------------------------------------------------------------
