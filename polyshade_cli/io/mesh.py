@@ -27,7 +27,7 @@ from polyshade_cli.files import FileKind, file_status
 from polyshade_cli.io.color import srgb_to_linear
 from polyshade_cli.io.meshdata import MeshData
 from polyshade_cli.io.obj import read_obj
-from polyshade_cli.io.ply import check_ply_elements, ply_faces, read_simple_ascii_ply
+from polyshade_cli.io.ply import check_ply_elements, ply_faces, read_ply
 from polyshade_cli.scene.model import MAX_COORDINATE
 
 if TYPE_CHECKING:
@@ -93,7 +93,7 @@ def _read(path: Path, suffix: str) -> MeshData:
     it."""
     if suffix == ".obj":
         return _read_obj(path)
-    data = read_simple_ascii_ply(path) if suffix == ".ply" else None
+    data = read_ply(path) if suffix == ".ply" else None
     return data if data is not None else _read_with_trimesh(path, suffix)
 
 

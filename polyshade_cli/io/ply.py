@@ -1,8 +1,14 @@
 """PLY specifics: a fast reader for the common ASCII layout, and the completion of what
 trimesh reads of the others.
 
-``read_simple_ascii_ply`` reads triangle-only ASCII PLY files with a few array operations
-(trimesh parses them line by line, 0.5 s for bunny.ply). For the files trimesh reads,
+``read_ply`` is the first reader of every PLY file. ``read_simple_ascii_ply`` reads
+triangle-only ASCII PLY files with a few array operations (trimesh parses them line by line,
+0.5 s for bunny.ply); ``read_mixed_binary_ply`` reads binary files whose face or tristrips
+lists are not all of one length (trimesh assumes one). Before trimesh reads the other ASCII
+files, ``check_ascii_rows`` refuses rows that contradict the header (trimesh reads the values
+as one stream, so a wrong list count shifts every later value) and values not of their
+declared type; element counts and values must be ASCII numbers (Python's ``int`` and
+``float`` also take ``١`` and ``1_0``). For the files trimesh reads,
 ``check_ply_elements`` refuses truncated data that trimesh accepts silently, and
 ``ply_faces`` triangulates the polygons again from trimesh's raw lists with
 ``polygons.triangulate_polygons`` (trimesh fans them, which is wrong for concave ones) or
@@ -62,6 +68,44 @@ class _Layout(NamedTuple):
     index_type: str
 
 
+def read_ply(path: Path) -> MeshData | None:
+    """Read what this module reads of a PLY file itself, and refuse what trimesh would
+    misread.
+
+    Parameters
+    ----------
+    path : Path
+        A PLY file.
+
+    Returns
+    -------
+    MeshData or None
+        The mesh of a file in the simple ASCII layout (``read_simple_ascii_ply``) or of a
+        binary file whose face or tristrips lists are of mixed lengths
+        (``read_mixed_binary_ply``); None for the others, which trimesh then reads.
+
+    Raises
+    ------
+    InputError
+        An element count or value that is not an ASCII number, an ASCII row whose values
+        contradict the header (``check_ascii_rows``), a value not of its declared type, or
+        fractional indices in a float index list.
+    """
+    try:
+        raw = path.read_bytes()
+    except OSError:
+        return None
+    header = _checked_header(path, raw)
+    if header is None:
+        return None
+    if header.format != "ascii":
+        return read_mixed_binary_ply(path, raw, header)
+    mesh = _read_simple(path, raw)
+    if mesh is None:
+        check_ascii_rows(path, raw[header.body:], header)
+    return mesh
+
+
 def read_simple_ascii_ply(path: Path) -> MeshData | None:
     """Read the common ASCII PLY layout with a few array operations.
 
@@ -90,15 +134,14 @@ def read_simple_ascii_ply(path: Path) -> MeshData | None:
         raw = path.read_bytes()
     except OSError:
         return None
-    header = _checked_header(path, raw)
-    if header is None:
-        return None
-    if header.format != "ascii":
-        return read_mixed_binary_ply(path, raw, header)
+    return _read_simple(path, raw)
+
+
+def _read_simple(path: Path, raw: bytes) -> MeshData | None:
+    """``read_simple_ascii_ply`` of the file ``path`` holding ``raw``."""
     layout = _simple_layout(raw)
     table = None if layout is None else _simple_table(raw[layout.body:], layout)
     if table is None:
-        check_ascii_rows(path, raw[header.body:], header)
         return None
     return _simple_mesh(path, layout, *table)
 
@@ -336,7 +379,7 @@ def check_ascii_rows(path: Path, body: bytes, header: _Header) -> None:
     InputError
         One of these problems, naming the line.
     """
-    lines = body.split(b"\n")
+    lines = body.rstrip().split(b"\n")
     row = 0
     for element in header.elements:
         kinds = _property_kinds(element.properties)
@@ -349,17 +392,26 @@ def check_ascii_rows(path: Path, body: bytes, header: _Header) -> None:
             row += 1
             if not tokens:
                 continue
-            _split_row(path, header.first_line + row - 1, element.name, taken, tokens, kinds,
-                       columns)
+            line = header.first_line + row - 1
+            wanted = _split_row(path, line, element.name, taken, tokens, kinds, columns)
+            if wanted > len(tokens) and row == len(lines):
+                return  # the file ends in this row: check_ply_elements reports it
+            if wanted != len(tokens):
+                raise InputError(f"{path}: line {line}: {element.name} {taken} has "
+                                 f"{len(tokens)} values, its properties and list counts "
+                                 f"make {wanted}")
             taken += 1
+        if taken < element.count:
+            return
         for kind, column in zip(kinds, columns, strict=True):
             _check_column(path, element.name, kind, column)
 
 
 def _split_row(path: Path, line: int, element: str, index: int, tokens: list[bytes],
-               kinds: list[tuple[str, ...]], columns: list[list[str]]) -> None:
-    """Append the values of one row ``tokens`` to the property ``columns``; an InputError if
-    their number is not the one the properties ``kinds`` and the row's list counts give."""
+               kinds: list[tuple[str, ...]], columns: list[list[str]]) -> int:
+    """Append the values of one row ``tokens`` to the property ``columns``: the number of
+    values the properties ``kinds`` and the row's list counts make (an InputError for a word
+    that is not ASCII or a list count that is not a count)."""
     for word in tokens:
         if not word.isascii() or b"_" in word:
             raise InputError(f"{path}: line {line}: '{word.decode(errors='replace')}' is not "
@@ -370,28 +422,27 @@ def _split_row(path: Path, line: int, element: str, index: int, tokens: list[byt
             column.extend(t.decode() for t in tokens[at:at + 1])
             at += 1
             continue
-        count = _list_count(path, line, element, index, tokens[at:at + 1], kind)
+        if at >= len(tokens):
+            return at + 1
+        count = _list_count(path, line, element, index, tokens[at], kind)
         column.extend(t.decode() for t in tokens[at + 1:at + 1 + count])
         at += 1 + count
-    if at != len(tokens):
-        raise InputError(f"{path}: line {line}: {element} {index} has {len(tokens)} values, "
-                         f"its properties and list counts make {at}")
+    return at
 
 
-def _list_count(path: Path, line: int, element: str, index: int, token: list[bytes],
+def _list_count(path: Path, line: int, element: str, index: int, token: bytes,
                 kind: tuple[str, ...]) -> int:
-    """The list count ``token`` (one word or none) of a row, which must be a whole number
-    of the list's count type."""
+    """The list count ``token`` of a row, which must be a whole number of the list's count
+    type ``kind[0]``."""
     try:
-        value = float(token[0]) if token else np.nan
+        value = float(token)
     except ValueError:
         value = np.nan
     info = np.iinfo(PLY_DTYPES[kind[0]]) if np.dtype(PLY_DTYPES[kind[0]]).kind in "iu" else None
     if not (np.isfinite(value) and value == int(value) and value >= 0
             and (info is None or value <= info.max)):
-        shown = token[0].decode() if token else "nothing"
-        raise InputError(f"{path}: line {line}: {element} {index}: list count {shown} is not "
-                         f"a {kind[0]} count")
+        raise InputError(f"{path}: line {line}: {element} {index}: list count "
+                         f"{token.decode()} is not a {kind[0]} count")
     return int(value)
 
 
