@@ -467,8 +467,9 @@ class _Lists(NamedTuple):
     scalars : np.ndarray or None
         (N,) structured array of the scalar properties before the list (all of them if
         there is no list), or None when there is a list.
-    corners : (C,) int64 or float64
-        The lists' values, row after row (float64 for a float index type).
+    blocks : list of np.ndarray
+        The lists' values, row after row, in blocks (views into the file's bytes, of its
+        index type; ``corners`` joins them).
     sizes : (N,) int64
         Each row's list length.
     end : int
@@ -476,9 +477,15 @@ class _Lists(NamedTuple):
     """
 
     scalars: np.ndarray | None
-    corners: np.ndarray
+    blocks: list[np.ndarray]
     sizes: np.ndarray
     end: int
+
+    def corners(self, dtype: type) -> np.ndarray:
+        """All the lists' values (C,) as ``dtype``."""
+        if not self.blocks:
+            return np.zeros(0, dtype)
+        return np.concatenate([b.reshape(-1) for b in self.blocks]).astype(dtype)
 
 
 def read_mixed_binary_ply(path: Path, raw: bytes, header: _Header) -> MeshData | None:
@@ -521,8 +528,9 @@ def read_mixed_binary_ply(path: Path, raw: bytes, header: _Header) -> MeshData |
     if "vertex" not in found or name not in found or found["vertex"].scalars is None:
         return None
     faces = found[name]
-    if faces.corners.dtype.kind == "f":
-        _as_declared(path, faces.corners, "int", _value_name(name, "vertex_indices"))
+    if any(b.dtype.kind == "f" for b in faces.blocks):
+        _as_declared(path, faces.corners(np.float64), "int",
+                     _value_name(name, "vertex_indices"))
     if len(faces.sizes) == 0 or (faces.sizes == faces.sizes[0]).all():
         return None
     return _mixed_mesh(path, found["vertex"].scalars, name, faces)
@@ -534,7 +542,7 @@ def _mixed_mesh(path: Path, vertex: np.ndarray, name: str, lists: _Lists) -> Mes
     vertices = _ply_columns(vertex, "x", "y", "z")
     if vertices is None:
         return None
-    corners, sizes = lists.corners.astype(np.int64), lists.sizes
+    corners, sizes = lists.corners(np.int64), lists.sizes
     if name == "tristrips":
         rows = np.split(corners, np.cumsum(sizes)[:-1])
         faces = strip_triangles(np.concatenate([np.append(r, -1) for r in rows]))
@@ -558,17 +566,20 @@ def _fans(corners: np.ndarray, sizes: np.ndarray) -> np.ndarray:
 
 def _binary_element(raw: bytes, at: int, element: _Element, order: str) -> _Lists | None:
     """The rows of the binary ``element`` starting at offset ``at`` (byte ``order`` ``<``
-    or ``>``), or None if truncated or with more than one list."""
+    or ``>``), or None if truncated or not of scalars and at most one list with an integer
+    count."""
     kinds = _property_kinds(element.properties)
-    if kinds is None or sum(len(k) == 3 for k in kinds) > 1:
-        return None
+    if (kinds is None or sum(len(k) == 3 for k in kinds) > 1
+            or len({k[-1] for k in kinds}) < len(kinds)
+            or any(len(k) == 3 and np.dtype(PLY_DTYPES[k[0]]).kind not in "iu" for k in kinds)):
+        return None  # several lists, names twice or counts not integers: trimesh's business
     split = next((i for i, k in enumerate(kinds) if len(k) == 3), len(kinds))
     before = np.dtype([(k[1], order + np.dtype(PLY_DTYPES[k[0]]).str[1:]) for k in kinds[:split]])
     if split == len(kinds):
         if at + before.itemsize * element.count > len(raw):
             return None
         scalars = np.frombuffer(raw, before, element.count, at)
-        return _Lists(scalars, np.zeros(0, np.int64), np.zeros(element.count, np.int64),
+        return _Lists(scalars, [], np.zeros(element.count, np.int64),
                       at + before.itemsize * element.count)
     after = sum(np.dtype(PLY_DTYPES[k[0]]).itemsize for k in kinds[split + 1:])
     count = np.dtype(PLY_DTYPES[kinds[split][0]]).newbyteorder(order)
@@ -580,10 +591,11 @@ def _binary_element(raw: bytes, at: int, element: _Element, order: str) -> _List
 
 
 def _list_rows(raw: bytes, at: int, n: int, layout: tuple[int, np.dtype, np.dtype, int]
-               ) -> tuple[np.ndarray, np.ndarray, int] | None:
+               ) -> tuple[list[np.ndarray], np.ndarray, int] | None:
     """The lists of ``n`` rows from offset ``at``, each ``layout`` = (bytes before the count,
-    count type, index type, bytes after the list): all values (C,), the lengths (N,) and the
-    end offset; None if the data is shorter.
+    count type, index type, bytes after the list): their values in blocks (views of the
+    index type: (R, k) runs and (k,) single rows), the lengths (N,) and the end offset; None
+    if the data is shorter.
 
     Runs of rows of one length are read as strided views (all their counts compared at
     once); after a short run, the next rows are walked one by one.
@@ -598,7 +610,7 @@ def _list_rows(raw: bytes, at: int, n: int, layout: tuple[int, np.dtype, np.dtyp
             return None
         values, stride = run
         if len(values) < 16:
-            walked = _walk_rows(raw, at, min(n - done, 256), layout)
+            walked = _walk_rows(raw, at, min(n - done, 16), layout)
             if walked is None:
                 return None
             values_list, at = walked
@@ -607,13 +619,11 @@ def _list_rows(raw: bytes, at: int, n: int, layout: tuple[int, np.dtype, np.dtyp
             done += len(values_list)
             continue
         window = window * 2 if len(values) == window else 4096
-        runs.append(values.reshape(-1))
+        runs.append(values)
         sizes.append(np.full(len(values), values.shape[1], dtype=np.int64))
         at += stride * len(values)
         done += len(values)
-    kind = np.float64 if index.kind == "f" else np.int64
-    corners = np.concatenate(runs).astype(kind) if runs else np.zeros(0, kind)
-    return corners, (np.concatenate(sizes) if sizes else np.zeros(0, np.int64)), at
+    return runs, (np.concatenate(sizes) if sizes else np.zeros(0, np.int64)), at
 
 
 def _uniform_run(raw: bytes, at: int, n: int, layout: tuple[int, np.dtype, np.dtype, int]
