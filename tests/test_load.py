@@ -467,3 +467,179 @@ def load_error_dropping(path: Path) -> str:
     with pytest.raises(InputError) as caught:
         load_mesh(path, drop_invalid=True)
     return str(caught.value)
+
+
+# --- PLY rows that contradict the header, numbers that are not ASCII (issue 12) ------------
+
+
+TRIANGLE_ROWS = ["0 0 0", "1 0 0", "0 1 0", "1 1 0"]
+QUAD_FACES = ["3 0 1 2", "4 0 1 3 2"]  # a quad: trimesh reads the file, not the fast path
+
+
+@pytest.mark.parametrize("face, expected", [
+    ("4 0 1 2", "line 13: face 0 has 4 values, its properties and list counts make 5"),
+    ("3 0 2", "line 13: face 0 has 3 values, its properties and list counts make 4"),
+    ("3 0 1 2 3", "line 13: face 0 has 5 values, its properties and list counts make 4"),
+    ("3000000000 0 1 2", "line 13: face 0: list count 3000000000 is not a uchar count"),
+    ("-3 0 1 2", "line 13: face 0: list count -3 is not a uchar count"),
+    ("3 0 1 2.5", "1 values of face index are not int integers (e.g. 2.5)"),
+    ("3 0 1 \u0662", "line 13: '\u0662' is not an ASCII number"),
+    ("3 0 1 1_0", "line 13: '1_0' is not an ASCII number"),
+])
+@pytest.mark.parametrize("second", ["", "3 0 1 2", "4 0 1 2 1"])
+def test_ascii_ply_face_rows_must_match_their_counts(tmp_path: Path, face: str, expected: str,
+                                                     second: str) -> None:
+    """A bad first face alone (the fast reader's layout), before a triangle and before a
+    quad (trimesh's files): one message for all three; a last row too short for its count
+    is a file cut off there."""
+    faces = [face, second] if second else [face]
+    if not second and face in ("4 0 1 2", "3 0 2"):
+        expected = "header declares 1 faces, file has 0"
+    path = write_ply(tmp_path / "f.ply", TRIANGLE_ROWS[:3], faces, XYZ)
+    assert load_error(path) == f"{path}: {expected}"
+
+
+def test_ascii_ply_vertex_rows_must_have_their_values(tmp_path: Path) -> None:
+    extra = write_ply(tmp_path / "x.ply", ["0 0 0 7", *TRIANGLE_ROWS[1:]], QUAD_FACES, XYZ)
+    assert load_error(extra) == (f"{extra}: line 10: vertex 0 has 4 values, its properties "
+                                 "and list counts make 3")
+    short = write_ply(tmp_path / "s.ply", ["0 0", *TRIANGLE_ROWS[1:]], ["3 0 1 2"], XYZ)
+    assert load_error(short) == (f"{short}: line 10: vertex 0 has 2 values, its properties "
+                                 "and list counts make 3")
+    value = write_ply(tmp_path / "v.ply", ["0 0 \u0661", *TRIANGLE_ROWS[1:]], QUAD_FACES, XYZ)
+    assert load_error(value) == f"{value}: line 10: '\u0661' is not an ASCII number"
+
+
+@pytest.mark.parametrize("declared, value", [("char", "300"), ("uchar", "-1"), ("int", "1.5"),
+                                             ("uchar", "256"), ("short", "inf")])
+@pytest.mark.parametrize("faces", [["3 0 1 2"], QUAD_FACES])
+def test_both_ply_readers_refuse_values_outside_their_type(tmp_path: Path, declared: str,
+                                                           value: str, faces: list[str]
+                                                           ) -> None:
+    """The fast reader (triangles, colours) and the trimesh path (a quad) give one message."""
+    names = ("red", "green", "blue") if declared == "uchar" else ("flag",)
+    props = XYZ + "".join(f"\nproperty {declared} {n}" for n in names)
+    rows = [f"{r} " + " ".join("0" * len(names)) for r in TRIANGLE_ROWS]
+    rows[2] = f"{TRIANGLE_ROWS[2]} {value}" + " 0" * (len(names) - 1)
+    path = write_ply(tmp_path / "t.ply", rows, faces, props)
+    assert load_error(path) == (f"{path}: 1 values of vertex {names[0]} are not {declared} "
+                                f"integers (e.g. {float(value):g})")
+
+
+@pytest.mark.parametrize("count", ["\u0664", "1_0", "\u0664\u0662"])
+def test_ply_element_counts_are_ascii_numbers(tmp_path: Path, count: str) -> None:
+    path = write_ply(tmp_path / "c.ply", TRIANGLE_ROWS, ["3 0 1 2"], XYZ)
+    path.write_text(path.read_text().replace("element vertex 4", f"element vertex {count}"))
+    assert load_error(path) == (f"{path}: header: element 'vertex' count '{count}' is not an "
+                                "ASCII number")
+
+
+def test_valid_ascii_ply_rows_on_the_trimesh_path_still_load(tmp_path: Path) -> None:
+    """A quad with a triangle loads; a file cut off in its last row keeps the truncation
+    message."""
+    path = write_ply(tmp_path / "q.ply", TRIANGLE_ROWS, QUAD_FACES, XYZ)
+    np.testing.assert_array_equal(load_mesh(path).faces, [[0, 1, 2], [0, 1, 3], [0, 3, 2]])
+    cut = write_ply(tmp_path / "cut.ply", TRIANGLE_ROWS, ["4 0 1 3 2", "3 0 1"], XYZ)
+    assert load_error(cut) == f"{cut}: header declares 2 faces, file has 1"
+
+
+# --- binary PLY lists of mixed lengths (issue 12) ------------------------------------------
+
+
+PENTAGON_MESH = ([(0, 0, 0), (1, 0, 0), (1, 1, 0), (0, 1, 0), (2, 0, 0), (4, 0, 0), (4, 2, 0),
+                  (3, 1.5, 0), (2, 2, 0)],  # a concave pentagon: 4..8, dented at corner 7
+                 [[0, 1, 3], [0, 1, 2, 3], [4, 5, 6, 7, 8]])
+
+
+def mixed_binary_ply(path: Path, order: str, element: str = "face", count: str = "uchar",
+                     index: str = "int", extra: str = "") -> Path:
+    """PENTAGON_MESH as a binary PLY of byte ``order`` ``<`` or ``>``, its lists of
+    ``count`` and ``index`` types, with a uchar face property ``extra`` before the list."""
+    vertices, faces = PENTAGON_MESH
+    codes = {"uchar": "B", "int": "i", "uint": "I", "ushort": "H", "float": "f",
+             "double": "d"}
+    fmt = {"<": "binary_little_endian", ">": "binary_big_endian"}[order]
+    header = (f"ply\nformat {fmt} 1.0\nelement vertex {len(vertices)}\n{XYZ}\n"
+              f"element {element} {len(faces)}\n"
+              + (f"property uchar {extra}\n" if extra else "")
+              + f"property list {count} {index} vertex_indices\nend_header\n")
+    body = b"".join(struct.pack(order + "3f", *v) for v in vertices)
+    for k, face in enumerate(faces):
+        body += struct.pack(order + "B", 7 + k) if extra else b""
+        body += struct.pack(f"{order}{codes[count]}{len(face)}{codes[index]}", len(face), *face)
+    path.write_bytes(header.encode() + body)
+    return path
+
+
+@pytest.mark.parametrize("order", ["<", ">"])
+@pytest.mark.parametrize("count, index, extra", [("uchar", "int", ""), ("int", "uint", ""),
+                                                 ("ushort", "float", ""),
+                                                 ("uchar", "int", "flags")])
+def test_binary_ply_with_mixed_polygons_reads_as_its_ascii_twin(
+        tmp_path: Path, order: str, count: str, index: str, extra: str) -> None:
+    vertices, faces = PENTAGON_MESH
+    ascii_ = write_ply(tmp_path / "a.ply", [" ".join(map(str, v)) for v in vertices],
+                       [f"{len(f)} " + " ".join(map(str, f)) for f in faces], XYZ)
+    expected = load_mesh(ascii_)
+    mesh = load_mesh(mixed_binary_ply(tmp_path / "b.ply", order, count=count, index=index,
+                                      extra=extra))
+    np.testing.assert_array_equal(mesh.vertices, expected.vertices)
+    np.testing.assert_array_equal(mesh.faces, expected.faces)
+    assert mesh.faces.shape == (1 + 2 + 3, 3)
+    p = mesh.vertices[mesh.faces]
+    areas = np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0])[:, 2] / 2
+    assert (areas > 0).all() and areas[3:].sum() == pytest.approx(3.5)  # ear-clipped
+
+
+def test_binary_ply_tristrips_of_different_lengths(tmp_path: Path) -> None:
+    header = ("ply\nformat binary_big_endian 1.0\nelement vertex 7\n" + XYZ
+              + "\nelement tristrips 2\nproperty list int int vertex_indices\nend_header\n")
+    points = [(0, 0, 0), (1, 0, 0), (0, 1, 0), (1, 1, 0), (2, 0, 0), (2, 1, 0), (3, 0, 0)]
+    strips = [[0, 1, 2, 3, 5], [4, 6, 5]]
+    path = tmp_path / "s.ply"
+    path.write_bytes(header.encode() + b"".join(struct.pack(">3f", *v) for v in points)
+                     + b"".join(struct.pack(f">i{len(s)}i", len(s), *s) for s in strips))
+    np.testing.assert_array_equal(load_mesh(path).faces,
+                                  [[0, 1, 2], [2, 1, 3], [2, 3, 5], [4, 6, 5]])
+
+
+def test_mixed_binary_ply_lists_long_runs_and_bad_files(tmp_path: Path) -> None:
+    """Runs of triangles longer than the reader's windows around two quads; fractional float
+    indices, out-of-range indices and truncated data are refused."""
+    vertices = [(0, 0, 0), (1, 0, 0), (1, 1, 0), (0, 1, 0)]
+    faces = [[0, 1, 2]] * 5000 + [[0, 1, 2, 3]] + [[0, 2, 3]] * 9000 + [[0, 1, 2, 3]] + [[1, 2, 3]]
+    path = tmp_path / "long.ply"
+    header = PLY_BINARY_HEADER.format(nv=4, nf=len(faces))
+    body = b"".join(struct.pack("<3f", *v) for v in vertices)
+    path.write_bytes(header.encode() + body + b"".join(
+        struct.pack(f"<B{len(f)}i", len(f), *f) for f in faces))
+    mesh = load_mesh(path)
+    assert mesh.faces.shape == (5000 + 2 + 9000 + 2 + 1, 3)
+    np.testing.assert_array_equal(mesh.faces[5000:5002], [[0, 1, 2], [0, 2, 3]])
+    np.testing.assert_array_equal(mesh.faces[5002], [0, 2, 3])
+    np.testing.assert_array_equal(mesh.faces[-1], [1, 2, 3])
+    frac = mixed_binary_ply(tmp_path / "f.ply", "<", index="float")
+    frac.write_bytes(frac.read_bytes()[:-4] + struct.pack("<f", 8.5))
+    assert load_error(frac) == f"{frac}: 1 values of face index are not int integers (e.g. 8.5)"
+    far = mixed_binary_ply(tmp_path / "r.ply", "<")
+    far.write_bytes(far.read_bytes()[:-4] + struct.pack("<i", 99))
+    assert "vertex indices out of range (the mesh has 9 vertices" in load_error(far)
+    cut = mixed_binary_ply(tmp_path / "c.ply", "<")
+    cut.write_bytes(cut.read_bytes()[:-2])
+    assert load_error(cut) == f"{cut}: cannot read mesh: PLY is unexpected length!"
+
+
+def test_uniform_binary_ply_with_float_indices(tmp_path: Path) -> None:
+    """Lists of one length stay trimesh's; whole float indices load, fractional ones not."""
+    path = tmp_path / "u.ply"
+    header = PLY_BINARY_HEADER.format(nv=3, nf=1).replace("uchar int", "uchar float")
+    body = b"".join(struct.pack("<3f", *v) for v in [(0, 0, 0), (1, 0, 0), (0, 1, 0)])
+    path.write_bytes(header.encode() + body + struct.pack("<B3f", 3, 0, 1, 2))
+    np.testing.assert_array_equal(load_mesh(path).faces, [[0, 1, 2]])
+    path.write_bytes(header.encode() + body + struct.pack("<B3f", 3, 0, 1, 1.25))
+    assert load_error(path) == f"{path}: 1 values of face index are not int integers (e.g. 1.25)"
+
+
+PLY_BINARY_HEADER = ("ply\nformat binary_little_endian 1.0\nelement vertex {nv}\n" + XYZ
+                     + "\nelement face {nf}\nproperty list uchar int vertex_indices\n"
+                     "end_header\n")

@@ -238,6 +238,8 @@ def _simple_mesh(path: Path, layout: _Layout, values: np.ndarray, corners: np.nd
     checked against its declared type."""
     faces = _as_declared(path, corners[:, 1:], layout.index_type, "face index"
                          ).astype(np.int64)
+    for column, (declared, name) in zip(values.T, layout.properties, strict=True):
+        _as_declared(path, column, declared, f"vertex {name}")  # the ignored ones too
     names = [p[1] for p in layout.properties]
 
     def columns(*keys: str) -> np.ndarray | None:
@@ -377,10 +379,12 @@ def check_ascii_rows(path: Path, body: bytes, header: _Header) -> None:
     Raises
     ------
     InputError
-        One of these problems, naming the line.
+        One of these problems, naming the line, or fewer rows than the header declares (a
+        cut-off last row not counted), as ``check_ply_elements`` words it.
     """
     lines = body.rstrip().split(b"\n")
     row = 0
+    checks = []
     for element in header.elements:
         kinds = _property_kinds(element.properties)
         if kinds is None:
@@ -395,16 +399,19 @@ def check_ascii_rows(path: Path, body: bytes, header: _Header) -> None:
             line = header.first_line + row - 1
             wanted = _split_row(path, line, element.name, taken, tokens, kinds, columns)
             if wanted > len(tokens) and row == len(lines):
-                return  # the file ends in this row: check_ply_elements reports it
+                break  # the file ends in this row
             if wanted != len(tokens):
                 raise InputError(f"{path}: line {line}: {element.name} {taken} has "
                                  f"{len(tokens)} values, its properties and list counts "
                                  f"make {wanted}")
             taken += 1
         if taken < element.count:
-            return
+            raise InputError(_truncated(path, element.name, element.count, taken))
+        checks.append((element.name, kinds, columns))
+    checks.sort(key=lambda check: check[0] != "face")  # as _simple_mesh checks them
+    for name, kinds, columns in checks:
         for kind, column in zip(kinds, columns, strict=True):
-            _check_column(path, element.name, kind, column)
+            _check_column(path, name, kind, column)
 
 
 def _split_row(path: Path, line: int, element: str, index: int, tokens: list[bytes],
@@ -687,8 +694,13 @@ def check_ply_elements(path: Path, elements: dict) -> None:
         declared = element.get("length", 0)
         read = _complete_rows(element.get("data"))
         if read < declared:
-            noun = {"vertex": "vertices", "face": "faces"}.get(name, f"'{name}' elements")
-            raise InputError(f"{path}: header declares {declared} {noun}, file has {read}")
+            raise InputError(_truncated(path, name, declared, read))
+
+
+def _truncated(path: Path, name: str, declared: int, read: int) -> str:
+    """The message for a PLY element ``name`` with ``read`` of its ``declared`` rows."""
+    noun = {"vertex": "vertices", "face": "faces"}.get(name, f"'{name}' elements")
+    return f"{path}: header declares {declared} {noun}, file has {read}"
 
 
 def _complete_rows(data: np.ndarray | dict | None) -> int:
