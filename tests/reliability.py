@@ -84,11 +84,29 @@ def scene_naming(target: Callable[[Path], Path]) -> Callable[[Path], list[str]]:
     return build
 
 
-def binary_ply(vertices: list[tuple[float, float, float]], faces: list[list[int]]) -> bytes:
-    head = PLY_HEADER.format(fmt="binary_little_endian", nv=len(vertices), nf=len(faces))
-    body = b"".join(struct.pack("<3f", *v) for v in vertices)
-    body += b"".join(struct.pack(f"<B{len(f)}i", len(f), *f) for f in faces)
+def binary_ply(vertices: list[tuple[float, float, float]], faces: list[list[float]],
+               order: str = "<", element: str = "face", count: str = "B", index: str = "i"
+               ) -> bytes:
+    """A binary PLY of byte ``order``, its ``element`` lists of struct codes ``count`` and
+    ``index``."""
+    fmt = {"<": "binary_little_endian", ">": "binary_big_endian"}[order]
+    types = {"B": "uchar", "i": "int", "f": "float"}
+    head = PLY_HEADER.format(fmt=fmt, nv=len(vertices), nf=len(faces)).replace(
+        "face", element).replace("uchar int", f"{types[count]} {types[index]}")
+    body = b"".join(struct.pack(order + "3f", *v) for v in vertices)
+    body += b"".join(struct.pack(f"{order}{count}{len(f)}{index}", len(f), *f) for f in faces)
     return head.encode() + body
+
+
+PLY_ROWS = PLY_HEADER.format(fmt="ascii", nv=3, nf="{nf}") + "0 0 0\n1 0 0\n0 1 0\n"
+PLY_FLAG = ("ply\nformat ascii 1.0\nelement vertex 4\nproperty float x\nproperty float y\n"
+            "property float z\nproperty {t} flag\nelement face 2\n"
+            "property list uchar int vertex_indices\nend_header\n"
+            "0 0 0 {v}\n1 0 0 0\n0 1 0 0\n1 1 0 0\n3 0 1 2\n4 0 1 3 2\n")
+MIXED_POLYGONS = ([(0, 0, 0), (1, 0, 0), (1, 1, 0), (0, 1, 0), (2, 0, 0), (4, 0, 0),
+                   (4, 2, 0), (3, 1.5, 0), (2, 2, 0)], [[0, 1, 3], [0, 1, 2, 3], [4, 5, 6, 7, 8]])
+MIXED_STRIPS = ([(0, 0, 0), (1, 0, 0), (0, 1, 0), (1, 1, 0), (2, 0, 0), (2, 1, 0), (3, 0, 0)],
+                [[0, 1, 2, 3, 5], [4, 6, 5]])
 
 
 def fifo(folder: Path) -> Path:
@@ -198,6 +216,59 @@ CASES = [
          shared=True),
     Case(AWKWARD, "shared: bad_nonmanifold_bunny_res4.ply",
          shared_file("bad_nonmanifold_bunny_res4.ply"), 0, shared=True),
+    # PLY rows, numbers and lists (issue 12)
+    Case(BAD, "PLY face list count contradicting its row (4 0 1 2 before a quad)",
+         text_file("c.ply", PLY_ROWS.format(nf=2) + "4 0 1 2\n4 0 1 2 1\n"), 2,
+         "line 13: face 0 has 4 values, its properties and list counts make 5"),
+    Case(BAD, "PLY face list count contradicting its row (3 0 2)",
+         text_file("c.ply", PLY_ROWS.format(nf=2) + "3 0 2\n3 0 1 2\n"), 2,
+         "line 13: face 0 has 3 values"),
+    Case(BAD, "PLY face list count contradicting its row (3 0 1 2 3)",
+         text_file("c.ply", PLY_ROWS.format(nf=1) + "3 0 1 2 3\n"), 2,
+         "line 13: face 0 has 5 values"),
+    Case(BAD, "PLY list count beyond its type (3000000000 0 1 2)",
+         text_file("c.ply", PLY_ROWS.format(nf=1) + "3000000000 0 1 2\n"), 2,
+         "list count 3000000000 is not a uchar count"),
+    Case(BAD, "fractional face index (ASCII PLY, 2.5)",
+         text_file("f.ply", PLY_ROWS.format(nf=2) + "3 0 1 2.5\n4 0 1 2 1\n"), 2,
+         "1 values of face index are not int integers (e.g. 2.5)"),
+    Case(BAD, "fractional face index (binary PLY, list uchar float)",
+         bytes_file("f.ply", binary_ply([(0, 0, 0), (1, 0, 0), (0, 1, 0)], [[0, 1, 2.5]],
+                                        index="f")), 2,
+         "1 values of face index are not int integers (e.g. 2.5)"),
+    Case(BAD, "extra value on a PLY vertex row",
+         text_file("x.ply", PLY_ROWS.replace("1 0 0\n", "1 0 0 5\n").format(nf=1)
+                   + "3 0 1 2\n"), 2, "line 11: vertex 1 has 4 values"),
+    Case(BAD, "PLY value outside its type on trimesh's path (char 300)",
+         text_file("t.ply", PLY_FLAG.format(t="char", v="300")), 2,
+         "1 values of vertex flag are not char integers (e.g. 300)"),
+    Case(BAD, "PLY value outside its type on trimesh's path (uchar -1)",
+         text_file("t.ply", PLY_FLAG.format(t="uchar", v="-1")), 2,
+         "1 values of vertex flag are not uchar integers (e.g. -1)"),
+    Case(BAD, "PLY value outside its type on trimesh's path (int 1.5)",
+         text_file("t.ply", PLY_FLAG.format(t="int", v="1.5")), 2,
+         "1 values of vertex flag are not int integers (e.g. 1.5)"),
+    Case(BAD, "Arabic-Indic digit in a PLY value",
+         text_file("a.ply", PLY_ROWS.format(nf=1) + "3 0 1 \u0662\n"), 2,
+         "line 13: '\u0662' is not an ASCII number"),
+    Case(BAD, "1_0 in a PLY value",
+         text_file("a.ply", PLY_ROWS.replace("1 0 0\n", "1_0 0 0\n").format(nf=1)
+                   + "3 0 1 2\n"), 2, "line 11: '1_0' is not an ASCII number"),
+    Case(BAD, "Arabic-Indic digits in a PLY element count",
+         text_file("a.ply", PLY_ROWS.replace("vertex 3", "vertex \u0663").format(nf=1)
+                   + "3 0 1 2\n"), 2,
+         "header: element 'vertex' count '\u0663' is not an ASCII number"),
+    Case(BAD, "1_0 in a PLY element count",
+         text_file("a.ply", PLY_ROWS.format(nf="0_1") + "3 0 1 2\n"), 2,
+         "header: element 'face' count '0_1' is not an ASCII number"),
+    Case(AWKWARD, "binary PLY of a triangle, a quad and a concave pentagon (little endian)",
+         bytes_file("m.ply", binary_ply(*MIXED_POLYGONS), "--json"), 0, '"input": 6'),
+    Case(AWKWARD, "binary PLY of a triangle, a quad and a concave pentagon (big endian)",
+         bytes_file("m.ply", binary_ply(*MIXED_POLYGONS, order=">"), "--json"), 0,
+         '"input": 6'),
+    Case(AWKWARD, "binary PLY tristrips of different lengths",
+         bytes_file("s.ply", binary_ply(*MIXED_STRIPS, element="tristrips", count="i"),
+                    "--json"), 0, '"input": 4'),
     Case(SCENE, "unknown key", scene_file("[render]\nresolutoin = [4, 4]"), 2,
          "unknown key [render] resolutoin"),
     Case(SCENE, "wrong type", scene_file('[render]\nresolution = "big"'), 2,
