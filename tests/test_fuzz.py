@@ -685,6 +685,33 @@ FIXED = [  # bugs the fuzzing found that have been fixed since: (file name, cont
      + b"0 0 0 nan 0 0\n1 0 0 0 0 0\n0 1 0 0 0 0\n3 0 1 2\n", False),
     # OBJ f lines of slashes only reached np.loadtxt with no data: a UserWarning on stderr
     ("slash.obj", b"f /", False),
+    # issue 12: ASCII PLY face rows whose list count contradicts the row, fractional indices,
+    # extra vertex values and values outside their type on trimesh's path, non-ASCII digits
+    # and 1_0 rendered (exit 0); a binary PLY mixing polygon sizes was refused
+    ("count.ply", PLY_XYZ_HEADER + PLY_TRIANGLE.replace(b"face 1", b"face 2")
+     + b"0 0 0\n1 0 0\n0 1 0\n4 0 1 2\n3 0 1 2\n", False),
+    ("short.ply", PLY_XYZ_HEADER + PLY_TRIANGLE.replace(b"face 1", b"face 2")
+     + b"0 0 0\n1 0 0\n0 1 0\n3 0 2\n3 0 1 2\n", False),
+    ("huge.ply", PLY_XYZ_HEADER + PLY_TRIANGLE + b"0 0 0\n1 0 0\n0 1 0\n3000000000 0 1 2\n",
+     False),
+    ("frac.ply", PLY_XYZ_HEADER + PLY_TRIANGLE.replace(b"face 1", b"face 2")
+     + b"0 0 0\n1 0 0\n0 1 0\n3 0 1 2.5\n4 0 1 2 1\n", False),
+    ("extra.ply", PLY_XYZ_HEADER + PLY_TRIANGLE + b"0 0 0 9\n1 0 0\n0 1 0\n3 0 1 2\n", False),
+    ("char.ply", PLY_XYZ_HEADER + b"property char c\n" + PLY_TRIANGLE.replace(b"face 1", b"face 2")
+     + b"0 0 0 300\n1 0 0 0\n0 1 0 0\n3 0 1 2\n4 0 1 2 1\n", False),
+    ("arabic.ply", PLY_XYZ_HEADER + PLY_TRIANGLE + "0 0 0\n1 0 0\n0 1 0\n3 0 1 \u0662\n".encode(),
+     False),
+    ("underscore.ply", PLY_XYZ_HEADER.replace(b"vertex 3", b"vertex 0_3") + PLY_TRIANGLE
+     + b"0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n", False),
+    ("floatlist.ply", PLY_XYZ_HEADER.replace(b"ascii", b"binary_little_endian")
+     + PLY_TRIANGLE.replace(b"uchar int", b"uchar float") + struct.pack("<9f", 0, 0, 0, 1, 0, 0,
+                                                                        0, 1, 0)
+     + struct.pack("<B3f", 3, 0, 1, 2.5), False),
+    ("mixed.ply", PLY_XYZ_HEADER.replace(b"ascii", b"binary_big_endian").replace(b"vertex 3",
+                                                                                 b"vertex 4")
+     + PLY_TRIANGLE.replace(b"face 1", b"face 2") + struct.pack(">12f", 0, 0, 0, 1, 0, 0, 1, 1,
+                                                                0, 0, 1, 0)
+     + struct.pack(">B3i", 3, 0, 1, 2) + struct.pack(">B4i", 4, 0, 1, 2, 3), False),
 ]
 
 
@@ -692,6 +719,22 @@ FIXED = [  # bugs the fuzzing found that have been fixed since: (file name, cont
 def test_fixed_bugs_stay_fixed(name: str, data: bytes, drop_invalid: bool) -> None:
     """The reproductions of bugs the fuzzing found that have been fixed."""
     run_case(name, data, {}, drop_invalid)
+
+
+ISSUE_12 = ("count.ply", "short.ply", "huge.ply", "frac.ply", "extra.ply", "char.ply",
+            "arabic.ply", "underscore.ply", "floatlist.ply", "mixed.ply")
+
+
+@pytest.mark.parametrize("name, data, drop_invalid",
+                         [case for case in FIXED if case[0] in ISSUE_12])
+def test_issue_12_files_are_refused_or_read(name: str, data: bytes, drop_invalid: bool
+                                            ) -> None:
+    """Issue 12's malformed PLY files are refused; the binary one of mixed polygons reads
+    (a triangle and a quad: three triangles)."""
+    assert run_case(name, data, {}, drop_invalid) == ("ok" if name == "mixed.ply" else "error")
+    if name == "mixed.ply":
+        with tempfile.TemporaryDirectory() as folder:
+            assert load_mesh(write_case(Path(folder), name, data, {})).faces.shape == (3, 3)
 
 
 # --- the command line ----------------------------------------------------------------------
