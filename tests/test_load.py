@@ -643,3 +643,24 @@ def test_uniform_binary_ply_with_float_indices(tmp_path: Path) -> None:
 PLY_BINARY_HEADER = ("ply\nformat binary_little_endian 1.0\nelement vertex {nv}\n" + XYZ
                      + "\nelement face {nf}\nproperty list uchar int vertex_indices\n"
                      "end_header\n")
+
+
+@pytest.mark.parametrize("flag, error", [("7", None), ("300", "300"), ("1.5", "1.5")])
+def test_ascii_ply_face_scalars_around_the_list_are_checked(tmp_path: Path, flag: str,
+                                                            error: str | None) -> None:
+    """A face property before and one after the list (trimesh's path): their values are
+    found in each row whatever its list length."""
+    path = tmp_path / "s.ply"
+    path.write_text(
+        "ply\nformat ascii 1.0\nelement vertex 4\n" + XYZ + "\nelement face 2\n"
+        "property short group\nproperty list uchar int vertex_indices\nproperty uchar flag\n"
+        "end_header\n" + "\n".join(TRIANGLE_ROWS)
+        + f"\n-2 4 0 1 3 2 9\n4 3 0 1 2 {flag}\n")
+    if error is None:
+        np.testing.assert_array_equal(load_mesh(path).faces, [[0, 1, 3], [0, 3, 2], [0, 1, 2]])
+        path.write_text(path.read_text().replace("\n4 3", "\n40000 3"))
+        assert load_error(path) == (f"{path}: 1 values of face group are not short integers "
+                                    "(e.g. 40000)")
+    else:
+        assert load_error(path) == (f"{path}: 1 values of face flag are not uchar integers "
+                                    f"(e.g. {error})")

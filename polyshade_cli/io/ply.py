@@ -383,12 +383,30 @@ def check_ascii_rows(path: Path, body: bytes, header: _Header) -> None:
         cut-off last row not counted), as ``check_ply_elements`` words it.
     """
     lines = body.rstrip().split(b"\n")
+    checks = _fast_columns(lines, header)
+    if checks is None:
+        checks = _walked_columns(path, lines, header)
+    if checks is None:
+        return
+    checks.sort(key=lambda check: check[0] != "face")  # as _simple_mesh checks them
+    for name, kinds, columns in checks:
+        for kind, column in zip(kinds, columns, strict=True):
+            _check_column(path, name, kind, column)
+
+
+_Columns = list[tuple[str, list[tuple[str, ...]], list]]  # (element, kinds, values by property)
+
+
+def _walked_columns(path: Path, lines: list[bytes], header: _Header) -> _Columns | None:
+    """The values of every property of every element of the data ``lines``, read row by
+    row (None if a type is unknown: trimesh's business); an InputError naming the first
+    row that contradicts the header, or for fewer rows than it declares."""
     row = 0
     checks = []
     for element in header.elements:
         kinds = _property_kinds(element.properties)
         if kinds is None:
-            return
+            return None
         columns: list[list[str]] = [[] for _ in kinds]
         taken = 0
         while taken < element.count and row < len(lines):
@@ -408,10 +426,70 @@ def check_ascii_rows(path: Path, body: bytes, header: _Header) -> None:
         if taken < element.count:
             raise InputError(_truncated(path, element.name, element.count, taken))
         checks.append((element.name, kinds, columns))
-    checks.sort(key=lambda check: check[0] != "face")  # as _simple_mesh checks them
-    for name, kinds, columns in checks:
-        for kind, column in zip(kinds, columns, strict=True):
-            _check_column(path, name, kind, column)
+    return checks
+
+
+def _fast_columns(lines: list[bytes], header: _Header) -> _Columns | None:
+    """``_walked_columns`` with array operations, for data with nothing to report: None
+    at the first sign of a problem (or for an element of several lists), for the walk to
+    find and word it."""
+    row = 0
+    checks = []
+    for element in header.elements:
+        kinds = _property_kinds(element.properties)
+        rows = lines[row:row + element.count]
+        row += element.count
+        if kinds is None or len(rows) < element.count or sum(len(k) == 3 for k in kinds) > 1:
+            return None
+        columns = _element_columns(rows, kinds) if rows else [np.zeros(0)] * len(kinds)
+        if columns is None:
+            return None
+        checks.append((element.name, kinds, columns))
+    return checks
+
+
+def _element_columns(rows: list[bytes], kinds: list[tuple[str, ...]]
+                     ) -> list[np.ndarray] | None:
+    """The values of each property (as ``kinds``, at most one list) of the element ``rows``
+    (N,), or None unless every row holds exactly its values, as ASCII numbers."""
+    text = b"\n".join(rows) + b"\n"
+    if not text.isascii() or b"_" in text:
+        return None
+    try:
+        values = np.array(text.split(), dtype=np.float64)
+    except ValueError:
+        return None
+    per_row = _tokens_per_row(text, len(rows))
+    first = np.cumsum(per_row) - per_row
+    at = next((i for i, k in enumerate(kinds) if len(k) == 3), None)
+    if (per_row == 0).any() or (at is not None and (per_row <= at).any()):
+        return None
+    counts = np.zeros(len(rows)) if at is None else values[first + at]
+    info = np.iinfo(PLY_DTYPES[kinds[at][0]]) if at is not None else None
+    if (at is not None and not ((counts >= 0) & (counts <= info.max)
+                                & (counts == np.floor(counts))).all()):
+        return None
+    counts = counts.astype(np.int64)
+    if (per_row != len(kinds) + counts).any():
+        return None
+    columns = []
+    for k in range(len(kinds)):
+        if k == at:
+            columns.append(values[np.repeat(first + at + 1 - np.cumsum(counts) + counts,
+                                            counts) + np.arange(counts.sum())])
+        else:
+            columns.append(values[first + k + (counts if at is not None and k > at else 0)])
+    return columns
+
+
+def _tokens_per_row(text: bytes, n: int) -> np.ndarray:
+    """The number of words (n,) on each of the ``n`` lines of ``text`` (ending in a
+    newline)."""
+    data = np.frombuffer(text, dtype=np.uint8)
+    space = np.isin(data, np.frombuffer(b" \t\r\n\v\f", dtype=np.uint8))
+    starts = np.flatnonzero(~space & np.concatenate([[True], space[:-1]]))
+    newlines = np.flatnonzero(data == ord("\n"))
+    return np.bincount(np.searchsorted(newlines, starts), minlength=n)[:n]
 
 
 def _split_row(path: Path, line: int, element: str, index: int, tokens: list[bytes],
@@ -610,7 +688,7 @@ def _list_rows(raw: bytes, at: int, n: int, layout: tuple[int, np.dtype, np.dtyp
     pre, count, index, post = layout
     runs: list[np.ndarray] = []
     sizes: list[np.ndarray] = []
-    done, window = 0, 4096
+    done, window = 0, n  # a file of one list length: one comparison
     while done < n:
         run = _uniform_run(raw, at, min(n - done, window), layout)
         if run is None:
