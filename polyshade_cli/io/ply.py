@@ -685,7 +685,6 @@ def _list_rows(raw: bytes, at: int, n: int, layout: tuple[int, np.dtype, np.dtyp
     Runs of rows of one length are read as strided views (all their counts compared at
     once); after a short run, the next rows are walked one by one.
     """
-    pre, count, index, post = layout
     runs: list[np.ndarray] = []
     sizes: list[np.ndarray] = []
     done, window = 0, n  # a file of one list length: one comparison
