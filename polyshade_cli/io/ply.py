@@ -1,8 +1,14 @@
 """PLY specifics: a fast reader for the common ASCII layout, and the completion of what
 trimesh reads of the others.
 
-``read_simple_ascii_ply`` reads triangle-only ASCII PLY files with a few array operations
-(trimesh parses them line by line, 0.5 s for bunny.ply). For the files trimesh reads,
+``read_ply`` is the first reader of every PLY file. ``read_simple_ascii_ply`` reads
+triangle-only ASCII PLY files with a few array operations (trimesh parses them line by line,
+0.5 s for bunny.ply); ``read_mixed_binary_ply`` reads binary files whose face or tristrips
+lists are not all of one length (trimesh assumes one). Before trimesh reads the other ASCII
+files, ``check_ascii_rows`` refuses rows that contradict the header (trimesh reads the values
+as one stream, so a wrong list count shifts every later value) and values not of their
+declared type; element counts and values must be ASCII numbers (Python's ``int`` and
+``float`` also take ``١`` and ``1_0``). For the files trimesh reads,
 ``check_ply_elements`` refuses truncated data that trimesh accepts silently, and
 ``ply_faces`` triangulates the polygons again from trimesh's raw lists with
 ``polygons.triangulate_polygons`` (trimesh fans them, which is wrong for concave ones) or
@@ -62,6 +68,44 @@ class _Layout(NamedTuple):
     index_type: str
 
 
+def read_ply(path: Path) -> MeshData | None:
+    """Read what this module reads of a PLY file itself, and refuse what trimesh would
+    misread.
+
+    Parameters
+    ----------
+    path : Path
+        A PLY file.
+
+    Returns
+    -------
+    MeshData or None
+        The mesh of a file in the simple ASCII layout (``read_simple_ascii_ply``) or of a
+        binary file whose face or tristrips lists are of mixed lengths
+        (``read_mixed_binary_ply``); None for the others, which trimesh then reads.
+
+    Raises
+    ------
+    InputError
+        An element count or value that is not an ASCII number, an ASCII row whose values
+        contradict the header (``check_ascii_rows``), a value not of its declared type, or
+        fractional indices in a float index list.
+    """
+    try:
+        raw = path.read_bytes()
+    except OSError:
+        return None
+    header = _checked_header(path, raw)
+    if header is None:
+        return None
+    if header.format != "ascii":
+        return read_mixed_binary_ply(path, raw, header)
+    mesh = _read_simple(path, raw)
+    if mesh is None:
+        check_ascii_rows(path, raw[header.body:], header)
+    return mesh
+
+
 def read_simple_ascii_ply(path: Path) -> MeshData | None:
     """Read the common ASCII PLY layout with a few array operations.
 
@@ -90,6 +134,11 @@ def read_simple_ascii_ply(path: Path) -> MeshData | None:
         raw = path.read_bytes()
     except OSError:
         return None
+    return _read_simple(path, raw)
+
+
+def _read_simple(path: Path, raw: bytes) -> MeshData | None:
+    """``read_simple_ascii_ply`` of the file ``path`` holding ``raw``."""
     layout = _simple_layout(raw)
     table = None if layout is None else _simple_table(raw[layout.body:], layout)
     if table is None:
@@ -189,6 +238,8 @@ def _simple_mesh(path: Path, layout: _Layout, values: np.ndarray, corners: np.nd
     checked against its declared type."""
     faces = _as_declared(path, corners[:, 1:], layout.index_type, "face index"
                          ).astype(np.int64)
+    for column, (declared, name) in zip(values.T, layout.properties, strict=True):
+        _as_declared(path, column, declared, f"vertex {name}")  # the ignored ones too
     names = [p[1] for p in layout.properties]
 
     def columns(*keys: str) -> np.ndarray | None:
@@ -222,6 +273,480 @@ def _as_declared(path: Path, values: np.ndarray, declared: str, what: str) -> np
     return values.astype(dtype)
 
 
+# --- every PLY: the header's counts, ASCII rows and binary lists ---------------------------
+
+
+class _Element(NamedTuple):
+    """One element of a PLY header.
+
+    Attributes
+    ----------
+    name : str
+    count : int
+    properties : list of list of str
+        The words after ``property``: ``[type, name]`` or ``["list", count_type,
+        index_type, name]``.
+    """
+
+    name: str
+    count: int
+    properties: list[list[str]]
+
+
+class _Header(NamedTuple):
+    """A PLY header: its format (``ascii``, ``binary_little_endian``...), the offset of the
+    data, the line number of the first data line and the elements."""
+
+    format: str
+    body: int
+    first_line: int
+    elements: list[_Element]
+
+
+def _checked_header(path: Path, raw: bytes) -> _Header | None:
+    """The header of the PLY file ``raw``, or None if it is not one this module reads
+    (trimesh then reports it).
+
+    Raises
+    ------
+    InputError
+        An element count is written with other than ASCII digits (``١``, ``1_0``).
+    """
+    end = raw.find(b"end_header")
+    start = raw.find(b"\n", end)
+    if not raw.startswith(b"ply") or end < 0 or start < 0:
+        return None
+    text = raw[:end].decode("utf-8", errors="replace")
+    elements: list[_Element] = []
+    fmt = ""
+    for line in text.split("\n")[1:]:
+        words = line.split()
+        if words[:1] == ["format"] and len(words) == 3:
+            fmt = words[1]
+        elif words[:1] == ["element"] and len(words) == 3:
+            elements.append(_Element(words[1], _element_count(path, words), []))
+        elif words[:1] == ["property"] and elements:
+            elements[-1].properties.append(words[1:])
+    if any(e.count < 0 for e in elements):
+        return None
+    return _Header(fmt, start + 1, text.count("\n") + 2, elements)
+
+
+def _element_count(path: Path, words: list[str]) -> int:
+    """The count of an ``element`` line's ``words`` (-1 if not a number at all)."""
+    if not words[2].isascii() or "_" in words[2]:
+        raise InputError(f"{path}: header: element '{words[1]}' count '{words[2]}' is not "
+                         "an ASCII number")
+    return int(words[2]) if words[2].isdigit() and len(words[2]) <= 18 else -1
+
+
+def _property_kinds(props: list[list[str]]) -> list[tuple[str, ...]] | None:
+    """``props`` as ``(type, name)`` scalars and ``(count_type, index_type, name)`` lists,
+    or None if a type is unknown."""
+    kinds: list[tuple[str, ...]] = []
+    for p in props:
+        if len(p) == 2 and p[0] in PLY_DTYPES:
+            kinds.append((p[0], p[1]))
+        elif len(p) == 4 and p[0] == "list" and p[1] in PLY_DTYPES and p[2] in PLY_DTYPES:
+            kinds.append((p[1], p[2], p[3]))
+        else:
+            return None
+    return kinds
+
+
+def _value_name(element: str, name: str) -> str:
+    """How messages name the values of property ``name`` of ``element``."""
+    return "face index" if element == "face" and name in PLY_INDEX_NAMES else f"{element} {name}"
+
+
+# --- ASCII rows, as the spec has them: one element per line -------------------------------
+
+
+def check_ascii_rows(path: Path, body: bytes, header: _Header) -> None:
+    """Refuse ASCII PLY data whose rows contradict the header (a list count that is not the
+    number of values after it, extra or missing values on a row), numbers that are not ASCII,
+    or values that are not of their declared type (as ``_as_declared`` refuses them).
+
+    Parameters
+    ----------
+    path : Path
+        The file, for the messages.
+    body : bytes
+        The data after ``end_header``.
+    header : _Header
+        Its header.
+
+    Raises
+    ------
+    InputError
+        One of these problems, naming the line, or fewer rows than the header declares (a
+        cut-off last row not counted), as ``check_ply_elements`` words it.
+    """
+    lines = body.rstrip().split(b"\n")
+    checks = _fast_columns(lines, header)
+    if checks is None:
+        checks = _walked_columns(path, lines, header)
+    if checks is None:
+        return
+    checks.sort(key=lambda check: check[0] != "face")  # as _simple_mesh checks them
+    for name, kinds, columns in checks:
+        for kind, column in zip(kinds, columns, strict=True):
+            _check_column(path, name, kind, column)
+
+
+_Columns = list[tuple[str, list[tuple[str, ...]], list]]  # (element, kinds, values by property)
+
+
+def _walked_columns(path: Path, lines: list[bytes], header: _Header) -> _Columns | None:
+    """The values of every property of every element of the data ``lines``, read row by
+    row (None if a type is unknown: trimesh's business); an InputError naming the first
+    row that contradicts the header, or for fewer rows than it declares."""
+    row = 0
+    checks = []
+    for element in header.elements:
+        kinds = _property_kinds(element.properties)
+        if kinds is None:
+            return None
+        columns: list[list[str]] = [[] for _ in kinds]
+        taken = 0
+        while taken < element.count and row < len(lines):
+            tokens = lines[row].split()
+            row += 1
+            if not tokens:
+                continue
+            line = header.first_line + row - 1
+            wanted = _split_row(path, line, element.name, taken, tokens, kinds, columns)
+            if wanted > len(tokens) and row == len(lines):
+                break  # the file ends in this row
+            if wanted != len(tokens):
+                raise InputError(f"{path}: line {line}: {element.name} {taken} has "
+                                 f"{len(tokens)} values, its properties and list counts "
+                                 f"make {wanted}")
+            taken += 1
+        if taken < element.count:
+            raise InputError(_truncated(path, element.name, element.count, taken))
+        checks.append((element.name, kinds, columns))
+    return checks
+
+
+def _fast_columns(lines: list[bytes], header: _Header) -> _Columns | None:
+    """``_walked_columns`` with array operations, for data with nothing to report: None
+    at the first sign of a problem (or for an element of several lists), for the walk to
+    find and word it."""
+    row = 0
+    checks = []
+    for element in header.elements:
+        kinds = _property_kinds(element.properties)
+        rows = lines[row:row + element.count]
+        row += element.count
+        if kinds is None or len(rows) < element.count or sum(len(k) == 3 for k in kinds) > 1:
+            return None
+        columns = _element_columns(rows, kinds) if rows else [np.zeros(0)] * len(kinds)
+        if columns is None:
+            return None
+        checks.append((element.name, kinds, columns))
+    return checks
+
+
+def _element_columns(rows: list[bytes], kinds: list[tuple[str, ...]]
+                     ) -> list[np.ndarray] | None:
+    """The values of each property (as ``kinds``, at most one list) of the element ``rows``
+    (N,), or None unless every row holds exactly its values, as ASCII numbers."""
+    text = b"\n".join(rows) + b"\n"
+    if not text.isascii() or b"_" in text:
+        return None
+    try:
+        values = np.array(text.split(), dtype=np.float64)
+    except ValueError:
+        return None
+    per_row = _tokens_per_row(text, len(rows))
+    first = np.cumsum(per_row) - per_row
+    at = next((i for i, k in enumerate(kinds) if len(k) == 3), None)
+    if (per_row == 0).any() or (at is not None and (per_row <= at).any()):
+        return None
+    counts = np.zeros(len(rows)) if at is None else values[first + at]
+    info = np.iinfo(PLY_DTYPES[kinds[at][0]]) if at is not None else None
+    if (at is not None and not ((counts >= 0) & (counts <= info.max)
+                                & (counts == np.floor(counts))).all()):
+        return None
+    counts = counts.astype(np.int64)
+    if (per_row != len(kinds) + counts).any():
+        return None
+    columns = []
+    for k in range(len(kinds)):
+        if k == at:
+            columns.append(values[np.repeat(first + at + 1 - np.cumsum(counts) + counts,
+                                            counts) + np.arange(counts.sum())])
+        else:
+            columns.append(values[first + k + (counts if at is not None and k > at else 0)])
+    return columns
+
+
+def _tokens_per_row(text: bytes, n: int) -> np.ndarray:
+    """The number of words (n,) on each of the ``n`` lines of ``text`` (ending in a
+    newline)."""
+    data = np.frombuffer(text, dtype=np.uint8)
+    space = np.isin(data, np.frombuffer(b" \t\r\n\v\f", dtype=np.uint8))
+    starts = np.flatnonzero(~space & np.concatenate([[True], space[:-1]]))
+    newlines = np.flatnonzero(data == ord("\n"))
+    return np.bincount(np.searchsorted(newlines, starts), minlength=n)[:n]
+
+
+def _split_row(path: Path, line: int, element: str, index: int, tokens: list[bytes],
+               kinds: list[tuple[str, ...]], columns: list[list[str]]) -> int:
+    """Append the values of one row ``tokens`` to the property ``columns``: the number of
+    values the properties ``kinds`` and the row's list counts make (an InputError for a word
+    that is not ASCII or a list count that is not a count)."""
+    for word in tokens:
+        if not word.isascii() or b"_" in word:
+            raise InputError(f"{path}: line {line}: '{word.decode(errors='replace')}' is not "
+                             "an ASCII number")
+    at = 0
+    for kind, column in zip(kinds, columns, strict=True):
+        if len(kind) == 2:
+            column.extend(t.decode() for t in tokens[at:at + 1])
+            at += 1
+            continue
+        if at >= len(tokens):
+            return at + 1
+        count = _list_count(path, line, element, index, tokens[at], kind)
+        column.extend(t.decode() for t in tokens[at + 1:at + 1 + count])
+        at += 1 + count
+    return at
+
+
+def _list_count(path: Path, line: int, element: str, index: int, token: bytes,
+                kind: tuple[str, ...]) -> int:
+    """The list count ``token`` of a row, which must be a whole number of the list's count
+    type ``kind[0]``."""
+    try:
+        value = float(token)
+    except ValueError:
+        value = np.nan
+    info = np.iinfo(PLY_DTYPES[kind[0]]) if np.dtype(PLY_DTYPES[kind[0]]).kind in "iu" else None
+    if not (np.isfinite(value) and value == int(value) and value >= 0
+            and (info is None or value <= info.max)):
+        raise InputError(f"{path}: line {line}: {element} {index}: list count "
+                         f"{token.decode()} is not a {kind[0]} count")
+    return int(value)
+
+
+def _check_column(path: Path, element: str, kind: tuple[str, ...], column: list[str]) -> None:
+    """``_as_declared`` on the values ``column`` of one property (numbers trimesh does not
+    read are left to trimesh's message)."""
+    try:
+        values = np.array(column, dtype=np.float64)
+    except ValueError:
+        return
+    _as_declared(path, values, kind[-2], _value_name(element, kind[-1]))
+
+
+# --- binary lists of mixed lengths (trimesh reads only lists of one length) ----------------
+
+
+class _Lists(NamedTuple):
+    """A binary element of scalars and at most one list, its rows located.
+
+    Attributes
+    ----------
+    scalars : np.ndarray or None
+        (N,) structured array of the scalar properties before the list (all of them if
+        there is no list), or None when there is a list.
+    blocks : list of np.ndarray
+        The lists' values, row after row, in blocks (views into the file's bytes, of its
+        index type; ``corners`` joins them).
+    sizes : (N,) int64
+        Each row's list length.
+    end : int
+        Offset after the element.
+    """
+
+    scalars: np.ndarray | None
+    blocks: list[np.ndarray]
+    sizes: np.ndarray
+    end: int
+
+    def corners(self, dtype: type) -> np.ndarray:
+        """All the lists' values (C,) as ``dtype``."""
+        if not self.blocks:
+            return np.zeros(0, dtype)
+        return np.concatenate([b.reshape(-1) for b in self.blocks]).astype(dtype)
+
+
+def read_mixed_binary_ply(path: Path, raw: bytes, header: _Header) -> MeshData | None:
+    """Read a binary PLY whose ``face`` or ``tristrips`` lists are not all of one length.
+
+    Parameters
+    ----------
+    path : Path
+        The file.
+    raw : bytes
+        Its contents.
+    header : _Header
+        Its header (binary).
+
+    Returns
+    -------
+    MeshData or None
+        None for files trimesh reads (lists of one length) or that this function does not
+        (truncated data, several lists in an element, no x, y, z): trimesh then reads them
+        or reports why not.
+
+    Raises
+    ------
+    InputError
+        A float index list holds values that are not whole numbers.
+    """
+    order = {"binary_little_endian": "<", "binary_big_endian": ">"}.get(header.format)
+    if order is None:
+        return None
+    found: dict[str, _Lists] = {}
+    at = header.body
+    for element in header.elements:
+        lists = _binary_element(raw, at, element, order)
+        if lists is None:
+            return None
+        found[element.name], at = lists, lists.end
+        if {"vertex", "face"} <= set(found) or {"vertex", "tristrips"} <= set(found):
+            break
+    name = "face" if "face" in found else "tristrips"
+    if "vertex" not in found or name not in found or found["vertex"].scalars is None:
+        return None
+    faces = found[name]
+    if any(b.dtype.kind == "f" for b in faces.blocks):
+        _as_declared(path, faces.corners(np.float64), "int",
+                     _value_name(name, "vertex_indices"))
+    if len(faces.sizes) == 0 or (faces.sizes == faces.sizes[0]).all():
+        return None
+    return _mixed_mesh(path, found["vertex"].scalars, name, faces)
+
+
+def _mixed_mesh(path: Path, vertex: np.ndarray, name: str, lists: _Lists) -> MeshData | None:
+    """The mesh of the ``vertex`` rows (V,) structured and the ``face`` or ``tristrips``
+    lists (polygons triangulated by ``polygons.triangulate_polygons``, strips decoded)."""
+    vertices = _ply_columns(vertex, "x", "y", "z")
+    if vertices is None:
+        return None
+    corners, sizes = lists.corners(np.int64), lists.sizes
+    if name == "tristrips":
+        rows = np.split(corners, np.cumsum(sizes)[:-1])
+        faces = strip_triangles(np.concatenate([np.append(r, -1) for r in rows]))
+    elif (sizes < 3).any():
+        return None  # trimesh refuses them
+    elif len(corners) and not 0 <= corners.min() <= corners.max() < len(vertices):
+        faces = _fans(corners, sizes)  # load_mesh reports the bad indices
+    else:
+        faces = triangulate_polygons(vertices, corners, sizes)
+    return MeshData(path=path, vertices=vertices, faces=faces,
+                    normals=_ply_columns(vertex, "nx", "ny", "nz"), colors=_ply_colors(vertex))
+
+
+def _fans(corners: np.ndarray, sizes: np.ndarray) -> np.ndarray:
+    """Fan triangles (T, 3) int64 of the polygons ``sizes`` (P,) >= 3 of ``corners`` (C,)."""
+    first = np.repeat(np.cumsum(sizes) - sizes, sizes - 2)
+    step = np.arange(len(first)) - np.repeat(np.cumsum(sizes - 2) - (sizes - 2), sizes - 2)
+    return np.stack([corners[first], corners[first + step + 1], corners[first + step + 2]],
+                    axis=1)
+
+
+def _binary_element(raw: bytes, at: int, element: _Element, order: str) -> _Lists | None:
+    """The rows of the binary ``element`` starting at offset ``at`` (byte ``order`` ``<``
+    or ``>``), or None if truncated or not of scalars and at most one list with an integer
+    count."""
+    kinds = _property_kinds(element.properties)
+    if (kinds is None or sum(len(k) == 3 for k in kinds) > 1
+            or len({k[-1] for k in kinds}) < len(kinds)
+            or any(len(k) == 3 and np.dtype(PLY_DTYPES[k[0]]).kind not in "iu" for k in kinds)):
+        return None  # several lists, names twice or counts not integers: trimesh's business
+    split = next((i for i, k in enumerate(kinds) if len(k) == 3), len(kinds))
+    before = np.dtype([(k[1], order + np.dtype(PLY_DTYPES[k[0]]).str[1:]) for k in kinds[:split]])
+    if split == len(kinds):
+        if at + before.itemsize * element.count > len(raw):
+            return None
+        scalars = np.frombuffer(raw, before, element.count, at)
+        return _Lists(scalars, [], np.zeros(element.count, np.int64),
+                      at + before.itemsize * element.count)
+    after = sum(np.dtype(PLY_DTYPES[k[0]]).itemsize for k in kinds[split + 1:])
+    count = np.dtype(PLY_DTYPES[kinds[split][0]]).newbyteorder(order)
+    index = np.dtype(PLY_DTYPES[kinds[split][1]]).newbyteorder(order)
+    rows = _list_rows(raw, at, element.count, (before.itemsize, count, index, after))
+    if rows is None:
+        return None
+    return _Lists(None, *rows)
+
+
+def _list_rows(raw: bytes, at: int, n: int, layout: tuple[int, np.dtype, np.dtype, int]
+               ) -> tuple[list[np.ndarray], np.ndarray, int] | None:
+    """The lists of ``n`` rows from offset ``at``, each ``layout`` = (bytes before the count,
+    count type, index type, bytes after the list): their values in blocks (views of the
+    index type: (R, k) runs and (k,) single rows), the lengths (N,) and the end offset; None
+    if the data is shorter.
+
+    Runs of rows of one length are read as strided views (all their counts compared at
+    once); after a short run, the next rows are walked one by one.
+    """
+    runs: list[np.ndarray] = []
+    sizes: list[np.ndarray] = []
+    done, window = 0, n  # a file of one list length: one comparison
+    while done < n:
+        run = _uniform_run(raw, at, min(n - done, window), layout)
+        if run is None:
+            return None
+        values, stride = run
+        if len(values) < 16:
+            walked = _walk_rows(raw, at, min(n - done, 16), layout)
+            if walked is None:
+                return None
+            values_list, at = walked
+            runs.extend(values_list)
+            sizes.append(np.array([len(v) for v in values_list], dtype=np.int64))
+            done += len(values_list)
+            continue
+        window = window * 2 if len(values) == window else 4096
+        runs.append(values)
+        sizes.append(np.full(len(values), values.shape[1], dtype=np.int64))
+        at += stride * len(values)
+        done += len(values)
+    return runs, (np.concatenate(sizes) if sizes else np.zeros(0, np.int64)), at
+
+
+def _uniform_run(raw: bytes, at: int, n: int, layout: tuple[int, np.dtype, np.dtype, int]
+                 ) -> tuple[np.ndarray, int] | None:
+    """The leading rows (R, k) from offset ``at`` (at most ``n``) whose list length is the
+    first row's, k, and their stride; None if not even that row fits."""
+    pre, count, index, post = layout
+    if at + pre + count.itemsize > len(raw):
+        return None
+    k = int(np.frombuffer(raw, count, 1, at + pre)[0])
+    stride = pre + count.itemsize + k * index.itemsize + post
+    fit = min(n, (len(raw) - at) // stride)
+    if k < 0 or fit < 1:
+        return None
+    counts = np.ndarray((fit,), count, raw, at + pre, (stride,))
+    differ = np.flatnonzero(counts != k)
+    rows = int(differ[0]) if len(differ) else fit
+    values = np.ndarray((rows, k), index, raw, at + pre + count.itemsize,
+                        (stride, index.itemsize))
+    return values, stride
+
+
+def _walk_rows(raw: bytes, at: int, n: int, layout: tuple[int, np.dtype, np.dtype, int]
+               ) -> tuple[list[np.ndarray], int] | None:
+    """``n`` rows from offset ``at`` one by one: their lists and the offset after them."""
+    pre, count, index, post = layout
+    values = []
+    for _ in range(n):
+        if at + pre + count.itemsize > len(raw):
+            return None
+        k = int(np.frombuffer(raw, count, 1, at + pre)[0])
+        start = at + pre + count.itemsize
+        at = start + k * index.itemsize + post
+        if k < 0 or at > len(raw):
+            return None
+        values.append(np.frombuffer(raw, index, k, start))
+    return values, at
+
+
 # --- trimesh's raw elements --------------------------------------------------------------
 
 
@@ -246,8 +771,13 @@ def check_ply_elements(path: Path, elements: dict) -> None:
         declared = element.get("length", 0)
         read = _complete_rows(element.get("data"))
         if read < declared:
-            noun = {"vertex": "vertices", "face": "faces"}.get(name, f"'{name}' elements")
-            raise InputError(f"{path}: header declares {declared} {noun}, file has {read}")
+            raise InputError(_truncated(path, name, declared, read))
+
+
+def _truncated(path: Path, name: str, declared: int, read: int) -> str:
+    """The message for a PLY element ``name`` with ``read`` of its ``declared`` rows."""
+    noun = {"vertex": "vertices", "face": "faces"}.get(name, f"'{name}' elements")
+    return f"{path}: header declares {declared} {noun}, file has {read}"
 
 
 def _complete_rows(data: np.ndarray | dict | None) -> int:
