@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import json
 import signal
+import struct
 import subprocess
 import sys
 import time
@@ -409,3 +410,101 @@ def test_output_bytes_do_not_depend_on_threads(tmp_path, sphere):
     proc = run("render", str(sphere), "-o", str(tmp_path / "x.png"), "--threads", "0")
     assert proc.returncode == 2 and "--threads" in proc.stderr
     assert not (tmp_path / "x.png").exists()
+
+
+# --- library warnings and log records while loading (issue 12) ------------------------------
+
+PLY_TRIANGLE_HEADER = ("ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\n"
+                       "property float y\nproperty float z\n{extra}element face {faces}\n"
+                       "property list uchar {index} vertex_indices\nend_header\n")
+XYZ_ROWS = "0 0 0\n1 0 0\n0 1 0\n"
+
+
+def binary_ply_double_indices(index: float) -> bytes:
+    """A binary PLY triangle whose ``list uchar double`` indices are 0, 1 and ``index``."""
+    head = PLY_TRIANGLE_HEADER.format(extra="", faces=1, index="double").replace(
+        "ascii", "binary_little_endian")
+    body = b"".join(struct.pack("<3f", *v) for v in [(0, 0, 0), (1, 0, 0), (0, 1, 0)])
+    return head.encode() + body + struct.pack("<B3d", 3, 0.0, 1.0, index)
+
+
+@pytest.mark.parametrize("name, data", [
+    ("nan.ply", PLY_TRIANGLE_HEADER.format(extra="", faces=1, index="int").encode()
+     + (XYZ_ROWS + "3 0 1 nan\n").encode()),
+    ("big.ply", PLY_TRIANGLE_HEADER.format(extra="", faces=1, index="int").encode()
+     + (XYZ_ROWS + "3 0 1 1e30\n").encode()),
+    ("inf.ply", PLY_TRIANGLE_HEADER.format(extra="", faces=1, index="uint").encode()
+     + (XYZ_ROWS + "3 0 -inf 2\n").encode()),
+    ("nan_double.ply", binary_ply_double_indices(float("nan"))),
+    ("inf_double.ply", binary_ply_double_indices(float("inf"))),
+    ("huge_double.ply", binary_ply_double_indices(-1e300)),
+])
+def test_non_finite_ply_face_indices_are_one_error_line(tmp_path, name, data):
+    """Face indices that are NaN, infinite or beyond their type's range (read by trimesh)
+    are refused with one error line, not NumPy's RuntimeWarning about the cast (whose result
+    depends on the platform) before another one."""
+    path = tmp_path / name
+    path.write_bytes(data)
+    proc = run("render", str(path), "-o", str(tmp_path / "o.png"))
+    assert proc.returncode == 2
+    assert proc.stderr.splitlines() == [
+        f"polyshade: error: {path}: NaN, infinite or out-of-range values where integers are "
+        "expected"]
+    assert not (tmp_path / "o.png").exists()
+
+
+@pytest.mark.parametrize("value", ["inf", "-inf", "nan", "1e400"])
+def test_stl_with_a_non_finite_vertex_is_one_error_line(tmp_path, value):
+    path = tmp_path / "inf.stl"
+    path.write_text(f"solid x\nfacet normal 0 0 1\nouter loop\nvertex 0 0 0\nvertex 1 0 0\n"
+                    f"vertex 0 1 {value}\nendloop\nendfacet\nendsolid x\n")
+    proc = run("render", str(path), "-o", str(tmp_path / "o.png"))
+    assert proc.returncode == 2
+    assert proc.stderr.splitlines() == [
+        f"polyshade: error: {path}: 1 vertex has non-finite coordinates (NaN or Inf; "
+        "--drop-invalid drops the faces that use them)"]
+
+
+@pytest.mark.parametrize("last_row", ["1 1 1 0 0", "1 1 1", "1 1 1 0"])
+def test_truncated_colour_ply_has_no_trimesh_log_line(tmp_path, last_row):
+    """trimesh logs 'unable to convert colors!' on these; only the error line is printed."""
+    path = tmp_path / "c.ply"
+    header = PLY_TRIANGLE_HEADER.format(
+        extra="property uchar red\nproperty uchar green\nproperty uchar blue\n", faces=1,
+        index="int").replace("vertex 3", "vertex 4")
+    path.write_text(header + "0 0 0 255 0 0\n1 0 0 0 255 0\n0 1 0 0 0 255\n" + last_row + "\n")
+    proc = run("render", str(path), "-o", str(tmp_path / "o.png"))
+    assert proc.returncode == 2
+    assert proc.stderr.splitlines() == [
+        f"polyshade: error: {path}: header declares 4 vertices, file has 3"]
+
+
+NORMAL_PLY = PLY_TRIANGLE_HEADER.format(
+    extra="property float nx\nproperty float ny\nproperty float nz\n", faces=1, index="int")
+
+
+@pytest.mark.parametrize("name, text, count", [
+    ("n.ply", NORMAL_PLY + "0 0 0 0 0 inf\n1 0 0 0 0 1\n0 1 0 0 0 1\n3 0 1 2\n", 1),
+    ("n2.ply", NORMAL_PLY + "0 0 0 nan 0 1\n1 0 0 0 -inf 1\n0 1 0 0 0 1\n3 0 1 2\n", 2),
+    ("n.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nvn 0 0 inf\nf 1//1 2//1 3//1\n", 3),
+    ("n2.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nvn 0 0 1\nvn nan 0 1\nf 1//1 2//2 3//1\n", 1),
+])
+def test_non_finite_stored_normals_are_computed_with_one_warning(tmp_path, name, text, count):
+    """Stored normals with NaN or Inf are replaced by computed ones: one warning that counts
+    them (also in the JSON report), no RuntimeWarning, and the image of the file without
+    those normals."""
+    path = tmp_path / name
+    path.write_text(text)
+    proc = run("render", str(path), "-o", str(tmp_path / "o.png"), "--json",
+               "--resolution", "32,24")
+    noun = "normal is" if count == 1 else "normals are"
+    warning = f"{path}: {count} stored vertex {noun} not finite; computed instead"
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stderr.splitlines()[:-1] == [f"polyshade: warning: {warning}"]
+    assert proc.stderr.splitlines()[-1].startswith("wrote ")
+    assert json.loads(proc.stdout)["warnings"] == [warning]
+    recomputed = run("render", str(path), "-o", str(tmp_path / "r.png"), "--resolution",
+                     "32,24", "--recompute-normals")
+    assert recomputed.returncode == 0
+    if count == 3:  # every stored normal is unusable: the same image as computed normals
+        assert (tmp_path / "o.png").read_bytes() == (tmp_path / "r.png").read_bytes()

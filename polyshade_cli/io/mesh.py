@@ -16,6 +16,10 @@ only when a file needs it, so that importing this module stays cheap.
 
 from __future__ import annotations
 
+import contextlib
+import logging
+import warnings
+from collections.abc import Iterator
 from dataclasses import replace
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -65,13 +69,46 @@ def load_mesh(path: Path, drop_invalid: bool = False) -> MeshData:
             f"{path}: unsupported mesh format '{path.suffix}' "
             f"(supported: {', '.join(SUPPORTED_MESH_SUFFIXES)})"
         )
-    data = _read(path, suffix)
-    if suffix == ".stl":
-        data = _weld_stl(data)
-    if drop_invalid:
-        data = _drop_invalid(data)
-    _validate(data)
-    return data
+    with _quiet_libraries():
+        data = _read(path, suffix)
+        if suffix == ".stl":
+            data = _weld_stl(data)
+        if drop_invalid:
+            data = _drop_invalid(data)
+        _validate(data)
+    return _finite_normals(data)
+
+
+@contextlib.contextmanager
+def _quiet_libraries() -> Iterator[None]:
+    """Drop the warnings (NumPy's casts of NaN, trimesh's) and trimesh's log records raised
+    while a file is read: the file's problems are this module's ``InputError`` or
+    ``MeshData.warnings``, one line each, and nothing else reaches stderr."""
+    logger = logging.getLogger("trimesh")
+    level = logger.level
+    logger.setLevel(logging.CRITICAL + 1)  # its child loggers inherit it
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            yield
+    finally:
+        logger.setLevel(level)
+
+
+def _finite_normals(data: MeshData) -> MeshData:
+    """``data`` with its stored normals that are not finite (any NaN or Inf component) set to
+    zero rows, which ``prepare`` replaces by computed normals, and a warning that counts
+    them."""
+    if data.normals is None:
+        return data
+    bad = ~np.isfinite(data.normals).all(axis=1)
+    count = int(np.count_nonzero(bad))
+    if not count:
+        return data
+    normals = np.where(bad[:, None], 0.0, data.normals)
+    noun = "normal is" if count == 1 else "normals are"
+    warning = f"{data.path}: {count} stored vertex {noun} not finite; computed instead"
+    return replace(data, normals=normals, warnings=(*data.warnings, warning))
 
 
 FILE_PROBLEMS = {FileKind.MISSING: "no such file", FileKind.DIRECTORY: "is a directory",
@@ -139,12 +176,15 @@ def _read_trimeshes(path: Path, file_type: str) -> tuple[list[trimesh.Trimesh], 
     # An open file rather than the path: then trimesh has no resolver and does not go
     # looking for MTL files and textures.
     try:
-        with path.open("rb") as file:
+        with path.open("rb") as file, warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
             scene = trimesh.load_scene(file, file_type=file_type, process=False)
     except OSError as exc:
         raise InputError(f"{path}: cannot open: {exc.strerror}") from None
     except Exception as exc:  # trimesh's parsers raise anything from ValueError to IndexError
         raise InputError(f"{path}: cannot read mesh: {_one_line(exc)}") from None
+    if any(BAD_CAST in str(w.message) for w in caught):
+        raise InputError(f"{path}: {BAD_CAST_PROBLEM}")
 
     # The parts of a scene loaded from these formats all sit at the identity transform.
     geometries = list(scene.geometry.values())
@@ -154,6 +194,12 @@ def _read_trimeshes(path: Path, file_type: str) -> tuple[list[trimesh.Trimesh], 
         scene.metadata.get("_ply_raw"),  # where trimesh puts it when the PLY is empty
     )
     return meshes, ply_elements
+
+
+# NumPy's warning when trimesh casts a NaN, an infinity or a value beyond the type's range
+# to an integer type (PLY face indices, colours): the result depends on the platform
+BAD_CAST = "invalid value encountered in cast"
+BAD_CAST_PROBLEM = "NaN, infinite or out-of-range values where integers are expected"
 
 
 def _one_line(exc: Exception) -> str:

@@ -348,14 +348,23 @@ def _ply_lists(data: np.ndarray | dict | None) -> tuple[np.ndarray, np.ndarray] 
     else:
         return None
     sizes = np.array([len(r) for r in rows], dtype=np.int64)
-    corners = np.concatenate(rows).astype(np.int64) if rows else np.zeros(0, dtype=np.int64)
+    corners = _indices(np.concatenate(rows)) if rows else np.zeros(0, dtype=np.int64)
     return corners, sizes
 
 
 def _equal_lists(rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """All indices (F k,) int64 and the lengths (F,) of the lists ``rows`` (F, k)."""
-    return (rows.reshape(-1).astype(np.int64),
-            np.full(len(rows), rows.shape[1], dtype=np.int64))
+    return (_indices(rows.reshape(-1)), np.full(len(rows), rows.shape[1], dtype=np.int64))
+
+
+def _indices(values: np.ndarray) -> np.ndarray:
+    """Vertex indices (N,) int64 from PLY list values (N,) of any numeric type; -1 (out of
+    range, refused by ``load_mesh``) where a float is not finite or beyond int64, instead
+    of NumPy's platform-dependent cast of those, with its RuntimeWarning."""
+    if values.dtype.kind != "f":
+        return values.astype(np.int64)
+    ok = np.isfinite(values) & (np.abs(values) < 2.0**63)
+    return np.where(ok, values, -1).astype(np.int64)
 
 
 def strip_triangles(strips: np.ndarray) -> np.ndarray:

@@ -81,7 +81,8 @@ def transform_mesh(
     if determinant < 0:
         faces = faces[:, [0, 2, 1]]
     if normals is not None:
-        normals = unit_rows(normals @ _normal_matrix(linear, determinant).T, min_norm=0.0)
+        with np.errstate(invalid="ignore", over="ignore"):  # non-finite rows become zero
+            normals = unit_rows(normals @ _normal_matrix(linear, determinant).T, min_norm=0.0)
     return positions, faces, normals
 
 
