@@ -177,6 +177,30 @@ def test_fast_and_word_by_word_paths_read_the_same(tmp_path):
     (SQUARE + "vn 0 0 1\nf 1//1 2//1 3//2\n", "line 6: face index 2 out of range (the file "
                                              "has 1 normals by then)"),
     ("v 0 0 0\0\n", "binary data, not a text OBJ file"),
+    # texture coordinates must exist too, in every corner form and on both paths
+    (SQUARE + "f 1/1 2/2 3/3\n", "line 5: face index 1 out of range (the file has 0 texture "
+                                 "coordinates by then)"),
+    (SQUARE + "vt 0 0\nf 1/-5 2/1 3/1\n", "line 6: face index -5 out of range (the file has "
+                                          "1 texture coordinates by then)"),
+    (SQUARE + "vt 0 0\nvn 0 0 1\nf 1/1/1 2/2/1 3/1/1\n", "line 7: face index 2 out of range "
+                                                         "(the file has 1 texture coordinates "
+                                                         "by then)"),
+    (SQUARE + "vt 0 0\nf 1 2 3 4\nf 1/1 2/1/ 3/2\n", "line 7: face index 2 out of range (the "
+                                                      "file has 1 texture coordinates by "
+                                                      "then)"),
+    # numbers are ASCII: Python and NumPy read 1_0 and other scripts' digits
+    (SQUARE + "f 1 2 1_0\n", "line 5: bad face corner '1_0' (expected v, v/vt, v//vn or "
+                             "v/vt/vn)"),
+    (SQUARE + "f 1 2 \u0663\n", "line 5: bad face corner '\u0663' (expected v, v/vt, v//vn or "
+                                "v/vt/vn)"),
+    (SQUARE + "f 1 2 \uff13\n", "line 5: bad face corner '\uff13' (expected v, v/vt, v//vn or "
+                                "v/vt/vn)"),
+    (SQUARE + "vt 0 0\nf 1/1 2/1 3/\u0661\n", "line 6: bad face corner '3/\u0661' (expected v, "
+                                              "v/vt, v//vn or v/vt/vn)"),
+    (SQUARE + "f 1 2 3\nf 1 2 3 4_0\n", "line 6: bad face corner '4_0' (expected v, v/vt, "
+                                       "v//vn or v/vt/vn)"),
+    ("v 0 0 0\nv 1 0 0 1\nv 0 1_0 0\nf 1 2 3\n", "line 3: not a number in '0 1_0 0'"),
+    ("v 0 0 0\nv 1 0 0\nv 0 \u0661 0\nf 1 2 3\n", "line 3: not a number in '0 \u0661 0'"),
 ])
 def test_malformed_statements_name_the_line(tmp_path, text, message):
     path = obj(tmp_path, text)

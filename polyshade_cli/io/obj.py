@@ -86,12 +86,13 @@ def read_obj(path: Path, raw: bytes) -> MeshData:
     ------
     InputError
         Binary data, a malformed statement (with its line number), an index of 0 or out of
-        range.
+        range (positions, texture coordinates and normals alike), a number not spelled in
+        ASCII (``1_0``, other scripts' digits).
     """
     text = _decoded(path, raw)
     lines, kinds = text.split("\n"), _classify(text)
     libraries, materials, switches = _read_statements(lines, kinds)
-    at = {k: np.flatnonzero(kinds == k) for k in (V, VN, F)}
+    at = {k: np.flatnonzero(kinds == k) for k in (V, VN, VT, F)}
     v = _coordinates(path, lines, at[V], 1, "a vertex needs 3 coordinates")
     vn = _coordinates(path, lines, at[VN], 2, "a normal needs 3 components")
     if not len(at[F]):
@@ -99,7 +100,8 @@ def read_obj(path: Path, raw: bytes) -> MeshData:
                         faces=np.zeros((0, 3), dtype=np.int64), normals=None, colors=None)
     *raw_indices, sizes = _face_corner_indices(path, lines, at[F])
     corner_line = np.repeat(at[F], sizes)
-    corner_v, corner_vn = _corner_indices(path, raw_indices, corner_line, at[V], at[VN])
+    corner_v, corner_vn = _corner_indices(path, raw_indices, corner_line,
+                                          (at[V], at[VT], at[VN]))
     warnings: list[str] = []
     kd = _material_colors(path, libraries, materials, warnings)
     use_colors = any(name in kd for name in materials)
@@ -227,6 +229,8 @@ def _coordinates(path: Path, lines: list[str], at: np.ndarray, skip: int, need: 
     first = np.cumsum(counts) - counts
     picked = words[first[:, None] + np.arange(3)]
     try:
+        if _unplain(picked.reshape(-1)) is not None:
+            raise ValueError
         return picked.astype(np.float64)
     except ValueError:
         bad = next(i for row, i in zip(picked.tolist(), at, strict=True)
@@ -236,8 +240,22 @@ def _coordinates(path: Path, lines: list[str], at: np.ndarray, skip: int, need: 
                          ) from None
 
 
+def _unplain(words: np.ndarray) -> int | None:
+    """The position of the first of the words (W,) that holds a character other than ASCII
+    or an underscore, or None. Python's ``int`` and ``float`` and NumPy's casts of strings
+    read ``1_0`` as 10 and other scripts' digits as numbers; OBJ numbers are ASCII, as
+    ``np.loadtxt`` (the fast paths) reads them."""
+    text = " ".join(words.tolist())
+    if text.isascii() and "_" not in text:
+        return None
+    return next(k for k, word in enumerate(words.tolist())
+                if not word.isascii() or "_" in word)
+
+
 def _is_number(word: str) -> bool:
-    """Whether NumPy reads ``word`` as a float."""
+    """Whether NumPy reads ``word`` as a float (spelled in ASCII, without underscores)."""
+    if not word.isascii() or "_" in word:
+        return False
     try:
         np.float64(word)
     except ValueError:
@@ -304,12 +322,13 @@ def _corner_forms_match(joined: str, faces: int, n: int, slashes: int, doubles: 
 
 
 def _corner_indices(path: Path, raw: tuple[np.ndarray, np.ndarray, np.ndarray],
-                    line: np.ndarray, v_lines: np.ndarray, vn_lines: np.ndarray
+                    line: np.ndarray, statements: tuple[np.ndarray, np.ndarray, np.ndarray]
                     ) -> tuple[np.ndarray, np.ndarray]:
     """The 0-based position and normal index of every face corner (C,) int64 (normals: -1
     where absent), from the raw v, vt, vn indices ``raw`` of corners on the lines ``line``
-    (C,); ``v_lines`` and ``vn_lines`` are the line indices of the ``v`` and ``vn``
-    statements (relative indices count back from the corner's line)."""
+    (C,); ``statements`` are the line indices of the ``v``, ``vt`` and ``vn`` statements
+    (relative indices count back from the corner's line). Texture coordinates are only
+    checked: they must exist, like the others."""
     v_idx, vt_idx, vn_idx = raw
     if (v_idx == NO_INDEX).any():  # only the number itself can say so: f 1 2 -2**63
         raise InputError(f"{path}: line {line[np.argmax(v_idx == NO_INDEX)] + 1}: face index "
@@ -318,18 +337,27 @@ def _corner_indices(path: Path, raw: tuple[np.ndarray, np.ndarray, np.ndarray],
     if bad.any():
         raise InputError(f"{path}: line {line[np.argmax(bad)] + 1}: a face index is 0 (OBJ "
                          "indices start at 1)")
-    out = []
-    for idx, statements, noun in ((v_idx, v_lines, "vertices"), (vn_idx, vn_lines, "normals")):
-        before = np.searchsorted(statements, line)
-        absolute = np.where(idx > 0, idx - 1, before + idx)
-        absolute[idx == NO_INDEX] = -1
-        bad = (idx != NO_INDEX) & ((absolute < 0) | (absolute >= len(statements)))
-        if bad.any():
-            k = int(np.argmax(bad))
-            raise InputError(f"{path}: line {line[k] + 1}: face index {idx[k]} out of range "
-                             f"(the file has {len(statements)} {noun} by then)")
-        out.append(absolute)
-    return out[0], out[1]
+    nouns = ("vertices", "texture coordinates", "normals")
+    v, _, vn = (_absolute(path, idx, lines_at, line, noun)
+                for idx, lines_at, noun in zip(raw, statements, nouns, strict=True))
+    return v, vn
+
+
+def _absolute(path: Path, idx: np.ndarray, statements: np.ndarray, line: np.ndarray,
+              noun: str) -> np.ndarray:
+    """The 0-based indices (C,) int64 into the statements at the line indices ``statements``
+    of the raw 1-based or relative corner indices ``idx`` (C,) on the lines ``line`` (C,); -1
+    where ``idx`` is ``NO_INDEX``. An index that names no statement of the lines before is
+    an ``InputError`` naming ``noun``."""
+    before = np.searchsorted(statements, line)
+    absolute = np.where(idx > 0, idx - 1, before + idx)
+    absolute[idx == NO_INDEX] = -1
+    bad = (idx != NO_INDEX) & ((absolute < 0) | (absolute >= len(statements)))
+    if bad.any():
+        k = int(np.argmax(bad))
+        raise InputError(f"{path}: line {line[k] + 1}: face index {idx[k]} out of range "
+                         f"(the file has {len(statements)} {noun} by then)")
+    return absolute
 
 
 def _parse_corners(path: Path, corners: np.ndarray, line: np.ndarray
@@ -337,6 +365,10 @@ def _parse_corners(path: Path, corners: np.ndarray, line: np.ndarray
     """v, vt, vn (C,) int64 of corner words ``v``, ``v/vt``, ``v//vn`` or ``v/vt/vn`` on the
     lines ``line`` (C,) (``NO_INDEX`` where a slot is empty): all at once when every corner
     has the same form, else one by one."""
+    unplain = _unplain(corners)
+    if unplain is not None:
+        raise InputError(f"{path}: line {line[unplain] + 1}: bad face corner "
+                         f"{str(corners[unplain])!r} (expected v, v/vt, v//vn or v/vt/vn)")
     slashes, doubles = np.char.count(corners, "/"), np.char.count(corners, "//")
     form = FORMS.get((int(slashes[0]), int(doubles[0])))
     if form is not None and (slashes == slashes[0]).all() and (doubles == doubles[0]).all():
