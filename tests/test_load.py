@@ -172,6 +172,70 @@ def test_off_and_uppercase_suffix(tmp_path: Path) -> None:
     assert mesh.normals is None and mesh.colors is None
 
 
+OFF_PYRAMID_ROWS = ("0 0 0\n1 0 0\n1 1 0\n0 1 0\n0.5 0.5 1\n4 0 1 2 3\n3 0 1 4\n3 1 2 4\n"
+                    "3 2 3 4\n")
+
+
+@pytest.mark.parametrize("text", [
+    "OFF\n5 4 0\n" + OFF_PYRAMID_ROWS,
+    "OFF 5 4 0\n" + OFF_PYRAMID_ROWS,  # the counts on the keyword's line
+    "# a comment\nOFF\n\n# another\n5 4 10\n\n" + OFF_PYRAMID_ROWS + "\n\n# the end\n",
+    ("OFF\r\n5 4 0\r\n" + OFF_PYRAMID_ROWS).replace("\n", "\r\n").replace("\r\r", "\r"),
+    "OFF\n5\t4\n" + OFF_PYRAMID_ROWS.replace(" ", "  \t"),  # no edge count, tabs
+    "COFF\n5 4 0\n" + OFF_PYRAMID_ROWS.replace("\n4", " 255 0 0 255\n4", 1),
+    "NOFF\n5 4 0\n" + OFF_PYRAMID_ROWS.replace("\n4", " 0 0 1\n4", 1),
+    # face colours: RGB, RGBA (integers or floats), a colour map index
+    "OFF\n5 4 0\n" + OFF_PYRAMID_ROWS.replace("3 0 1 4", "3 0 1 4 255 0 0").replace(
+        "3 1 2 4", "3 1 2 4 0.5 0.5 0.5 1").replace("3 2 3 4", "3 2 3 4 7"),
+])
+def test_valid_off_variants_load_as_trimesh_reads_them(tmp_path: Path, text: str) -> None:
+    """The OFF check passes what trimesh reads, which then reads it as before: a pyramid,
+    its triangles first, then its square base split."""
+    path = tmp_path / "p.off"
+    path.write_text(text)
+    mesh = load_mesh(path)
+    np.testing.assert_array_equal(mesh.vertices[:, 2], [0, 0, 0, 0, 1])
+    np.testing.assert_array_equal(mesh.faces, [[0, 1, 4], [1, 2, 4], [2, 3, 4], [0, 1, 2],
+                                               [2, 3, 0]])
+    assert mesh.warnings == ()
+
+
+OFF_TRIANGLE = "0 0 0\n1 0 0\n0 1 0\n"
+
+
+@pytest.mark.parametrize("text, message", [
+    ("OFF\n3 5 0\n" + OFF_TRIANGLE + "3 0 1 2\n",
+     "header declares 3 vertices and 5 faces (8 rows), file has 4 rows"),
+    ("OFF\n3 2 0\n" + OFF_TRIANGLE + "3 0 1 2\n",
+     "header declares 3 vertices and 2 faces (5 rows), file has 4 rows"),
+    ("OFF\n4 1 0\n" + OFF_TRIANGLE + "3 0 1 2\n",
+     "header declares 4 vertices and 1 faces (5 rows), file has 4 rows"),
+    ("OFF\n3 1 0\n" + OFF_TRIANGLE + "4 0 1 2\n", "line 6: face of 4 vertices lists 3 indices"),
+    ("OFF\n3 1 0\n" + OFF_TRIANGLE + "2 0 1\n",
+     "line 6: a face row starts with its vertex count, at least 3 (not '2')"),
+    ("OFF\n3 1 0\n" + OFF_TRIANGLE + "3.0 0 1 2\n",
+     "line 6: a face row starts with its vertex count, at least 3 (not '3.0')"),
+    ("OFF\n3 1 0\n" + OFF_TRIANGLE + "3 0 1 2 7 8\n",
+     "line 6: face of 3 vertices has 2 numbers after its indices (a colour is 1, 3 or 4)"),
+    ("OFF\n3 1 0\n" + OFF_TRIANGLE + "3 0 1 2 1 2 3 4 5\n",
+     "line 6: face of 3 vertices has 5 numbers after its indices (a colour is 1, 3 or 4)"),
+    ("OFF\n3 1 0\n" + OFF_TRIANGLE + "3 0 1 2.5\n", "line 6: bad vertex index '2.5' in a face row"),
+    ("OFF\n3 1 0\n" + OFF_TRIANGLE + "3 0 1 2\n3 0 1 2\n",
+     "line 7: more rows than the header declares (3 vertices and 1 faces)"),
+    ("OFF\n3 1 0\n" + OFF_TRIANGLE + "3 0 1 2\n\0\0\0",
+     "binary data (NUL bytes), not a text OFF file"),
+    ("OFF\n3 1 0 0 0\n" + OFF_TRIANGLE + "3 0 1 2\n",
+     "line 2: the counts line has 5 numbers (expected vertices, faces and edges)"),
+])
+def test_off_rows_that_contradict_the_counts_are_refused(tmp_path: Path, text: str,
+                                                         message: str) -> None:
+    path = tmp_path / "bad.off"
+    path.write_text(text)
+    with pytest.raises(InputError) as caught:
+        load_mesh(path)
+    assert str(caught.value) == f"{path}: {message}"
+
+
 @pytest.mark.parametrize(
     "name, vertices, faces",
     [

@@ -31,6 +31,7 @@ from polyshade_cli.files import FileKind, file_status
 from polyshade_cli.io.color import srgb_to_linear
 from polyshade_cli.io.meshdata import MeshData
 from polyshade_cli.io.obj import read_obj
+from polyshade_cli.io.off import check_off
 from polyshade_cli.io.ply import check_ply_elements, ply_faces, read_simple_ascii_ply
 from polyshade_cli.scene.model import MAX_COORDINATE
 
@@ -129,18 +130,19 @@ def _read(path: Path, suffix: str) -> MeshData:
     """The mesh of the file ``path`` with the (lower-case) ``suffix``, as its reader gives
     it."""
     if suffix == ".obj":
-        return _read_obj(path)
+        return read_obj(path, _read_bytes(path))
+    if suffix == ".off":
+        check_off(path, _read_bytes(path))
     data = read_simple_ascii_ply(path) if suffix == ".ply" else None
     return data if data is not None else _read_with_trimesh(path, suffix)
 
 
-def _read_obj(path: Path) -> MeshData:
-    """An OBJ file through ``obj.read_obj``."""
+def _read_bytes(path: Path) -> bytes:
+    """The contents of the file ``path`` (an OBJ, or an OFF for ``off.check_off``)."""
     try:
-        raw = path.read_bytes()
+        return path.read_bytes()
     except OSError as exc:
         raise InputError(f"{path}: cannot open: {exc.strerror}") from None
-    return read_obj(path, raw)
 
 
 def _read_with_trimesh(path: Path, suffix: str) -> MeshData:
