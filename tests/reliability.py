@@ -91,6 +91,13 @@ def binary_ply(vertices: list[tuple[float, float, float]], faces: list[list[int]
     return head.encode() + body
 
 
+def binary_ply_double_indices(index: float) -> bytes:
+    """A binary PLY triangle whose ``list uchar double`` indices are 0, 1 and ``index``."""
+    head = PLY_HEADER.format(fmt="binary_little_endian", nv=3, nf=1).replace(" int ", " double ")
+    body = b"".join(struct.pack("<3f", *v) for v in [(0, 0, 0), (1, 0, 0), (0, 1, 0)])
+    return head.encode() + body + struct.pack("<B3d", 3, 0.0, 1.0, index)
+
+
 def fifo(folder: Path) -> Path:
     os.mkfifo(folder / "pipe.ply")
     return folder / "pipe.ply"
@@ -106,6 +113,18 @@ CUBE_QUADS = ("v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nv 0 0 1\nv 1 0 1\nv 1 1 1\nv 
 L_HEXAGON = "v 0 0 0\nv 2 0 0\nv 2 1 0\nv 1 1 0\nv 1 2 0\nv 0 2 0\nf 4 5 6 1 2 3\n"
 BAD, AWKWARD, SCENE, OPTION, SAFETY = ("broken mesh files", "awkward but valid meshes",
                                        "scene files", "options and limits", "paths and safety")
+QUIET, OBJ_INDICES, OFF_ROWS = ("library warnings and log lines while loading",
+                                "OBJ texture-coordinate indices and number spelling",
+                                "OFF rows against the counts line")
+XYZ_ROWS = "0 0 0\n1 0 0\n0 1 0\n"
+NOT_INTEGERS = "NaN, infinite or out-of-range values where integers are expected"
+COLOUR_PLY = PLY_HEADER.format(fmt="ascii", nv=4, nf=1).replace(
+    "property float z\n", "property float z\nproperty uchar red\nproperty uchar green\n"
+    "property uchar blue\n")
+NORMAL_PLY = PLY_HEADER.format(fmt="ascii", nv=3, nf=1).replace(
+    "property float z\n", "property float z\nproperty float nx\nproperty float ny\n"
+    "property float nz\n")
+OFF_TRIANGLE = "0 0 0\n1 0 0\n0 1 0\n"
 
 CASES = [
     Case(BAD, "empty PLY", bytes_file("e.ply", b""), 2, "e.ply: empty file"),
@@ -198,6 +217,61 @@ CASES = [
          shared=True),
     Case(AWKWARD, "shared: bad_nonmanifold_bunny_res4.ply",
          shared_file("bad_nonmanifold_bunny_res4.ply"), 0, shared=True),
+    Case(QUIET, "ASCII PLY face index nan",
+         text_file("n.ply", PLY_HEADER.format(fmt="ascii", nv=3, nf=1) + XYZ_ROWS
+                   + "3 0 1 nan\n"), 2, NOT_INTEGERS),
+    Case(QUIET, "ASCII PLY face index 1e30",
+         text_file("b.ply", PLY_HEADER.format(fmt="ascii", nv=3, nf=1) + XYZ_ROWS
+                   + "3 0 1 1e30\n"), 2, NOT_INTEGERS),
+    Case(QUIET, "binary PLY list uchar double vertex_indices holding a NaN",
+         bytes_file("d.ply", binary_ply_double_indices(float("nan"))), 2, NOT_INTEGERS),
+    Case(QUIET, "STL with an inf vertex",
+         text_file("i.stl", "solid x\nfacet normal 0 0 1\nouter loop\nvertex 0 0 0\n"
+                   "vertex 1 0 0\nvertex 0 1 inf\nendloop\nendfacet\nendsolid x\n"), 2,
+         "1 vertex has non-finite coordinates"),
+    Case(QUIET, "truncated ASCII PLY with colours (trimesh logs 'unable to convert colors!')",
+         text_file("c.ply", COLOUR_PLY + "0 0 0 255 0 0\n1 0 0 0 255 0\n0 1 0 0 0 255\n"
+                   "1 1 1 0 0\n"), 2, "header declares 4 vertices, file has 3"),
+    Case(QUIET, "PLY normals holding inf",
+         text_file("n.ply", NORMAL_PLY + "0 0 0 0 0 inf\n1 0 0 0 0 1\n0 1 0 0 0 1\n3 0 1 2\n",
+                   "--json"), 0, "1 stored vertex normal is not finite; computed instead"),
+    Case(QUIET, "OBJ vn holding inf",
+         text_file("n.obj", TRIANGLE.replace("f 1 2 3", "vn 0 0 inf\nf 1//1 2//1 3//1")), 0,
+         "3 stored vertex normals are not finite; computed instead"),
+    Case(OBJ_INDICES, "OBJ corners naming vt without any vt",
+         text_file("t.obj", TRIANGLE.replace("f 1 2 3", "f 1/1 2/2 3/3")), 2,
+         "line 4: face index 1 out of range (the file has 0 texture coordinates by then)"),
+    Case(OBJ_INDICES, "OBJ relative vt index before the first vt (1/-5)",
+         text_file("t.obj", TRIANGLE.replace("f 1 2 3", "vt 0 0\nf 1/-5 2/1 3/1")), 2,
+         "line 5: face index -5 out of range (the file has 1 texture coordinates by then)"),
+    Case(OBJ_INDICES, "OBJ face index in Arabic-Indic digits",
+         text_file("a.obj", TRIANGLE.replace("f 1 2 3", "f 1 2 \u0663")), 2,
+         "line 4: bad face corner"),
+    Case(OBJ_INDICES, "OBJ face index 1_0",
+         text_file("u.obj", TRIANGLE * 4 + "f 1 2 1_0\n"), 2, "bad face corner '1_0'"),
+    Case(OFF_ROWS, "OFF header claiming more faces than the file holds",
+         text_file("f.off", "OFF\n3 5 0\n" + OFF_TRIANGLE + "3 0 1 2\n"), 2,
+         "header declares 3 vertices and 5 faces (8 rows), file has 4 rows"),
+    Case(OFF_ROWS, "OFF header claiming more vertices than the file holds",
+         text_file("v.off", "OFF\n4 1 0\n" + OFF_TRIANGLE + "3 0 1 2\n"), 2,
+         "header declares 4 vertices and 1 faces (5 rows), file has 4 rows"),
+    Case(OFF_ROWS, "OFF face row whose count contradicts the row",
+         text_file("c.off", "OFF\n3 1 0\n" + OFF_TRIANGLE + "4 0 1 2\n"), 2,
+         "line 6: face of 4 vertices lists 3 indices"),
+    Case(OFF_ROWS, "OFF face row with extra tokens",
+         text_file("e.off", "OFF\n3 1 0\n" + OFF_TRIANGLE + "3 0 1 2 7 8\n"), 2,
+         "line 6: face of 3 vertices has 2 numbers after its indices"),
+    Case(OFF_ROWS, "OFF rows after the last face",
+         text_file("r.off", "OFF\n3 1 0\n" + OFF_TRIANGLE + "3 0 1 2\n3 0 1 2\n"), 2,
+         "line 7: more rows than the header declares"),
+    Case(OFF_ROWS, "OFF with trailing NUL bytes",
+         bytes_file("z.off", b"OFF\n3 1 0\n0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n\0\0\0"), 2,
+         "binary data (NUL bytes), not a text OFF file"),
+    Case(OFF_ROWS, "COFF with comments, blank lines, a polygon and face colours",
+         text_file("ok.off", "# made by hand\nCOFF\n\n4 2 0\n0 0 0 255 0 0 255\n"
+                   "1 0 0 0 255 0 255\n1 1 0 0 0 255 255\n0 1 0 9 9 9 255\n# faces\n"
+                   "4 0 1 2 3 255 0 0\n3 0 2 3 0.5 0.5 0.5 1\n", "--json"), 0,
+         '"input": 3'),
     Case(SCENE, "unknown key", scene_file("[render]\nresolutoin = [4, 4]"), 2,
          "unknown key [render] resolutoin"),
     Case(SCENE, "wrong type", scene_file('[render]\nresolution = "big"'), 2,

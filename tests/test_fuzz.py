@@ -685,6 +685,36 @@ FIXED = [  # bugs the fuzzing found that have been fixed since: (file name, cont
      + b"0 0 0 nan 0 0\n1 0 0 0 0 0\n0 1 0 0 0 0\n3 0 1 2\n", False),
     # OBJ f lines of slashes only reached np.loadtxt with no data: a UserWarning on stderr
     ("slash.obj", b"f /", False),
+    # library warnings and log records while loading (issue 12): NumPy's cast of NaN and
+    # 1e30 face indices in trimesh (3 lines on stderr; 5 for a binary list of doubles), an
+    # STL inf vertex, trimesh's 'unable to convert colors!', stored normals holding inf
+    # (a RuntimeWarning in transform_mesh on success)
+    ("nan.ply", PLY_XYZ_HEADER + PLY_TRIANGLE + b"0 0 0\n1 0 0\n0 1 0\n3 0 1 nan\n", False),
+    ("big.ply", PLY_XYZ_HEADER + PLY_TRIANGLE + b"0 0 0\n1 0 0\n0 1 0\n3 0 1 1e30\n", True),
+    ("double.ply", PLY_XYZ_HEADER.replace(b"ascii", b"binary_little_endian")
+     + PLY_TRIANGLE.replace(b" int ", b" double ")
+     + struct.pack("<9f", 0, 0, 0, 1, 0, 0, 0, 1, 0) + struct.pack("<B3d", 3, 0, 1, np.nan),
+     False),
+    ("inf.stl", b"solid x\nfacet normal 0 0 1\nouter loop\nvertex 0 0 0\nvertex 1 0 0\n"
+     b"vertex 0 1 inf\nendloop\nendfacet\nendsolid x\n", True),
+    ("colours.ply", PLY_XYZ_HEADER.replace(b"vertex 3", b"vertex 4")
+     + b"property uchar red\nproperty uchar green\nproperty uchar blue\n" + PLY_TRIANGLE
+     + b"0 0 0 255 0 0\n1 0 0 0 255 0\n0 1 0 0 0 255\n1 1 1 0 0\n", False),
+    ("normals.ply", PLY_XYZ_HEADER + b"property float nx\nproperty float ny\n"
+     b"property float nz\n" + PLY_TRIANGLE
+     + b"0 0 0 0 0 inf\n1 0 0 0 0 1\n0 1 0 nan 0 1\n3 0 1 2\n", False),
+    ("normals.obj", TRI_OBJ.replace(b"f 1 2 3", b"vn 0 0 -inf\nf 1//1 2//1 3//1"), False),
+    # OBJ corners naming texture coordinates that do not exist, indices that are not ASCII
+    # digits: loaded (issue 12)
+    ("vt.obj", TRI_OBJ.replace(b"f 1 2 3", b"f 1/1 2/2 3/3"), False),
+    ("vt_relative.obj", TRI_OBJ.replace(b"f 1 2 3", b"vt 0 0\nf 1/-5 2/1 3/1"), True),
+    ("digits.obj", TRI_OBJ.replace(b"f 1 2 3", "f 1 2 \u0663".encode()), False),
+    ("underscore.obj", TRI_OBJ * 4 + b"f 1 2 1_0\n", False),
+    # OFF rows contradicting the counts line: loaded with what trimesh took (issue 12)
+    ("faces.off", b"OFF\n3 5 0\n0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n", False),
+    ("count.off", b"OFF\n3 1 0\n0 0 0\n1 0 0\n0 1 0\n4 0 1 2\n", False),
+    ("extra.off", b"OFF\n3 1 0\n0 0 0\n1 0 0\n0 1 0\n3 0 1 2 7 8\n", True),
+    ("nul.off", b"OFF\n3 1 0\n0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n\0\0\0", False),
 ]
 
 
@@ -733,6 +763,8 @@ def render_case(case: tuple[str, bytes, dict[str, bytes]], folder: Path,
     if "Traceback" in proc.stderr:
         return proc.returncode, what
     if proc.returncode == 0:
+        if any(not line.startswith(("polyshade: warning: ", "wrote ")) for line in lines):
+            return 0, what + " (lines on stderr that are not polyshade's)"
         return 0, None if out.is_file() else what + " (and no out.png)"
     if proc.returncode == 2:
         if len(lines) != 1 or not lines[0].startswith("polyshade: error:"):
