@@ -5,9 +5,12 @@ triangle-only ASCII PLY layout, which its line-by-line parser reads slowly
 (``ply.read_simple_ascii_ply`` reads those values with a few array operations). PLY
 polygons are triangulated again from trimesh's raw lists (``ply.ply_faces``; trimesh fans
 them; OFF polygons stay fanned) and PLY triangle strips are decoded. STL triangle soups are
-welded into shared vertices. The result holds triangles, the file's own vertex normals and
-its vertex colours in linear RGB. Every problem with the file is reported as an
-``InputError`` with one line naming the file.
+welded into shared vertices. OFF files are checked against their counts line first
+(``off.check_off``). The result holds triangles, the file's own vertex normals (zero rows,
+with a warning, where they are not finite) and its vertex colours in linear RGB. Every
+problem with the file is reported as an ``InputError`` with one line naming the file, or as
+one of ``MeshData.warnings``: the warnings and log records of NumPy and trimesh raised while
+reading are dropped, so that nothing else reaches stderr.
 
 Only attributes the file stores are kept: trimesh is never asked to compute normals (its
 normal code needs scipy, which polyshade does not depend on). trimesh itself is imported
@@ -60,8 +63,9 @@ def load_mesh(path: Path, drop_invalid: bool = False) -> MeshData:
     ------
     InputError
         The file is missing or not a regular file, the format is unsupported or unreadable,
-        the PLY data is shorter than its header, or the mesh has no faces, non-finite
-        coordinates or out-of-range face indices.
+        the PLY data is shorter than its header, the OFF rows contradict its counts line,
+        trimesh met NaN, infinite or out-of-range values where integers belong, or the mesh
+        has no faces, non-finite coordinates or out-of-range face indices.
     """
     _check_regular_file(path)
     suffix = path.suffix.lower()
@@ -97,9 +101,9 @@ def _quiet_libraries() -> Iterator[None]:
 
 
 def _finite_normals(data: MeshData) -> MeshData:
-    """``data`` with its stored normals that are not finite (any NaN or Inf component) set to
-    zero rows, which ``prepare`` replaces by computed normals, and a warning that counts
-    them."""
+    """``data`` with the rows of its stored normals (V, 3) that are not finite (any NaN or
+    Inf component) set to zero, which ``prepare`` replaces by computed normals, and a
+    warning that counts them."""
     if data.normals is None:
         return data
     bad = ~np.isfinite(data.normals).all(axis=1)

@@ -22,15 +22,15 @@ class MeshData:
         Indices into ``vertices``, counter-clockwise (right-hand rule) when seen from outside.
     normals : (V, 3) float64 or None
         Per-vertex normals stored in the file (OBJ ``vn``, PLY ``nx ny nz``), as stored (not
-        renormalised; rows of vertices the file gave no normal are zero). None if the file
-        has none.
+        renormalised; rows of vertices the file gave no normal, or a normal that is not
+        finite, are zero). None if the file has none.
     colors : (V, 3) float32 or None
         Linear RGB in [0, 1], decoded from the file's 8-bit sRGB vertex colours (PLY
         ``red green blue``; alpha is ignored) or an OBJ's material colours (MTL ``Kd``).
         None if absent.
     warnings : tuple of str
-        Problems that did not stop the reading (a missing material library, dropped faces),
-        one line each naming the file.
+        Problems that did not stop the reading (a missing material library, dropped faces,
+        stored normals that are not finite), one line each naming the file.
     """
 
     path: Path
