@@ -1,13 +1,17 @@
 """Read a mesh file into a ``MeshData`` (``load_mesh``, the first step of every render).
 
-OBJ (and MTL) is read by ``obj``; PLY, STL and OFF by trimesh, except the common
-triangle-only ASCII PLY layout, which its line-by-line parser reads slowly
-(``ply.read_simple_ascii_ply`` reads those values with a few array operations). PLY
-polygons are triangulated again from trimesh's raw lists (``ply.ply_faces``; trimesh fans
-them; OFF polygons stay fanned) and PLY triangle strips are decoded. STL triangle soups are
-welded into shared vertices. The result holds triangles, the file's own vertex normals and
-its vertex colours in linear RGB. Every problem with the file is reported as an
-``InputError`` with one line naming the file.
+OBJ (and MTL) is read by ``obj``; PLY, STL and OFF by trimesh, except what ``ply.read_ply``
+reads itself: the common triangle-only ASCII layout, which trimesh's line-by-line parser
+reads slowly, and binary face lists of mixed lengths, which it refuses; it also checks the
+ASCII rows trimesh reads against the header. PLY polygons are triangulated again from
+trimesh's raw lists (``ply.ply_faces``; trimesh fans them; OFF polygons stay fanned) and PLY
+triangle strips are decoded. STL triangle soups are welded into shared vertices. OFF files
+are checked against their counts line first (``off.check_off``). The result holds triangles,
+the file's own vertex normals (zero rows, with a warning, where they are not finite) and its
+vertex colours in linear RGB. Every problem with the file is reported as an ``InputError``
+with one line naming the file, or as one of ``MeshData.warnings``: the warnings and log
+records of NumPy and trimesh raised while reading are dropped, so that nothing else reaches
+stderr.
 
 Only attributes the file stores are kept: trimesh is never asked to compute normals (its
 normal code needs scipy, which polyshade does not depend on). trimesh itself is imported
@@ -16,6 +20,10 @@ only when a file needs it, so that importing this module stays cheap.
 
 from __future__ import annotations
 
+import contextlib
+import logging
+import warnings
+from collections.abc import Iterator
 from dataclasses import replace
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -27,6 +35,7 @@ from polyshade_cli.files import FileKind, file_status
 from polyshade_cli.io.color import srgb_to_linear
 from polyshade_cli.io.meshdata import MeshData
 from polyshade_cli.io.obj import read_obj
+from polyshade_cli.io.off import check_off
 from polyshade_cli.io.ply import check_ply_elements, ply_faces, read_ply
 from polyshade_cli.scene.model import MAX_COORDINATE
 
@@ -55,8 +64,9 @@ def load_mesh(path: Path, drop_invalid: bool = False) -> MeshData:
     ------
     InputError
         The file is missing or not a regular file, the format is unsupported or unreadable,
-        the PLY data is shorter than its header, or the mesh has no faces, non-finite
-        coordinates or out-of-range face indices.
+        the PLY data is shorter than its header, the OFF rows contradict its counts line,
+        trimesh met NaN, infinite or out-of-range values where integers belong, or the mesh
+        has no faces, non-finite coordinates or out-of-range face indices.
     """
     _check_regular_file(path)
     suffix = path.suffix.lower()
@@ -65,13 +75,46 @@ def load_mesh(path: Path, drop_invalid: bool = False) -> MeshData:
             f"{path}: unsupported mesh format '{path.suffix}' "
             f"(supported: {', '.join(SUPPORTED_MESH_SUFFIXES)})"
         )
-    data = _read(path, suffix)
-    if suffix == ".stl":
-        data = _weld_stl(data)
-    if drop_invalid:
-        data = _drop_invalid(data)
-    _validate(data)
-    return data
+    with _quiet_libraries():
+        data = _read(path, suffix)
+        if suffix == ".stl":
+            data = _weld_stl(data)
+        if drop_invalid:
+            data = _drop_invalid(data)
+        _validate(data)
+    return _finite_normals(data)
+
+
+@contextlib.contextmanager
+def _quiet_libraries() -> Iterator[None]:
+    """Drop the warnings (NumPy's casts of NaN, trimesh's) and trimesh's log records raised
+    while a file is read: the file's problems are this module's ``InputError`` or
+    ``MeshData.warnings``, one line each, and nothing else reaches stderr."""
+    logger = logging.getLogger("trimesh")
+    level = logger.level
+    logger.setLevel(logging.CRITICAL + 1)  # its child loggers inherit it
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            yield
+    finally:
+        logger.setLevel(level)
+
+
+def _finite_normals(data: MeshData) -> MeshData:
+    """``data`` with the rows of its stored normals (V, 3) that are not finite (any NaN or
+    Inf component) set to zero, which ``prepare`` replaces by computed normals, and a
+    warning that counts them."""
+    if data.normals is None:
+        return data
+    bad = ~np.isfinite(data.normals).all(axis=1)
+    count = int(np.count_nonzero(bad))
+    if not count:
+        return data
+    normals = np.where(bad[:, None], 0.0, data.normals)
+    noun = "normal is" if count == 1 else "normals are"
+    warning = f"{data.path}: {count} stored vertex {noun} not finite; computed instead"
+    return replace(data, normals=normals, warnings=(*data.warnings, warning))
 
 
 FILE_PROBLEMS = {FileKind.MISSING: "no such file", FileKind.DIRECTORY: "is a directory",
@@ -92,18 +135,19 @@ def _read(path: Path, suffix: str) -> MeshData:
     """The mesh of the file ``path`` with the (lower-case) ``suffix``, as its reader gives
     it."""
     if suffix == ".obj":
-        return _read_obj(path)
+        return read_obj(path, _read_bytes(path))
+    if suffix == ".off":
+        check_off(path, _read_bytes(path))
     data = read_ply(path) if suffix == ".ply" else None
     return data if data is not None else _read_with_trimesh(path, suffix)
 
 
-def _read_obj(path: Path) -> MeshData:
-    """An OBJ file through ``obj.read_obj``."""
+def _read_bytes(path: Path) -> bytes:
+    """The contents of the file ``path`` (an OBJ, or an OFF for ``off.check_off``)."""
     try:
-        raw = path.read_bytes()
+        return path.read_bytes()
     except OSError as exc:
         raise InputError(f"{path}: cannot open: {exc.strerror}") from None
-    return read_obj(path, raw)
 
 
 def _read_with_trimesh(path: Path, suffix: str) -> MeshData:
@@ -139,12 +183,15 @@ def _read_trimeshes(path: Path, file_type: str) -> tuple[list[trimesh.Trimesh], 
     # An open file rather than the path: then trimesh has no resolver and does not go
     # looking for MTL files and textures.
     try:
-        with path.open("rb") as file:
+        with path.open("rb") as file, warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
             scene = trimesh.load_scene(file, file_type=file_type, process=False)
     except OSError as exc:
         raise InputError(f"{path}: cannot open: {exc.strerror}") from None
     except Exception as exc:  # trimesh's parsers raise anything from ValueError to IndexError
         raise InputError(f"{path}: cannot read mesh: {_one_line(exc)}") from None
+    if any(BAD_CAST in str(w.message) for w in caught):
+        raise InputError(f"{path}: {BAD_CAST_PROBLEM}")
 
     # The parts of a scene loaded from these formats all sit at the identity transform.
     geometries = list(scene.geometry.values())
@@ -154,6 +201,12 @@ def _read_trimeshes(path: Path, file_type: str) -> tuple[list[trimesh.Trimesh], 
         scene.metadata.get("_ply_raw"),  # where trimesh puts it when the PLY is empty
     )
     return meshes, ply_elements
+
+
+# NumPy's warning when trimesh casts a NaN, an infinity or a value beyond the type's range
+# to an integer type (PLY face indices, colours): the result depends on the platform
+BAD_CAST = "invalid value encountered in cast"
+BAD_CAST_PROBLEM = "NaN, infinite or out-of-range values where integers are expected"
 
 
 def _one_line(exc: Exception) -> str:
