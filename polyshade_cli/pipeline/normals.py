@@ -43,6 +43,13 @@ _PAIR_CHUNK = 1 << 22
 """Corner pairs compared at a time in the crease split (bounds the temporary memory)."""
 
 
+DIRECT_DEGREE = 32
+"""Vertices with more corners than this to split compare their distinct face normals (with
+their multiplicities) rather than every pair of corners (``corner_classes``): the cost of the
+split then stays linear even when 10^6 coincident faces share a vertex. Up to this degree
+(every ordinary vertex) the corners are compared directly."""
+
+
 def face_normals(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
     """Unit geometric normals from the winding (right-hand rule).
 
@@ -87,7 +94,8 @@ def crease_normals(
     Most vertices need no split: if every face normal around v is within half the crease
     angle of v's smooth normal, all pairs of them are within the crease angle, and every
     corner of v gets the smooth normal. Only the corners of the other vertices are compared
-    pairwise, which costs the sum of their squared degrees.
+    pairwise, which costs the sum of their squared degrees, or, at vertices of degree above
+    ``DIRECT_DEGREE``, the squared number of their distinct face normals (``_crease_sums``).
 
     Parameters
     ----------
@@ -171,6 +179,13 @@ def _crease_sums(
 ) -> np.ndarray:
     """Per-corner normalised sums of the face normals within the crease angle.
 
+    The corners of a vertex of degree above ``DIRECT_DEGREE`` that have bit-identical face
+    normals (coincident or coplanar faces) include the same faces, so they are compared as
+    one *class* weighted by its size (``corner_classes``): the pairing costs the squared
+    number of distinct normals there, not the squared degree (a triangle repeated 10^6 times
+    has one per vertex). Every corner of the other vertices is a class of its own, so their
+    sums are those of the plain pairwise comparison, bit for bit.
+
     Parameters
     ----------
     corner_vertex : (n,) int64
@@ -185,18 +200,70 @@ def _crease_sums(
     (n, 3) float64
         Unit normals; the corner's own face normal where the sum cancels out.
     """
+    corner_class, leader, weight = corner_classes(corner_vertex, corner_normal)
+    sums = _pair_sums(corner_vertex[leader], corner_normal[leader], weight, cos_angle)
+    normals = unit_rows(sums.T, _MIN_SUM_NORM)[corner_class]
+    cancelled = ~normals.any(axis=1)
+    normals[cancelled] = corner_normal[cancelled]
+    return normals
+
+
+def corner_classes(corner_vertex: np.ndarray, corner_normal: np.ndarray
+                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Classes of the corners that ``_crease_sums`` compares as one.
+
+    Corners (n,) sorted by ``corner_vertex`` with face normals ``corner_normal`` (n, 3): the
+    corners of a vertex of degree above ``DIRECT_DEGREE`` with bit-identical normals (-0.0
+    as 0.0) form one class; every other corner is a class of its own. Returns the class of
+    each corner (n,) int64, the first corner (its *leader*) of each class (k,) int64,
+    ascending (so the classes of a vertex are contiguous, in the order of their first
+    corners), and the class sizes (k,) float64.
+    """
     count = len(corner_vertex)
+    leader_of = np.arange(count)
     is_start = np.ones(count, dtype=bool)
     is_start[1:] = corner_vertex[1:] != corner_vertex[:-1]
     group_start = np.flatnonzero(is_start)
+    degree = np.diff(np.append(group_start, count))
+    big = np.repeat(degree > DIRECT_DEGREE, degree)
+    if big.any():
+        members = np.flatnonzero(big)
+        members = members[_cluster_order(corner_vertex[members], corner_normal[members])]
+        vertex, normal = corner_vertex[members], corner_normal[members]
+        new = np.ones(len(members), dtype=bool)
+        new[1:] = (vertex[1:] != vertex[:-1]) | (normal[1:] != normal[:-1]).any(axis=1)
+        # a hash collision could split a class (never merge two): its parts then get the
+        # same sums, only compared twice
+        runs = np.flatnonzero(new)
+        first = np.minimum.reduceat(members, runs)
+        leader_of[members] = np.repeat(first, np.diff(np.append(runs, len(members))))
+    is_leader = leader_of == np.arange(count)
+    leader = np.flatnonzero(is_leader)
+    class_of = np.cumsum(is_leader) - 1
+    corner_class = class_of[leader_of]
+    return corner_class, leader, np.bincount(corner_class, minlength=len(leader)).astype(
+        np.float64)
+
+
+def _pair_sums(class_vertex: np.ndarray, class_normal: np.ndarray, weight: np.ndarray,
+               cos_angle: float) -> np.ndarray:
+    """(3, k) sums, for each class, of ``weight`` times the normal of every class of its
+    vertex within the crease angle (itself included): classes (k,) sorted by
+    ``class_vertex``, with unit normals ``class_normal`` (k, 3) and sizes ``weight`` (k,).
+    Costs the sum of the squared class counts of the vertices."""
+    count = len(class_vertex)
+    is_start = np.ones(count, dtype=bool)
+    is_start[1:] = class_vertex[1:] != class_vertex[:-1]
+    group_start = np.flatnonzero(is_start)
     group_size = np.diff(np.append(group_start, count))
     group = np.cumsum(is_start) - 1
-    start, degree = group_start[group], group_size[group]  # of each corner's group
+    start, degree = group_start[group], group_size[group]  # of each class's group
 
-    # Corner i is paired with every corner of its group, in chunks of ~_PAIR_CHUNK pairs.
-    # Pairs are generated in ascending j for each i, so corners whose sets of included faces
-    # are equal get bit-identical sums (and end up sharing one output vertex).
-    planes = np.ascontiguousarray(corner_normal.T)  # (3, n): 1-D gathers are faster
+    # Class i is paired with every class of its group, in chunks of ~_PAIR_CHUNK pairs.
+    # Pairs are generated in ascending j for each i, so classes whose sets of included
+    # classes are equal get bit-identical sums (and end up sharing one output vertex).
+    planes = np.ascontiguousarray(class_normal.T)  # (3, k): 1-D gathers are faster
+    weighted = planes * weight if (weight != 1.0).any() else planes
     sums = np.zeros((3, count))
     pairs_before = np.concatenate([[0], np.cumsum(degree)])
     begin = 0
@@ -212,14 +279,10 @@ def _crease_sums(
         dots = sum(axis[i + begin] * axis[j] for axis in planes)
         keep = dots >= cos_angle - COS_TOLERANCE
         i, j = i[keep], j[keep]
-        for axis, total in zip(planes, sums, strict=True):
+        for axis, total in zip(weighted, sums, strict=True):
             total[begin:end] = np.bincount(i, weights=axis[j], minlength=end - begin)
         begin = end
-
-    normals = unit_rows(sums.T, _MIN_SUM_NORM)
-    cancelled = ~normals.any(axis=1)
-    normals[cancelled] = corner_normal[cancelled]
-    return normals
+    return sums
 
 
 def _assemble(
