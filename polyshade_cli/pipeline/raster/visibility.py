@@ -2,8 +2,10 @@
 
 Per fragment a 64-bit key (depth bits << 32 | triangle) is reduced with ``np.minimum.at``; the
 nearest fragment wins and equal depths go to the lower triangle index, deterministically.
-Front faces go first; back faces lying wholly behind what they drew (checked per 32-pixel
-block) are then skipped."""
+A triangle whose set-up is bit-identical to a lower one's (a repeated face) would only repeat
+its fragments and lose every tie, so it is skipped: coverage costs the distinct triangles,
+even when 10^6 copies of one triangle cover the whole image. Front faces go first; back faces
+lying wholly behind what they drew (checked per 32-pixel block) are then skipped."""
 
 from __future__ import annotations
 
@@ -25,6 +27,12 @@ OCCLUSION_BLOCK = 32  # pixel blocks of the occlusion test of back faces
 THREAD_BUFFER_BYTES = 1 << 29  # the threads' key buffers together (512 MB): fewer threads
 
 
+REPEAT_CHECK_OVERDRAW = 8
+"""Repeated triangles are looked for (``repeated_triangles``) only when the triangles' pixel
+boxes add up to more than this many images: ordinary meshes stay below 1.5 (a 1M-triangle
+mesh filling the image: 1.4), where the search would cost more than it could save."""
+
+
 EMPTY_KEY = np.uint64(0xFFFF_FFFF_FFFF_FFFF)
 
 
@@ -35,16 +43,58 @@ def resolve_visibility(setup: RasterSetup, width: int, height: int, threads: int
 
     With ``occlusion`` the front faces are resolved first and the back faces lying wholly
     behind them are then skipped (``hidden_behind``): on a closed mesh seen from outside
-    that is nearly all of them. The result is the same as without.
+    that is nearly all of them. The result is the same as without. Triangles that repeat
+    a lower one (``repeated_triangles``) are skipped either way when the boxes add up to
+    more than ``REPEAT_CHECK_OVERDRAW`` images, which changes nothing either.
     """
+    b = setup.boxes
+    box_area = int(((b[:, 2] - b[:, 0] + 1) * (b[:, 3] - b[:, 1] + 1)).sum())
+    if box_area > REPEAT_CHECK_OVERDRAW * width * height:
+        distinct = ~repeated_triangles(setup)
+    else:  # coverage costs a few images at most: the search would not pay
+        distinct = np.ones(len(b), dtype=bool)
     if not occlusion:
-        return _resolve(setup, None, width, height, threads)
-    front, back = np.flatnonzero(setup.front), np.flatnonzero(~setup.front)
+        return _resolve(setup, None if distinct.all() else np.flatnonzero(distinct), width,
+                        height, threads)
+    front = np.flatnonzero(setup.front & distinct)
+    back = np.flatnonzero(~setup.front & distinct)
     keys = _resolve(setup, front, width, height, threads)
     back = back[~hidden_behind(setup, back, keys, width, height)]
     if len(back):
         np.minimum(keys, _resolve(setup, back, width, height, threads), out=keys)
     return keys
+
+
+def repeated_triangles(setup: RasterSetup) -> np.ndarray:
+    """Mask (R,) of the triangles whose snapped corners and corner depth measures (1 / W in
+    perspective, the depth otherwise) are bit-identical to those of a lower-numbered one.
+
+    Everything coverage computes for a triangle follows from these, so such a triangle has
+    exactly the fragments of the lower one, with the same depth keys, and loses every tie
+    to it. Found with one sort of a 64-bit hash of the rows and an exact comparison of
+    neighbours: a hash collision can at worst leave a copy unmarked, never mark a triangle
+    that differs.
+    """
+    count = len(setup.area)
+    weights = setup.inv_w if setup.perspective else setup.depth
+    rows = np.concatenate([setup.xy.reshape(count, 6).view(np.uint64),
+                           np.ascontiguousarray(weights, dtype=np.float64).view(np.uint64)],
+                          axis=1)  # (R, 9)
+    digest = np.zeros(count, dtype=np.uint64)
+    for column in rows.T:
+        digest = _mix(digest ^ column)
+    order = np.argsort(digest, kind="stable")  # copies of a row: ascending, first one first
+    ordered = rows[order]
+    repeated = np.zeros(count, dtype=bool)
+    repeated[order[1:]] = (ordered[1:] == ordered[:-1]).all(axis=1)
+    return repeated
+
+
+def _mix(x: np.ndarray) -> np.ndarray:
+    """The splitmix64 finaliser: a bijection of uint64 that scatters every input bit."""
+    x = (x ^ (x >> np.uint64(30))) * np.uint64(0xBF58476D1CE4E5B9)
+    x = (x ^ (x >> np.uint64(27))) * np.uint64(0x94D049BB133111EB)
+    return x ^ (x >> np.uint64(31))
 
 
 def hidden_behind(setup: RasterSetup, tri: np.ndarray, keys: np.ndarray, width: int,
