@@ -638,3 +638,78 @@ def test_documented_example_loads(tmp_path: Path) -> None:
     loaded = load_scene(write(tmp_path / "scenes" / "example.toml", example))
     assert [obj.mesh.name for obj in loaded.objects] == ["bunny.ply", "floor.obj"]
     assert [light.type for light in loaded.lights] == ["directional", "point"]
+
+
+# --- size and depth limits ---------------------------------------------------------------------
+
+
+def test_a_50000_level_dotted_header_is_refused_before_parsing(
+        scene_folder: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    path = write(scene_folder / "deep.toml", "[" + ".".join(["a"] * 50_000) + "]\n" + OBJECT)
+
+    def no_parse(text: str) -> None:
+        raise AssertionError("tomllib was called")
+
+    monkeypatch.setattr(reader.tomllib, "loads", no_parse)
+    with pytest.raises(InputError) as caught:
+        load_scene(path)
+    assert str(caught.value) == f"{path}: invalid TOML: nested deeper than 32 levels"
+
+
+@pytest.mark.parametrize("text", [
+    "a" + ".b" * 32 + " = 1\n",  # a dotted key
+    "a = " + "[" * 33 + "]" * 33 + "\n",  # arrays
+    "a = " + "{b = " * 32 + "1" + "}" * 32 + "\n",  # inline tables
+    "[" + ".".join(["x"] * 16) + "]\n" + ".".join(["y"] * 17) + " = 1\n",  # header + key
+])
+def test_nesting_deeper_than_32_levels_is_refused(scene_folder: Path, text: str) -> None:
+    path = write(scene_folder / "deep.toml", text + OBJECT)
+    with pytest.raises(InputError) as caught:
+        load_scene(path)
+    assert str(caught.value) == f"{path}: invalid TOML: nested deeper than 32 levels"
+
+
+@pytest.mark.parametrize(("text", "depth"), [
+    ("[a]\nb = 1\n", 2),
+    ("[[object]]\nmesh = 'x'\n[object.material]\ncolor = [1, 0.5, 0.2]\n", 4),
+    ("a.b.c = 1\n", 3),
+    ("x = 0.5\ny = 1979-05-27T07:32:00.999\n", 1),  # dots in values are not levels
+    ("[a.b]\nc.d = [[1.5]]\n", 6),
+    ("'a.b.c' = 1\n\"d.e\" = 2\n", 1),  # nor dots in quoted keys
+    ("a = \"[[[.{{{\" # [[[[.{\n", 1),  # nor in strings and comments
+    ("a = '''\n[[[[.\n''''\nb = \"\"\"\n{{.\\\"\"\"\"\"\n", 1),  # multi-line strings
+    ("a = [\n  1.5,\n  [2.5],\n]\n", 3),
+    ("a" + ".b" * 31 + " = 1\n", 32),
+])
+def test_toml_depth_counts_tables_and_arrays(text: str, depth: int) -> None:
+    assert tomllib.loads(text) is not None  # each is valid TOML
+    assert reader.toml_depth(text, 32) == depth
+
+
+def test_32_levels_are_not_refused(scene_folder: Path) -> None:
+    # [[object]] counts 2 levels, a.b...b 30 more
+    path = write(scene_folder / "deep.toml", OBJECT + "a" + ".b" * 29 + " = 1\n")
+    with pytest.raises(InputError) as caught:
+        load_scene(path)
+    assert "nested deeper" not in str(caught.value)
+    assert "unknown key object[1].a" in str(caught.value)
+
+
+def test_a_file_larger_than_1_mib_is_refused(scene_folder: Path) -> None:
+    path = write(scene_folder / "big.toml", OBJECT + "# padding\n" * (1 << 17))
+    with pytest.raises(InputError) as caught:
+        load_scene(path)
+    assert str(caught.value) == f"{path}: invalid TOML: larger than 1 MiB"
+    write(path, OBJECT + "#" * ((1 << 20) - len(OBJECT)))  # exactly 1 MiB: read
+    assert load_scene(path).objects
+
+
+def test_the_bundled_scenes_and_the_documented_example_are_within_the_limits() -> None:
+    root = Path(__file__).resolve().parents[1]
+    texts = [p.read_text() for p in sorted((root / "scenes").glob("*.toml"))]
+    texts += re.findall(r"```toml\n(.*?)```", (root / "docs/scene-format.md").read_text(),
+                        re.S)
+    assert len(texts) >= 5
+    for text in texts:
+        assert reader.toml_depth(text, reader.MAX_SCENE_DEPTH) <= 5
+        assert len(text.encode()) < reader.MAX_SCENE_BYTES // 100
