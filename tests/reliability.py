@@ -101,6 +101,8 @@ def directory(folder: Path) -> Path:
     return folder / "dir.ply"
 
 
+REPEATED_STL = (bytes(80) + struct.pack("<I", 100_000)
+                + struct.pack("<12fH", 0, 0, 1, 0, 0, 0, 1, 0, 0, 0, 1, 0, 0) * 100_000)
 CUBE_QUADS = ("v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nv 0 0 1\nv 1 0 1\nv 1 1 1\nv 0 1 1\n"
               "f 1 4 3 2\nf 5 6 7 8\nf 1 2 6 5\nf 2 3 7 6\nf 3 4 8 7\nf 4 1 5 8\n")
 L_HEXAGON = "v 0 0 0\nv 2 0 0\nv 2 1 0\nv 1 1 0\nv 1 2 0\nv 0 2 0\nf 4 5 6 1 2 3\n"
@@ -232,6 +234,17 @@ CASES = [
          "mesh file not found"),
     Case(SAFETY, "missing input path", lambda folder: [str(folder / "gone.ply")], 2,
          "no such file"),
+    # adversarial cost: each is refused or rendered in about the time of an ordinary input
+    Case(AWKWARD, "one triangle repeated 10^5 times (binary STL: 3N coincident vertices)",
+         bytes_file("same.stl", REPEATED_STL), 0),
+    Case(AWKWARD, "one triangle and its reverse repeated 5 x 10^4 times over 3 vertices",
+         text_file("same.obj", TRIANGLE + "f 1 3 2\nf 1 2 3\n" * 50_000), 0),
+    Case(SCENE, "a dotted table header 50,000 levels deep",
+         text_file("s.toml", "[" + ".".join(["a"] * 50_000) + "]\n"), 2,
+         "invalid TOML: nested deeper than 32 levels"),
+    Case(SCENE, "a scene file larger than 1 MiB",
+         text_file("s.toml", '[[object]]\nmesh = "gone.ply"\n' + "#\n" * (1 << 19)), 2,
+         "invalid TOML: larger than 1 MiB"),
 ]
 
 
