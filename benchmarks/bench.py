@@ -271,6 +271,41 @@ def whole_process_section(tmp: Path, repeats: int) -> str:
                      "write (s)"], rows))
 
 
+PEAK_OF_CHILD = ("import resource, subprocess, sys; subprocess.run(sys.argv[1:], check=True, "
+                 "capture_output=True); print(resource.getrusage(resource.RUSAGE_CHILDREN)"
+                 ".ru_maxrss)")
+"""A Python that runs a command and prints its peak RSS (kB): each measurement in a process
+of its own, whose children's peak is that one command's."""
+
+
+def render_peak_bytes(mesh: Path, output: Path, size: tuple[int, int]) -> float:
+    """Peak RSS (bytes) of ``polyshade render MESH -o OUTPUT --resolution W,H``."""
+    exe = str(Path(sys.executable).with_name("polyshade"))
+    proc = subprocess.run([sys.executable, "-c", PEAK_OF_CHILD, exe, "render", str(mesh), "-o",
+                           str(output), "--resolution", f"{size[0]},{size[1]}", "--quiet"],
+                          capture_output=True, text=True, check=True)
+    return int(proc.stdout) * 1024.0
+
+
+def large_image_section(tmp: Path, repeats: int) -> str:
+    """Peak memory per pixel of large images of a 20-triangle icosahedron (the image's own
+    arrays, not the mesh's), PNG and EXR, beyond that of a 64 x 64 render of it."""
+    v, f = shapes.icosahedron()
+    mesh = write_ply(tmp / "icosahedron.ply", v, f)
+    rows = []
+    for size, suffix in (((16384, 4096), ".png"), ((16384, 4096), ".exr")):
+        small = render_peak_bytes(mesh, tmp / f"small{suffix}", (64, 64))
+        large = render_peak_bytes(mesh, tmp / f"large{suffix}", size)
+        pixels = size[0] * size[1]
+        rows.append([f"{size[0]}x{size[1]}{suffix}", f"{pixels:,}", large / 2**20,
+                     small / 2**20, (large - small) / pixels])
+    return ("## Large images (`polyshade render icosahedron.ply -o out.png --resolution W,H`)"
+            "\n\nPeak RSS of the whole process, and per pixel beyond that of a 64 x 64 render "
+            "of the same 20-triangle mesh (the interpreter, NumPy and OpenImageIO).\n\n"
+            + table(["image", "pixels", "peak RSS (MB)", "64 x 64 (MB)", "bytes per pixel"],
+                    rows))
+
+
 def timed(command: list[str]) -> float:
     t = time.perf_counter()
     subprocess.run(command, check=True, capture_output=True)
@@ -350,8 +385,8 @@ def main() -> None:
                 f"{machine()}; medians of {args.repeats} runs. Rerun it to get this machine's "
                 "numbers."]
     with tempfile.TemporaryDirectory() as tmp:
-        for make in (renders_section, whole_process_section, methods_section,
-                     fast_phong_section, threads_section, scaling_section):
+        for make in (renders_section, whole_process_section, large_image_section,
+                     methods_section, fast_phong_section, threads_section, scaling_section):
             print(f"# {make.__name__}", file=sys.stderr)
             sections.append(make(Path(tmp), args.repeats))
             print(sections[-1] + "\n", flush=True)

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import json
 import os
+from collections.abc import Callable
 from pathlib import Path
 from typing import TYPE_CHECKING, Protocol
 
@@ -99,6 +100,22 @@ def png_pixels(image: np.ndarray, bit_depth: int, alpha: bool) -> np.ndarray:
         RGB, or RGBA with ``alpha``.
     """
     image = np.asarray(image, dtype=np.float32)
+    height, width = image.shape[:2]
+    out = np.empty((height, width, 4 if alpha else 3),
+                   dtype=np.uint8 if bit_depth == 8 else np.uint16)
+    rows = max(1, QUANTIZE_PIXELS // max(width, 1))
+    for top in range(0, height, rows):  # in bands: the temporaries stay small
+        out[top:top + rows] = _quantized(image[top:top + rows], bit_depth, alpha)
+    return out
+
+
+QUANTIZE_PIXELS = 1 << 20
+"""Pixels ``png_pixels`` quantizes at a time: its float temporaries (about 40 bytes a pixel)
+stay within some 40 MB whatever the image size."""
+
+
+def _quantized(image: np.ndarray, bit_depth: int, alpha: bool) -> np.ndarray:
+    """``png_pixels`` of one band of rows (h, W, 4) float32: (h, W, 3 or 4)."""
     if bit_depth == 8:
         rgb = srgb8(image[..., :3])
         if not alpha:
@@ -142,23 +159,28 @@ def write_image(path: Path, image: np.ndarray, depth: np.ndarray, camera: ImageC
     """
     check_output_path(path)
     if path.suffix.lower() == ".exr":
-        pixels, spec = _exr_layout(image, depth, camera)
+        spec = _exr_spec(depth.shape, camera)
+
+        def band(top: int, bottom: int) -> np.ndarray:  # RGBA and Z, float32
+            return np.concatenate([image[top:bottom], depth[top:bottom, :, None]], axis=2
+                                  ).astype(np.float32)
     else:
-        pixels, spec = _png_layout(image, depth.shape, bit_depth, alpha)
+        spec = _png_spec(depth.shape, bit_depth, alpha)
+
+        def band(top: int, bottom: int) -> np.ndarray:
+            return png_pixels(image[top:bottom], bit_depth, alpha)
     spec.attribute("DateTime", "")  # no time stamp: identical inputs give identical bytes
     spec.attribute("Software", f"polyshade {__version__}")
     spec.attribute("ImageDescription", json.dumps({"camera": camera.describe()}))
-    _write_atomically(path, pixels, spec)
+    _write_atomically(path, spec, band)
 
 
-def _exr_layout(image: np.ndarray, depth: np.ndarray, camera: ImageCamera
-                ) -> tuple[np.ndarray, oiio.ImageSpec]:
-    """The EXR pixels (H, W, 5) float32 (RGBA and Z) of ``image`` (H, W, 4) and ``depth``
-    (H, W), and their ImageSpec: zip-compressed, with the camera's matrices."""
+def _exr_spec(shape: tuple[int, int], camera: ImageCamera) -> oiio.ImageSpec:
+    """The ImageSpec of an EXR of ``shape`` (H, W): float32 R, G, B, A and Z, zip-compressed,
+    with the camera's matrices."""
     import OpenImageIO as oiio
 
-    height, width = depth.shape
-    pixels = np.concatenate([image, depth[..., None]], axis=2).astype(np.float32)
+    height, width = shape
     spec = oiio.ImageSpec(width, height, 5, oiio.FLOAT)
     spec.channelnames = ("R", "G", "B", "A", "Z")
     spec.alpha_channel, spec.z_channel = 3, 4
@@ -166,35 +188,44 @@ def _exr_layout(image: np.ndarray, depth: np.ndarray, camera: ImageCamera
     spec.attribute("worldtocamera", oiio.TypeDesc("matrix"),
                    imath_matrix(camera.exr_world_to_camera))
     spec.attribute("worldToNDC", oiio.TypeDesc("matrix"), imath_matrix(camera.exr_world_to_ndc))
-    return pixels, spec
+    return spec
 
 
-def _png_layout(image: np.ndarray, shape: tuple[int, int], bit_depth: int, alpha: bool
-                ) -> tuple[np.ndarray, oiio.ImageSpec]:
-    """The PNG pixels (H, W, 3 or 4) of ``image`` (H, W, 4) (``png_pixels``) and their
-    ImageSpec, for an image of ``shape`` (H, W)."""
+def _png_spec(shape: tuple[int, int], bit_depth: int, alpha: bool) -> oiio.ImageSpec:
+    """The ImageSpec of a PNG of ``shape`` (H, W): 8 or 16-bit RGB, or RGBA with ``alpha``."""
     import OpenImageIO as oiio
 
     height, width = shape
-    pixels = png_pixels(image, bit_depth, alpha)
-    spec = oiio.ImageSpec(width, height, pixels.shape[2],
+    spec = oiio.ImageSpec(width, height, 4 if alpha else 3,
                           oiio.UINT8 if bit_depth == 8 else oiio.UINT16)
     if alpha:
         spec.alpha_channel = 3
-    return pixels, spec
+    return spec
 
 
-def _write_atomically(path: Path, pixels: np.ndarray, spec: oiio.ImageSpec) -> None:
-    """Write ``pixels`` (H, W, C) as ``spec`` says into a temporary file next to ``path``,
-    then rename it over ``path``; the temporary file never outlives the call."""
+WRITE_PIXELS = 1 << 20
+"""Pixels converted and handed to OpenImageIO at a time (in whole bands of 16 rows, an EXR's
+zip block): the file's pixels never exist whole, only the linear image does."""
+
+
+def _write_atomically(path: Path, spec: oiio.ImageSpec,
+                      band: Callable[[int, int], np.ndarray]) -> None:
+    """Write the image ``spec`` describes, ``band(top, bottom)`` giving its rows (h, W, C),
+    into a temporary file next to ``path``, then rename it over ``path``; the temporary file
+    never outlives the call."""
     import OpenImageIO as oiio
 
     tmp = temporary_path(path)
+    rows = max(16, WRITE_PIXELS // max(spec.width, 1) // 16 * 16)
     try:
         out = oiio.ImageOutput.create(str(tmp))
         if out is None or not out.open(str(tmp), spec):
             raise OSError(oiio.geterror() or "cannot create file")
-        ok = out.write_image(np.ascontiguousarray(pixels))
+        ok = True
+        for top in range(0, spec.height, rows):
+            bottom = min(top + rows, spec.height)
+            ok = ok and out.write_scanlines(top, bottom, 0,
+                                            np.ascontiguousarray(band(top, bottom)))
         error = out.geterror()
         out.close()
         if not ok:

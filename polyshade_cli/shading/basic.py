@@ -34,9 +34,12 @@ def interpolate_over_faces(values: np.ndarray, faces: np.ndarray, face: np.ndarr
     table = np.take(np.ascontiguousarray(values, dtype=np.float32), faces.T, axis=1)
     table = table.transpose(1, 0, 2).reshape(-1, len(faces))  # row k C + c: corner k
     c = len(values)
-    out = np.take(table[:c], face, axis=1) * bary[0]
-    for k in (1, 2):
-        out += np.take(table[k * c:(k + 1) * c], face, axis=1) * bary[k]
+    out = np.take(table[:c], face, axis=1)
+    out *= bary[0]
+    for k in (1, 2):  # in place: one (C, P) temporary at a time on whole-image arrays
+        corner = np.take(table[k * c:(k + 1) * c], face, axis=1)
+        corner *= bary[k]
+        out += corner
     return out
 
 

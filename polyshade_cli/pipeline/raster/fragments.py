@@ -74,6 +74,7 @@ def rasterize(tris: ScreenTriangles, width: int, height: int, *, perspective: bo
     keys = resolve_visibility(setup, width, height, threads)
     pixel = np.flatnonzero(keys != EMPTY_KEY)
     key = keys[pixel]
+    del keys  # the whole image's buffer, no longer needed: large images peak here
     r = (key & np.uint64(0xFFFF_FFFF)).astype(np.int64)
     bary_screen, bary_persp = pixel_barycentrics(setup, r, pixel, width, perspective_correct)
     src = setup.source[r]
@@ -128,11 +129,18 @@ def pixel_barycentrics(setup: RasterSetup, r: np.ndarray, pixel: np.ndarray, wid
     used, lookup = present(r, len(setup.area))
     planes = barycentric_planes(setup, used)
     local = np.take(lookup, r)
-    plane = np.take(planes[:8], local, axis=1)
-    u = (pixel % width).astype(np.float32) - plane[6]
-    v = (pixel // width).astype(np.float32) - plane[7]
-    b = plane[0:3] * u + plane[3:6] * v
-    b += np.take(planes[11:14], local, axis=1)
+
+    def gathered(row: int) -> np.ndarray:  # one row at a time: (P,) temporaries only
+        return np.take(planes[row], local)
+
+    u = (pixel % width).astype(np.float32) - gathered(6)
+    v = (pixel // width).astype(np.float32) - gathered(7)
+    b = np.empty((3, len(pixel)), dtype=np.float32)
+    for k in range(3):
+        np.multiply(gathered(k), u, out=b[k])
+        b[k] += gathered(3 + k) * v
+        b[k] += gathered(11 + k)
+    del u, v
     if not perspective_correct:
         return b, None
     bw = b * np.take(planes[8:11], local, axis=1)
