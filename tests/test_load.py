@@ -728,3 +728,21 @@ def test_ascii_ply_face_scalars_around_the_list_are_checked(tmp_path: Path, flag
     else:
         assert load_error(path) == (f"{path}: 1 values of face flag are not uchar integers "
                                     f"(e.g. {error})")
+
+
+def test_stl_welding_matches_numpys_unique_rows():
+    """``unique_rows`` (one stable sort of the columns) gives exactly ``np.unique``'s rows
+    and inverse, on random rows with many repeats, signed zeros, infinities and NaN."""
+    from polyshade_cli.io.mesh import unique_rows
+
+    rng = np.random.default_rng(7)
+    for _ in range(60):
+        base = rng.normal(size=(int(rng.integers(1, 300)), 3)) * 10.0 ** rng.integers(-6, 6)
+        base[rng.random(base.shape) < 0.2] = 0.0
+        rows = np.vstack([base[rng.integers(0, len(base), 900)],
+                          [[np.inf, -np.inf, 5.0], [np.nan, 0.0, 0.0], [-0.0, 0.0, 1e-320]]])
+        rows = rows + 0.0
+        expected_rows, expected_inverse = np.unique(rows, axis=0, return_inverse=True)
+        got_rows, got_inverse = unique_rows(rows)
+        np.testing.assert_array_equal(got_rows, expected_rows)
+        np.testing.assert_array_equal(got_inverse, expected_inverse.reshape(-1))

@@ -276,7 +276,7 @@ def _weld_stl(data: MeshData) -> MeshData:
     triangle would be a separate patch and smooth shading would look flat.
     """
     # + 0.0 turns -0.0 into 0.0 so that the two compare equal
-    unique, inverse = np.unique(data.vertices + 0.0, axis=0, return_inverse=True)
+    unique, inverse = unique_rows(data.vertices + 0.0)
     return MeshData(
         path=data.path,
         vertices=unique,
@@ -284,6 +284,21 @@ def _weld_stl(data: MeshData) -> MeshData:
         normals=None,
         colors=None,
     )
+
+
+def unique_rows(rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``np.unique(rows, axis=0, return_inverse=True)`` for float64 rows (N, 3): the same
+    distinct rows (U, 3) in the same order and each row's position among them (N,), by one
+    stable sort of the three columns, which stays N log N when most rows are equal (NumPy's
+    row sort took 11 s for a triangle repeated 10^6 times)."""
+    rows = np.asarray(rows, dtype=np.float64)
+    order = np.lexsort((rows[:, 2], rows[:, 1], rows[:, 0]))
+    ordered = rows[order]
+    new = np.ones(len(order), dtype=bool)
+    new[1:] = (ordered[1:] != ordered[:-1]).any(axis=1)
+    inverse = np.empty(len(order), dtype=np.int64)
+    inverse[order] = np.cumsum(new) - 1
+    return ordered[new], inverse
 
 
 def _drop_invalid(data: MeshData) -> MeshData:
