@@ -25,6 +25,7 @@ import os
 import platform
 import resource
 import statistics
+import struct
 import subprocess
 import sys
 import tempfile
@@ -271,6 +272,25 @@ def whole_process_section(tmp: Path, repeats: int) -> str:
                      "write (s)"], rows))
 
 
+def adversarial_section(tmp: Path, repeats: int) -> str:
+    """Whole-process time of one triangle repeated 10^6 times, as an OBJ (3 vertices) and as
+    a binary STL (3 10^6 coincident corners to weld): every stage must stay near-linear."""
+    exe = str(Path(sys.executable).with_name("polyshade"))
+    n = 10**6
+    obj = tmp / "repeated.obj"
+    obj.write_text("v 0 0 0\nv 1 0 0\nv 0 1 0\n" + "f 1 2 3\n" * n)
+    stl = tmp / "repeated.stl"
+    facet = struct.pack("<12f", 0, 0, 1, 0, 0, 0, 1, 0, 0, 0, 1, 0) + b"\0\0"
+    stl.write_bytes(b"polyshade bench".ljust(80) + struct.pack("<I", n) + facet * n)
+    rows = []
+    for name, path in (("triangle x 10^6 (OBJ)", obj), ("triangle x 10^6 (STL)", stl)):
+        wall = timed([exe, "render", str(path), "-o", str(tmp / "repeated.png"),
+                      "--resolution", "1024,1024", "--quiet"])
+        rows.append([name, f"{n:,}", wall])
+    return ("## Adversarial inputs (`polyshade render MESH -o out.png --resolution 1024,1024`,"
+            " one run)\n\n" + table(["mesh", "triangles", "wall (s)"], rows))
+
+
 PEAK_OF_CHILD = ("import resource, subprocess, sys; subprocess.run(sys.argv[1:], check=True, "
                  "capture_output=True); print(resource.getrusage(resource.RUSAGE_CHILDREN)"
                  ".ru_maxrss)")
@@ -386,7 +406,8 @@ def main() -> None:
                 "numbers."]
     with tempfile.TemporaryDirectory() as tmp:
         for make in (renders_section, whole_process_section, large_image_section,
-                     methods_section, fast_phong_section, threads_section, scaling_section):
+                     adversarial_section, methods_section, fast_phong_section, threads_section,
+                     scaling_section):
             print(f"# {make.__name__}", file=sys.stderr)
             sections.append(make(Path(tmp), args.repeats))
             print(sections[-1] + "\n", flush=True)
