@@ -82,6 +82,12 @@ def temporary_path(path: Path) -> Path:
     return path.parent / f".{stem}{tag}"
 
 
+BAND_PIXELS = 1 << 20
+"""Pixels converted (quantized, or stacked with the depth) and handed to OpenImageIO at a
+time, in bands of whole rows (of 16 rows, an EXR's zip block, when writing): the file's
+pixels and the float temporaries (about 40 bytes a pixel) never exist for the whole image."""
+
+
 def png_pixels(image: np.ndarray, bit_depth: int, alpha: bool) -> np.ndarray:
     """Quantize a linear image to sRGB-encoded PNG pixels.
 
@@ -103,15 +109,10 @@ def png_pixels(image: np.ndarray, bit_depth: int, alpha: bool) -> np.ndarray:
     height, width = image.shape[:2]
     out = np.empty((height, width, 4 if alpha else 3),
                    dtype=np.uint8 if bit_depth == 8 else np.uint16)
-    rows = max(1, QUANTIZE_PIXELS // max(width, 1))
+    rows = max(1, BAND_PIXELS // max(width, 1))
     for top in range(0, height, rows):  # in bands: the temporaries stay small
         out[top:top + rows] = _quantized(image[top:top + rows], bit_depth, alpha)
     return out
-
-
-QUANTIZE_PIXELS = 1 << 20
-"""Pixels ``png_pixels`` quantizes at a time: its float temporaries (about 40 bytes a pixel)
-stay within some 40 MB whatever the image size."""
 
 
 def _quantized(image: np.ndarray, bit_depth: int, alpha: bool) -> np.ndarray:
@@ -203,11 +204,6 @@ def _png_spec(shape: tuple[int, int], bit_depth: int, alpha: bool) -> oiio.Image
     return spec
 
 
-WRITE_PIXELS = 1 << 20
-"""Pixels converted and handed to OpenImageIO at a time (in whole bands of 16 rows, an EXR's
-zip block): the file's pixels never exist whole, only the linear image does."""
-
-
 def _write_atomically(path: Path, spec: oiio.ImageSpec,
                       band: Callable[[int, int], np.ndarray]) -> None:
     """Write the image ``spec`` describes, ``band(top, bottom)`` giving its rows (h, W, C),
@@ -216,7 +212,7 @@ def _write_atomically(path: Path, spec: oiio.ImageSpec,
     import OpenImageIO as oiio
 
     tmp = temporary_path(path)
-    rows = max(16, WRITE_PIXELS // max(spec.width, 1) // 16 * 16)
+    rows = max(16, BAND_PIXELS // max(spec.width, 1) // 16 * 16)
     try:
         out = oiio.ImageOutput.create(str(tmp))
         if out is None or not out.open(str(tmp), spec):
