@@ -22,6 +22,12 @@ $(VENV)/.installed: $(BIN)/python pyproject.toml
 	$(BIN)/python -m pip install --quiet -e .
 	touch $@
 
+# The package's bytecode, compiled whenever a source changes: where PYTHONDONTWRITEBYTECODE is
+# set Python never writes it, and would compile every module again at every start.
+$(VENV)/.compiled: $(SOURCES) $(VENV)/.installed
+	$(BIN)/python -m compileall -q polyshade_cli
+	touch $@
+
 $(VENV)/.installed-test: $(VENV)/.installed
 	$(BIN)/python -m pip install --quiet -e '.[test]'
 	touch $@
@@ -29,22 +35,22 @@ $(VENV)/.installed-test: $(VENV)/.installed
 out:
 	mkdir -p out
 
-out/%.png: scenes/%.toml $(wildcard scenes/meshes/*) $(SOURCES) $(VENV)/.installed | out
+out/%.png: scenes/%.toml $(wildcard scenes/meshes/*) $(SOURCES) $(VENV)/.compiled | out
 	$(BIN)/polyshade render $< -o $@ --quiet
 
 # The gate: lint, then every test; the 15 slowest, and one line of how many were skipped and
 # why (the tests of ../shared/meshes, without that folder beside the repository).
-test: $(VENV)/.installed-test
+test: $(VENV)/.installed-test $(VENV)/.compiled
 	$(BIN)/ruff check .
 	$(BIN)/python -m pytest --durations=15
 
 # The edit loop: the same without the tests marked slow (long renders, several fresh
 # interpreters) and with a tenth of the property tests' examples; stops at the first failure.
-test-fast: $(VENV)/.installed-test
+test-fast: $(VENV)/.installed-test $(VENV)/.compiled
 	$(BIN)/ruff check .
 	HYPOTHESIS_PROFILE=fast $(BIN)/python -m pytest -m "not slow" -x --durations=5
 
-bench: $(VENV)/.installed
+bench: $(VENV)/.compiled
 	$(BIN)/python benchmarks/bench.py
 
 $(VENV)/.installed-study: $(VENV)/.installed
@@ -52,7 +58,7 @@ $(VENV)/.installed-study: $(VENV)/.installed
 	touch $@
 
 # Speed against accuracy on analytic scenes: docs/study/ (results.csv and the pictures).
-study: $(VENV)/.installed-study
+study: $(VENV)/.installed-study $(VENV)/.compiled
 	$(BIN)/polyshade study -o docs/study
 
 # docs/reliability.md: the outcome of every input class of tests/reliability.py.
@@ -68,5 +74,5 @@ clean:
 # Pictures in the docs, each made by a command anyone can rerun.
 docs: docs/still-life.png
 
-docs/still-life.png: scenes/still-life.toml $(wildcard scenes/meshes/*) $(SOURCES) $(VENV)/.installed
+docs/still-life.png: scenes/still-life.toml $(wildcard scenes/meshes/*) $(SOURCES) $(VENV)/.compiled
 	$(BIN)/polyshade render $< -o $@ --quiet
