@@ -144,7 +144,7 @@ def test_several_inputs_expand_the_model_template(tmp_path, sphere):
 def test_command_line_options_override_every_object(tmp_path):
     """--shading replaces per-object methods, --color every object's colour, and
     --crease-angle every per-object crease angle."""
-    from polyshade_cli.cli.commands import apply_overrides
+    from polyshade_cli.scene.schema import apply_overrides
     from polyshade_cli.scene.model import Scene, SceneObject
 
     scene = Scene(objects=(SceneObject(mesh=Path("a.ply"), shading="flat", crease_angle=10.0),
@@ -258,14 +258,22 @@ def test_the_interpreter_exits_2_with_one_line_and_writes_nothing(tmp_path, sphe
     check_bad_call(run_interpreter(*argv), tmp_path, out, needle)
 
 
-@pytest.mark.parametrize("output", ["x.jpg", "nofolder/x.png", "d"])
+@pytest.mark.parametrize("output", ["x.jpg", "d", "f/x.png", "f/new/x.png"])
 def test_bad_output_path_exits_2(tmp_path, sphere, output):
     (tmp_path / "d").mkdir()
+    (tmp_path / "f").write_text("a file, not a folder")
     proc = run("render", str(sphere), "-o", output, cwd=tmp_path)
     assert proc.returncode == 2
     assert len(proc.stderr.strip().splitlines()) == 1
     assert output in proc.stderr
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["d"]
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["d", "f"]
+
+
+def test_missing_output_folders_are_made(tmp_path, sphere):
+    proc = run("render", str(sphere), "-o", "out/a/{model}.png", "--resolution", "16,12",
+               "--quiet", cwd=tmp_path)
+    assert (proc.returncode, proc.stderr) == (0, "")
+    assert read(tmp_path / "out" / "a" / f"{sphere.stem}.png")[0].shape == (12, 16, 3)
 
 
 def test_tiny_light_direction_is_normalised_without_underflow(tmp_path, sphere):
@@ -422,12 +430,12 @@ def test_signals_during_start_up_end_with_one_line(tmp_path, sphere, command, si
 @pytest.mark.parametrize("debug", [False, True])
 def test_internal_errors_exit_1_with_one_line_and_a_traceback_only_with_debug(
         tmp_path, sphere, monkeypatch, debug):
-    import polyshade_cli.cli.reports as render_module
+    import polyshade_cli.cli.batch as render_module
 
     def broken(*args, **kwargs):
         raise ZeroDivisionError("simulated bug")
 
-    monkeypatch.setattr(render_module, "render_scene", broken)
+    monkeypatch.setattr(render_module, "shade_view", broken)
     out = tmp_path / "x.png"
     proc = run("render", str(sphere), "-o", str(out), *(["--debug"] if debug else []))
     err = proc.stderr

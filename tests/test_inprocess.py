@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 from inprocess import CliTimeout, run_cli
 
-import polyshade_cli.cli.reports as render_module
+import polyshade_cli.cli.batch as render_module
 from polyshade_cli import shapes
 from polyshade_cli.errors import InputError
 
@@ -37,7 +37,7 @@ def test_warnings_and_logged_warnings_are_lines_on_stderr_in_order(tmp_path, mes
         logging.getLogger("trimesh").info("below the last-resort level")
         raise InputError(f"{mesh}: simulated")
 
-    monkeypatch.setattr(render_module, "render_scene", noisy)
+    monkeypatch.setattr(render_module, "shade_view", noisy)
     filters = list(warnings.filters)
     proc = run_cli("render", str(mesh), "-o", str(tmp_path / "x.png"))
     assert proc.returncode == 2
@@ -61,7 +61,7 @@ def test_the_status_output_and_handlers_are_those_of_one_run(tmp_path, mesh):
 
 
 def test_a_hang_fails_after_the_timeout(tmp_path, mesh, monkeypatch):
-    monkeypatch.setattr(render_module, "render_scene", lambda *a, **k: time.sleep(30))
+    monkeypatch.setattr(render_module, "shade_view", lambda *a, **k: time.sleep(30))
     start = time.monotonic()
     with pytest.raises(CliTimeout, match="no exit within 0.3 s"):
         run_cli("render", str(mesh), "-o", str(tmp_path / "x.png"), timeout=0.3)

@@ -70,7 +70,7 @@ def test_help_shows_the_models_defaults():
     defaults = RenderSettings()
     assert helps["resolution"].endswith(f"[{defaults.width},{defaults.height}].")
     assert helps["crease_angle"].endswith("[60].") and defaults.crease_angle == 60.0
-    assert helps["shading"] == "Shading method [phong]."
+    assert helps["shading"].endswith("the lists add up [phong].")
     assert helps["ambient"].endswith("[0.1,0.1,0.1].")
     assert helps["camera_view_angle"].endswith(f"[{CameraSettings().view_angle:g}].")
     shown = schema.BY_NAME["fast_phong_tolerance"].shown_default

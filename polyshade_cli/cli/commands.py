@@ -9,6 +9,7 @@ too with ``--debug``), 130/143 when interrupted.
 from __future__ import annotations
 
 import json
+import os
 import signal
 import sys
 import time
@@ -20,24 +21,26 @@ import click
 from click.core import ParameterSource
 
 from polyshade_cli import __version__
+from polyshade_cli.cli.batch import WrittenImage, render_planned
+from polyshade_cli.cli.depfile import check_depfile_paths, files_read, write_depfile
 from polyshade_cli.cli.guards import (
     available_cores,
     check_memory,
     check_pixels,
     ignored_method_options,
     memory_available,
-    plan_outputs,
 )
 from polyshade_cli.cli.params import schema_options
-from polyshade_cli.cli.reports import merge_reports, render_one
+from polyshade_cli.cli.plan import PlannedImage, parse_template, plan_images
+from polyshade_cli.cli.progress import Progress
+from polyshade_cli.cli.reports import image_report, run_report
 from polyshade_cli.errors import InputError, Terminated, raise_terminated
-from polyshade_cli.io.image import check_output_path
+from polyshade_cli.io.image import check_output_path, check_writable_file
 from polyshade_cli.io.meshdata import MeshData
 from polyshade_cli.pipeline.render import check_camera, load_meshes, validate_scene
 from polyshade_cli.scene import schema
 from polyshade_cli.scene.model import Scene, SceneObject
 from polyshade_cli.scene.reader import load_scene
-from polyshade_cli.scene.schema import apply_overrides
 from polyshade_cli.shading import METHODS
 
 EXAMPLES = """
@@ -47,6 +50,8 @@ Examples:
   polyshade render bunny.ply -o bunny.exr --shading gouraud --resolution 1920,1080
   polyshade render scenes/still-life.toml -o still-life.png --json
   polyshade render a.obj b.ply -o 'out/{model}.png' --shading flat
+  polyshade render bunny.ply -o 'out/{model}-{shading}-{view:02d}.png' \\
+      --shading all --turntable 8 --depfile out/bunny.d
   polyshade render teapot.obj -o t.png --camera-azimuth-angle 30 \\
       --light directional:1,1,1 --light point:0,3,0:1,0.8,0.6 --material ks=0.6,ns=80
 """
@@ -62,46 +67,84 @@ def cli() -> None:
 @cli.command(epilog=EXAMPLES, short_help="Render meshes or scene files into PNG or EXR images.")
 @click.argument("inputs", metavar="INPUT...", nargs=-1, required=True)
 @click.option("-o", "--output", required=True,
-              help="Output image (.png or .exr). With several inputs it must contain {model}, "
-                   "replaced by each input's file name without extension.")
+              help="Output image (.png or .exr), a template with the fields {model} (each "
+                   "input's file name without extension), {shading}, {view}, {width} and "
+                   "{height}; Python format specs allowed ({view:03d}). Missing folders are "
+                   "made.")
 @schema_options(METHODS)
 @click.pass_context
 def render(ctx: click.Context, inputs: tuple[str, ...], output: str, **opts) -> None:
-    """Render INPUT (a mesh: .obj, .ply, .stl, .off; or a scene: .toml) into OUTPUT.
+    """Render INPUT (a mesh: .obj, .ply, .stl, .off; or a scene: .toml) into OUTPUT: one
+    image per input, shading and view, each view rasterized once for all its shadings.
     Options given here override the scene file."""
+    start = time.perf_counter()
     given = {name: value for name, value in opts.items()
              if ctx.get_parameter_source(name) == ParameterSource.COMMANDLINE}
     schema.check_combinations(given)
-    jobs = plan_outputs(inputs, output)
-    for _, out in jobs:
-        check_output_path(out)
-        schema.check_output(given, out.suffix)
+    template = parse_template(output)
+    shadings = list(dict.fromkeys(name for names in given.pop("shading", ()) for name in names))
     threads = opts["threads"] or available_cores()
-    scenes = [apply_overrides(read_input(Path(src)), given) for src, _ in jobs]
+    scenes = [read_input(Path(src)) for src in inputs]
     scenes = [replace(s, render=replace(s.render, threads=threads)) for s in scenes]
-    for scene in scenes:
-        validate_scene(scene)
-        check_pixels(scene, opts["max_pixels"])
-        check_memory(scene, memory_available())
-    ignored = ignored_method_options(given, scenes, METHODS)
+    plan = plan_images(inputs, scenes, given, shadings, template)
+    for image in plan:
+        check_output_path(Path(image.output))
+        schema.check_output(given, Path(image.output).suffix)
+    depfile = opts["depfile"]
+    if depfile is not None:
+        check_depfile(depfile, plan)
+    for image in plan:
+        validate_scene(image.scene)
+        check_pixels(image.scene, opts["max_pixels"])
+        check_memory(image.scene, memory_available())
+    ignored = ignored_method_options(given, [image.scene for image in plan], METHODS)
     # Every input is read before any output is written: a bad input writes nothing.
     meshes: dict[Path, MeshData] = {}
-    load_s = [load_new_meshes(scene, meshes) for scene in scenes]
-    for scene in scenes:
-        check_memory(scene, memory_available(), meshes)
+    firsts = {image.input_index: image.scene for image in reversed(plan)}
+    load_s = [load_new_meshes(firsts[i], meshes) for i in range(len(inputs))]
+    views = {}
+    for image in plan:
+        check_memory(image.scene, memory_available(), meshes)
+        views.setdefault((image.input_index, image.view_index), image.scene)
+    for scene in views.values():  # the shadings of a view share its camera
         check_camera(scene, meshes)
-    if not opts["quiet"]:
+    if depfile is not None:
+        prerequisites = [f for src, scene in zip(inputs, scenes, strict=True)
+                         for f in files_read(src, scene, meshes)]
+        check_depfile_paths(depfile, [*(image.output for image in plan), *prerequisites])
+    quiet = opts["quiet"]
+    if not quiet:
         for warning in [*ignored, *(w for mesh in meshes.values() for w in mesh.warnings)]:
             click.echo(f"polyshade: warning: {warning}", err=True)
-    reports = [render_one(scene, meshes, seconds, out, int(opts["bit_depth"]), ignored)
-               for scene, seconds, (_, out) in zip(scenes, load_s, jobs, strict=True)]
-    if not opts["quiet"]:
-        for r in reports:
-            click.echo(f"wrote {r['outputs'][0]} ({r['width']}x{r['height']}, {r['shading']}, "
-                       f"{r['triangles']['input']} triangles, {r['timings_s']['total']:.2f} s)",
-                       err=True)
+    records = []
+    with Progress(len(plan), sys.stderr, enabled=not quiet) as progress:
+        def on_written(written: WrittenImage) -> None:
+            records.append(image_report(written, meshes, ignored))
+            progress.advance(None if quiet else wrote_line(records[-1]))
+        render_planned(plan, meshes, load_s, int(opts["bit_depth"]), on_written)
+    if depfile is not None:
+        write_depfile(depfile, [image.output for image in plan],
+                      list(dict.fromkeys(prerequisites)))
     if opts["as_json"]:
-        click.echo(json.dumps(reports[0] if len(reports) == 1 else merge_reports(reports)))
+        click.echo(json.dumps(run_report(records, time.perf_counter() - start)))
+
+
+def wrote_line(record: dict) -> str:
+    """The line on stderr for one image written."""
+    view = f", view {record['view']}" if record["view"] != 0 else ""
+    return (f"wrote {record['output']} ({record['width']}x{record['height']}, "
+            f"{record['shading']}{view}, {record['triangles']['input']} triangles, "
+            f"{record['timings_s']['total']:.2f} s)")
+
+
+def check_depfile(depfile: Path, plan: list[PlannedImage]) -> None:
+    """Refuse a ``--depfile`` that is not writable or is one of the images or inputs."""
+    check_writable_file(depfile, "dependency file")
+    same = os.path.abspath(depfile)
+    for image in plan:
+        for path, what in ((image.source, "an input"), (image.output, "an output image")):
+            if os.path.abspath(path) == same:
+                raise InputError(f"--depfile {depfile}: is also {what}")
 
 
 def read_input(path: Path) -> Scene:
@@ -159,29 +202,32 @@ def study(out_dir: Path, quick: bool, quiet: bool) -> None:
 
 
 def main(argv: list[str] | None = None) -> None:
-    """Entry point: run the command line and turn errors into exit statuses."""
+    """Entry point: run the command line and turn errors into exit statuses (with
+    ``--json``, also into one JSON object on stdout: ``{"error": ..., "exit": ...}``)."""
     args = sys.argv[1:] if argv is None else argv
     signal.signal(signal.SIGTERM, raise_terminated)
+
+    def fail(message: str, code: int, debug: bool = False) -> None:
+        click.echo(f"polyshade: {message}", err=True)
+        if debug:
+            traceback.print_exc()
+        if "--json" in args:
+            click.echo(json.dumps({"error": f"polyshade: {message}", "exit": code}))
+        sys.exit(code)
+
     try:
         code = cli.main(args=args, prog_name="polyshade", standalone_mode=False)
     except click.UsageError as exc:
         path = exc.ctx.command_path if exc.ctx else "polyshade"
         message = ("missing command" if isinstance(exc, click.exceptions.NoArgsIsHelpError)
                    else exc.format_message())
-        click.echo(f"polyshade: error: {message} (try '{path} --help')", err=True)
-        sys.exit(2)
+        fail(f"error: {message} (try '{path} --help')", 2)
     except InputError as exc:
-        click.echo(f"polyshade: error: {exc}", err=True)
-        sys.exit(2)
+        fail(f"error: {exc}", 2)
     except (KeyboardInterrupt, click.Abort):
-        click.echo("polyshade: interrupted", err=True)
-        sys.exit(130)
+        fail("interrupted", 130)
     except Terminated:
-        click.echo("polyshade: terminated", err=True)
-        sys.exit(143)
+        fail("terminated", 143)
     except Exception as exc:  # noqa: BLE001 - the last line of defence: one line, exit 1
-        click.echo(f"polyshade: internal error: {type(exc).__name__}: {exc}", err=True)
-        if "--debug" in args:
-            traceback.print_exc()
-        sys.exit(1)
+        fail(f"internal error: {type(exc).__name__}: {exc}", 1, debug="--debug" in args)
     sys.exit(code if isinstance(code, int) else 0)

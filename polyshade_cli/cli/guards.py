@@ -144,17 +144,6 @@ def available_cores() -> int:
         return os.cpu_count() or 1
 
 
-def plan_outputs(inputs: tuple[str, ...], output: str) -> list[tuple[str, Path]]:
-    """Pair each input with its output path, expanding ``{model}`` in the output."""
-    if len(inputs) > 1 and "{model}" not in output:
-        raise InputError(f"{output}: several inputs need an output name containing {{model}}")
-    jobs = [(src, Path(output.replace("{model}", Path(src).stem))) for src in inputs]
-    outs = [out for _, out in jobs]
-    if len(set(outs)) != len(outs):
-        raise InputError(f"{output}: two inputs would write the same output file")
-    return jobs
-
-
 def ignored_method_options(given: Mapping[str, Any], scenes: list[Scene],
                            methods: Mapping[str, Any]) -> list[str]:
     """Warnings (one line each) for the options given that are some shading method's own

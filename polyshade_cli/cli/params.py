@@ -6,12 +6,14 @@ command."""
 from __future__ import annotations
 
 import math
+import re
 from collections.abc import Callable, Mapping
+from pathlib import Path
 
 import click
 
 from polyshade_cli.scene import schema
-from polyshade_cli.scene.model import LIGHT_TYPES, Light
+from polyshade_cli.scene.model import LIGHT_TYPES, VIEW_NAME, Light
 
 
 def ascii_float(text: str) -> float:
@@ -149,22 +151,44 @@ class Choice(click.Choice):
         return "[" + "|".join(self.choices) + "]"  # as declared, not case-folded
 
 
-class MethodChoice(click.Choice):
-    """The name of a registered shading method, compared case-insensitively; the choices
-    are looked up when a value is converted, so methods registered after the command was
-    built are accepted too."""
+class MethodList(click.ParamType):
+    """Comma-separated names of registered shading methods (case-insensitive), ``all`` for
+    every one, in the registry's order; converted to a tuple of names without repeats. The
+    names are looked up when a value is converted, so methods registered after the command
+    was built are accepted too."""
+
+    name = "METHOD[,METHOD...]"
 
     def __init__(self, methods: Mapping[str, object]) -> None:
-        super().__init__((), case_sensitive=False)
         self.methods = methods
 
-    @property
-    def choices(self) -> tuple[str, ...]:
-        return tuple(self.methods)
+    def convert(self, value, param, ctx):
+        if isinstance(value, tuple):
+            return value
+        names: list[str] = []
+        for item in str(value).split(","):
+            key = item.strip().casefold()
+            if key == "all":
+                names.extend(self.methods)
+                continue
+            match = [name for name in self.methods if name.casefold() == key]
+            if not match:
+                choices = ", ".join(repr(name) for name in (*self.methods, "all"))
+                self.fail(f"{item.strip()!r} is not one of {choices}.", param, ctx)
+            names.append(match[0])
+        return tuple(dict.fromkeys(names))
 
-    @choices.setter
-    def choices(self, _value) -> None:  # click's __init__ assigns them: they are live
-        pass
+
+class ViewName(click.ParamType):
+    """The name of a scene file's view: ``model.VIEW_NAME``."""
+
+    name = "NAME"
+
+    def convert(self, value, param, ctx):
+        if not re.fullmatch(VIEW_NAME, str(value)):
+            self.fail(f"expected a view name (letters, digits, '_', '.', '-'), got {value!r}",
+                      param, ctx)
+        return str(value)
 
 
 class LightSpec(click.ParamType):
@@ -239,7 +263,11 @@ def click_type(kind: schema.Kind, methods: Mapping[str, object] | None = None
         case schema.Choice():
             return Choice(kind)
         case schema.Method():
-            return MethodChoice(methods if methods is not None else {})
+            return MethodList(methods if methods is not None else {})
+        case schema.ViewName():
+            return ViewName()
+        case schema.OutputFile():
+            return click.Path(dir_okay=False, path_type=Path)
         case schema.LightSpec():
             return LightSpec()
         case schema.MaterialTerms():

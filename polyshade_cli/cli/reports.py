@@ -1,35 +1,31 @@
-"""Rendering one scene to its output, and the JSON reports of renders."""
+"""The JSON reports of renders: one record per image, and the totals of a run."""
 
 from __future__ import annotations
 
-import time
+from collections.abc import Sequence
 from pathlib import Path
 
-from polyshade_cli.io.image import write_image
+from polyshade_cli.cli.batch import WrittenImage
 from polyshade_cli.io.meshdata import MeshData
-from polyshade_cli.pipeline.render import render_scene
-from polyshade_cli.scene.model import Scene
 from polyshade_cli.shading import METHODS
 
 
-def render_one(scene: Scene, meshes: dict[Path, MeshData], load_s: float, output: Path,
-               bit_depth: int, warnings: tuple[str, ...] | list[str] = ()) -> dict:
-    """Render one scene, whose meshes are in ``meshes`` (loaded in ``load_s`` seconds), to
-    ``output``; return its JSON report, whose ``warnings`` are the run's ``warnings`` and
-    those of the scene's meshes."""
-    start = time.perf_counter()
-    result = render_scene(scene, meshes)
-    t = time.perf_counter()
-    write_image(output, result.image, result.depth, result.camera, bit_depth=bit_depth,
-                alpha=scene.render.transparent)
-    timings = dict(result.timings_s, load=load_s, write=time.perf_counter() - t)
-    timings["total"] = time.perf_counter() - start + load_s
+def image_report(written: WrittenImage, meshes: dict[Path, MeshData],
+                 warnings: Sequence[str] = ()) -> dict:
+    """The JSON record of one image, whose ``warnings`` are the run's ``warnings`` and those
+    of its scene's meshes."""
+    planned, result = written.planned, written.result
+    scene = planned.scene
+    timings = dict(result.timings_s, write=written.write_s)
+    timings["total"] = sum(timings.values())
     return {
-        "outputs": [str(output)],
+        "output": planned.output,
+        "outputs": [planned.output],
         "width": scene.render.width,
         "height": scene.render.height,
-        "shading": scene.render.shading,
+        "shading": planned.shading,
         "shading_by_object": [obj.shading or scene.render.shading for obj in scene.objects],
+        "view": planned.view,
         "input": str(scene.source or scene.objects[0].mesh),
         "triangles": result.triangles,
         **{METHODS[name].report_key: report for name, report in result.shading_reports.items()},
@@ -41,18 +37,23 @@ def render_one(scene: Scene, meshes: dict[Path, MeshData], load_s: float, output
     }
 
 
-def merge_reports(reports: list[dict]) -> dict:
-    """One report for several renders: the outputs and summed counts and timings, with each
-    render's own report under ``renders``."""
-    first = reports[0]
+def run_report(records: list[dict], wall_s: float) -> dict:
+    """The report of a run: a single image's record as it is, several images' totals (the
+    outputs, the counts and each stage's seconds summed, ``images``) with each record under
+    ``renders``; ``wall_s`` the run's seconds from start to end."""
+    if len(records) == 1:
+        return {**records[0], "wall_s": round(wall_s, 6)}
+    first = records[0]
     return {
-        "outputs": [o for r in reports for o in r["outputs"]],
+        "outputs": [o for r in records for o in r["outputs"]],
+        "images": len(records),
         "width": first["width"],
         "height": first["height"],
         "shading": first["shading"],
-        "triangles": {k: sum(r["triangles"][k] for r in reports) for k in first["triangles"]},
-        "timings_s": {k: round(sum(r["timings_s"][k] for r in reports), 6)
+        "triangles": {k: sum(r["triangles"][k] for r in records) for k in first["triangles"]},
+        "timings_s": {k: round(sum(r["timings_s"][k] for r in records), 6)
                       for k in first["timings_s"]},
-        "warnings": list(dict.fromkeys(w for r in reports for w in r["warnings"])),
-        "renders": reports,
+        "wall_s": round(wall_s, 6),
+        "warnings": list(dict.fromkeys(w for r in records for w in r["warnings"])),
+        "renders": records,
     }

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import json
 import os
+import threading
 from collections.abc import Callable
 from pathlib import Path
 from typing import TYPE_CHECKING, Protocol
@@ -47,22 +48,35 @@ class ImageCamera(Protocol):
 
 
 def check_output_path(path: Path) -> None:
-    """Raise InputError unless ``path`` can be written as an image: a supported extension, an
-    existing folder, and not itself a folder."""
+    """Raise InputError unless ``path`` can be written as an image: a supported extension,
+    not itself a folder, in a folder that exists or can be made (``write_image`` makes the
+    missing ones)."""
     suffix = path.suffix.lower()
     if suffix not in SUPPORTED_OUTPUT_SUFFIXES:
         raise InputError(f"{path}: unsupported output format '{path.suffix}' "
                          f"(supported: {', '.join(SUPPORTED_OUTPUT_SUFFIXES)})")
+    check_writable_file(path, "image")
+
+
+def check_writable_file(path: Path, what: str) -> None:
+    """Raise InputError unless the file ``path`` (``what`` it is, for messages) can be
+    written: not a folder, its name within the file system's limit, and its folder an
+    existing one or one that can be made in the nearest existing folder above it."""
     try:
         if path.is_dir():
             raise InputError(f"{path}: output path is a directory")
-        if not path.parent.is_dir():
-            raise InputError(f"{path}: output folder {path.parent} does not exist")
-        name_max = os.pathconf(path.parent, "PC_NAME_MAX")
+        folder = next(f for f in (path.parent, *path.parent.parents) if f.exists() or f == f.parent)
+        if not folder.is_dir():
+            raise InputError(f"{path}: cannot make output folder {path.parent}: {folder} is "
+                             "not a folder")
+        if not os.access(folder, os.W_OK | os.X_OK):
+            raise InputError(f"{_shown(path)}: cannot write {what}: no permission to write in "
+                             f"{folder}")
+        name_max = os.pathconf(folder, "PC_NAME_MAX")
     except OSError as error:  # e.g. a name longer than the file system takes
-        raise InputError(f"{_shown(path)}: cannot write image: {error.strerror}") from None
+        raise InputError(f"{_shown(path)}: cannot write {what}: {error.strerror}") from None
     if len(os.fsencode(path.name)) > name_max:
-        raise InputError(f"{_shown(path)}: cannot write image: the file name is longer than "
+        raise InputError(f"{_shown(path)}: cannot write {what}: the file name is longer than "
                          f"{name_max} bytes")
 
 
@@ -133,8 +147,9 @@ def imath_matrix(m: np.ndarray) -> tuple[float, ...]:
     return tuple(float(v) for v in np.asarray(m).T.ravel())
 
 
-def write_image(path: Path, image: np.ndarray, depth: np.ndarray, camera: ImageCamera,
-                bit_depth: int = 8, alpha: bool = False) -> None:
+def write_image(path: Path, image: np.ndarray, depth: np.ndarray | None, camera: ImageCamera,
+                bit_depth: int = 8, alpha: bool = False,
+                cancelled: threading.Event | None = None) -> bool:
     """Write a render to ``path`` (.png or .exr) atomically.
 
     Parameters
@@ -143,7 +158,7 @@ def write_image(path: Path, image: np.ndarray, depth: np.ndarray, camera: ImageC
         The destination (see ``check_output_path``).
     image : (H, W, 4) float32
         Linear RGBA.
-    depth : (H, W) float32
+    depth : (H, W) float32, or None for a PNG
         View depth (EXR channel Z; +inf where nothing is drawn).
     camera : ImageCamera
         The camera, stored as metadata (EXR: the standard worldToCamera and worldToNDC
@@ -152,6 +167,14 @@ def write_image(path: Path, image: np.ndarray, depth: np.ndarray, camera: ImageC
         8 or 16, PNG only.
     alpha : bool
         PNG only: write RGBA instead of RGB.
+    cancelled : threading.Event, optional
+        Set by another thread to discard the image: checked before the temporary file is
+        renamed over ``path``.
+
+    Returns
+    -------
+    bool
+        Whether the image was written (False: cancelled, nothing left behind).
 
     Raises
     ------
@@ -159,6 +182,7 @@ def write_image(path: Path, image: np.ndarray, depth: np.ndarray, camera: ImageC
         The path cannot be written as an image, or writing failed.
     """
     check_output_path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
     if path.suffix.lower() == ".exr":
         spec = _exr_spec(depth.shape, camera)
 
@@ -166,14 +190,14 @@ def write_image(path: Path, image: np.ndarray, depth: np.ndarray, camera: ImageC
             return np.concatenate([image[top:bottom], depth[top:bottom, :, None]], axis=2
                                   ).astype(np.float32)
     else:
-        spec = _png_spec(depth.shape, bit_depth, alpha)
+        spec = _png_spec(image.shape[:2], bit_depth, alpha)
 
         def band(top: int, bottom: int) -> np.ndarray:
             return png_pixels(image[top:bottom], bit_depth, alpha)
     spec.attribute("DateTime", "")  # no time stamp: identical inputs give identical bytes
     spec.attribute("Software", f"polyshade {__version__}")
     spec.attribute("ImageDescription", json.dumps({"camera": camera.describe()}))
-    _write_atomically(path, spec, band)
+    return _write_atomically(path, spec, band, cancelled)
 
 
 def _exr_spec(shape: tuple[int, int], camera: ImageCamera) -> oiio.ImageSpec:
@@ -205,10 +229,12 @@ def _png_spec(shape: tuple[int, int], bit_depth: int, alpha: bool) -> oiio.Image
 
 
 def _write_atomically(path: Path, spec: oiio.ImageSpec,
-                      band: Callable[[int, int], np.ndarray]) -> None:
+                      band: Callable[[int, int], np.ndarray],
+                      cancelled: threading.Event | None = None) -> bool:
     """Write the image ``spec`` describes, ``band(top, bottom)`` giving its rows (h, W, C),
-    into a temporary file next to ``path``, then rename it over ``path``; the temporary file
-    never outlives the call."""
+    into a temporary file next to ``path``, then rename it over ``path`` unless
+    ``cancelled`` is set by then (returns whether it was renamed); the temporary file never
+    outlives the call."""
     import OpenImageIO as oiio
 
     tmp = temporary_path(path)
@@ -226,7 +252,10 @@ def _write_atomically(path: Path, spec: oiio.ImageSpec,
         out.close()
         if not ok:
             raise OSError(error or "write failed")
+        if cancelled is not None and cancelled.is_set():
+            return False
         os.replace(tmp, path)
+        return True
     except OSError as exc:
         raise InputError(f"{path}: cannot write image: {exc}") from exc
     finally:

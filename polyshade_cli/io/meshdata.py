@@ -31,6 +31,10 @@ class MeshData:
     warnings : tuple of str
         Problems that did not stop the reading (a missing material library, dropped faces,
         stored normals that are not finite), one line each naming the file.
+    sources : tuple of Path
+        The other files the reading depended on: an OBJ's material libraries that were read
+        and the existing texture files their used materials reference (paths beside
+        ``path``'s, in the order met), for ``--depfile``.
     """
 
     path: Path
@@ -39,3 +43,4 @@ class MeshData:
     normals: np.ndarray | None
     colors: np.ndarray | None
     warnings: tuple[str, ...] = ()
+    sources: tuple[Path, ...] = ()

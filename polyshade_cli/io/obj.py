@@ -103,7 +103,8 @@ def read_obj(path: Path, raw: bytes) -> MeshData:
     corner_v, corner_vn = _corner_indices(path, raw_indices, corner_line,
                                           (at[V], at[VT], at[VN]))
     warnings: list[str] = []
-    kd = _material_colors(path, libraries, materials, warnings)
+    sources: list[Path] = []
+    kd = _material_colors(path, libraries, materials, warnings, sources)
     use_colors = any(name in kd for name in materials)
     has_normals = bool((corner_vn >= 0).any())
     corner_mtl = (_corner_materials(switches, corner_line) if use_colors
@@ -115,7 +116,7 @@ def read_obj(path: Path, raw: bytes) -> MeshData:
         path=path, vertices=vertices, faces=triangulate_polygons(vertices, inverse, sizes),
         normals=_normal_rows(vn, unique[:, 1]) if has_normals else None,
         colors=_material_rows(kd, materials, unique[:, 2]) if use_colors else None,
-        warnings=tuple(warnings))
+        warnings=tuple(warnings), sources=tuple(dict.fromkeys(sources)))
 
 
 def _decoded(path: Path, raw: bytes) -> str:
@@ -411,17 +412,20 @@ def _distinct_triples(a: np.ndarray, b: np.ndarray, c: np.ndarray
 
 
 def _material_colors(path: Path, libraries: list[str], used: dict[str, int],
-                     warnings: list[str]) -> dict[str, tuple[float, float, float]]:
+                     warnings: list[str], sources: list[Path]
+                     ) -> dict[str, tuple[float, float, float]]:
     """``Kd`` of the ``used`` materials in the OBJ's ``libraries`` (resolved against its
     folder), by name; a library that is missing or not a regular file, and texture maps,
-    become ``warnings`` (appended to)."""
+    become ``warnings`` (appended to); the libraries read and the existing texture files
+    they reference are appended to ``sources``."""
     kd: dict[str, tuple[float, float, float]] = {}
     textures: set[str] = set()
     for name in libraries:
         library = path.parent / name
         text = _library_text(path, name, library, warnings)
         if text is not None:
-            textures |= _read_library(library, text, used, kd, warnings)
+            sources.append(library)
+            textures |= _read_library(library, text, used, kd, warnings, sources)
     if textures:
         warnings.append(f"{path}: texture maps are not applied ({', '.join(sorted(textures))})")
     missing = sorted(set(used) - set(kd))
@@ -449,9 +453,11 @@ def _library_text(path: Path, name: str, library: Path, warnings: list[str]) -> 
 
 
 def _read_library(library: Path, text: str, used: dict[str, int],
-                  kd: dict[str, tuple[float, float, float]], warnings: list[str]) -> set[str]:
+                  kd: dict[str, tuple[float, float, float]], warnings: list[str],
+                  sources: list[Path]) -> set[str]:
     """Add the ``Kd`` of the ``used`` materials of the MTL ``text`` to ``kd``; a bad ``Kd``
-    is a warning. Returns the texture-map keywords of those materials."""
+    is a warning; the texture files of those materials that exist are appended to
+    ``sources``. Returns the texture-map keywords of those materials."""
     textures = set()
     current = None
     for line in text.splitlines():
@@ -466,6 +472,9 @@ def _read_library(library: Path, text: str, used: dict[str, int],
                 kd[current] = rgb
         elif words[0].lower().startswith("map_") and current in used:
             textures.add(words[0])
+            texture = library.parent / words[-1]  # options such as -s 1 1 1 come first
+            if len(words) > 1 and file_status(texture).regular:
+                sources.append(texture)
     return textures
 
 

@@ -33,7 +33,8 @@ class RenderResult:
     Attributes
     ----------
     image : (H, W, 4) float32 linear RGBA.
-    depth : (H, W) float32 view depth, +inf where nothing is drawn.
+    depth : (H, W) float32 view depth, +inf where nothing is drawn (None in a batch's
+        images whose outputs do not store it).
     camera : the camera used.
     triangles : counts of input faces: ``input``; ``rasterized`` (reached the rasterizer with
         a pixel centre in their box);
@@ -50,7 +51,7 @@ class RenderResult:
     """
 
     image: np.ndarray
-    depth: np.ndarray
+    depth: np.ndarray | None
     camera: Camera
     triangles: dict[str, int]
     timings_s: dict[str, float]
@@ -187,30 +188,69 @@ def shade_objects(frags: Fragments, face_offsets: np.ndarray, objects: list[Prep
     return colors, reports
 
 
+@dataclass(frozen=True)
+class RasterizedView:
+    """One camera's visibility buffer over the prepared objects: what every shading of that
+    view shares.
+
+    Attributes
+    ----------
+    camera : the camera.
+    fragments : the visible pixels, faces numbered across all objects.
+    face_offsets : (n_objects + 1,) int64 offsets of each object's faces in that numbering.
+    triangles : the counts of ``RenderResult.triangles``.
+    """
+
+    camera: Camera
+    fragments: Fragments
+    face_offsets: np.ndarray
+    triangles: dict[str, int]
+
+
+def rasterize_view(scene: Scene, objects: list[PreparedMesh]) -> RasterizedView:
+    """Build the scene's camera for its prepared ``objects`` and rasterize them: the stages
+    that do not depend on the shading methods."""
+    settings = scene.render
+    camera = build_camera(scene.camera, np.concatenate([o.vertices for o in objects]),
+                          settings.width, settings.height)
+    frags, face_offsets, counts = rasterize_objects(objects, camera, scene)
+    return RasterizedView(camera=camera, fragments=frags, face_offsets=face_offsets,
+                          triangles=counts)
+
+
+def shade_view(view: RasterizedView, objects: list[PreparedMesh], scene: Scene
+               ) -> tuple[np.ndarray, dict[str, dict[str, int]]]:
+    """Shade a rasterized view with the scene's methods, materials and lights: the (H, W, 4)
+    float32 linear RGBA image and the methods' reports (``RenderResult.shading_reports``).
+    ``scene`` is the one ``view`` was rasterized for, or one that differs from it in
+    shading methods, materials and lights only."""
+    lighting = scene_lighting(scene, view.camera)
+    colors, reports = shade_objects(view.fragments, view.face_offsets, objects, scene,
+                                    view.camera, lighting)
+    if not np.isfinite(colors).all():
+        raise RuntimeError(f"{int((~np.isfinite(colors)).any(axis=0).sum())} pixels have "
+                           "non-finite colours")
+    image = color_image(view.fragments, colors, scene.render.background,
+                        scene.render.transparent)
+    return image, reports
+
+
 def render_scene(scene: Scene, meshes: dict[Path, MeshData] | None = None) -> RenderResult:
     """Render a scene into linear RGBA and depth images; ``meshes`` holds its meshes already
     loaded (by path), or None to load them here."""
     validate_scene(scene)
     clock = time.perf_counter
-    timings: dict[str, float] = {}
     t0 = clock()
     meshes = load_meshes(scene) if meshes is None else meshes
     t1 = clock()
     objects = prepare_objects(scene, meshes)
     t2 = clock()
-    settings = scene.render
-    camera = build_camera(scene.camera, np.concatenate([o.vertices for o in objects]),
-                          settings.width, settings.height)
-    frags, face_offsets, counts = rasterize_objects(objects, camera, scene)
+    view = rasterize_view(scene, objects)
     t3 = clock()
-    lighting = scene_lighting(scene, camera)
-    colors, reports = shade_objects(frags, face_offsets, objects, scene, camera, lighting)
-    if not np.isfinite(colors).all():
-        raise RuntimeError(f"{int((~np.isfinite(colors)).any(axis=0).sum())} pixels have "
-                           "non-finite colours")
-    image = color_image(frags, colors, settings.background, settings.transparent)
-    depth = depth_image(frags)
+    image, reports = shade_view(view, objects, scene)
+    depth = depth_image(view.fragments)
     t4 = clock()
-    timings.update(load=t1 - t0, prepare=t2 - t1, raster=t3 - t2, shade=t4 - t3)
-    return RenderResult(image=image, depth=depth, camera=camera, triangles=counts,
-                        timings_s=timings, shading_reports=reports)
+    return RenderResult(image=image, depth=depth, camera=view.camera, triangles=view.triangles,
+                        timings_s=dict(load=t1 - t0, prepare=t2 - t1, raster=t3 - t2,
+                                       shade=t4 - t3),
+                        shading_reports=reports)

@@ -25,6 +25,8 @@ MAX_INTENSITY = 1e6  # light and ambient colours, ka, kd, ks, attenuation coeffi
 MAX_EXPONENT = 1e6  # specular exponent ns (beyond it x^ns is 0 or 1 in float32 anyway)
 SCALE_RANGE = (1e-6, 1e6)  # |scale| of an object
 VIEW_ANGLE_RANGE = (0.1, 179.0)  # degrees; narrower fields of view run out of depth precision
+MAX_TURNTABLE = 3600  # views of a turntable (a tenth of a degree apart)
+VIEW_NAME = r"[A-Za-z0-9_][A-Za-z0-9_.-]{0,63}"  # a view's name: part of a file name
 
 
 @dataclass(frozen=True)
@@ -73,6 +75,15 @@ class CameraSettings:
 
 
 @dataclass(frozen=True)
+class View:
+    """A named camera of a scene file (``[[view]]``): the scene's ``[camera]`` with the keys
+    the view gives replaced."""
+
+    name: str
+    camera: CameraSettings
+
+
+@dataclass(frozen=True)
 class SceneObject:
     """One mesh file placed in the world: scale, then rotate (degrees about X, then Y, then Z,
     fixed axes), then translate."""
@@ -117,6 +128,7 @@ class Scene:
     lights: tuple[Light, ...] = ()
     ambient: Vec3 | None = None
     source: Path | None = None  # the scene file, or None for a bare mesh
+    views: tuple[View, ...] = ()  # the scene file's named views ([[view]])
 
 
 DEFAULT_AMBIENT: Vec3 = (0.1, 0.1, 0.1)

@@ -16,7 +16,7 @@ import math
 import re
 import tomllib
 from collections.abc import Callable, Collection, Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from functools import partial
 from pathlib import Path
 from typing import Any, NoReturn
@@ -28,6 +28,7 @@ from polyshade_cli.scene import schema
 from polyshade_cli.scene.model import (
     LIGHT_TYPES,
     SCALE_RANGE,
+    VIEW_NAME,
     CameraSettings,
     Light,
     Material,
@@ -35,9 +36,10 @@ from polyshade_cli.scene.model import (
     Scene,
     SceneObject,
     Vec3,
+    View,
 )
 
-_TOP_LEVEL_KEYS = ("render", "camera", "ambient", "light", "object")
+_TOP_LEVEL_KEYS = ("render", "camera", "view", "ambient", "light", "object")
 _LIGHT_KEYS_BY_TYPE = {
     "directional": ("type", "color", "direction"),
     "point": ("type", "color", "position", "attenuation"),
@@ -355,12 +357,14 @@ def _read_render(value: object, where: str, methods: Collection[str]) -> RenderS
     return RenderSettings(**fields)
 
 
-def _read_camera(value: object, where: str, methods: Collection[str]) -> CameraSettings:
-    """Read ``[camera]`` into ``CameraSettings``, checking position, focal point and view up
-    against each other."""
+def _read_camera(value: object, where: str, methods: Collection[str],
+                 base: CameraSettings | None = None) -> CameraSettings:
+    """Read ``[camera]`` into ``CameraSettings`` (the keys given replacing those of ``base``,
+    if given), checking position, focal point and view up against each other."""
     settings = schema.in_file("camera")
     got = read_fields(value, where, section_fields("camera", methods))
-    camera = CameraSettings(**{settings[key].field: v for key, v in got.items()})
+    camera = replace(base or CameraSettings(), **{settings[key].field: v
+                                                  for key, v in got.items()})
     if camera.position is None or camera.focal_point is None:
         return camera
     # Halving first keeps the difference finite for any finite inputs.
@@ -378,6 +382,33 @@ def _read_camera(value: object, where: str, methods: Collection[str]) -> CameraS
                 f"{_child(where, 'view_up')}: must not be parallel to focal_point - position"
             )
     return camera
+
+
+def _read_view(value: object, where: str, camera: CameraSettings, methods: Collection[str]
+               ) -> View:
+    """Read one ``[[view]]``: a ``name`` and camera keys, which replace those of the scene's
+    ``camera``."""
+    table = dict(read_table(value, where))
+    if "name" not in table:
+        raise _Invalid(f"{_child(where, 'name')}: missing, every [[view]] needs a name")
+    name = table.pop("name")
+    if not isinstance(name, str) or not re.fullmatch(VIEW_NAME, name):
+        _fail(_child(where, "name"), "a name of letters, digits, '_', '.' and '-' (at most "
+              "64, not starting with '.' or '-')", name)
+    return View(name=name, camera=_read_camera(table, where, methods, base=camera))
+
+
+def _read_views(value: object, camera: CameraSettings, methods: Collection[str]
+                ) -> tuple[View, ...]:
+    """Read the ``[[view]]`` array; names must be distinct."""
+    views = _read_array(value, "view", partial(_read_view, camera=camera, methods=methods))
+    seen: dict[str, int] = {}
+    for i, view in enumerate(views, 1):
+        if view.name in seen:
+            raise _Invalid(f"view[{i}].name: {_quote(view.name)} is already the name of "
+                           f"view[{seen[view.name]}]")
+        seen[view.name] = i
+    return views
 
 
 def _read_ambient(value: object, where: str, methods: Collection[str]) -> Vec3 | None:
@@ -483,6 +514,7 @@ def _read_scene(data: dict[str, object], source: Path, methods: Collection[str])
     reject_unknown(data, "", _TOP_LEVEL_KEYS)
     render = _read_render(data.get("render", {}), "[render]", methods)
     camera = _read_camera(data.get("camera", {}), "[camera]", methods)
+    views = _read_views(data.get("view"), camera, methods)
     ambient = _read_ambient(data.get("ambient", {}), "[ambient]", methods)
     lights = _read_array(data.get("light"), "light", _read_light)
     read_object = partial(_read_object, folder=source.parent, methods=methods)
@@ -496,6 +528,7 @@ def _read_scene(data: dict[str, object], source: Path, methods: Collection[str])
         lights=lights,
         ambient=ambient,
         source=source,
+        views=views,
     )
 
 

@@ -35,6 +35,7 @@ from polyshade_cli.scene.model import (
     MAX_INTENSITY,
     MAX_RESOLUTION,
     MAX_THREADS,
+    MAX_TURNTABLE,
     SPECULAR_MODELS,
     UP_AXES,
     VIEW_ANGLE_RANGE,
@@ -109,7 +110,16 @@ class Choice(NamedTuple):
 
 class Method(NamedTuple):
     """The name of a registered shading method (the choices are ``shading.METHODS``, which
-    the reader and the command line are given)."""
+    the reader and the command line are given). The command line takes comma-separated
+    lists of them, ``all`` for every method, and collects repeated options."""
+
+
+class ViewName(NamedTuple):
+    """The name of one of a scene file's views (``[[view]]``; ``model.VIEW_NAME``)."""
+
+
+class OutputFile(NamedTuple):
+    """A file the command line writes besides its images (``--depfile``)."""
 
 
 class Flag(NamedTuple):
@@ -125,7 +135,8 @@ class MaterialTerms(NamedTuple):
     """``ka=..,kd=..,ks=..,ns=..`` on the command line: the ``MATERIAL_TERMS`` settings."""
 
 
-Kind = Number | Integer | Vector | Resolution | Choice | Method | Flag | LightSpec | MaterialTerms
+Kind = (Number | Integer | Vector | Resolution | Choice | Method | ViewName | OutputFile | Flag
+        | LightSpec | MaterialTerms)
 
 COORDINATE = Number(-MAX_COORDINATE, MAX_COORDINATE)
 INTENSITY = Number(0.0, MAX_INTENSITY)
@@ -147,9 +158,9 @@ class Setting:
     ----------
     name : the option's parameter name (``--camera-position`` gives ``camera_position``).
     section : what it sets: ``render`` (``RenderSettings``), ``camera`` (``CameraSettings``),
-        ``material`` (every object's ``Material``), ``ambient`` and ``lights`` (the scene's)
-        or ``run`` (the command line's own: threads, reports, limits); also the scene file's
-        table that holds it.
+        ``material`` (every object's ``Material``), ``ambient`` and ``lights`` (the scene's),
+        ``batch`` (which images a run makes: turntable, views) or ``run`` (the command
+        line's own: threads, reports, limits); also the scene file's table that holds it.
     field : the attribute it sets (``RenderSettings.transparent`` for ``no_background``);
         ``resolution`` sets ``width`` and ``height``.
     kind : the kind of value.
@@ -188,8 +199,10 @@ class Setting:
 
 
 SETTINGS: tuple[Setting, ...] = (
-    Setting("shading", "render", "shading", Method(), "Shading method.",
-            toml="shading", flag="--shading", overrides_objects="shading"),
+    Setting("shading", "render", "shading", Method(),
+            "Shading method, or a comma-separated list of methods (all: every method), one "
+            "image each from one rasterization; repeatable, the lists add up.",
+            toml="shading", flag="--shading", overrides_objects="shading", multiple=True),
     Setting("resolution", "render", "resolution", Resolution(),
             "Image size in pixels.", toml="resolution", flag="--resolution"),
     Setting("background", "render", "background", COLOR,
@@ -217,6 +230,13 @@ SETTINGS: tuple[Setting, ...] = (
             toml="elevation", flag="--camera-elevation-angle"),
     Setting("up", "camera", "up", Choice(UP_AXES, signs=True), "World up axis.",
             toml="up", flag="--up"),
+    Setting("turntable", "batch", "turntable", Integer(1, MAX_TURNTABLE),
+            "Render N views around the view-up axis through the focal point: view k "
+            "(0..N-1) turned by the azimuth + 360*k/N degrees.", flag="--turntable",
+            conflicts=("view",)),
+    Setting("view", "batch", "view", ViewName(),
+            "Render the scene file's view NAME ([[view]]); repeatable [every view of the "
+            "file].", flag="--view", multiple=True, conflicts=("turntable",)),
     Setting("lights", "lights", "lights", LightSpec(),
             "directional:X,Y,Z[:R,G,B] (direction towards the light) or point:X,Y,Z[:R,G,B] "
             "(position). Repeatable. Replaces the scene's lights.", flag="--light",
@@ -271,6 +291,9 @@ SETTINGS: tuple[Setting, ...] = (
     Setting("bit_depth", "run", "bit_depth", Choice(("8", "16")),
             "PNG bits per channel (an EXR is always 32-bit float).", flag="--bit-depth",
             default="8"),
+    Setting("depfile", "run", "depfile", OutputFile(),
+            "Write a Make dependency file: the images as targets, every file read as "
+            "prerequisites (as cc -MD -MP).", flag="--depfile"),
     Setting("as_json", "run", "as_json", Flag(), "Print a JSON report on stdout.",
             flag="--json"),
     Setting("quiet", "run", "quiet", Flag(), "Print nothing but errors.", flag="--quiet",

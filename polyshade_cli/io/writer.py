@@ -1,0 +1,120 @@
+"""A background writer: images are encoded and written on one thread while the caller
+renders the next ones.
+
+The queue is bounded (``pending`` images wait at most, besides the one being written), so
+memory stays that of a few images whatever the batch. Each image is written atomically by
+``io.image.write_image``; when the caller stops early (an error, Ctrl-C, SIGTERM) the images
+still queued are dropped and the one being written is discarded before its rename, so only
+complete images that were finished before the stop are left.
+"""
+
+from __future__ import annotations
+
+import queue
+import threading
+from collections.abc import Callable
+from types import TracebackType
+from typing import Any
+
+Job = Callable[[threading.Event], Any]
+"""Writes one image: takes the event that cancels it (see ``write_image``), returns what
+``BackgroundWriter.finished`` hands back."""
+
+_STOP = object()
+
+
+class BackgroundWriter:
+    """Run write jobs in submission order on one background thread.
+
+    Use it as a context manager: leaving the block normally waits for every job; leaving it
+    by an exception cancels what is left and waits only for the job under way (which
+    discards its image). An exception raised by a job is raised again in the caller's
+    thread, by the next ``submit``, ``finished`` or the end of the block.
+
+    Parameters
+    ----------
+    pending : int
+        Jobs that may wait besides the one running; ``submit`` blocks beyond that.
+    """
+
+    def __init__(self, pending: int = 1) -> None:
+        self._jobs: queue.Queue = queue.Queue(maxsize=pending)
+        self._done: queue.SimpleQueue = queue.SimpleQueue()
+        self._cancelled = threading.Event()
+        self._error: BaseException | None = None
+        self._closed = False
+        self._thread = threading.Thread(target=self._run, name="polyshade-writer", daemon=True)
+        self._thread.start()
+
+    def _run(self) -> None:
+        while (item := self._jobs.get()) is not _STOP:
+            key, job = item
+            if self._cancelled.is_set() or self._error is not None:
+                continue
+            try:
+                self._done.put((key, job(self._cancelled)))
+            except BaseException as error:  # noqa: BLE001 - handed to the caller's thread
+                self._error = error
+
+    def _raise_error(self) -> None:
+        if self._error is not None:
+            raise self._error
+
+    def submit(self, key: Any, job: Job) -> None:
+        """Queue ``job`` (``key`` names it in ``finished``), waiting while the queue is
+        full."""
+        self._raise_error()
+        self._jobs.put((key, job))
+
+    def finished(self) -> list[tuple[Any, Any]]:
+        """The ``(key, result)`` of the jobs finished since the last call, in order."""
+        self._raise_error()
+        done = []
+        while not self._done.empty():
+            done.append(self._done.get())
+        return done
+
+    def close(self) -> list[tuple[Any, Any]]:
+        """Wait for every job; return ``finished()``."""
+        if not self._closed:
+            self._closed = True
+            self._jobs.put(_STOP)
+            self._join()
+        return self.finished()
+
+    def cancel(self) -> None:
+        """Drop the queued jobs, discard the one under way and wait for it."""
+        self._cancelled.set()
+        if self._closed:
+            return self._join()
+        self._closed = True
+        while True:
+            try:
+                self._jobs.get_nowait()
+            except queue.Empty:
+                break
+        self._jobs.put(_STOP)
+        self._join()
+
+    def _join(self) -> None:
+        """Wait for the thread; a signal meanwhile (a second Ctrl-C) is raised once it is
+        done, so that its temporary file is gone before the process ends."""
+        interrupted: BaseException | None = None
+        while self._thread.is_alive():
+            try:
+                self._thread.join()
+            except BaseException as error:  # noqa: BLE001 - KeyboardInterrupt, Terminated
+                self._cancelled.set()
+                interrupted = interrupted or error
+        if interrupted is not None:
+            raise interrupted
+
+    def __enter__(self) -> BackgroundWriter:
+        return self
+
+    def __exit__(self, kind: type[BaseException] | None, error: BaseException | None,
+                 trace: TracebackType | None) -> None:
+        if kind is None:
+            self.close()
+        else:
+            self.cancel()
