@@ -144,8 +144,8 @@ def test_several_inputs_expand_the_model_template(tmp_path, sphere):
 def test_command_line_options_override_every_object(tmp_path):
     """--shading replaces per-object methods, --color every object's colour, and
     --crease-angle every per-object crease angle."""
-    from polyshade_cli.scene.schema import apply_overrides
     from polyshade_cli.scene.model import Scene, SceneObject
+    from polyshade_cli.scene.schema import apply_overrides
 
     scene = Scene(objects=(SceneObject(mesh=Path("a.ply"), shading="flat", crease_angle=10.0),
                            SceneObject(mesh=Path("b.ply"))))

@@ -1,0 +1,407 @@
+"""Batches: every input x shading x view in one run, each image byte-identical to the same
+image rendered alone; output templates refused before anything is loaded; depfiles that a
+real ``make`` uses; the background writer; the progress bar."""
+
+from __future__ import annotations
+
+import json
+import os
+import pty
+import shutil
+import signal
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+import numpy as np
+import OpenImageIO as oiio
+import pytest
+from conftest import write_obj
+from inprocess import run_cli
+
+from polyshade_cli import shapes
+from polyshade_cli.cli.depfile import depfile_text, make_escaped
+from polyshade_cli.cli.plan import parse_template
+from polyshade_cli.cli.progress import bar_line
+from polyshade_cli.errors import InputError
+from polyshade_cli.io.writer import BackgroundWriter
+
+SMALL = ("--resolution", "40,30")
+
+
+@pytest.fixture(scope="module")
+def meshes(tmp_path_factory) -> tuple[Path, Path]:
+    folder = tmp_path_factory.mktemp("meshes")
+    v, f, _ = shapes.icosphere(2)
+    cv, cf = shapes.cube()
+    return write_obj(folder / "ball.obj", v, f), write_obj(folder / "box.obj", cv, cf)
+
+
+def single(mesh: Path, out: Path, *args: str) -> bytes:
+    """The bytes of one image rendered alone."""
+    proc = run_cli("render", str(mesh), "-o", str(out), *SMALL, "--quiet", *args)
+    assert proc.returncode == 0, proc.stderr
+    return out.read_bytes()
+
+
+def nothing_written(folder: Path, before: set[str]) -> bool:
+    return {p.name for p in folder.iterdir()} == before
+
+
+# --- the batch and its images ------------------------------------------------------------------
+
+
+def test_a_batch_is_byte_identical_to_single_renders_and_its_json_matches(tmp_path, meshes):
+    """2 meshes x 4 shadings x 3 turntable views: 24 files, each the bytes of its single
+    render at the view's azimuth; one JSON record per image, with the totals."""
+    proc = run_cli("render", *map(str, meshes), "-o",
+                   str(tmp_path / "out" / "{model}-{shading}-{view}.png"), "--shading", "all",
+                   "--turntable", "3", "--camera-azimuth-angle", "10", *SMALL, "--json",
+                   "--quiet")
+    assert (proc.returncode, proc.stderr) == (0, "")
+    report = json.loads(proc.stdout)
+    records = report["renders"]
+    assert report["images"] == len(records) == 24
+    assert len(list((tmp_path / "out").iterdir())) == 24
+    methods = ["flat", "gouraud", "phong", "fast-phong"]
+    expected = [(m.stem, s, k) for m in meshes for k in range(3) for s in methods]
+    assert [(Path(r["input"]).stem, r["shading"], r["view"]) for r in records] == expected
+    for stage in ("load", "prepare", "raster", "shade", "write"):
+        assert report["timings_s"][stage] == pytest.approx(
+            sum(r["timings_s"][stage] for r in records), abs=1e-5)
+    assert report["wall_s"] > 0
+    singles = tmp_path / "single"
+    singles.mkdir()
+    for r in records:
+        out = Path(r["output"])
+        assert out.name == f"{Path(r['input']).stem}-{r['shading']}-{r['view']}.png"
+        azimuth = 10 + 360.0 * r["view"] / 3
+        alone = single(Path(r["input"]), singles / out.name, "--shading", r["shading"],
+                       "--camera-azimuth-angle", repr(azimuth))
+        assert out.read_bytes() == alone, out.name
+        assert r["triangles"]["input"] > 0 and r["width"] == 40
+
+
+def test_views_of_one_rasterization_share_it_and_their_shading_differs(tmp_path, meshes):
+    proc = run_cli("render", str(meshes[0]), "-o", str(tmp_path / "{shading}.exr"),
+                   "--shading", "flat,phong", *SMALL, "--json", "--quiet")
+    records = json.loads(proc.stdout)["renders"]
+    assert records[0]["timings_s"]["raster"] > 0 and records[1]["timings_s"]["raster"] == 0
+    assert records[1]["timings_s"]["load"] == records[1]["timings_s"]["prepare"] == 0
+    images = [oiio.ImageBuf(str(tmp_path / f"{s}.exr")).get_pixels(oiio.FLOAT)
+              for s in ("flat", "phong")]
+    assert np.array_equal(images[0][..., 4], images[1][..., 4])  # one depth buffer
+    assert not np.array_equal(images[0][..., :3], images[1][..., :3])
+
+
+def test_shading_lists_add_up_without_repeats_and_all_is_every_method(tmp_path, meshes):
+    proc = run_cli("render", str(meshes[1]), "-o", str(tmp_path / "{shading}.png"),
+                   "--shading", "Phong,flat", "--shading", "flat", "--shading", "gouraud",
+                   *SMALL, "--json", "--quiet")
+    assert proc.returncode == 0, proc.stderr
+    assert [r["shading"] for r in json.loads(proc.stdout)["renders"]] == [
+        "phong", "flat", "gouraud"]
+    proc = run_cli("render", str(meshes[1]), "-o", str(tmp_path / "x.png"), "--shading",
+                   "flat,nope", *SMALL)
+    assert proc.returncode == 2 and "'nope' is not one of" in proc.stderr
+
+
+def test_named_views_from_the_scene_file_render_as_their_cameras_alone(tmp_path, meshes):
+    scene = tmp_path / "s.toml"
+    scene.write_text(f"""
+[render]
+resolution = [40, 30]
+[camera]
+elevation = 15
+[[view]]
+name = "front"
+[[view]]
+name = "side"
+azimuth = 90
+[[view]]
+name = "top_1"
+elevation = 80
+[[object]]
+mesh = "{meshes[1]}"
+""")
+    out = tmp_path / "out"
+    proc = run_cli("render", str(scene), "-o", str(out / "{view}.png"), "--quiet")
+    assert proc.returncode == 0, proc.stderr
+    assert sorted(p.name for p in out.iterdir()) == ["front.png", "side.png", "top_1.png"]
+    assert (out / "side.png").read_bytes() == single(
+        meshes[1], tmp_path / "a.png", "--camera-azimuth-angle", "90",
+        "--camera-elevation-angle", "15")
+    assert (out / "top_1.png").read_bytes() == single(
+        meshes[1], tmp_path / "b.png", "--camera-elevation-angle", "80")
+    picked = tmp_path / "picked"
+    proc = run_cli("render", str(scene), "-o", str(picked / "{view}-{shading}.png"),
+                   "--view", "side", "--view", "front", "--shading", "flat", "--json",
+                   "--quiet")
+    assert [r["view"] for r in json.loads(proc.stdout)["renders"]] == ["side", "front"]
+    # the command line's camera options apply to every view, over the view's own keys
+    proc = run_cli("render", str(scene), "-o", str(tmp_path / "e.png"), "--view", "side",
+                   "--camera-elevation-angle", "30", "--quiet")
+    assert (tmp_path / "e.png").read_bytes() == single(
+        meshes[1], tmp_path / "c.png", "--camera-azimuth-angle", "90",
+        "--camera-elevation-angle", "30")
+
+
+@pytest.mark.parametrize(("view", "message"), [
+    ("[[view]]\nazimuth = 1\n", "view[1].name: missing, every [[view]] needs a name"),
+    ("[[view]]\nname = 'a/b'\n", "view[1].name: expected a name of letters"),
+    ("[[view]]\nname = 'a'\n[[view]]\nname = 'a'\n",
+     'view[2].name: "a" is already the name of view[1]'),
+    ("[[view]]\nname = 'a'\nzoom = 2\n", "unknown key view[1].zoom"),
+    ("[[view]]\nname = 'a'\nposition = [0, 0, 0]\nfocal_point = [0, 0, 0]\n",
+     "view[1].position: must differ from focal_point"),
+])
+def test_bad_views_are_one_line_errors_naming_the_key(tmp_path, meshes, view, message):
+    scene = tmp_path / "s.toml"
+    scene.write_text(view + f"[[object]]\nmesh = '{meshes[0]}'\n")
+    proc = run_cli("render", str(scene), "-o", str(tmp_path / "{view}.png"))
+    assert proc.returncode == 2
+    assert proc.stderr.splitlines() == [f"polyshade: error: {scene}: " + proc.stderr.split(
+        f"{scene}: ", 1)[1].strip()]
+    assert message in proc.stderr
+    assert not list(tmp_path.glob("*.png"))
+
+
+# --- templates and plans refused before anything is loaded -------------------------------------
+
+
+@pytest.mark.parametrize(("args", "message"), [
+    (["-o", "{model}-{shade}.png"], "unknown field {shade} in the output template"),
+    (["-o", "{}.png"], "unknown field {} in the output template"),
+    (["-o", "{model.x}.png"], "unknown field {model.x}"),
+    (["-o", "{model!r}.png"], "conversions are not supported"),
+    (["-o", "{model.png"], "bad output template"),
+    (["-o", "{view:{width}}.png"], "nested fields are not supported"),
+    (["-o", "x.png", "--shading", "flat,phong"],
+     "x.png: shadings flat and phong would both write x.png (put {shading} in the output "
+     "name)"),
+    (["-o", "{shading}.png", "--turntable", "2"],
+     "views 0 and 1 would both write phong.png (put {view} in the output name)"),
+    (["-o", "{view:x>3}-{shading:.1}.png", "--shading", "flat,fast-phong"],
+     "shadings flat and fast-phong would both write xx0-f.png (their {shading} is the same)"),
+    (["-o", "{view:03d}.png", "--view", "front"], "--view front: a mesh has no views"),
+    (["-o", "{model:d}.png"], "{model:d} cannot format model"),
+    (["-o", "x.png", "--turntable", "0"], "--turntable"),
+    (["-o", "x.png", "--turntable", "2", "--view", "a"], "cannot be combined with"),
+    (["-o", "x.png", "--view", "a b"], "expected a view name"),
+])
+def test_bad_templates_and_plans_exit_2_before_any_mesh_is_loaded(tmp_path, args, message):
+    broken = tmp_path / "broken.obj"  # loading it would be an error of its own
+    broken.write_text("v 0 0 0\nf 1 2 3\n")
+    before = {p.name for p in tmp_path.iterdir()}
+    proc = run_cli("render", str(broken), *args, "--json", cwd=tmp_path)
+    assert proc.returncode == 2
+    assert len(proc.stderr.splitlines()) == 1 and message in proc.stderr, proc.stderr
+    assert json.loads(proc.stdout) == {"error": proc.stderr.strip(), "exit": 2}
+    assert nothing_written(tmp_path, before)
+
+
+def test_two_inputs_with_one_name_are_refused(tmp_path, meshes):
+    (tmp_path / "a").mkdir()
+    other = tmp_path / "a" / meshes[0].name
+    shutil.copy(meshes[0], other)
+    proc = run_cli("render", str(meshes[0]), str(other), "-o", str(tmp_path / "{model}.png"))
+    assert proc.returncode == 2
+    assert f"would both write {tmp_path / 'ball.png'} (their {{model}} is the same)" in (
+        proc.stderr)
+
+
+def test_template_fields_and_format_specs():
+    template = parse_template("out/{model}_{view:03d}_{width}x{height}{{}}.png")
+    assert template.fields == {"model", "view", "width", "height"}
+    assert template.expand({"model": "a", "view": 7, "width": 64, "height": 48}) == (
+        "out/a_007_64x48{}.png")
+    with pytest.raises(InputError, match="cannot format view 'front'"):
+        template.expand({"model": "a", "view": "front", "width": 1, "height": 1})
+
+
+# --- depfiles and make -------------------------------------------------------------------------
+
+
+def test_make_escaping_of_special_characters():
+    assert make_escaped("a b#c$d:e%f", target=True) == "a\\ b\\#c$$d\\:e\\%f"
+    assert make_escaped("a b%f", target=False) == "a\\ b%f"
+    text = depfile_text(["o 1.png"], ["m.obj", "m.mtl"])
+    assert text == "o\\ 1.png: \\\n  m.obj \\\n  m.mtl\n\nm.obj:\n\nm.mtl:\n"
+
+
+def textured_scene(folder: Path) -> Path:
+    """scene.toml with an OBJ, its MTL and the texture the MTL names, in ``folder``."""
+    (folder / "meshes").mkdir(parents=True)
+    v, f = shapes.cube()
+    obj = write_obj(folder / "meshes" / "box.obj", v, f)
+    obj.write_text("mtllib box.mtl\nusemtl red\n" + obj.read_text())
+    (folder / "meshes" / "box.mtl").write_text("newmtl red\nKd 0.8 0.1 0.1\n"
+                                                "map_Kd -s 1 1 1 tex.png\n")
+    (folder / "meshes" / "tex.png").write_bytes(b"not read")
+    (folder / "scene.toml").write_text("[render]\nresolution = [24, 18]\n"
+                                       "[[object]]\nmesh = 'meshes/box.obj'\n")
+    return folder / "scene.toml"
+
+
+def test_the_depfile_lists_the_outputs_and_every_file_read(tmp_path):
+    textured_scene(tmp_path)
+    proc = run_cli("render", "scene.toml", "-o", "out dir/{model}-{shading}.png", "--shading",
+                   "flat,phong", "--depfile", "out dir/scene.d", "--quiet", cwd=tmp_path)
+    assert proc.returncode == 0, proc.stderr
+    assert (tmp_path / "out dir" / "scene.d").read_text() == (
+        "out\\ dir/scene-flat.png out\\ dir/scene-phong.png: \\\n"
+        "  scene.toml \\\n  meshes/box.obj \\\n  meshes/box.mtl \\\n  meshes/tex.png\n\n"
+        "scene.toml:\n\nmeshes/box.obj:\n\nmeshes/box.mtl:\n\nmeshes/tex.png:\n")
+    assert sorted(p.name for p in (tmp_path / "out dir").iterdir()) == [
+        "scene-flat.png", "scene-phong.png", "scene.d"]
+
+
+def test_no_depfile_is_written_when_the_render_fails(tmp_path, meshes):
+    depfile = tmp_path / "x.d"
+    depfile.write_text("old\n")
+    broken = tmp_path / "broken.obj"
+    broken.write_text("v 0 0 0\nf 1 2 3\n")
+    proc = run_cli("render", str(meshes[0]), str(broken), "-o", str(tmp_path / "{model}.png"),
+                   "--depfile", str(depfile))
+    assert proc.returncode == 2 and depfile.read_text() == "old\n"
+    proc = run_cli("render", str(meshes[0]), "-o", str(tmp_path / "y.png"), "--depfile",
+                   str(tmp_path / "y.png"))
+    assert proc.returncode == 2 and "--depfile" in proc.stderr and "is also an output" in (
+        proc.stderr)
+
+
+MAKEFILE = """\
+POLYSHADE := {polyshade}
+all: out/scene.png
+out/%.png: %.toml
+\t$(POLYSHADE) render $< -o $@ --depfile out/$*.d --quiet
+\techo rendered $@ >> log.txt
+-include $(wildcard out/*.d)
+"""
+
+
+@pytest.mark.slow
+@pytest.mark.skipif(shutil.which("make") is None, reason="needs make")
+def test_make_rerenders_after_the_material_changes_and_not_otherwise(tmp_path):
+    """The README's pattern: a rule per image, its depfile included; make re-renders once
+    the MTL is touched, and does nothing when all is up to date."""
+    textured_scene(tmp_path)
+    polyshade = f"{sys.executable} -m polyshade_cli"
+    (tmp_path / "Makefile").write_text(MAKEFILE.format(polyshade=polyshade))
+
+    def make() -> list[str]:
+        subprocess.run(["make", "-s"], cwd=tmp_path, check=True, capture_output=True,
+                       timeout=120)
+        log = tmp_path / "log.txt"
+        return log.read_text().splitlines() if log.exists() else []
+
+    assert make() == ["rendered out/scene.png"]
+    assert make() == ["rendered out/scene.png"]  # up to date: nothing done
+    time.sleep(0.05)
+    (tmp_path / "meshes" / "box.mtl").touch()
+    assert make() == ["rendered out/scene.png"] * 2
+    assert make() == ["rendered out/scene.png"] * 2
+
+
+# --- the background writer ---------------------------------------------------------------------
+
+
+def test_the_writer_runs_jobs_in_order_and_raises_their_errors_in_the_caller():
+    with BackgroundWriter(pending=1) as writer:
+        for k in range(5):
+            writer.submit(k, lambda cancelled, k=k: k * k)
+        assert [r for _, r in writer.close()] == [0, 1, 4, 9, 16]
+
+    def fail(cancelled):
+        raise InputError("disk full")
+
+    with pytest.raises(InputError, match="disk full"):
+        with BackgroundWriter() as writer:
+            writer.submit(0, fail)
+            time.sleep(0.05)
+            writer.submit(1, lambda cancelled: 1)
+
+
+def test_leaving_the_writer_by_an_error_cancels_the_job_under_way():
+    started, seen = threading.Event(), []
+
+    def slow(cancelled):
+        started.set()
+        time.sleep(0.2)
+        seen.append(cancelled.is_set())
+        return "written"
+
+    with pytest.raises(KeyboardInterrupt):
+        with BackgroundWriter(pending=2) as writer:
+            writer.submit(0, slow)
+            writer.submit(1, lambda cancelled: seen.append("queued job ran"))
+            started.wait(5)
+            raise KeyboardInterrupt
+    assert seen == [True]  # the job under way saw the cancel; the queued one never ran
+
+
+@pytest.mark.slow
+def test_sigterm_in_a_turntable_batch_leaves_only_complete_images(tmp_path, meshes):
+    out = tmp_path / "out"
+    proc = subprocess.Popen([sys.executable, "-m", "polyshade_cli", "render", str(meshes[0]),
+                             "-o", str(out / "{view:03d}.png"), "--turntable", "200",
+                             "--resolution", "1024,1024", "--quiet"],
+                            stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + 60
+    while len(list(out.glob("*.png"))) < 3 and time.monotonic() < deadline:
+        time.sleep(0.01)
+    proc.send_signal(signal.SIGTERM)
+    _, err = proc.communicate(timeout=60)
+    assert (proc.returncode, err) == (143, "polyshade: terminated\n")
+    names = sorted(p.name for p in out.iterdir())
+    assert names and all(not n.startswith(".") for n in names) and len(names) < 200
+    assert names == [f"{k:03d}.png" for k in range(len(names))]  # in order, none skipped
+    for name in names:
+        image = oiio.ImageBuf(str(out / name))
+        assert not image.has_error and image.get_pixels().shape == (1024, 1024, 3)
+
+
+# --- the progress bar --------------------------------------------------------------------------
+
+
+def test_bar_line():
+    assert bar_line(3, 12, 2.0) == ("polyshade [######..................] 3/12 images  2.0 s"
+                                    "  ~6.0 s left")
+    assert bar_line(12, 12, 8.0).endswith("12/12 images  8.0 s")
+
+
+def stderr_on_a_terminal(args: list[str]) -> str:
+    """What ``polyshade ARGS`` writes to stderr when stderr is a terminal."""
+    leader, follower = pty.openpty()
+    proc = subprocess.Popen([sys.executable, "-m", "polyshade_cli", *args],
+                            stdout=subprocess.DEVNULL, stderr=follower)
+    os.close(follower)
+    chunks = []
+    while True:
+        try:
+            chunk = os.read(leader, 4096)
+        except OSError:  # the terminal closed
+            break
+        if not chunk:
+            break
+        chunks.append(chunk)
+    proc.wait(timeout=120)
+    os.close(leader)
+    assert proc.returncode == 0
+    return b"".join(chunks).decode()
+
+
+@pytest.mark.slow
+def test_the_progress_bar_is_drawn_on_a_terminal_only_and_not_with_quiet(tmp_path, meshes):
+    args = ["render", str(meshes[0]), "-o", str(tmp_path / "{view}.png"), "--turntable", "3",
+            *SMALL]
+    shown = stderr_on_a_terminal(args)
+    assert "polyshade [" in shown and "3/3 images" in shown and "\r\x1b[K" in shown
+    assert shown.count("wrote ") == 3
+    assert stderr_on_a_terminal([*args, "--quiet"]) == ""
+    piped = subprocess.run([sys.executable, "-m", "polyshade_cli", *args],
+                           capture_output=True, text=True, timeout=120)
+    assert "polyshade [" not in piped.stderr and "\r" not in piped.stderr
+    assert piped.stderr.count("wrote ") == 3
