@@ -7,6 +7,7 @@ Sections (each a markdown table, medians of ``--repeats`` runs):
   peak memory of a fresh process doing that render (each row runs in its own subprocess);
 - methods: every shading kernel alone on one visibility buffer, against Gouraud's;
 - fast-phong against Phong by pixels per triangle;
+- batches: shadings x turntable views in one process against one process per image;
 - whole process: ``polyshade render MESH -o out.png`` from a cold shell, with start-up
   (imports), load and write separately;
 - threads: the raster stage at 1 and 2 threads;
@@ -326,6 +327,86 @@ def large_image_section(tmp: Path, repeats: int) -> str:
                     rows))
 
 
+TIMED_PEAK_OF_CHILD = ("import resource, subprocess, sys, time; t = time.perf_counter(); "
+                       "p = subprocess.run(sys.argv[1:], check=True, capture_output=True, "
+                       "text=True); w = time.perf_counter() - t; print(w, resource.getrusage("
+                       "resource.RUSAGE_CHILDREN).ru_maxrss); print(p.stdout)")
+"""Runs a command, prints its wall time (s) and peak RSS (kB), then its stdout."""
+
+
+def measured(command: list[str]) -> tuple[float, float, str]:
+    """Wall seconds, peak RSS (bytes) and stdout of ``command``, in a process of its own."""
+    proc = subprocess.run([sys.executable, "-c", TIMED_PEAK_OF_CHILD, *command],
+                          capture_output=True, text=True, check=True)
+    head, _, out = proc.stdout.partition("\n")
+    wall, peak = head.split()
+    return float(wall), int(peak) * 1024.0, out
+
+
+def batch_runs(exe: str, mesh: Path, out: Path, shadings: list[str], views: int,
+               singles: int) -> tuple[float, float, dict, list[float], float]:
+    """One run of ``render MESH --shading S,... --turntable V`` in one process, then the
+    first ``singles`` of its images as one process each: the batch's wall seconds, peak RSS
+    and summed stage seconds, the single processes' wall seconds, and the peak RSS of the
+    first of them."""
+    common = ["--resolution", "1024,1024", "--quiet"]
+    wall, peak, report = measured([exe, "render", str(mesh), "-o",
+                                   str(out / "{shading}-{view}.png"), "--shading",
+                                   ",".join(shadings), "--turntable", str(views), "--json",
+                                   *common])
+    stages = json.loads(report)["timings_s"]
+    single_walls, single_peak = [], 0.0
+    images = [(s, k) for k in range(views) for s in shadings][:singles]
+    for shading, k in images:
+        w, p, _ = measured([exe, "render", str(mesh), "-o", str(out / "single.png"),
+                            "--shading", shading, "--camera-azimuth-angle",
+                            repr(360.0 * k / views), *common])
+        single_walls.append(w)
+        single_peak = single_peak or p
+    return wall, peak, stages, single_walls, single_peak
+
+
+def batch_section(tmp: Path, repeats: int) -> str:
+    """A batch of shadings x turntable views in one process against one process per image,
+    interleaved run by run (bunny: 4 x 8, igea_1m: 2 x 4, both at 1024 x 1024)."""
+    exe = str(Path(sys.executable).with_name("polyshade"))
+    cases = [("bunny.ply", ["flat", "gouraud", "phong", "fast-phong"], 8, 8),
+             ("igea_1m.ply", ["flat", "phong"], 4, 2)]
+    rows, splits = [], []
+    for name, shadings, views, singles in cases:
+        mesh = SHARED / name
+        if not mesh.exists():
+            continue
+        runs = [batch_runs(exe, mesh, tmp / "batch", shadings, views, singles)
+                for _ in range(repeats)]
+        images = len(shadings) * views
+        batch = statistics.median(r[0] for r in runs) / images
+        single = statistics.median(w for r in runs for w in r[3])
+        peak, single_peak = (statistics.median(r[i] for r in runs) for i in (1, 4))
+        rows.append([name, f"{len(shadings)} x {views}", single, batch, f"{batch / single:.2f}",
+                     f"{1 / single:.2f}", f"{1 / batch:.2f}", peak / 2**20, single_peak / 2**20,
+                     f"{peak / single_peak:.2f}"])
+        stages = {k: statistics.median(r[2][k] for r in runs)
+                  for k in ("load", "prepare", "raster", "shade", "write")}
+        splits.append([name, *stages.values()])
+    if not rows:
+        return "## Batches\n\nNeeds ../shared/meshes (bunny.ply, igea_1m.ply)."
+    return ("## Batches (`polyshade render MESH -o 'out/{shading}-{view}.png' --shading ... "
+            "--turntable N --resolution 1024,1024`)\n\n"
+            "The same images made by one process (each view rasterized once for its "
+            "shadings, each image compressed by the background writer while the next one "
+            "renders) and by one `polyshade render` process per image (the first images of "
+            "the batch, each alone), interleaved run by run; wall time of whole processes, "
+            "start-up included.\n\n"
+            + table(["mesh", "shadings x views", "per image, one process each (s)",
+                     "per image, batch (s)", "batch / one each", "images/s one each",
+                     "images/s batch", "peak RSS batch (MB)", "peak RSS one image (MB)",
+                     "RSS ratio"], rows)
+            + "\n\nStage seconds of the batch, summed over its images (write runs on its own "
+            "thread, beside the others):\n\n"
+            + table(["mesh", "load", "prepare", "raster", "shade", "write"], splits))
+
+
 def timed(command: list[str]) -> float:
     t = time.perf_counter()
     subprocess.run(command, check=True, capture_output=True)
@@ -392,6 +473,8 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--repeats", type=int, default=3)
     parser.add_argument("--output", type=Path, default=ROOT / "docs" / "performance.md")
+    parser.add_argument("--only", metavar="SECTION", help="run one section (e.g. batch) and "
+                        "print it, without writing the report")
     parser.add_argument("--one", nargs=5, metavar=("MESH", "W,H", "SHADING", "REPEATS",
                                                    "THREADS"),
                         help=argparse.SUPPRESS)
@@ -401,11 +484,15 @@ def main() -> None:
         w, h = (int(v) for v in size.split(","))
         print(json.dumps(one_render(Path(mesh), (w, h), shading, int(repeats), int(threads))))
         return
+    if args.only:
+        with tempfile.TemporaryDirectory() as tmp:
+            print(globals()[f"{args.only}_section"](Path(tmp), args.repeats))
+        return
     sections = [f"# Performance\n\nMade by `make bench` (`benchmarks/bench.py`) on "
                 f"{machine()}; medians of {args.repeats} runs. Rerun it to get this machine's "
                 "numbers."]
     with tempfile.TemporaryDirectory() as tmp:
-        for make in (renders_section, whole_process_section, large_image_section,
+        for make in (batch_section, renders_section, whole_process_section, large_image_section,
                      adversarial_section, methods_section, fast_phong_section, threads_section,
                      scaling_section):
             print(f"# {make.__name__}", file=sys.stderr)

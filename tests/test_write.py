@@ -2,14 +2,19 @@
 
 from __future__ import annotations
 
+from types import SimpleNamespace
+
 import numpy as np
 import OpenImageIO as oiio
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from polyshade_cli.errors import InputError
 from polyshade_cli.io.color import srgb_encode
 from polyshade_cli.io.image import png_pixels, write_image
 from polyshade_cli.pipeline.camera import build_camera
+from polyshade_cli.pipeline.composite import color_image, png_image
 from polyshade_cli.scene.model import CameraSettings
 
 
@@ -94,3 +99,24 @@ def test_srgb8_of_nan_is_zero():
     from polyshade_cli.io.color import srgb8
 
     assert srgb8(np.array([np.nan, 0.5], dtype=np.float32)).tolist() == [0, 188]
+
+
+@settings(max_examples=60, deadline=None)
+@given(seed=st.integers(0, 2**32 - 1), bits=st.sampled_from([8, 16]),
+       transparent=st.booleans(),
+       background=st.tuples(*[st.floats(0.0, 1.0, width=32)] * 3))
+def test_png_image_encodes_the_covered_pixels_as_png_pixels_encodes_the_whole(
+        seed, bits, transparent, background):
+    """The batch's PNG path (``composite.png_image``: the covered pixels' colours and the
+    background encoded apart) gives, value for value, the pixels of the float image that
+    ``color_image`` composes, encoded whole by ``png_pixels``."""
+    rng = np.random.default_rng(seed)
+    height, width = rng.integers(1, 12, 2)
+    pixel = np.flatnonzero(rng.random(height * width) < rng.random())
+    colors = rng.uniform(-0.5, 1.5, (3, len(pixel))).astype(np.float32)
+    colors[:, rng.random(len(pixel)) < 0.1] = 0.0031308  # the sRGB segments' junction
+    frags = SimpleNamespace(pixel=pixel, height=int(height), width=int(width))
+    whole = png_pixels(color_image(frags, colors, background, transparent), bits, transparent)
+    covered = png_image(pixel, (int(height), int(width)), colors, background, transparent,
+                        bits)
+    assert covered.dtype == whole.dtype and np.array_equal(covered, whole)

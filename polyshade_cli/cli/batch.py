@@ -8,6 +8,7 @@ the images of a view (prepare, camera, rasterization) do not depend on the shadi
 
 from __future__ import annotations
 
+import threading
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
@@ -18,7 +19,8 @@ from polyshade_cli.cli.plan import PlannedImage
 from polyshade_cli.io.image import write_image
 from polyshade_cli.io.meshdata import MeshData
 from polyshade_cli.io.writer import BackgroundWriter
-from polyshade_cli.pipeline.composite import depth_image
+from polyshade_cli.pipeline.composite import color_image, depth_image, png_image
+from polyshade_cli.pipeline.prepare import PreparedMesh
 from polyshade_cli.pipeline.render import (
     RenderResult,
     prepare_objects,
@@ -34,9 +36,10 @@ class WrittenImage:
     Attributes
     ----------
     planned : what was planned.
-    result : its render (``timings_s``: the seconds of the stages it ran; a stage shared by
-        several images counts in the first of them: ``load`` and ``prepare`` in an input's
-        first image, ``raster`` in a view's first).
+    result : its render (``image``: a PNG's encoded pixels, an EXR's linear RGBA;
+        ``timings_s``: the seconds of the stages it ran; a stage shared by several images
+        counts in the first of them: ``load`` and ``prepare`` in an input's first image,
+        ``raster`` in a view's first).
     write_s : seconds to encode and write it (on the writer's thread).
     """
 
@@ -59,42 +62,68 @@ def render_planned(plan: Sequence[PlannedImage], meshes: dict[Path, MeshData],
     bit_depth : PNG bits per channel.
     on_written : called with each image written.
     """
-    clock = time.perf_counter
+    def submit(image: PlannedImage, result: RenderResult) -> None:
+        writer.submit(WrittenImage(image, result, 0.0), _write_job(result, image, bit_depth))
+        report(writer.finished())
+
+    def report(done: list[tuple[WrittenImage, float | None]]) -> None:
+        for written, write_s in done:
+            on_written(WrittenImage(written.planned, written.result, write_s or 0.0))
+
     with BackgroundWriter(pending=1) as writer:
         for _, by_input in groupby(plan, key=lambda image: image.input_index):
-            by_input = list(by_input)
-            t0 = clock()
-            objects = prepare_objects(by_input[0].scene, meshes)
-            shared = {"load": load_s[by_input[0].input_index], "prepare": clock() - t0}
-            for _, by_view in groupby(by_input, key=lambda image: image.view_index):
-                by_view = list(by_view)
-                t0 = clock()
-                view = rasterize_view(by_view[0].scene, objects)
-                shared["raster"] = clock() - t0
-                depth = None
-                for image in by_view:
-                    t0 = clock()
-                    rgba, reports = shade_view(view, objects, image.scene)
-                    if depth is None and Path(image.output).suffix.lower() == ".exr":
-                        depth = depth_image(view.fragments)
-                    timings = {"load": 0.0, "prepare": 0.0, "raster": 0.0, **shared,
-                               "shade": clock() - t0}
-                    shared = {}
-                    result = RenderResult(image=rgba, depth=depth, camera=view.camera,
-                                          triangles=view.triangles, timings_s=timings,
-                                          shading_reports=reports)
-                    writer.submit(WrittenImage(image, result, 0.0), _write_job(result, image,
-                                                                               bit_depth))
-                    for done, write_s in writer.finished():
-                        on_written(WrittenImage(done.planned, done.result, write_s))
-        for done, write_s in writer.close():
-            on_written(WrittenImage(done.planned, done.result, write_s))
+            _render_input(list(by_input), meshes, load_s, bit_depth, submit)
+        report(writer.close())
 
 
-def _write_job(result: RenderResult, image: PlannedImage, bit_depth: int):
+def _render_input(images: list[PlannedImage], meshes: dict[Path, MeshData],
+                  load_s: Sequence[float], bit_depth: int,
+                  submit: Callable[[PlannedImage, RenderResult], None]) -> None:
+    """Prepare one input's objects once and render its views, handing each image to
+    ``submit``."""
+    start = time.perf_counter()
+    objects = prepare_objects(images[0].scene, meshes)
+    shared = {"load": load_s[images[0].input_index], "prepare": time.perf_counter() - start}
+    for _, by_view in groupby(images, key=lambda image: image.view_index):
+        _render_view(list(by_view), objects, shared, bit_depth, submit)
+        shared = {}
+
+
+def _render_view(images: list[PlannedImage], objects: list[PreparedMesh],
+                 shared: dict[str, float], bit_depth: int,
+                 submit: Callable[[PlannedImage, RenderResult], None]) -> None:
+    """Rasterize one view once and shade each of its images from that visibility buffer;
+    ``shared`` holds the seconds of the stages shared with earlier images, which the first
+    image counts. The view's buffers are freed on return, before the next view."""
+    start = time.perf_counter()
+    view = rasterize_view(images[0].scene, objects)
+    frags = view.fragments
+    shared = {**shared, "raster": time.perf_counter() - start}
+    depth = None
+    for image in images:
+        start = time.perf_counter()
+        colors, reports = shade_view(view, objects, image.scene)
+        settings = image.scene.render
+        if Path(image.output).suffix.lower() == ".exr":
+            pixels = color_image(frags, colors, settings.background, settings.transparent)
+            depth = depth_image(frags) if depth is None else depth
+        else:  # only the covered pixels are encoded; the writer compresses
+            pixels = png_image(frags.pixel, (frags.height, frags.width), colors,
+                               settings.background, settings.transparent, bit_depth)
+        del colors
+        timings = {"load": 0.0, "prepare": 0.0, "raster": 0.0, **shared,
+                   "shade": time.perf_counter() - start}
+        shared = {}
+        submit(image, RenderResult(image=pixels, depth=depth, camera=view.camera,
+                                   triangles=view.triangles, timings_s=timings,
+                                   shading_reports=reports))
+
+
+def _write_job(result: RenderResult, image: PlannedImage, bit_depth: int
+               ) -> Callable[[threading.Event], float | None]:
     """The writer's job for one image: write it, return the seconds it took (None if it
     was cancelled)."""
-    def job(cancelled) -> float | None:
+    def job(cancelled: threading.Event) -> float | None:
         start = time.perf_counter()
         written = write_image(Path(image.output), result.image, result.depth, result.camera,
                               bit_depth=bit_depth, alpha=image.scene.render.transparent,

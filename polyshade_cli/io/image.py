@@ -131,15 +131,26 @@ def png_pixels(image: np.ndarray, bit_depth: int, alpha: bool) -> np.ndarray:
 
 def _quantized(image: np.ndarray, bit_depth: int, alpha: bool) -> np.ndarray:
     """``png_pixels`` of one band of rows (h, W, 4) float32: (h, W, 3 or 4)."""
+    rgb = png_levels(image[..., :3], bit_depth)
+    if not alpha:
+        return rgb
+    return np.concatenate([rgb, alpha_levels(image[..., 3:4], bit_depth)], axis=2)
+
+
+def png_levels(linear: np.ndarray, bit_depth: int) -> np.ndarray:
+    """The sRGB-encoded PNG levels (same shape; uint8 or uint16) of float32 linear colour
+    values, clamped to [0, 1]."""
     if bit_depth == 8:
-        rgb = srgb8(image[..., :3])
-        if not alpha:
-            return rgb
-        a = np.rint(np.clip(image[..., 3:4], 0.0, 1.0) * 255).astype(np.uint8)
-        return np.concatenate([rgb, a], axis=2)
-    rgb = np.rint(srgb_encode(image[..., :3]) * 65535)
-    parts = [rgb, np.rint(np.clip(image[..., 3:4], 0.0, 1.0) * 65535)] if alpha else [rgb]
-    return np.concatenate(parts, axis=2).astype(np.uint16)
+        return srgb8(linear)
+    return np.rint(srgb_encode(linear) * 65535).astype(np.uint16)
+
+
+def alpha_levels(alpha: np.ndarray, bit_depth: int) -> np.ndarray:
+    """The PNG levels (same shape; uint8 or uint16) of alpha values, clamped to [0, 1]
+    (alpha is not sRGB-encoded)."""
+    top = 255 if bit_depth == 8 else 65535
+    return np.rint(np.clip(alpha, 0.0, 1.0) * top).astype(np.uint8 if bit_depth == 8
+                                                          else np.uint16)
 
 
 def imath_matrix(m: np.ndarray) -> tuple[float, ...]:
@@ -156,8 +167,9 @@ def write_image(path: Path, image: np.ndarray, depth: np.ndarray | None, camera:
     ----------
     path : Path
         The destination (see ``check_output_path``).
-    image : (H, W, 4) float32
-        Linear RGBA.
+    image : (H, W, 4) float32, or (H, W, 3 or 4) uint8 or uint16 for a PNG
+        Linear RGBA; or a PNG's pixels, already encoded (``png_pixels``), whose type and
+        channels then give the bit depth and alpha.
     depth : (H, W) float32, or None for a PNG
         View depth (EXR channel Z; +inf where nothing is drawn).
     camera : ImageCamera
@@ -189,6 +201,11 @@ def write_image(path: Path, image: np.ndarray, depth: np.ndarray | None, camera:
         def band(top: int, bottom: int) -> np.ndarray:  # RGBA and Z, float32
             return np.concatenate([image[top:bottom], depth[top:bottom, :, None]], axis=2
                                   ).astype(np.float32)
+    elif image.dtype.kind == "u":
+        spec = _png_spec(image.shape[:2], 8 * image.dtype.itemsize, image.shape[2] == 4)
+
+        def band(top: int, bottom: int) -> np.ndarray:
+            return image[top:bottom]
     else:
         spec = _png_spec(image.shape[:2], bit_depth, alpha)
 

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from polyshade_cli.io.image import alpha_levels, png_levels
 from polyshade_cli.pipeline.raster.fragments import Fragments
 
 
@@ -27,3 +28,25 @@ def depth_image(frags: Fragments) -> np.ndarray:
     depth = np.full(frags.height * frags.width, np.inf, dtype=np.float32)
     depth[frags.pixel] = frags.depth
     return depth.reshape(frags.height, frags.width)
+
+
+def png_image(pixel: np.ndarray, shape: tuple[int, int], colors: np.ndarray,
+              background: tuple[float, float, float], transparent: bool, bit_depth: int
+              ) -> np.ndarray:
+    """The PNG pixels (H, W, 3, or 4 if ``transparent``) uint8 or uint16 of the image that
+    ``color_image`` makes, encoded as ``io.image.png_pixels`` encodes it, value for value:
+    only the covered pixels' colours (3, P) float32 (at the flat indices ``pixel`` (P,),
+    ``Fragments.pixel``, of an image of ``shape`` (H, W)) and the background are
+    encoded."""
+    fill = np.array((0.0, 0.0, 0.0, 0.0) if transparent else (*background, 1.0), np.float32)
+    channels = 4 if transparent else 3
+    levels = np.concatenate([png_levels(fill[:3], bit_depth),
+                             alpha_levels(fill[3:], bit_depth)])[:channels]
+    out = np.empty((shape[0] * shape[1], channels), dtype=levels.dtype)
+    out[:] = levels
+    covered = png_levels(colors, bit_depth)
+    for c in range(3):  # a column at a time: far faster than scattering rows
+        out[:, c][pixel] = covered[c]
+    if transparent:
+        out[:, 3][pixel] = alpha_levels(np.float32(1.0), bit_depth)
+    return out.reshape(*shape, channels)

@@ -220,19 +220,18 @@ def rasterize_view(scene: Scene, objects: list[PreparedMesh]) -> RasterizedView:
 
 def shade_view(view: RasterizedView, objects: list[PreparedMesh], scene: Scene
                ) -> tuple[np.ndarray, dict[str, dict[str, int]]]:
-    """Shade a rasterized view with the scene's methods, materials and lights: the (H, W, 4)
-    float32 linear RGBA image and the methods' reports (``RenderResult.shading_reports``).
-    ``scene`` is the one ``view`` was rasterized for, or one that differs from it in
-    shading methods, materials and lights only."""
+    """Shade a rasterized view with the scene's methods, materials and lights: the linear
+    colours (3, P) float32 of its visible pixels (``view.fragments.pixel``) and the
+    methods' reports (``RenderResult.shading_reports``). ``scene`` is the one ``view`` was
+    rasterized for, or one that differs from it in shading methods, materials and lights
+    only."""
     lighting = scene_lighting(scene, view.camera)
     colors, reports = shade_objects(view.fragments, view.face_offsets, objects, scene,
                                     view.camera, lighting)
     if not np.isfinite(colors).all():
         raise RuntimeError(f"{int((~np.isfinite(colors)).any(axis=0).sum())} pixels have "
                            "non-finite colours")
-    image = color_image(view.fragments, colors, scene.render.background,
-                        scene.render.transparent)
-    return image, reports
+    return colors, reports
 
 
 def render_scene(scene: Scene, meshes: dict[Path, MeshData] | None = None) -> RenderResult:
@@ -247,7 +246,9 @@ def render_scene(scene: Scene, meshes: dict[Path, MeshData] | None = None) -> Re
     t2 = clock()
     view = rasterize_view(scene, objects)
     t3 = clock()
-    image, reports = shade_view(view, objects, scene)
+    colors, reports = shade_view(view, objects, scene)
+    image = color_image(view.fragments, colors, scene.render.background,
+                        scene.render.transparent)
     depth = depth_image(view.fragments)
     t4 = clock()
     return RenderResult(image=image, depth=depth, camera=view.camera, triangles=view.triangles,
