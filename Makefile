@@ -35,8 +35,12 @@ $(VENV)/.installed-test: $(VENV)/.installed
 out:
 	mkdir -p out
 
-out/%.png: scenes/%.toml $(wildcard scenes/meshes/*) $(SOURCES) $(VENV)/.compiled | out
-	$(BIN)/polyshade render $< -o $@ --quiet
+# Each render writes out/SCENE.d, the meshes and material files it read (--depfile), which
+# make reads back: an image is made again when its scene, a file it read or the code changes.
+out/%.png: scenes/%.toml $(SOURCES) $(VENV)/.compiled | out
+	$(BIN)/polyshade render $< -o $@ --depfile out/$*.d --quiet
+
+-include $(RENDERS:.png=.d)
 
 # The gate: lint, then every test; the 15 slowest, and one line of how many were skipped and
 # why (the tests of ../shared/meshes, without that folder beside the repository).

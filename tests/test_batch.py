@@ -18,6 +18,7 @@ from pathlib import Path
 import numpy as np
 import OpenImageIO as oiio
 import pytest
+import trimesh
 from conftest import write_obj
 from inprocess import run_cli
 
@@ -227,8 +228,9 @@ def test_template_fields_and_format_specs():
 def test_make_escaping_of_special_characters():
     assert make_escaped("a b#c$d:e%f", target=True) == "a\\ b\\#c$$d\\:e\\%f"
     assert make_escaped("a b%f", target=False) == "a\\ b%f"
-    text = depfile_text(["o 1.png"], ["m.obj", "m.mtl"])
-    assert text == "o\\ 1.png: \\\n  m.obj \\\n  m.mtl\n\nm.obj:\n\nm.mtl:\n"
+    text = depfile_text(["o 1.png", "o%2.png"], ["s.toml"], ["m.obj", "m%.mtl"])
+    assert text == ("o\\ 1.png o\\%2.png: \\\n  s.toml \\\n  m.obj \\\n  m%.mtl\n"
+                    "\nm.obj:\n\nm\\%.mtl:\n")
 
 
 def textured_scene(folder: Path) -> Path:
@@ -253,7 +255,7 @@ def test_the_depfile_lists_the_outputs_and_every_file_read(tmp_path):
     assert (tmp_path / "out dir" / "scene.d").read_text() == (
         "out\\ dir/scene-flat.png out\\ dir/scene-phong.png: \\\n"
         "  scene.toml \\\n  meshes/box.obj \\\n  meshes/box.mtl \\\n  meshes/tex.png\n\n"
-        "scene.toml:\n\nmeshes/box.obj:\n\nmeshes/box.mtl:\n\nmeshes/tex.png:\n")
+        "meshes/box.obj:\n\nmeshes/box.mtl:\n\nmeshes/tex.png:\n")
     assert sorted(p.name for p in (tmp_path / "out dir").iterdir()) == [
         "scene-flat.png", "scene-phong.png", "scene.d"]
 
@@ -272,37 +274,41 @@ def test_no_depfile_is_written_when_the_render_fails(tmp_path, meshes):
         proc.stderr)
 
 
-MAKEFILE = """\
-POLYSHADE := {polyshade}
-all: out/scene.png
-out/%.png: %.toml
-\t$(POLYSHADE) render $< -o $@ --depfile out/$*.d --quiet
-\techo rendered $@ >> log.txt
--include $(wildcard out/*.d)
-"""
+def readme_makefile() -> str:
+    """The README's Makefile example (its first ``make`` block)."""
+    readme = (Path(__file__).resolve().parents[1] / "README.md").read_text()
+    return readme.split("```make\n", 1)[1].split("```", 1)[0]
 
 
 @pytest.mark.slow
 @pytest.mark.skipif(shutil.which("make") is None, reason="needs make")
-def test_make_rerenders_after_the_material_changes_and_not_otherwise(tmp_path):
-    """The README's pattern: a rule per image, its depfile included; make re-renders once
-    the MTL is touched, and does nothing when all is up to date."""
+def test_the_readme_makefile_rerenders_what_a_changed_material_touches_only(tmp_path):
+    """The README's Makefile, run by make -j2 in a folder of an OBJ with its MTL and
+    texture, and a PLY: everything is made once, nothing the second time, and touching the
+    MTL re-renders the OBJ's image alone."""
     textured_scene(tmp_path)
-    polyshade = f"{sys.executable} -m polyshade_cli"
-    (tmp_path / "Makefile").write_text(MAKEFILE.format(polyshade=polyshade))
+    v, f, _ = shapes.icosphere(2)
+    ball = tmp_path / "meshes" / "ball.ply"
+    trimesh.Trimesh(v, f, process=False).export(ball)
+    polyshade = f"{sys.executable} -m polyshade_cli render"
+    (tmp_path / "Makefile").write_text(readme_makefile().replace("polyshade render",
+                                                                 polyshade))
 
-    def make() -> list[str]:
-        subprocess.run(["make", "-s"], cwd=tmp_path, check=True, capture_output=True,
+    def make() -> dict[str, int]:
+        subprocess.run(["make", "-s", "-j2"], cwd=tmp_path, check=True, capture_output=True,
                        timeout=120)
-        log = tmp_path / "log.txt"
-        return log.read_text().splitlines() if log.exists() else []
+        return {p.name: p.stat().st_mtime_ns for p in (tmp_path / "out").glob("*.png")}
 
-    assert make() == ["rendered out/scene.png"]
-    assert make() == ["rendered out/scene.png"]  # up to date: nothing done
+    first = make()
+    assert sorted(first) == ["ball.png", "box.png"]
+    assert (tmp_path / "out" / "box.d").read_text().startswith(
+        "out/box.png: \\\n  meshes/box.obj \\\n  meshes/box.mtl \\\n  meshes/tex.png\n")
+    assert make() == first  # up to date: nothing done
     time.sleep(0.05)
     (tmp_path / "meshes" / "box.mtl").touch()
-    assert make() == ["rendered out/scene.png"] * 2
-    assert make() == ["rendered out/scene.png"] * 2
+    second = make()
+    assert second["ball.png"] == first["ball.png"] and second["box.png"] > first["box.png"]
+    assert make() == second
 
 
 # --- the background writer ---------------------------------------------------------------------

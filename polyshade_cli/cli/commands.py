@@ -22,7 +22,7 @@ from click.core import ParameterSource
 
 from polyshade_cli import __version__
 from polyshade_cli.cli.batch import WrittenImage, render_planned
-from polyshade_cli.cli.depfile import check_depfile_paths, files_read, write_depfile
+from polyshade_cli.cli.depfile import check_depfile_paths, files_found, write_depfile
 from polyshade_cli.cli.guards import (
     available_cores,
     check_memory,
@@ -109,9 +109,9 @@ def render(ctx: click.Context, inputs: tuple[str, ...], output: str, **opts) -> 
     for scene in views.values():  # the shadings of a view share its camera
         check_camera(scene, meshes)
     if depfile is not None:
-        prerequisites = [f for src, scene in zip(inputs, scenes, strict=True)
-                         for f in files_read(src, scene, meshes)]
-        check_depfile_paths(depfile, [*(image.output for image in plan), *prerequisites])
+        found = [f for src, scene in zip(inputs, scenes, strict=True)
+                 for f in files_found(src, scene, meshes)]
+        check_depfile_paths(depfile, [*(image.output for image in plan), *inputs, *found])
     quiet = opts["quiet"]
     if not quiet:
         for warning in [*ignored, *(w for mesh in meshes.values() for w in mesh.warnings)]:
@@ -123,8 +123,7 @@ def render(ctx: click.Context, inputs: tuple[str, ...], output: str, **opts) -> 
             progress.advance(None if quiet else wrote_line(records[-1]))
         render_planned(plan, meshes, load_s, int(opts["bit_depth"]), on_written)
     if depfile is not None:
-        write_depfile(depfile, [image.output for image in plan],
-                      list(dict.fromkeys(prerequisites)))
+        write_depfile(depfile, [image.output for image in plan], inputs, found)
     if opts["as_json"]:
         click.echo(json.dumps(run_report(records, time.perf_counter() - start)))
 

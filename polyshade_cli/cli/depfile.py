@@ -2,9 +2,10 @@
 
 One rule makes every output of the run a target of every file the run read (the inputs,
 the meshes of scene files, OBJ material libraries and the texture files they reference),
-and an empty rule for each of those files, so that Make does not stop when one is deleted
-or renamed. Paths are written as given on the command line; files found through a scene
-file given as a relative path are written relative to the working folder.
+and an empty rule for each of the files found through the inputs, so that Make does not stop
+when one is deleted or renamed (as ``-MP`` adds for every header but the main file). Paths
+are written as given on the command line; files found through a scene file given as a
+relative path are written relative to the working folder.
 """
 
 from __future__ import annotations
@@ -46,10 +47,10 @@ def shown_path(path: Path, source: str) -> str:
     return str(path)
 
 
-def files_read(source: str, scene: Scene, meshes: dict[Path, MeshData]) -> list[str]:
-    """The files one input made the run read, as the depfile names them: the input itself,
-    then its scene's meshes and the files their reading depended on."""
-    found = [source]
+def files_found(source: str, scene: Scene, meshes: dict[Path, MeshData]) -> list[str]:
+    """The files the input ``source`` made the run read besides itself, as the depfile names
+    them: its scene's meshes and the files their reading depended on."""
+    found = []
     for obj in scene.objects:
         mesh = meshes[obj.mesh]
         if scene.source is not None:
@@ -58,23 +59,25 @@ def files_read(source: str, scene: Scene, meshes: dict[Path, MeshData]) -> list[
     return list(dict.fromkeys(found))
 
 
-def depfile_text(targets: Sequence[str], prerequisites: Sequence[str]) -> str:
-    """The text of a dependency file: ``targets: prerequisites`` (continued over lines),
-    then ``prerequisite:`` for each prerequisite."""
+def depfile_text(targets: Sequence[str], inputs: Sequence[str], found: Sequence[str]) -> str:
+    """The text of a dependency file: ``targets: inputs found`` (continued over lines), then
+    ``file:`` for each of the ``found`` files."""
     head = " ".join(make_escaped(t, target=True) for t in targets) + ":"
-    lines = [head, *(make_escaped(p, target=False) for p in prerequisites)]
-    rule = " \\\n  ".join(lines)
-    return rule + "\n" + "".join(f"\n{make_escaped(p, target=True)}:\n"
-                                 for p in prerequisites)
+    files = list(dict.fromkeys([*inputs, *found]))
+    rule = " \\\n  ".join([head, *(make_escaped(p, target=False) for p in files)])
+    phony = [p for p in dict.fromkeys(found) if p not in inputs]
+    return rule + "\n" + "".join(f"\n{make_escaped(p, target=True)}:\n" for p in phony)
 
 
-def write_depfile(path: Path, targets: Sequence[str], prerequisites: Sequence[str]) -> None:
-    """Write the dependency file atomically (a temporary file renamed over ``path``)."""
+def write_depfile(path: Path, targets: Sequence[str], inputs: Sequence[str],
+                  found: Sequence[str]) -> None:
+    """Write the dependency file (``depfile_text``) atomically: a temporary file renamed
+    over ``path``."""
     check_writable_file(path, "dependency file")
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = temporary_path(path)
     try:
-        tmp.write_text(depfile_text(targets, prerequisites), encoding="utf-8")
+        tmp.write_text(depfile_text(targets, inputs, found), encoding="utf-8")
         os.replace(tmp, path)
     except OSError as error:
         raise InputError(f"{path}: cannot write dependency file: {error.strerror}") from None
