@@ -630,9 +630,18 @@ def test_mutated_scene_loads_or_fails_cleanly(property_folder: Path, data: st.Da
         assert isinstance(loaded, Scene)
 
 
+def test_documented_view_example_loads(tmp_path: Path) -> None:
+    doc = (Path(__file__).parents[1] / "docs" / "scene-format.md").read_text(encoding="utf-8")
+    example = doc.split("## `[[view]]`", 1)[1].split("```toml\n", 1)[1].split("```", 1)[0]
+    touch(tmp_path / "meshes" / "bunny.ply")
+    loaded = load_scene(write(tmp_path / "bunny-views.toml", example))
+    assert [(v.name, v.camera.azimuth, v.camera.elevation) for v in loaded.views] == [
+        ("front", 0.0, 15.0), ("side", 90.0, 15.0)]
+
+
 def test_documented_example_loads(tmp_path: Path) -> None:
     doc = (Path(__file__).parents[1] / "docs" / "scene-format.md").read_text(encoding="utf-8")
-    example = doc.split("```toml\n", 1)[1].split("```", 1)[0]
+    example = doc.split("## Example", 1)[1].split("```toml\n", 1)[1].split("```", 1)[0]
     touch(tmp_path / "meshes" / "bunny.ply")
     touch(tmp_path / "meshes" / "floor.obj")
     loaded = load_scene(write(tmp_path / "scenes" / "example.toml", example))
