@@ -87,27 +87,11 @@ def render(ctx: click.Context, inputs: tuple[str, ...], output: str, **opts) -> 
     scenes = [read_input(Path(src)) for src in inputs]
     scenes = [replace(s, render=replace(s.render, threads=threads)) for s in scenes]
     plan = plan_images(inputs, scenes, given, shadings, template)
-    for image in plan:
-        check_output_path(Path(image.output))
-        schema.check_output(given, Path(image.output).suffix)
     depfile = opts["depfile"]
-    if depfile is not None:
-        check_depfile(depfile, plan)
-    for image in plan:
-        validate_scene(image.scene)
-        check_pixels(image.scene, opts["max_pixels"])
-        check_memory(image.scene, memory_available())
+    check_plan(plan, given, opts["max_pixels"], depfile)
     ignored = ignored_method_options(given, [image.scene for image in plan], METHODS)
     # Every input is read before any output is written: a bad input writes nothing.
-    meshes: dict[Path, MeshData] = {}
-    firsts = {image.input_index: image.scene for image in reversed(plan)}
-    load_s = [load_new_meshes(firsts[i], meshes) for i in range(len(inputs))]
-    views = {}
-    for image in plan:
-        check_memory(image.scene, memory_available(), meshes)
-        views.setdefault((image.input_index, image.view_index), image.scene)
-    for scene in views.values():  # the shadings of a view share its camera
-        check_camera(scene, meshes)
+    meshes, load_s = load_plan(plan, len(inputs))
     if depfile is not None:
         found = [f for src, scene in zip(inputs, scenes, strict=True)
                  for f in files_found(src, scene, meshes)]
@@ -126,6 +110,39 @@ def render(ctx: click.Context, inputs: tuple[str, ...], output: str, **opts) -> 
         write_depfile(depfile, [image.output for image in plan], inputs, found)
     if opts["as_json"]:
         click.echo(json.dumps(run_report(records, time.perf_counter() - start)))
+
+
+def check_plan(plan: list[PlannedImage], given: dict, max_pixels: int,
+               depfile: Path | None) -> None:
+    """Refuse, before any mesh is loaded, a plan whose outputs cannot be written, whose
+    options do not apply to them, whose methods cannot render their objects, or whose
+    images are too large for ``--max-pixels`` or the memory available."""
+    for image in plan:
+        check_output_path(Path(image.output))
+        schema.check_output(given, Path(image.output).suffix)
+    if depfile is not None:
+        check_depfile(depfile, plan)
+    for image in plan:
+        validate_scene(image.scene)
+        check_pixels(image.scene, max_pixels)
+        check_memory(image.scene, memory_available())
+
+
+def load_plan(plan: list[PlannedImage], n_inputs: int
+              ) -> tuple[dict[Path, MeshData], list[float]]:
+    """Load every mesh of the plan once, then check each image's memory and each view's
+    camera on them; return the meshes by path and the seconds each input's loading
+    took."""
+    meshes: dict[Path, MeshData] = {}
+    firsts = {image.input_index: image.scene for image in reversed(plan)}
+    load_s = [load_new_meshes(firsts[i], meshes) for i in range(n_inputs)]
+    views = {}
+    for image in plan:
+        check_memory(image.scene, memory_available(), meshes)
+        views.setdefault((image.input_index, image.view_index), image.scene)
+    for scene in views.values():  # the shadings of a view share its camera
+        check_camera(scene, meshes)
+    return meshes, load_s
 
 
 def wrote_line(record: dict) -> str:

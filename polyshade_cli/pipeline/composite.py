@@ -42,8 +42,9 @@ def png_image(pixel: np.ndarray, shape: tuple[int, int], colors: np.ndarray,
     channels = 4 if transparent else 3
     levels = np.concatenate([png_levels(fill[:3], bit_depth),
                              alpha_levels(fill[3:], bit_depth)])[:channels]
-    out = np.empty((shape[0] * shape[1], channels), dtype=levels.dtype)
-    out[:] = levels
+    # the background pixel repeated as bytes: a copy at memory speed, unlike a broadcast
+    out = np.frombuffer(bytearray(levels.tobytes() * (shape[0] * shape[1])),
+                        dtype=levels.dtype).reshape(-1, channels)
     covered = png_levels(colors, bit_depth)
     for c in range(3):  # a column at a time: far faster than scattering rows
         out[:, c][pixel] = covered[c]
