@@ -85,6 +85,21 @@ def test_a_batch_is_byte_identical_to_single_renders_and_its_json_matches(tmp_pa
         assert r["triangles"]["input"] > 0 and r["width"] == 40
 
 
+def test_every_view_of_a_floors_turntable_sees_it_from_above(tmp_path):
+    """A flat scene that the default camera would see edge-on is seen from 45 degrees
+    above it; a turntable (an azimuth) turns that view, so no view is edge-on."""
+    v, f = shapes.ground(4.0, 4)
+    floor = write_obj(tmp_path / "floor.obj", v, f)
+    proc = run_cli("render", str(floor), "-o", str(tmp_path / "{view}.png"), "--turntable",
+                   "4", *SMALL, "--json", "--quiet")
+    records = json.loads(proc.stdout)["renders"]
+    for r in records:
+        camera = r["camera"]
+        sight = np.subtract(camera["focal_point"], camera["position"])
+        assert sight[1] / np.linalg.norm(sight) == pytest.approx(-np.sqrt(0.5))
+        assert r["triangles"]["rasterized"] == r["triangles"]["input"]
+
+
 def test_views_of_one_rasterization_share_it_and_their_shading_differs(tmp_path, meshes):
     proc = run_cli("render", str(meshes[0]), "-o", str(tmp_path / "{shading}.exr"),
                    "--shading", "flat,phong", *SMALL, "--json", "--quiet")
@@ -201,6 +216,29 @@ def test_bad_templates_and_plans_exit_2_before_any_mesh_is_loaded(tmp_path, args
     assert len(proc.stderr.splitlines()) == 1 and message in proc.stderr, proc.stderr
     assert json.loads(proc.stdout) == {"error": proc.stderr.strip(), "exit": 2}
     assert nothing_written(tmp_path, before)
+
+
+@pytest.mark.parametrize("args", [["-o", "out.png/{shading}.png", "--shading", "flat",
+                                   "--depfile", "out.png"],
+                                  ["-o", "o/{view}/a.png", "--depfile", "o/0"]])
+def test_a_file_that_another_outputs_folder_would_be_is_refused(tmp_path, meshes, args):
+    proc = run_cli("render", str(meshes[0]), *args, *SMALL, cwd=tmp_path)
+    assert proc.returncode == 2 and "would be both a file and the folder of" in proc.stderr
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_a_folder_that_cannot_be_made_is_an_input_error_before_any_image(tmp_path, meshes):
+    (tmp_path / "ro").mkdir()
+    (tmp_path / "ro" / "file").write_text("")
+    proc = run_cli("render", str(meshes[0]), str(meshes[1]), "-o",
+                   str(tmp_path / "{model}" / "x.png"), "--depfile",
+                   str(tmp_path / "ro" / "file" / "x.d"), *SMALL)
+    assert proc.returncode == 2 and len(proc.stderr.splitlines()) == 1
+    assert "x.d" in proc.stderr and sorted(p.name for p in tmp_path.iterdir()) == ["ro"]
+    if Path("/proc/self").is_dir():  # a folder that passes the checks but cannot be made
+        proc = run_cli("render", str(meshes[0]), "-o", "/proc/polyshade-test/{model}.png",
+                       *SMALL)
+        assert proc.returncode == 2 and len(proc.stderr.splitlines()) == 1, proc.stderr
 
 
 def test_two_inputs_with_one_name_are_refused(tmp_path, meshes):
@@ -346,6 +384,61 @@ def test_leaving_the_writer_by_an_error_cancels_the_job_under_way():
             started.wait(5)
             raise KeyboardInterrupt
     assert seen == [True]  # the job under way saw the cancel; the queued one never ran
+
+
+class Alarm(Exception):
+    """Raised by the SIGALRM handler: a signal arriving while the main thread waits."""
+
+
+@pytest.fixture
+def alarm():
+    """``alarm(seconds)`` raises ``Alarm`` in the main thread after ``seconds``."""
+    def handler(signum, frame):
+        raise Alarm
+
+    previous = signal.signal(signal.SIGALRM, handler)
+    yield lambda seconds: signal.setitimer(signal.ITIMER_REAL, seconds)
+    signal.setitimer(signal.ITIMER_REAL, 0)
+    signal.signal(signal.SIGALRM, previous)
+
+
+def slow_job(log: list, seconds: float):
+    def job(cancelled):
+        time.sleep(seconds)
+        log.append("cancelled" if cancelled.is_set() else "done")
+    return job
+
+
+def test_a_signal_while_the_writer_finishes_waits_for_the_job_under_way(alarm):
+    """A signal while ``close`` waits for the last job (the end of every run): the
+    exception comes once that job, cancelled, has ended (it removes its temporary file),
+    not while it still runs in a thread that the process would kill."""
+    log: list[str] = []
+    writer = BackgroundWriter(pending=1)
+    start = time.monotonic()
+    with pytest.raises(Alarm):
+        with writer:
+            writer.submit(0, slow_job(log, 0.6))
+            alarm(0.2)
+            writer.close()
+    assert log == ["cancelled"] and time.monotonic() - start >= 0.55
+    assert writer._stopped.is_set()
+
+
+def test_a_signal_while_close_waits_for_room_in_the_queue_does_not_hang(alarm):
+    """``close`` waits for room in a full queue to ask the thread to stop; a signal there
+    must still stop it (and drop the job still queued)."""
+    log: list[str] = []
+    writer = BackgroundWriter(pending=1)
+    start = time.monotonic()
+    with pytest.raises(Alarm):
+        with writer:
+            writer.submit(0, slow_job(log, 0.6))
+            writer.submit(1, slow_job(log, 0.6))
+            alarm(0.2)
+            writer.close()
+    assert time.monotonic() - start < 5 and writer._stopped.is_set()
+    assert log == ["cancelled"]
 
 
 @pytest.mark.slow

@@ -63,12 +63,12 @@ def render_planned(plan: Sequence[PlannedImage], meshes: dict[Path, MeshData],
     on_written : called with each image written.
     """
     def submit(image: PlannedImage, result: RenderResult) -> None:
-        writer.submit(WrittenImage(image, result, 0.0), _write_job(result, image, bit_depth))
+        writer.submit((image, result), _write_job(result, image, bit_depth))
         report(writer.finished())
 
-    def report(done: list[tuple[WrittenImage, float | None]]) -> None:
-        for written, write_s in done:
-            on_written(WrittenImage(written.planned, written.result, write_s or 0.0))
+    def report(done: list[tuple[tuple[PlannedImage, RenderResult], float]]) -> None:
+        for (image, result), write_s in done:
+            on_written(WrittenImage(image, result, write_s))
 
     with BackgroundWriter(pending=1) as writer:
         for _, by_input in groupby(plan, key=lambda image: image.input_index):

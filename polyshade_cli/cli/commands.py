@@ -35,7 +35,7 @@ from polyshade_cli.cli.plan import PlannedImage, parse_template, plan_images
 from polyshade_cli.cli.progress import Progress
 from polyshade_cli.cli.reports import image_report, run_report
 from polyshade_cli.errors import InputError, Terminated, raise_terminated
-from polyshade_cli.io.image import check_output_path, check_writable_file
+from polyshade_cli.io.image import check_output_path, check_writable_file, make_folder
 from polyshade_cli.io.meshdata import MeshData
 from polyshade_cli.pipeline.render import check_camera, load_meshes, validate_scene
 from polyshade_cli.scene import schema
@@ -96,15 +96,18 @@ def render(ctx: click.Context, inputs: tuple[str, ...], output: str, **opts) -> 
         found = [f for src, scene in zip(inputs, scenes, strict=True)
                  for f in files_found(src, scene, meshes)]
         check_depfile_paths(depfile, [*(image.output for image in plan), *inputs, *found])
+    for output in dict.fromkeys(image.output for image in plan):  # all checks passed
+        make_folder(Path(output), "image")
     quiet = opts["quiet"]
     if not quiet:
         for warning in [*ignored, *(w for mesh in meshes.values() for w in mesh.warnings)]:
             click.echo(f"polyshade: warning: {warning}", err=True)
     records = []
+    show_view = any(image.view != 0 for image in plan)
     with Progress(len(plan), sys.stderr, enabled=not quiet) as progress:
         def on_written(written: WrittenImage) -> None:
             records.append(image_report(written, meshes, ignored))
-            progress.advance(None if quiet else wrote_line(records[-1]))
+            progress.advance(None if quiet else wrote_line(records[-1], show_view))
         render_planned(plan, meshes, load_s, int(opts["bit_depth"]), on_written)
     if depfile is not None:
         write_depfile(depfile, [image.output for image in plan], inputs, found)
@@ -120,12 +123,14 @@ def check_plan(plan: list[PlannedImage], given: dict, max_pixels: int,
     for image in plan:
         check_output_path(Path(image.output))
         schema.check_output(given, Path(image.output).suffix)
+    check_no_file_is_a_folder(plan, depfile)
     if depfile is not None:
         check_depfile(depfile, plan)
+    available = memory_available()
     for image in plan:
         validate_scene(image.scene)
         check_pixels(image.scene, max_pixels)
-        check_memory(image.scene, memory_available())
+        check_memory(image.scene, available)
 
 
 def load_plan(plan: list[PlannedImage], n_inputs: int
@@ -137,20 +142,33 @@ def load_plan(plan: list[PlannedImage], n_inputs: int
     firsts = {image.input_index: image.scene for image in reversed(plan)}
     load_s = [load_new_meshes(firsts[i], meshes) for i in range(n_inputs)]
     views = {}
+    available = memory_available()
     for image in plan:
-        check_memory(image.scene, memory_available(), meshes)
+        check_memory(image.scene, available, meshes)
         views.setdefault((image.input_index, image.view_index), image.scene)
     for scene in views.values():  # the shadings of a view share its camera
         check_camera(scene, meshes)
     return meshes, load_s
 
 
-def wrote_line(record: dict) -> str:
-    """The line on stderr for one image written."""
-    view = f", view {record['view']}" if record["view"] != 0 else ""
+def wrote_line(record: dict, show_view: bool) -> str:
+    """The line on stderr for one image written (naming its view if ``show_view``)."""
+    view = f", view {record['view']}" if show_view else ""
     return (f"wrote {record['output']} ({record['width']}x{record['height']}, "
             f"{record['shading']}{view}, {record['triangles']['input']} triangles, "
             f"{record['timings_s']['total']:.2f} s)")
+
+
+def check_no_file_is_a_folder(plan: list[PlannedImage], depfile: Path | None) -> None:
+    """Refuse a plan in which an output (or the depfile) is a folder that another output's
+    missing folders would make."""
+    files = {os.path.abspath(p): p for p in (*(i.output for i in plan),
+                                              *([str(depfile)] if depfile else []))}
+    for image in plan:
+        for folder in Path(os.path.abspath(image.output)).parents:
+            if str(folder) in files:
+                raise InputError(f"{files[str(folder)]}: would be both a file and the folder "
+                                 f"of {image.output}")
 
 
 def check_depfile(depfile: Path, plan: list[PlannedImage]) -> None:

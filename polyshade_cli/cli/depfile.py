@@ -15,7 +15,7 @@ from collections.abc import Iterable, Sequence
 from pathlib import Path
 
 from polyshade_cli.errors import InputError
-from polyshade_cli.io.image import check_writable_file, temporary_path
+from polyshade_cli.io.image import check_writable_file, make_folder, temporary_path
 from polyshade_cli.io.meshdata import MeshData
 from polyshade_cli.scene.model import Scene
 
@@ -74,7 +74,7 @@ def write_depfile(path: Path, targets: Sequence[str], inputs: Sequence[str],
     """Write the dependency file (``depfile_text``) atomically: a temporary file renamed
     over ``path``."""
     check_writable_file(path, "dependency file")
-    path.parent.mkdir(parents=True, exist_ok=True)
+    make_folder(path, "dependency file")
     tmp = temporary_path(path)
     try:
         tmp.write_text(depfile_text(targets, inputs, found), encoding="utf-8")

@@ -26,7 +26,7 @@ def image_report(written: WrittenImage, meshes: dict[Path, MeshData],
         "shading": planned.shading,
         "shading_by_object": [obj.shading or scene.render.shading for obj in scene.objects],
         "view": planned.view,
-        "input": str(scene.source or scene.objects[0].mesh),
+        "input": planned.source,
         "triangles": result.triangles,
         **{METHODS[name].report_key: report for name, report in result.shading_reports.items()},
         "camera": result.camera.describe(),
@@ -38,18 +38,16 @@ def image_report(written: WrittenImage, meshes: dict[Path, MeshData],
 
 
 def run_report(records: list[dict], wall_s: float) -> dict:
-    """The report of a run: a single image's record as it is, several images' totals (the
-    outputs, the counts and each stage's seconds summed, ``images``) with each record under
-    ``renders``; ``wall_s`` the run's seconds from start to end."""
+    """The report of a run: a single image's record as it is; for several images the
+    totals (``images``, the outputs, the triangle counts and each stage's seconds summed
+    over the images, the warnings) with each record under ``renders``. ``wall_s``: the
+    run's seconds from start to end."""
     if len(records) == 1:
         return {**records[0], "wall_s": round(wall_s, 6)}
     first = records[0]
     return {
         "outputs": [o for r in records for o in r["outputs"]],
         "images": len(records),
-        "width": first["width"],
-        "height": first["height"],
-        "shading": first["shading"],
         "triangles": {k: sum(r["triangles"][k] for r in records) for k in first["triangles"]},
         "timings_s": {k: round(sum(r["timings_s"][k] for r in records), 6)
                       for k in first["timings_s"]},

@@ -64,7 +64,7 @@ def check_writable_file(path: Path, what: str) -> None:
     existing one or one that can be made in the nearest existing folder above it."""
     try:
         if path.is_dir():
-            raise InputError(f"{path}: output path is a directory")
+            raise InputError(f"{path}: cannot write {what}: is a directory")
         folder = next(f for f in (path.parent, *path.parent.parents) if f.exists() or f == f.parent)
         if not folder.is_dir():
             raise InputError(f"{path}: cannot make output folder {path.parent}: {folder} is "
@@ -78,6 +78,16 @@ def check_writable_file(path: Path, what: str) -> None:
     if len(os.fsencode(path.name)) > name_max:
         raise InputError(f"{_shown(path)}: cannot write {what}: the file name is longer than "
                          f"{name_max} bytes")
+
+
+def make_folder(path: Path, what: str) -> None:
+    """Make the missing folders of the file ``path`` (``what`` it is, for messages); a
+    failure is an ``InputError``."""
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+    except OSError as error:
+        raise InputError(f"{_shown(path)}: cannot write {what}: cannot make folder "
+                         f"{path.parent}: {error.strerror}") from None
 
 
 def _shown(path: Path) -> str:
@@ -194,7 +204,7 @@ def write_image(path: Path, image: np.ndarray, depth: np.ndarray | None, camera:
         The path cannot be written as an image, or writing failed.
     """
     check_output_path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
+    make_folder(path, "image")
     if path.suffix.lower() == ".exr":
         spec = _exr_spec(depth.shape, camera)
 
@@ -250,8 +260,8 @@ def _write_atomically(path: Path, spec: oiio.ImageSpec,
                       cancelled: threading.Event | None = None) -> bool:
     """Write the image ``spec`` describes, ``band(top, bottom)`` giving its rows (h, W, C),
     into a temporary file next to ``path``, then rename it over ``path`` unless
-    ``cancelled`` is set by then (returns whether it was renamed); the temporary file never
-    outlives the call."""
+    ``cancelled`` is set by then (checked between bands too; returns whether it was
+    renamed); the temporary file never outlives the call."""
     import OpenImageIO as oiio
 
     tmp = temporary_path(path)
@@ -262,15 +272,17 @@ def _write_atomically(path: Path, spec: oiio.ImageSpec,
             raise OSError(oiio.geterror() or "cannot create file")
         ok = True
         for top in range(0, spec.height, rows):
+            if cancelled is not None and cancelled.is_set():
+                break
             bottom = min(top + rows, spec.height)
             ok = ok and out.write_scanlines(top, bottom, 0,
                                             np.ascontiguousarray(band(top, bottom)))
         error = out.geterror()
         out.close()
-        if not ok:
-            raise OSError(error or "write failed")
         if cancelled is not None and cancelled.is_set():
             return False
+        if not ok:
+            raise OSError(error or "write failed")
         os.replace(tmp, path)
         return True
     except OSError as exc:

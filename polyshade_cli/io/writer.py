@@ -41,20 +41,23 @@ class BackgroundWriter:
         self._jobs: queue.Queue = queue.Queue(maxsize=pending)
         self._done: queue.SimpleQueue = queue.SimpleQueue()
         self._cancelled = threading.Event()
+        self._stopped = threading.Event()  # set as the thread ends
         self._error: BaseException | None = None
-        self._closed = False
         self._thread = threading.Thread(target=self._run, name="polyshade-writer", daemon=True)
         self._thread.start()
 
     def _run(self) -> None:
-        while (item := self._jobs.get()) is not _STOP:
-            key, job = item
-            if self._cancelled.is_set() or self._error is not None:
-                continue
-            try:
-                self._done.put((key, job(self._cancelled)))
-            except BaseException as error:  # noqa: BLE001 - handed to the caller's thread
-                self._error = error
+        try:
+            while (item := self._jobs.get()) is not _STOP:
+                key, job = item
+                if self._cancelled.is_set() or self._error is not None:
+                    continue
+                try:
+                    self._done.put((key, job(self._cancelled)))
+                except BaseException as error:  # noqa: BLE001 - handed to the caller's thread
+                    self._error = error
+        finally:
+            self._stopped.set()
 
     def _raise_error(self) -> None:
         if self._error is not None:
@@ -76,33 +79,32 @@ class BackgroundWriter:
 
     def close(self) -> list[tuple[Any, Any]]:
         """Wait for every job; return ``finished()``."""
-        if not self._closed:
-            self._closed = True
-            self._jobs.put(_STOP)
-            self._join()
+        if not self._stopped.is_set():
+            self._jobs.put(_STOP)  # waits while the queue is full
+            self._wait()
         return self.finished()
 
     def cancel(self) -> None:
         """Drop the queued jobs, discard the one under way and wait for it."""
         self._cancelled.set()
-        if self._closed:
-            return self._join()
-        self._closed = True
         while True:
             try:
                 self._jobs.get_nowait()
             except queue.Empty:
                 break
-        self._jobs.put(_STOP)
-        self._join()
+        self._jobs.put_nowait(_STOP)  # this thread alone adds to the queue, just emptied
+        self._wait()
 
-    def _join(self) -> None:
-        """Wait for the thread; a signal meanwhile (a second Ctrl-C) is raised once it is
-        done, so that its temporary file is gone before the process ends."""
+    def _wait(self) -> None:
+        """Wait until the thread has ended. A signal meanwhile (a second Ctrl-C) cancels
+        what is left and is raised once the thread is done, so that the temporary file of
+        the image under way is gone before the process ends. (An event rather than
+        ``Thread.join``, which an exception from a signal handler leaves unable to tell
+        whether the thread still runs.)"""
         interrupted: BaseException | None = None
-        while self._thread.is_alive():
+        while not self._stopped.is_set():
             try:
-                self._thread.join()
+                self._stopped.wait()
             except BaseException as error:  # noqa: BLE001 - KeyboardInterrupt, Terminated
                 self._cancelled.set()
                 interrupted = interrupted or error

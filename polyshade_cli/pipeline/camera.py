@@ -200,11 +200,12 @@ def framing_direction(points: np.ndarray, world_up: np.ndarray, settings: Camera
                       ) -> np.ndarray:
     """Unit direction (3,) from the focal point towards the automatic camera position for
     the scene's points (N, 3): the default one, turned by 45 degrees towards the normal of a
-    flat scene it would see edge-on, unless an azimuth or elevation is given."""
+    flat scene it would see edge-on, unless an elevation is given (an azimuth then turns
+    that direction: every view of a turntable sees the scene from the same height)."""
     direction = default_view_direction(world_up)
     normal = flat_normal(points)
     if (normal is not None and abs(normal @ direction) < EDGE_ON
-            and not settings.azimuth and not settings.elevation):
+            and not settings.elevation):
         # a flat scene seen edge-on would draw nothing: look at it from 45 degrees, from
         # above (or the right) of its plane
         side = normal @ world_up
@@ -243,7 +244,7 @@ def build_camera(settings: CameraSettings, points: np.ndarray, width: int,
 
     Without a position the camera looks at the bounding-box centre (or the given focal point)
     along the default direction (turned by 45 degrees towards the normal of a flat scene
-    that it would see edge-on, unless azimuth or elevation is given), from the distance at
+    that it would see edge-on, unless an elevation is given), from the distance at
     which the bounding sphere about the focal point fits the view with a small margin.
     Azimuth then turns the camera about the view-up axis through the focal point, and
     elevation about its right axis (as VTK's ``Azimuth`` and ``Elevation``, view-up kept and

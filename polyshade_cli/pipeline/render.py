@@ -32,7 +32,8 @@ class RenderResult:
 
     Attributes
     ----------
-    image : (H, W, 4) float32 linear RGBA.
+    image : (H, W, 4) float32 linear RGBA (a batch's PNG images: their encoded pixels,
+        ``composite.png_image``).
     depth : (H, W) float32 view depth, +inf where nothing is drawn (None in a batch's
         images whose outputs do not store it).
     camera : the camera used.
