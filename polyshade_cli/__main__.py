@@ -5,23 +5,24 @@ imported, so that Ctrl-C and SIGTERM end with one line and 130 / 143 from the st
 process, not only once the command line is loaded.
 """
 
-import signal
 import sys
 
-from polyshade_cli.errors import Terminated, raise_terminated
+from polyshade_cli.errors import Interrupted, Terminated, handle_signals, ignore_signals
 
 
 def main() -> None:
     """Run the command line (``cli.commands.main``) with the signals handled from here on."""
-    signal.signal(signal.SIGTERM, raise_terminated)
+    handle_signals()
     try:
         from polyshade_cli.cli.commands import main as run
 
         run()  # which handles the signals itself once it runs
-    except KeyboardInterrupt:
+    except (KeyboardInterrupt, Interrupted):
+        ignore_signals()
         sys.stderr.write("polyshade: interrupted\n")
         sys.exit(130)
     except Terminated:
+        ignore_signals()
         sys.stderr.write("polyshade: terminated\n")
         sys.exit(143)
 

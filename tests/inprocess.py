@@ -6,7 +6,7 @@ gives what the interpreter would: the exit status, stdout, and stderr with the w
 log records a fresh interpreter would print there (Python's default warning filters; log
 records of level WARNING and above, as logging's last-resort handler prints them), so a
 warning still counts as a second line on stderr. It leaves no state behind: the SIGTERM
-handler ``main`` installs, the warning filters and the working folder are restored.
+and SIGINT handlers ``main`` installs, the warning filters and the working folder are restored.
 
 The tests that keep a real subprocess test the boundary itself: the entry point, a fresh
 interpreter's determinism, signals, concurrent writers, and an import blocked by PYTHONPATH.
@@ -65,6 +65,7 @@ def run_cli(*args: str, cwd: Path | None = None, timeout: float = 120.0) -> CliR
         raise CliTimeout(f"polyshade {' '.join(args)}: no exit within {timeout} s")
 
     previous_term = signal.getsignal(signal.SIGTERM)
+    previous_int = signal.getsignal(signal.SIGINT)
     previous_alarm = signal.signal(signal.SIGALRM, on_alarm)
     root.addHandler(log_handler)
     try:
@@ -86,8 +87,10 @@ def run_cli(*args: str, cwd: Path | None = None, timeout: float = 120.0) -> CliR
     finally:
         root.removeHandler(log_handler)
         signal.signal(signal.SIGALRM, previous_alarm)
-        if previous_term is not None:  # None: not set from Python, nothing to restore
-            signal.signal(signal.SIGTERM, previous_term)
+        for signum, previous in ((signal.SIGTERM, previous_term),
+                                 (signal.SIGINT, previous_int)):
+            if previous is not None:  # None: not set from Python, nothing to restore
+                signal.signal(signum, previous)
     # sys.exit's conventions: None is 0, an int is the status, anything else is printed and 1
     if code is None:
         code = 0

@@ -203,6 +203,9 @@ def test_bad_views_are_one_line_errors_naming_the_key(tmp_path, meshes, view, me
      "shadings flat and fast-phong would both write xx0-f.png (their {shading} is the same)"),
     (["-o", "{view:03d}.png", "--view", "front"], "--view front: a mesh has no views"),
     (["-o", "{model:d}.png"], "{model:d} cannot format model"),
+    (["-o", "{view:c}.png"], "the output name '\\x00.png' holds a NUL character"),
+    (["-o", "a.png", "-o", "b.png"], "-o/--output given 2 times"),
+    (["-o", "x.png", "--depfile", ""], "--depfile: expected a file name"),
     (["-o", "x.png", "--turntable", "0"], "--turntable"),
     (["-o", "x.png", "--turntable", "2", "--view", "a"], "cannot be combined with"),
     (["-o", "x.png", "--view", "a b"], "expected a view name"),
@@ -296,6 +299,50 @@ def test_the_depfile_lists_the_outputs_and_every_file_read(tmp_path):
         "meshes/box.obj:\n\nmeshes/box.mtl:\n\nmeshes/tex.png:\n")
     assert sorted(p.name for p in (tmp_path / "out dir").iterdir()) == [
         "scene-flat.png", "scene-phong.png", "scene.d"]
+
+
+@pytest.mark.parametrize("args", [["-o", "{model}.png", "--depfile", "meshes/box.mtl"],
+                                  ["-o", "{model}.png", "--depfile", "meshes/box.obj"],
+                                  ["-o", "meshes/tex.png"]])
+def test_nothing_the_run_reads_is_overwritten(tmp_path, args):
+    """A depfile or an image that would replace a file found through the input (the
+    scene's mesh, its MTL, the texture the MTL names) is refused, and that file kept."""
+    textured_scene(tmp_path)
+    before = {p: p.read_bytes() for p in (tmp_path / "meshes").iterdir()}
+    proc = run_cli("render", "scene.toml", *args, cwd=tmp_path)
+    assert proc.returncode == 2 and "is also a file the run reads" in proc.stderr
+    assert {p: p.read_bytes() for p in (tmp_path / "meshes").iterdir()} == before
+    assert not list(tmp_path.glob("*.png"))
+
+
+def test_a_depfile_folder_that_takes_no_files_is_refused_before_any_image(tmp_path, meshes):
+    if not Path("/proc/self").is_dir():
+        pytest.skip("needs /proc")
+    proc = run_cli("render", str(meshes[0]), "-o", str(tmp_path / "x.png"), "--depfile",
+                   "/proc/polyshade.d", *SMALL)
+    assert proc.returncode == 2 and "/proc/polyshade.d" in proc.stderr
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_line_breaks_in_file_names_stay_on_one_line(tmp_path, meshes):
+    proc = run_cli("render", str(tmp_path / "no\nsuch.obj"), "-o", str(tmp_path / "x.png"),
+                   "--json")
+    assert proc.returncode == 2 and proc.stderr.count("\n") == 1 and "no\\nsuch" in (
+        proc.stderr)
+    assert json.loads(proc.stdout)["error"] == proc.stderr.strip()
+    proc = run_cli("render", str(meshes[0]), "-o", str(tmp_path / "a\nb.png"), *SMALL)
+    assert proc.returncode == 0 and proc.stderr.count("\n") == 1  # the wrote line
+    assert (tmp_path / "a\nb.png").is_file()
+
+
+def test_a_turntable_of_a_scene_with_views_warns_that_they_are_not_used(tmp_path, meshes):
+    scene = tmp_path / "s.toml"
+    scene.write_text(f"[[view]]\nname = 'a'\n[[object]]\nmesh = '{meshes[0]}'\n")
+    proc = run_cli("render", str(scene), "-o", str(tmp_path / "{view}.png"), "--turntable",
+                   "2", *SMALL)
+    assert proc.returncode == 0
+    assert (f"polyshade: warning: --turntable: {scene}: its [[view]] tables are not used"
+            in proc.stderr)
 
 
 def test_no_depfile_is_written_when_the_render_fails(tmp_path, meshes):

@@ -381,7 +381,7 @@ def test_signals_leave_only_complete_outputs(tmp_path, sphere, signame, code, me
     proc.send_signal(getattr(signal, signame))
     _, err = proc.communicate(timeout=60)
     assert proc.returncode == code, err
-    assert err.strip() == f"polyshade: {message}"
+    assert err == f"polyshade: {message}\n"  # one line (click's own blank line is not shown)
     assert not [p for p in tmp_path.iterdir() if p.name.startswith(".")]
     for png in tmp_path.glob("*.png"):
         assert read(png)[0].shape == (1024, 1024, 3)

@@ -51,13 +51,15 @@ def test_warnings_and_logged_warnings_are_lines_on_stderr_in_order(tmp_path, mes
 
 
 def test_the_status_output_and_handlers_are_those_of_one_run(tmp_path, mesh):
-    before = signal.getsignal(signal.SIGTERM), signal.getsignal(signal.SIGALRM)
+    handlers = (signal.SIGTERM, signal.SIGINT, signal.SIGALRM)
+    before = [signal.getsignal(signum) for signum in handlers]
     proc = run_cli("render", str(mesh), "-o", str(tmp_path / "x.png"), "--json",
                    "--resolution", "16,12", "--quiet")
     assert (proc.returncode, proc.stderr) == (0, "") and '"width": 16' in proc.stdout
-    assert (signal.getsignal(signal.SIGTERM), signal.getsignal(signal.SIGALRM)) == before
+    assert [signal.getsignal(signum) for signum in handlers] == before
     assert run_cli("--version").returncode == 0
     assert run_cli("render").returncode == 2
+    assert [signal.getsignal(signum) for signum in handlers] == before  # after a failure too
 
 
 def test_a_hang_fails_after_the_timeout(tmp_path, mesh, monkeypatch):

@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import json
 import os
-import signal
 import sys
 import time
 import traceback
@@ -33,9 +32,20 @@ from polyshade_cli.cli.guards import (
 from polyshade_cli.cli.params import schema_options
 from polyshade_cli.cli.plan import PlannedImage, parse_template, plan_images
 from polyshade_cli.cli.progress import Progress
-from polyshade_cli.cli.reports import image_report, run_report
-from polyshade_cli.errors import InputError, Terminated, raise_terminated
-from polyshade_cli.io.image import check_output_path, check_writable_file, make_folder
+from polyshade_cli.cli.reports import image_report, one_line, run_report
+from polyshade_cli.errors import (
+    InputError,
+    Interrupted,
+    Terminated,
+    handle_signals,
+    ignore_signals,
+)
+from polyshade_cli.io.image import (
+    check_folder_takes_files,
+    check_output_path,
+    check_writable_file,
+    make_folder,
+)
 from polyshade_cli.io.meshdata import MeshData
 from polyshade_cli.pipeline.render import check_camera, load_meshes, validate_scene
 from polyshade_cli.scene import schema
@@ -66,14 +76,15 @@ def cli() -> None:
 
 @cli.command(epilog=EXAMPLES, short_help="Render meshes or scene files into PNG or EXR images.")
 @click.argument("inputs", metavar="INPUT...", nargs=-1, required=True)
-@click.option("-o", "--output", required=True,
+@click.option("-o", "--output", required=True, multiple=True,
               help="Output image (.png or .exr), a template with the fields {model} (each "
                    "input's file name without extension), {shading}, {view}, {width} and "
                    "{height}; Python format specs allowed ({view:03d}). Missing folders are "
                    "made.")
 @schema_options(METHODS)
 @click.pass_context
-def render(ctx: click.Context, inputs: tuple[str, ...], output: str, **opts) -> None:
+def render(ctx: click.Context, inputs: tuple[str, ...], output: tuple[str, ...], **opts
+           ) -> None:
     """Render INPUT (a mesh: .obj, .ply, .stl, .off; or a scene: .toml) into OUTPUT: one
     image per input, shading and view, each view rasterized once for all its shadings.
     Options given here override the scene file."""
@@ -81,7 +92,10 @@ def render(ctx: click.Context, inputs: tuple[str, ...], output: str, **opts) -> 
     given = {name: value for name, value in opts.items()
              if ctx.get_parameter_source(name) == ParameterSource.COMMANDLINE}
     schema.check_combinations(given)
-    template = parse_template(output)
+    if len(output) > 1:
+        raise click.UsageError(f"-o/--output given {len(output)} times: one output name (a "
+                               "template makes several images)", ctx)
+    template = parse_template(output[0])
     shadings = list(dict.fromkeys(name for names in given.pop("shading", ()) for name in names))
     threads = opts["threads"] or available_cores()
     scenes = [read_input(Path(src)) for src in inputs]
@@ -90,24 +104,28 @@ def render(ctx: click.Context, inputs: tuple[str, ...], output: str, **opts) -> 
     depfile = opts["depfile"]
     check_plan(plan, given, opts["max_pixels"], depfile)
     ignored = ignored_method_options(given, [image.scene for image in plan], METHODS)
+    if given.get("turntable"):
+        ignored += [f"--turntable: {src}: its [[view]] tables are not used (the turntable "
+                    "turns its [camera])" for src, scene in zip(inputs, scenes, strict=True)
+                    if scene.views]
     # Every input is read before any output is written: a bad input writes nothing.
     meshes, load_s = load_plan(plan, len(inputs))
+    found = [f for src, scene in zip(inputs, scenes, strict=True)
+             for f in files_found(src, scene, meshes)]
+    check_nothing_read_is_written(plan, depfile, found)
     if depfile is not None:
-        found = [f for src, scene in zip(inputs, scenes, strict=True)
-                 for f in files_found(src, scene, meshes)]
         check_depfile_paths(depfile, [*(image.output for image in plan), *inputs, *found])
-    for output in dict.fromkeys(image.output for image in plan):  # all checks passed
-        make_folder(Path(output), "image")
+    make_folders(plan, depfile)
     quiet = opts["quiet"]
     if not quiet:
         for warning in [*ignored, *(w for mesh in meshes.values() for w in mesh.warnings)]:
-            click.echo(f"polyshade: warning: {warning}", err=True)
+            click.echo(one_line(f"polyshade: warning: {warning}"), err=True)
     records = []
     show_view = any(image.view != 0 for image in plan)
     with Progress(len(plan), sys.stderr, enabled=not quiet) as progress:
         def on_written(written: WrittenImage) -> None:
             records.append(image_report(written, meshes, ignored))
-            progress.advance(None if quiet else wrote_line(records[-1], show_view))
+            progress.advance(None if quiet else one_line(wrote_line(records[-1], show_view)))
         render_planned(plan, meshes, load_s, int(opts["bit_depth"]), on_written)
     if depfile is not None:
         write_depfile(depfile, [image.output for image in plan], inputs, found)
@@ -123,9 +141,9 @@ def check_plan(plan: list[PlannedImage], given: dict, max_pixels: int,
     for image in plan:
         check_output_path(Path(image.output))
         schema.check_output(given, Path(image.output).suffix)
-    check_no_file_is_a_folder(plan, depfile)
     if depfile is not None:
         check_depfile(depfile, plan)
+    check_no_file_is_a_folder(plan, depfile)
     available = memory_available()
     for image in plan:
         validate_scene(image.scene)
@@ -159,6 +177,26 @@ def wrote_line(record: dict, show_view: bool) -> str:
             f"{record['timings_s']['total']:.2f} s)")
 
 
+def check_nothing_read_is_written(plan: list[PlannedImage], depfile: Path | None,
+                                  found: list[str]) -> None:
+    """Refuse an output or a depfile that is one of the files the run reads through its
+    inputs (a texture an MTL names, a scene's mesh)."""
+    read = {os.path.abspath(p) for p in found}
+    for path, what in ([(image.output, image.output) for image in plan]
+                       + ([(str(depfile), f"--depfile {depfile}")] if depfile else [])):
+        if os.path.abspath(path) in read:
+            raise InputError(f"{what}: is also a file the run reads")
+
+
+def make_folders(plan: list[PlannedImage], depfile: Path | None) -> None:
+    """Make the missing output folders, once every check has passed, and check that each
+    takes new files: a folder that cannot be written is found before the first image."""
+    files = [*(Path(image.output) for image in plan), *([depfile] if depfile else [])]
+    for path in {f.parent: f for f in files}.values():
+        make_folder(path, "image" if path != depfile else "dependency file")
+        check_folder_takes_files(path, "image" if path != depfile else "dependency file")
+
+
 def check_no_file_is_a_folder(plan: list[PlannedImage], depfile: Path | None) -> None:
     """Refuse a plan in which an output (or the depfile) is a folder that another output's
     missing folders would make."""
@@ -173,6 +211,8 @@ def check_no_file_is_a_folder(plan: list[PlannedImage], depfile: Path | None) ->
 
 def check_depfile(depfile: Path, plan: list[PlannedImage]) -> None:
     """Refuse a ``--depfile`` that is not writable or is one of the images or inputs."""
+    if str(depfile) in ("", "."):
+        raise InputError("--depfile: expected a file name, got ''")
     check_writable_file(depfile, "dependency file")
     same = os.path.abspath(depfile)
     for image in plan:
@@ -239,14 +279,16 @@ def main(argv: list[str] | None = None) -> None:
     """Entry point: run the command line and turn errors into exit statuses (with
     ``--json``, also into one JSON object on stdout: ``{"error": ..., "exit": ...}``)."""
     args = sys.argv[1:] if argv is None else argv
-    signal.signal(signal.SIGTERM, raise_terminated)
+    handle_signals()
 
     def fail(message: str, code: int, debug: bool = False) -> None:
-        click.echo(f"polyshade: {message}", err=True)
+        ignore_signals()
+        line = one_line(f"polyshade: {message}")
+        click.echo(line, err=True)
         if debug:
             traceback.print_exc()
-        if "--json" in args:
-            click.echo(json.dumps({"error": f"polyshade: {message}", "exit": code}))
+        if any(arg == "--json" or arg.startswith("--json=") for arg in args):
+            click.echo(json.dumps({"error": line, "exit": code}))
         sys.exit(code)
 
     try:
@@ -258,7 +300,7 @@ def main(argv: list[str] | None = None) -> None:
         fail(f"error: {message} (try '{path} --help')", 2)
     except InputError as exc:
         fail(f"error: {exc}", 2)
-    except (KeyboardInterrupt, click.Abort):
+    except (KeyboardInterrupt, Interrupted, click.Abort):
         fail("interrupted", 130)
     except Terminated:
         fail("terminated", 143)

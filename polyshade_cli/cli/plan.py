@@ -57,7 +57,10 @@ class OutputTemplate:
             except (ValueError, TypeError) as error:
                 raise InputError(f"{self.text}: {{{field}:{spec}}} cannot format "
                                  f"{field} {values[field]!r}: {error}") from None
-        return "".join(pieces)
+        name = "".join(pieces)
+        if "\0" in name:  # {view:c} of view 0
+            raise InputError(f"{self.text}: the output name {name!r} holds a NUL character")
+        return name
 
 
 def parse_template(text: str) -> OutputTemplate:

@@ -10,6 +10,12 @@ from polyshade_cli.io.meshdata import MeshData
 from polyshade_cli.shading import METHODS
 
 
+def one_line(text: str) -> str:
+    """``text`` on one line: line breaks (which file names may hold) written as ``\\n`` and
+    ``\\r``."""
+    return text.replace("\r", "\\r").replace("\n", "\\n")
+
+
 def image_report(written: WrittenImage, meshes: dict[Path, MeshData],
                  warnings: Sequence[str] = ()) -> dict:
     """The JSON record of one image, whose ``warnings`` are the run's ``warnings`` and those

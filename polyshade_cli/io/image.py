@@ -90,6 +90,20 @@ def make_folder(path: Path, what: str) -> None:
                          f"{path.parent}: {error.strerror}") from None
 
 
+def check_folder_takes_files(path: Path, what: str) -> None:
+    """Create and remove a temporary file beside ``path`` (``what`` it is, for messages):
+    an ``InputError`` if its folder, which exists, does not take new files (a read-only or
+    a pseudo file system, which permissions alone do not tell)."""
+    tmp = temporary_path(path)
+    try:
+        with open(tmp, "xb"):
+            pass
+    except OSError as error:
+        raise InputError(f"{_shown(path)}: cannot write {what}: {error.strerror}") from None
+    finally:
+        tmp.unlink(missing_ok=True)
+
+
 def _shown(path: Path) -> str:
     """A path for a one-line message, the middle of its file name left out when that is
     long."""
