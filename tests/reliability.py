@@ -123,6 +123,13 @@ def binary_ply_double_indices(index: float) -> bytes:
     return head.encode() + body + struct.pack("<B3d", 3, 0.0, 1.0, index)
 
 
+def depfile_on_material(folder: Path) -> list[str]:
+    """An OBJ with its material library, and ``--depfile`` naming that library."""
+    (folder / "m.mtl").write_text("newmtl red\nKd 1 0 0\n")
+    (folder / "t.obj").write_text("mtllib m.mtl\nusemtl red\n" + TRIANGLE)
+    return [str(folder / "t.obj"), "--depfile", str(folder / "m.mtl")]
+
+
 def fifo(folder: Path) -> Path:
     os.mkfifo(folder / "pipe.ply")
     return folder / "pipe.ply"
@@ -143,6 +150,7 @@ BAD, AWKWARD, SCENE, OPTION, SAFETY = ("broken mesh files", "awkward but valid m
 QUIET, OBJ_INDICES, OFF_ROWS = ("library warnings and log lines while loading",
                                 "OBJ texture-coordinate indices and number spelling",
                                 "OFF rows against the counts line")
+BATCH = "batches: templates, views, depfiles"
 XYZ_ROWS = "0 0 0\n1 0 0\n0 1 0\n"
 NOT_INTEGERS = "values of face index are not int integers"  # read_ply checks them first
 COLOUR_PLY = PLY_HEADER.format(fmt="ascii", nv=4, nf=1).replace(
@@ -413,6 +421,23 @@ CASES = [
     Case(SCENE, "a scene file larger than 1 MiB",
          text_file("s.toml", '[[object]]\nmesh = "gone.ply"\n' + "#\n" * (1 << 19)), 2,
          "invalid TOML: larger than 1 MiB"),
+    Case(BATCH, "an unknown field in the output template", output_named("{modle}.png"), 2,
+         "unknown field {modle}"),
+    Case(BATCH, "a format spec that does not apply", output_named("{model:d}.png"), 2,
+         "cannot format model"),
+    Case(BATCH, "two shadings into one file", text_file("t.obj", TRIANGLE, "--shading",
+                                                         "flat,phong"), 2, "would both write"),
+    Case(BATCH, "a turntable into one file", text_file("t.obj", TRIANGLE, "--turntable", "3"),
+         2, "put {view} in the output name"),
+    Case(BATCH, "--turntable 0", text_file("t.obj", TRIANGLE, "--turntable", "0"), 2,
+         "--turntable"),
+    Case(BATCH, "--view of a bare mesh", text_file("t.obj", TRIANGLE, "--view", "front"), 2,
+         "a mesh has no views"),
+    Case(BATCH, "two [[view]] tables of one name",
+         scene_file("[[view]]\nname = 'a'\n[[view]]\nname = 'a'\n"), 2,
+         "is already the name of view[1]"),
+    Case(BATCH, "--depfile naming the input's material library", depfile_on_material, 2,
+         "is also a file the run reads"),
 ]
 
 
