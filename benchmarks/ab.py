@@ -6,7 +6,8 @@ runs ``python -m polyshade_cli ARGS`` alternately with the package of commit REV
 into a temporary git worktree, put first on ``PYTHONPATH``) and with the working tree's, each
 in a fresh process, and prints the median wall time and peak RSS of each side and their
 ratio. Interleaving makes the machine's drift (+-20% from run to run here) fall on both sides
-alike. Both sides run in this interpreter's environment (its NumPy, trimesh, OpenImageIO).
+alike. Both sides run in this interpreter's environment (its NumPy, trimesh, OpenImageIO),
+with their bytecode compiled first.
 """
 
 from __future__ import annotations
@@ -49,6 +50,9 @@ def main() -> None:
         base = Path(tmp) / "base"
         subprocess.run(["git", "-C", str(ROOT), "worktree", "add", "--detach", "--quiet",
                         str(base), options.base], check=True)
+        for side in (base, ROOT):  # both compiled, as make compiles the working tree
+            subprocess.run([sys.executable, "-m", "compileall", "-q",
+                            str(side / "polyshade_cli")], check=True)
         try:
             sides = {"base": [], "new": []}
             for _ in range(options.repeats):

@@ -370,8 +370,11 @@ def batch_section(tmp: Path, repeats: int) -> str:
     """A batch of shadings x turntable views in one process against one process per image,
     interleaved run by run (bunny: 4 x 8, igea_1m: 2 x 4, both at 1024 x 1024)."""
     exe = str(Path(sys.executable).with_name("polyshade"))
-    cases = [("bunny.ply", ["flat", "gouraud", "phong", "fast-phong"], 8, 8),
+    methods = ["flat", "gouraud", "phong", "fast-phong"]
+    cases = [("bunny.ply", methods, 1, 4), ("bunny.ply", methods, 8, 8),
              ("igea_1m.ply", ["flat", "phong"], 4, 2)]
+    oiio = (measured([sys.executable, "-c", "import numpy, OpenImageIO"])[1]
+            - measured([sys.executable, "-c", "import numpy"])[1]) / 2**20
     rows, splits = [], []
     for name, shadings, views, singles in cases:
         mesh = SHARED / name
@@ -388,7 +391,7 @@ def batch_section(tmp: Path, repeats: int) -> str:
                      f"{peak / single_peak:.2f}"])
         stages = {k: statistics.median(r[2][k] for r in runs)
                   for k in ("load", "prepare", "raster", "shade", "write")}
-        splits.append([name, *stages.values()])
+        splits.append([f"{name}, {len(shadings)} x {views}", *stages.values()])
     if not rows:
         return "## Batches\n\nNeeds ../shared/meshes (bunny.ply, igea_1m.ply)."
     return ("## Batches (`polyshade render MESH -o 'out/{shading}-{view}.png' --shading ... "
@@ -397,7 +400,9 @@ def batch_section(tmp: Path, repeats: int) -> str:
             "shadings, each image compressed by the background writer while the next one "
             "renders) and by one `polyshade render` process per image (the first images of "
             "the batch, each alone), interleaved run by run; wall time of whole processes, "
-            "start-up included.\n\n"
+            f"start-up included. A single image's process loads OpenImageIO ({oiio:.0f} MB "
+            "of peak RSS beside NumPy's) only to write, after its peak; a batch has it "
+            "loaded while it renders its second image on.\n\n"
             + table(["mesh", "shadings x views", "per image, one process each (s)",
                      "per image, batch (s)", "batch / one each", "images/s one each",
                      "images/s batch", "peak RSS batch (MB)", "peak RSS one image (MB)",

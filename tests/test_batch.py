@@ -415,6 +415,14 @@ def test_the_writer_runs_jobs_in_order_and_raises_their_errors_in_the_caller():
             writer.submit(1, lambda cancelled: 1)
 
 
+def test_an_unthreaded_writer_runs_each_job_in_submit():
+    seen = []
+    with BackgroundWriter(threaded=False) as writer:
+        writer.submit("a", lambda cancelled: seen.append(threading.current_thread()) or 7)
+        assert seen == [threading.main_thread()] and writer.finished() == [("a", 7)]
+        assert writer.close() == []
+
+
 def test_leaving_the_writer_by_an_error_cancels_the_job_under_way():
     started, seen = threading.Event(), []
 

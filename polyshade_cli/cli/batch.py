@@ -70,7 +70,7 @@ def render_planned(plan: Sequence[PlannedImage], meshes: dict[Path, MeshData],
         for (image, result), write_s in done:
             on_written(WrittenImage(image, result, write_s))
 
-    with BackgroundWriter(pending=1) as writer:
+    with BackgroundWriter(pending=1, threaded=len(plan) > 1) as writer:
         for _, by_input in groupby(plan, key=lambda image: image.input_index):
             _render_input(list(by_input), meshes, load_s, bit_depth, submit)
         report(writer.close())

@@ -35,16 +35,23 @@ class BackgroundWriter:
     ----------
     pending : int
         Jobs that may wait besides the one running; ``submit`` blocks beyond that.
+    threaded : bool
+        False: run each job in ``submit`` itself, in the caller's thread (for a single
+        image there is nothing to overlap, and its buffers then reuse the memory the render
+        freed, which another thread's allocator arena would not).
     """
 
-    def __init__(self, pending: int = 1) -> None:
+    def __init__(self, pending: int = 1, threaded: bool = True) -> None:
         self._jobs: queue.Queue = queue.Queue(maxsize=pending)
         self._done: queue.SimpleQueue = queue.SimpleQueue()
         self._cancelled = threading.Event()
         self._stopped = threading.Event()  # set as the thread ends
         self._error: BaseException | None = None
-        self._thread = threading.Thread(target=self._run, name="polyshade-writer", daemon=True)
-        self._thread.start()
+        self._threaded = threaded
+        if threaded:
+            threading.Thread(target=self._run, name="polyshade-writer", daemon=True).start()
+        else:
+            self._stopped.set()
 
     def _run(self) -> None:
         try:
@@ -67,7 +74,10 @@ class BackgroundWriter:
         """Queue ``job`` (``key`` names it in ``finished``), waiting while the queue is
         full."""
         self._raise_error()
-        self._jobs.put((key, job))
+        if self._threaded:
+            self._jobs.put((key, job))
+        else:
+            self._done.put((key, job(self._cancelled)))
 
     def finished(self) -> list[tuple[Any, Any]]:
         """The ``(key, result)`` of the jobs finished since the last call, in order."""
@@ -87,6 +97,8 @@ class BackgroundWriter:
     def cancel(self) -> None:
         """Drop the queued jobs, discard the one under way and wait for it."""
         self._cancelled.set()
+        if not self._threaded:
+            return
         while True:
             try:
                 self._jobs.get_nowait()
