@@ -464,36 +464,24 @@ def slow_job(log: list, seconds: float):
     return job
 
 
-def test_a_signal_while_the_writer_finishes_waits_for_the_job_under_way(alarm):
-    """A signal while ``close`` waits for the last job (the end of every run): the
-    exception comes once that job, cancelled, has ended (it removes its temporary file),
-    not while it still runs in a thread that the process would kill."""
+@pytest.mark.parametrize("jobs", [1, 2])
+def test_a_signal_while_the_writer_finishes_waits_for_the_job_under_way(alarm, jobs):
+    """A signal while ``close`` waits (the end of every run): for the last job, or, with a
+    job still queued, for room in the queue to ask the thread to stop. The exception comes
+    once the job under way, cancelled, has ended (it removes its temporary file), not while
+    it still runs in a thread that the process would kill; the queued job never runs; and
+    the run does not hang."""
     log: list[str] = []
     writer = BackgroundWriter(pending=1)
     start = time.monotonic()
     with pytest.raises(Alarm):
         with writer:
-            writer.submit(0, slow_job(log, 0.6))
+            for key in range(jobs):
+                writer.submit(key, slow_job(log, 0.6))
             alarm(0.2)
             writer.close()
-    assert log == ["cancelled"] and time.monotonic() - start >= 0.55
+    assert log == ["cancelled"] and 0.55 <= time.monotonic() - start < 5
     assert writer._stopped.is_set()
-
-
-def test_a_signal_while_close_waits_for_room_in_the_queue_does_not_hang(alarm):
-    """``close`` waits for room in a full queue to ask the thread to stop; a signal there
-    must still stop it (and drop the job still queued)."""
-    log: list[str] = []
-    writer = BackgroundWriter(pending=1)
-    start = time.monotonic()
-    with pytest.raises(Alarm):
-        with writer:
-            writer.submit(0, slow_job(log, 0.6))
-            writer.submit(1, slow_job(log, 0.6))
-            alarm(0.2)
-            writer.close()
-    assert time.monotonic() - start < 5 and writer._stopped.is_set()
-    assert log == ["cancelled"]
 
 
 @pytest.mark.slow
