@@ -54,8 +54,9 @@ test-fast: $(VENV)/.installed-test $(VENV)/.compiled
 	$(BIN)/ruff check .
 	HYPOTHESIS_PROFILE=fast $(BIN)/python -m pytest -m "not slow" -x --durations=5
 
+# make bench BASE=REV adds the A/B section: this tree against commit REV, interleaved.
 bench: $(VENV)/.compiled
-	$(BIN)/python benchmarks/bench.py
+	$(BIN)/python benchmarks/bench.py $(if $(BASE),--base $(BASE))
 
 $(VENV)/.installed-study: $(VENV)/.installed
 	$(BIN)/python -m pip install --quiet -e '.[study]'

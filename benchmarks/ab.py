@@ -13,11 +13,13 @@ with their bytecode compiled first.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import os
 import statistics
 import subprocess
 import sys
 import tempfile
+from collections.abc import Iterator
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -38,6 +40,25 @@ def run_once(package_root: Path, args: list[str]) -> tuple[float, float]:
     return float(out[0]), int(out[1]) / 1024
 
 
+@contextlib.contextmanager
+def checkout(rev: str) -> Iterator[Path]:
+    """The package at commit ``rev``, checked out into a temporary git worktree and
+    compiled (as is the working tree's, which make compiles too); yields the worktree's
+    root, which put first on ``PYTHONPATH`` imports that commit's ``polyshade_cli``."""
+    with tempfile.TemporaryDirectory() as tmp:
+        base = Path(tmp) / "base"
+        subprocess.run(["git", "-C", str(ROOT), "worktree", "add", "--detach", "--quiet",
+                        str(base), rev], check=True)
+        try:
+            for side in (base, ROOT):
+                subprocess.run([sys.executable, "-m", "compileall", "-q",
+                                str(side / "polyshade_cli")], check=True)
+            yield base
+        finally:
+            subprocess.run(["git", "-C", str(ROOT), "worktree", "remove", "--force",
+                            str(base)], check=True)
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -46,21 +67,11 @@ def main() -> None:
     parser.add_argument("args", nargs=argparse.REMAINDER, help="-- and polyshade's arguments")
     options = parser.parse_args()
     args = options.args[1:] if options.args[:1] == ["--"] else options.args
-    with tempfile.TemporaryDirectory() as tmp:
-        base = Path(tmp) / "base"
-        subprocess.run(["git", "-C", str(ROOT), "worktree", "add", "--detach", "--quiet",
-                        str(base), options.base], check=True)
-        for side in (base, ROOT):  # both compiled, as make compiles the working tree
-            subprocess.run([sys.executable, "-m", "compileall", "-q",
-                            str(side / "polyshade_cli")], check=True)
-        try:
-            sides = {"base": [], "new": []}
-            for _ in range(options.repeats):
-                sides["base"].append(run_once(base, args))
-                sides["new"].append(run_once(ROOT, args))
-        finally:
-            subprocess.run(["git", "-C", str(ROOT), "worktree", "remove", "--force",
-                            str(base)], check=True)
+    with checkout(options.base) as base:
+        sides = {"base": [], "new": []}
+        for _ in range(options.repeats):
+            sides["base"].append(run_once(base, args))
+            sides["new"].append(run_once(ROOT, args))
     wall = {k: statistics.median(w for w, _ in v) for k, v in sides.items()}
     peak = {k: statistics.median(m for _, m in v) for k, v in sides.items()}
     print(f"polyshade {' '.join(args)}")

@@ -141,11 +141,13 @@ def one_render(mesh: Path, size: tuple[int, int], shading: str, repeats: int,
 
 
 def render_in_subprocess(mesh: Path, size: tuple[int, int], shading: str, repeats: int,
-                         threads: int = 1) -> dict:
-    """``one_render`` in a fresh interpreter, so its peak memory is this render's alone."""
+                         threads: int = 1, package: Path | None = None) -> dict:
+    """``one_render`` in a fresh interpreter, so its peak memory is this render's alone;
+    with the ``polyshade_cli`` of the checkout ``package`` if given."""
+    env = dict(os.environ, PYTHONPATH=str(package)) if package else None
     proc = subprocess.run([sys.executable, __file__, "--one", str(mesh), f"{size[0]},{size[1]}",
                            shading, str(repeats), str(threads)],
-                          capture_output=True, text=True, check=True)
+                          capture_output=True, text=True, check=True, env=env)
     return json.loads(proc.stdout)
 
 
@@ -412,6 +414,56 @@ def batch_section(tmp: Path, repeats: int) -> str:
             + table(["mesh", "load", "prepare", "raster", "shade", "write"], splits))
 
 
+def ab_section(tmp: Path, repeats: int, base: str) -> str:
+    """Issue 14's targets, this working tree against commit ``base``, interleaved run by
+    run (base, then new, ``repeats`` times): in-process prepare and render (raster + shade,
+    Phong, 1 thread), whole ``polyshade render`` processes, and a peak RSS."""
+    from ab import ROOT as NEW
+    from ab import checkout, run_once
+
+    inprocess = [(*icosphere_file(tmp, 6), (1024, 1024)), (*icosphere_file(tmp, 8), (1024, 1024))]
+    whole = []
+    if (SHARED / "bunny.ply").is_file():
+        inprocess.append(("bunny.ply", SHARED / "bunny.ply", (3840, 2160)))
+        whole.append(("bunny.ply", SHARED / "bunny.ply", (1024, 1024)))
+    if (SHARED / "igea_1m.ply").is_file():
+        inprocess.insert(0, ("igea_1m.ply", SHARED / "igea_1m.ply", (1024, 1024)))
+        whole.append(("igea_1m.ply", SHARED / "igea_1m.ply", (1024, 1024)))
+    rows = []
+    with checkout(base) as old:
+        for name, path, size in inprocess:
+            runs = {side: [] for side in ("old", "new")}
+            for _ in range(repeats):
+                for side, root in (("old", old), ("new", NEW)):
+                    runs[side].append(render_in_subprocess(path, size, "phong", 2, 1, root))
+            for stage in ("prepare", "render"):
+                o, n = (statistics.median(r[stage] for r in runs[k]) for k in ("old", "new"))
+                rows.append([f"{stage}, in-process", name, f"{size[0]}x{size[1]}", o, n,
+                             f"{o / n:.2f}x"])
+        for name, path, size in whole:
+            args = ["render", str(path), "-o", str(tmp / "ab.png"), "--resolution",
+                    f"{size[0]},{size[1]}", "--quiet"]
+            runs = {side: [] for side in ("old", "new")}
+            for _ in range(repeats):
+                for side, root in (("old", old), ("new", NEW)):
+                    runs[side].append(run_once(root, args))
+            o, n = (statistics.median(w for w, _ in runs[k]) for k in ("old", "new"))
+            rows.append(["whole process", name, f"{size[0]}x{size[1]}", o, n, f"{o / n:.2f}x"])
+        if (SHARED / "igea_1m.ply").is_file():
+            args = ["render", str(SHARED / "igea_1m.ply"), "-o", str(tmp / "ab.png"),
+                    "--resolution", "3840,2160", "--quiet"]
+            peaks = {side: statistics.median(run_once(root, args)[1] for _ in range(2))
+                     for side, root in (("old", old), ("new", NEW))}
+            rows.append(["peak RSS (MB), whole process", "igea_1m.ply", "3840x2160",
+                         peaks["old"], peaks["new"], f"{peaks['new'] / peaks['old']:.2f}"])
+    return (f"## Against {base} (A/B)\n\n`make bench BASE={base}`: each measurement made "
+            f"alternately at {base} and in this tree, fresh processes each time, "
+            f"{repeats} times; medians. Seconds, except the last row; the last column is old "
+            "/ new (a speed-up), for the peak RSS new / old.\n\n"
+            + table(["measure", "mesh", "size", f"{base} (s)", "this tree (s)", "ratio"],
+                    rows))
+
+
 def timed(command: list[str]) -> float:
     t = time.perf_counter()
     subprocess.run(command, check=True, capture_output=True)
@@ -478,8 +530,10 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--repeats", type=int, default=3)
     parser.add_argument("--output", type=Path, default=ROOT / "docs" / "performance.md")
-    parser.add_argument("--only", metavar="SECTION", help="run one section (e.g. batch) and "
-                        "print it, without writing the report")
+    parser.add_argument("--only", metavar="SECTION", help="run one section (e.g. batch, or "
+                        "ab with --base) and print it, without writing the report")
+    parser.add_argument("--base", metavar="REV", help="add the A/B section: this tree "
+                        "against commit REV, interleaved")
     parser.add_argument("--one", nargs=5, metavar=("MESH", "W,H", "SHADING", "REPEATS",
                                                    "THREADS"),
                         help=argparse.SUPPRESS)
@@ -489,6 +543,10 @@ def main() -> None:
         w, h = (int(v) for v in size.split(","))
         print(json.dumps(one_render(Path(mesh), (w, h), shading, int(repeats), int(threads))))
         return
+    if args.only == "ab":
+        with tempfile.TemporaryDirectory() as tmp:
+            print(ab_section(Path(tmp), args.repeats, args.base))
+        return
     if args.only:
         with tempfile.TemporaryDirectory() as tmp:
             print(globals()[f"{args.only}_section"](Path(tmp), args.repeats))
@@ -497,6 +555,10 @@ def main() -> None:
                 f"{machine()}; medians of {args.repeats} runs. Rerun it to get this machine's "
                 "numbers."]
     with tempfile.TemporaryDirectory() as tmp:
+        if args.base:
+            print("# ab_section", file=sys.stderr)
+            sections.append(ab_section(Path(tmp), max(args.repeats, 5), args.base))
+            print(sections[-1] + "\n", flush=True)
         for make in (batch_section, renders_section, whole_process_section, large_image_section,
                      adversarial_section, methods_section, fast_phong_section, threads_section,
                      scaling_section):
