@@ -19,30 +19,53 @@ GUARD_BAND_PX = 8192.0  # how far outside the image a screen coordinate may lie
 
 @dataclass(frozen=True)
 class ScreenTriangles:
-    """Triangles ready to rasterize.
+    """Triangles ready to rasterize: the whole source faces (the common case, most often
+    every face) by their vertices, indexing per-vertex screen data, and the pieces of the
+    faces that were cut with per-corner data. Triangle ``t`` is ``whole[t]`` for
+    ``t < n_whole``, piece ``t - n_whole`` otherwise.
 
     Attributes
     ----------
-    xy : (T, 3, 2) float64 screen positions of the corners (pixels, y down).
-    depth : (T, 3) float64 view depth of the corners.
-    inv_w : (T, 3) float64 perspective weights 1 / W of the corners (all 1 for orthographic).
-    face : (T,) int64 source face of each triangle.
-    n_whole : the first ``n_whole`` triangles are whole source faces whose corners are the
-        face's corners in order.
-    piece_bary : (T - n_whole, 3, 3) float64; row k holds the barycentric coordinates of corner
-        k of a clipped piece with respect to its source face's corners.
+    vertex_xy : (V, 2) float64 screen positions of the vertices (pixels, y down); finite at
+        every vertex of a whole face (others, behind the eye, may not be).
+    vertex_depth : (V,) float64 view depth of the vertices.
+    vertex_inv_w : (V,) float64 perspective weights 1 / W (all 1 for orthographic).
+    whole : (n_whole, 3) int64 vertex indices of the whole faces, in the faces' order.
+    piece_xy : (P, 3, 2) float64 screen positions of the pieces' corners.
+    piece_depth, piece_inv_w : (P, 3) float64 their depth and perspective weight.
+    face : (T,) int64 source face of each triangle (T = n_whole + P).
+    piece_bary : (P, 3, 3) float64; row k holds the barycentric coordinates of corner k of
+        a piece with respect to its source face's corners.
     n_outside : source faces dropped entirely (behind the camera or outside the guard band).
     n_clipped : source faces that were cut.
     """
 
-    xy: np.ndarray
-    depth: np.ndarray
-    inv_w: np.ndarray
+    vertex_xy: np.ndarray
+    vertex_depth: np.ndarray
+    vertex_inv_w: np.ndarray
+    whole: np.ndarray
+    piece_xy: np.ndarray
+    piece_depth: np.ndarray
+    piece_inv_w: np.ndarray
     face: np.ndarray
-    n_whole: int
     piece_bary: np.ndarray
     n_outside: int
     n_clipped: int
+
+    @property
+    def n_whole(self) -> int:
+        """How many triangles are whole faces (they come first)."""
+        return len(self.whole)
+
+    def corner_depths(self, index: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The corners' depths and perspective weights (R, 3) float64 of the triangles
+        ``index`` (R,), in ascending order."""
+        split = int(np.searchsorted(index, self.n_whole))
+        corners = self.whole[index[:split]]
+        pieces = index[split:] - self.n_whole
+        return tuple(np.concatenate([v[corners], p[pieces]]) if len(pieces) else v[corners]
+                     for v, p in ((self.vertex_depth, self.piece_depth),
+                                  (self.vertex_inv_w, self.piece_inv_w)))
 
 
 def clip_planes(width: int, height: int, near: float) -> np.ndarray:
@@ -92,20 +115,13 @@ def clip_triangles(hom: np.ndarray, faces: np.ndarray, width: int, height: int,
     w = piece_attr[..., 2]
     with np.errstate(divide="ignore", invalid="ignore"):  # vertices behind the eye are unused
         vertex_xy, vertex_inv_w = hom[:, :2] / hom[:, 2:3], 1.0 / hom[:, 2]
-    whole = faces[whole_idx]
-
-    def joined(a: np.ndarray, b: np.ndarray) -> np.ndarray:  # no copy when nothing is cut
-        return np.concatenate([a, b]) if len(b) else a
-
+    face = np.concatenate([whole_idx, cross_idx[piece_src]]) if len(piece_src) else whole_idx
     return ScreenTriangles(
-        xy=joined(vertex_xy[whole], piece_attr[..., :2] / w[..., None]),
-        depth=joined(hom[:, 3][whole], piece_attr[..., 3]),
-        inv_w=joined(vertex_inv_w[whole], 1.0 / w),
-        face=joined(whole_idx, cross_idx[piece_src]).astype(np.int64, copy=False),
-        n_whole=len(whole_idx),
-        piece_bary=piece_attr[..., 4:7],
-        n_outside=int((all_out != 0).sum()),
-        n_clipped=len(cross_idx),
+        vertex_xy=vertex_xy, vertex_depth=hom[:, 3], vertex_inv_w=vertex_inv_w,
+        whole=faces[whole_idx], piece_xy=piece_attr[..., :2] / w[..., None],
+        piece_depth=piece_attr[..., 3], piece_inv_w=1.0 / w,
+        face=face.astype(np.int64, copy=False), piece_bary=piece_attr[..., 4:7],
+        n_outside=int((all_out != 0).sum()), n_clipped=len(cross_idx),
     )
 
 

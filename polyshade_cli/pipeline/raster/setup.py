@@ -82,7 +82,10 @@ def setup_triangles(tris: ScreenTriangles, cull_back: bool, perspective: bool, w
     ``height`` image; drop degenerate ones, those whose box holds no pixel centre and, if
     ``cull_back``, back-facing ones. ``perspective`` tells whether ``tris`` come from a
     perspective camera (it decides the depth measure, see ``depth_measure_keys``)."""
-    xy = np.rint(tris.xy * SUBPIXEL).astype(np.int64)
+    # each vertex snapped once; the whole faces' corners are gathered from them
+    xy = snapped(np.where(np.isfinite(tris.vertex_xy), tris.vertex_xy, 0.0))[tris.whole]
+    if len(tris.piece_xy):
+        xy = np.concatenate([xy, snapped(tris.piece_xy)])
     e1, e2 = xy[:, 1] - xy[:, 0], xy[:, 2] - xy[:, 0]
     signed = e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0]
     # Front faces (counter-clockwise in a y-up view) have negative area in y-down pixels.
@@ -95,14 +98,21 @@ def setup_triangles(tris: ScreenTriangles, cull_back: bool, perspective: bool, w
     src = np.flatnonzero(~degenerate & ~culled & ~empty)
     xy, signed, extent = xy[src], signed[src], hi[src] - lo[src]
     ax, ay, dx, dy = edge_coefficients(xy, np.sign(signed))
+    depth, inv_w = tris.corner_depths(src)
     return RasterSetup(
         source=src, xy=xy, area=np.abs(signed), front=front[src], ax=ax, ay=ay, dx=dx, dy=dy,
-        bias=top_left_bias(dx, dy), depth=tris.depth[src], inv_w=tris.inv_w[src],
+        bias=top_left_bias(dx, dy), depth=depth, inv_w=inv_w,
         perspective=perspective, boxes=boxes[src],
         small=(extent <= SMALL_SPAN * SUBPIXEL).all(axis=1),
         n_degenerate=int(degenerate.sum()), n_culled=int(culled.sum()),
         n_empty=int((empty & ~degenerate & ~culled).sum()),
     )
+
+
+def snapped(xy: np.ndarray) -> np.ndarray:
+    """Finite screen positions (..., 2) float64 in pixels, rounded to the fixed-point grid
+    (int64, ``SUBPIXEL`` units)."""
+    return np.rint(xy * SUBPIXEL).astype(np.int64)
 
 
 def edge_coefficients(xy: np.ndarray, orientation: np.ndarray
