@@ -82,11 +82,12 @@ def setup_triangles(tris: ScreenTriangles, cull_back: bool, perspective: bool, w
     ``height`` image; drop degenerate ones, those whose box holds no pixel centre and, if
     ``cull_back``, back-facing ones. ``perspective`` tells whether ``tris`` come from a
     perspective camera (it decides the depth measure, see ``depth_measure_keys``)."""
-    # each vertex snapped once; the whole faces' corners are gathered from them
-    xy = snapped(np.where(np.isfinite(tris.vertex_xy), tris.vertex_xy, 0.0))[tris.whole]
+    # Each vertex snapped once, the whole faces' corners gathered from them; int32 until the
+    # triangles that cannot draw are dropped (every coordinate lies within the guard band).
+    xy = snapped32(tris.vertex_xy)[tris.whole]
     if len(tris.piece_xy):
-        xy = np.concatenate([xy, snapped(tris.piece_xy)])
-    e1, e2 = xy[:, 1] - xy[:, 0], xy[:, 2] - xy[:, 0]
+        xy = np.concatenate([xy, snapped32(tris.piece_xy)])
+    e1, e2 = (np.subtract(xy[:, k], xy[:, 0], dtype=np.int64) for k in (1, 2))
     signed = e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0]
     # Front faces (counter-clockwise in a y-up view) have negative area in y-down pixels.
     front = signed < 0
@@ -96,23 +97,31 @@ def setup_triangles(tris: ScreenTriangles, cull_back: bool, perspective: bool, w
     boxes = pixel_boxes(lo, hi, width, height)
     empty = (boxes[:, 2] < boxes[:, 0]) | (boxes[:, 3] < boxes[:, 1])
     src = np.flatnonzero(~degenerate & ~culled & ~empty)
-    xy, signed, extent = xy[src], signed[src], hi[src] - lo[src]
+    xy, signed, extent = xy[src].astype(np.int64), signed[src], hi[src] - lo[src]
     ax, ay, dx, dy = edge_coefficients(xy, np.sign(signed))
     depth, inv_w = tris.corner_depths(src)
     return RasterSetup(
         source=src, xy=xy, area=np.abs(signed), front=front[src], ax=ax, ay=ay, dx=dx, dy=dy,
         bias=top_left_bias(dx, dy), depth=depth, inv_w=inv_w,
-        perspective=perspective, boxes=boxes[src],
+        perspective=perspective, boxes=boxes[src].astype(np.int64),
         small=(extent <= SMALL_SPAN * SUBPIXEL).all(axis=1),
         n_degenerate=int(degenerate.sum()), n_culled=int(culled.sum()),
         n_empty=int((empty & ~degenerate & ~culled).sum()),
     )
 
 
-def snapped(xy: np.ndarray) -> np.ndarray:
-    """Finite screen positions (..., 2) float64 in pixels, rounded to the fixed-point grid
-    (int64, ``SUBPIXEL`` units)."""
-    return np.rint(xy * SUBPIXEL).astype(np.int64)
+SNAP_LIMIT = float(1 << 22)
+"""Pixels beyond which no corner of a triangle to draw lies (the guard band keeps them within
+about 2^15): positions are clamped to it before snapping, so that the fixed-point values
+(at most 2^30) fit int32 even for vertices that no whole face uses (behind the eye)."""
+
+
+def snapped32(xy: np.ndarray) -> np.ndarray:
+    """Screen positions (..., 2) float64 in pixels rounded to the fixed-point grid (int32,
+    ``SUBPIXEL`` units); not finite ones (vertices behind the eye) become 0, and all are
+    clamped to +-``SNAP_LIMIT`` pixels."""
+    xy = np.clip(np.where(np.isfinite(xy), xy, 0.0), -SNAP_LIMIT, SNAP_LIMIT)
+    return np.rint(xy * SUBPIXEL).astype(np.int32)
 
 
 def edge_coefficients(xy: np.ndarray, orientation: np.ndarray
@@ -146,9 +155,9 @@ def corner_bounds(xy: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 
 def pixel_boxes(lo: np.ndarray, hi: np.ndarray, width: int, height: int) -> np.ndarray:
-    """(R, 4) int64 inclusive boxes ``(x0, y0, x1, y1)`` of the pixels whose centres may be
-    covered by triangles with fixed-point corner bounds ``lo``, ``hi`` (R, 2), clamped to the
-    image; empty when x0 > x1 or y0 > y1."""
+    """(R, 4) inclusive boxes ``(x0, y0, x1, y1)``, of ``lo``'s integer type, of the pixels
+    whose centres may be covered by triangles with fixed-point corner bounds ``lo``, ``hi``
+    (R, 2), clamped to the image; empty when x0 > x1 or y0 > y1."""
     x0 = np.maximum(-((HALF - lo[:, 0]) // SUBPIXEL), 0)
     y0 = np.maximum(-((HALF - lo[:, 1]) // SUBPIXEL), 0)
     x1 = np.minimum((hi[:, 0] - HALF) // SUBPIXEL, width - 1)
