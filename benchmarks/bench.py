@@ -435,7 +435,7 @@ def ab_section(tmp: Path, repeats: int, base: str) -> str:
             runs = {side: [] for side in ("old", "new")}
             for _ in range(repeats):
                 for side, root in (("old", old), ("new", NEW)):
-                    runs[side].append(render_in_subprocess(path, size, "phong", 2, 1, root))
+                    runs[side].append(render_in_subprocess(path, size, "phong", 3, 1, root))
             for stage in ("prepare", "render"):
                 o, n = (statistics.median(r[stage] for r in runs[k]) for k in ("old", "new"))
                 rows.append([f"{stage}, in-process", name, f"{size[0]}x{size[1]}", o, n,
@@ -458,8 +458,9 @@ def ab_section(tmp: Path, repeats: int, base: str) -> str:
                          peaks["old"], peaks["new"], f"{peaks['new'] / peaks['old']:.2f}"])
     return (f"## Against {base} (A/B)\n\n`make bench BASE={base}`: each measurement made "
             f"alternately at {base} and in this tree, fresh processes each time, "
-            f"{repeats} times; medians. Seconds, except the last row; the last column is old "
-            "/ new (a speed-up), for the peak RSS new / old.\n\n"
+            f"{repeats} times (in-process: the median of 3 renders in each); medians. "
+            "Seconds, except the last row; the last column is old / new (a speed-up), for "
+            "the peak RSS new / old.\n\n"
             + table(["measure", "mesh", "size", f"{base} (s)", "this tree (s)", "ratio"],
                     rows))
 
