@@ -100,8 +100,8 @@ def evaluated_pixels(mesh: Path, size: tuple[int, int]) -> tuple[int, int, int, 
                           size[1], camera.near)
     setup = setup_triangles(tris, cull_back=False, perspective=True, width=size[0],
                             height=size[1])
-    boxes = setup.boxes
-    box_area = (boxes[:, 2] - boxes[:, 0] + 1) * (boxes[:, 3] - boxes[:, 1] + 1)
+    x0, y0, x1, y1 = setup.boxes_of(setup.drawn)
+    box_area = (x1 - x0 + 1) * (y1 - y0 + 1)
     chunks = cover_chunks(setup, size[0], size[1])
     rows = sum(int((c.boxes[:, 3] - c.boxes[:, 1] + 1).sum()) for c in chunks
                if isinstance(c, SpanChunk))

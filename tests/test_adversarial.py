@@ -565,7 +565,7 @@ def test_the_examples_reach_their_regimes():
         tris = clipped(mesh, camera, offset)
         ahead = hom[:, 3] >= camera.near
         xy = hom[ahead, :2] / hom[ahead, 2:3] - [camera.width / 2, camera.height / 2]
-        whole = tris.vertex_xy[tris.whole]
+        whole = tris.vertex_xy[tris.whole.T]
         e1, e2 = whole[:, 1] - whole[:, 0], whole[:, 2] - whole[:, 0]
         area = np.abs(e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0]) / 2
         on_screen = ((whole >= 0) & (whole <= [camera.width, camera.height])).all(axis=(1, 2))

@@ -1,6 +1,7 @@
 """Rasterizer: exact watertight coverage, the top-left rule, depth test, barycentrics."""
 
 import numpy as np
+import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -215,9 +216,11 @@ def test_row_spans_of_big_triangles_equal_the_edge_function_test(seed):
     expected = set()
     ys, xs = np.mgrid[0:height, 0:width]
     cx, cy = xs.ravel() * SUBPIXEL + HALF, ys.ravel() * SUBPIXEL + HALF
-    for r in range(len(setup.area)):
-        e = setup.dx[r] * (cy[:, None] - setup.ay[r]) - setup.dy[r] * (cx[:, None] - setup.ax[r])
-        inside = np.flatnonzero((e + setup.bias[r] >= 0).all(axis=1))
+    edges = setup.edges(setup.drawn)
+    for k, r in enumerate(setup.drawn.tolist()):
+        e = (edges.dx[:, k] * (cy[:, None] - edges.ay[:, k])
+             - edges.dy[:, k] * (cx[:, None] - edges.ax[:, k]))
+        inside = np.flatnonzero((e + edges.bias[:, k] >= 0).all(axis=1))
         expected |= {(int(p), r) for p in inside}
     assert got == expected
 
@@ -256,3 +259,49 @@ def test_occlusion_culling_of_back_faces_changes_nothing(seed, perspective):
                             height=height)
     np.testing.assert_array_equal(resolve_visibility(setup, width, height, occlusion=True),
                                   resolve_visibility(setup, width, height, occlusion=False))
+
+
+@settings(max_examples=40, deadline=None)
+@given(seed=st.integers(0, 2**31 - 1), perspective=st.booleans(),
+       on_centres=st.booleans())
+def test_tiny_triangle_path_equals_the_tiles(seed, perspective, on_centres):
+    """Triangles whose box holds at most 2 x 2 pixel centres test those centres alone
+    (``_cover_tiny``); the visibility buffer, depth keys and winning triangles included,
+    must be exactly the one of the tile path: dense meshes (a finely tessellated sphere, in
+    perspective, seen from outside and from inside) and soups of sub-pixel to 3-pixel
+    triangles of both windings (orthographic), with corners on pixel centres and edges
+    through them."""
+    from polyshade_cli import shapes
+    from polyshade_cli.pipeline.camera import build_camera
+    from polyshade_cli.pipeline.raster import coverage
+    from polyshade_cli.pipeline.raster.visibility import EMPTY_KEY, resolve_visibility
+    from polyshade_cli.scene.model import CameraSettings
+
+    rng = np.random.default_rng(seed)
+    if perspective:
+        v, f, _ = shapes.icosphere(6)
+        eye = rng.normal(size=3)
+        eye *= rng.choice([0.5, 3.0]) / np.linalg.norm(eye)
+        width, height = int(rng.integers(40, 120)), int(rng.integers(40, 120))
+        camera = build_camera(CameraSettings(position=tuple(eye), focal_point=(0.0, 0.0, 0.0)),
+                              v, width, height)
+        tris = clip_triangles(camera.project(v), f, width, height, camera.near)
+    else:
+        n, width, height = 2000, 60, 40
+        centres = rng.uniform(-2, 62, (n, 1, 2))
+        points = (centres + rng.uniform(0.2, 1.5, (n, 1, 1))
+                  * rng.normal(size=(n, 3, 2))).reshape(-1, 2)
+        if on_centres:
+            points = np.round(points * 2.0) / 2.0
+        tris = screen_triangles(points, np.arange(3 * n).reshape(n, 3), width, height,
+                                depth=rng.uniform(1, 10, 3 * n))
+    setup = setup_triangles(tris, cull_back=False, perspective=perspective, width=width,
+                            height=height)
+    x0, y0, x1, y1 = setup.boxes_of(setup.drawn)
+    assert ((x1 - x0 < 2) & (y1 - y0 < 2)).sum() > 50  # the tiny path is taken
+    tiny = resolve_visibility(setup, width, height)
+    with pytest.MonkeyPatch.context() as patch:
+        patch.setattr(coverage, "TINY", 0)
+        tiles = resolve_visibility(setup, width, height)
+    assert (tiles != EMPTY_KEY).sum() > 100
+    np.testing.assert_array_equal(tiny, tiles)

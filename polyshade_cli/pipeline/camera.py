@@ -196,14 +196,15 @@ def default_view_direction(up: np.ndarray) -> np.ndarray:
     return -np.cross(up, right)
 
 
-def framing_direction(points: np.ndarray, world_up: np.ndarray, settings: CameraSettings
+def framing_direction(columns: np.ndarray, world_up: np.ndarray, settings: CameraSettings
                       ) -> np.ndarray:
     """Unit direction (3,) from the focal point towards the automatic camera position for
-    the scene's points (N, 3): the default one, turned by 45 degrees towards the normal of a
-    flat scene it would see edge-on, unless an elevation is given (an azimuth then turns
-    that direction: every view of a turntable sees the scene from the same height)."""
+    the scene's points, component-major (3, N): the default one, turned by 45 degrees
+    towards the normal of a flat scene it would see edge-on, unless an elevation is given
+    (an azimuth then turns that direction: every view of a turntable sees the scene from
+    the same height)."""
     direction = default_view_direction(world_up)
-    normal = flat_normal(points)
+    normal = flat_normal(columns)
     if (normal is not None and abs(normal @ direction) < EDGE_ON
             and not settings.elevation):
         # a flat scene seen edge-on would draw nothing: look at it from 45 degrees, from
@@ -250,20 +251,22 @@ def build_camera(settings: CameraSettings, points: np.ndarray, width: int,
     elevation about its right axis (as VTK's ``Azimuth`` and ``Elevation``, view-up kept and
     re-orthogonalized).
     """
-    lo, hi = points.min(axis=0), points.max(axis=0)
+    columns = np.ascontiguousarray(points.T, dtype=np.float64)  # (3, N): rows reduce fast
+    lo, hi = columns.min(axis=1), columns.max(axis=1)
     world_up = np.array(UP_VECTORS[settings.up])
     focal = (np.array(settings.focal_point, dtype=np.float64) if settings.focal_point is not None
              else 0.5 * (lo + hi))
     view_up = (_unit(np.array(settings.view_up, dtype=np.float64), VIEW_UP)
                if settings.view_up is not None else world_up)
-    radius = float(np.sqrt(((points - focal) ** 2).sum(axis=1).max())) * FRAMING_MARGIN
+    radius = float(np.sqrt(sum((c - f) ** 2 for c, f in zip(columns, focal, strict=True)
+                               ).max())) * FRAMING_MARGIN
     radius = radius if radius > 0.0 else 1.0
     half_v = np.radians(settings.view_angle) / 2.0
     half_min = min(half_v, np.arctan(np.tan(half_v) * width / height))
     if settings.position is not None:
         position = np.array(settings.position, dtype=np.float64)
     else:
-        position = focal + radius / np.sin(half_min) * framing_direction(points, world_up,
+        position = focal + radius / np.sin(half_min) * framing_direction(columns, world_up,
                                                                          settings)
     offset = position - focal
     if not np.linalg.norm(offset) > 0.0:
@@ -280,7 +283,7 @@ def build_camera(settings: CameraSettings, points: np.ndarray, width: int,
         raise InputError(f"{VIEW_UP}: is parallel to the view direction")
     right /= np.linalg.norm(right)
     up = np.cross(right, forward)
-    depth = (points - position) @ forward
+    depth = sum((c - p) * f for c, p, f in zip(columns, position, forward, strict=True))
     aspect_fit = max(1.0, height / width)
     ortho_height = 2.0 * radius * aspect_fit
     near = _near_plane(depth, float(np.linalg.norm(hi - lo)))
@@ -294,11 +297,11 @@ EDGE_ON = np.sin(np.radians(10.0))  # a default view within 10 degrees of a flat
 FLAT = 1e-3  # thickness relative to extent below which a scene counts as flat
 
 
-def flat_normal(points: np.ndarray) -> np.ndarray | None:
-    """The unit normal (3,) of the plane that points (N, 3) lie in, within ``FLAT`` of their
-    extent, or None if they are not flat (or all on a line or a point)."""
-    centred = points - points.mean(axis=0)
-    values, vectors = np.linalg.eigh(centred.T @ centred)  # ascending
+def flat_normal(columns: np.ndarray) -> np.ndarray | None:
+    """The unit normal (3,) of the plane that points, component-major (3, N), lie in, within
+    ``FLAT`` of their extent, or None if they are not flat (or all on a line or a point)."""
+    centred = columns - columns.mean(axis=1, keepdims=True)
+    values, vectors = np.linalg.eigh(centred @ centred.T)  # ascending
     if not values[1] > 0.0 or values[0] > FLAT**2 * values[2]:
         return None
     return vectors[:, 0]

@@ -21,7 +21,7 @@ GUARD_BAND_PX = 8192.0  # how far outside the image a screen coordinate may lie
 class ScreenTriangles:
     """Triangles ready to rasterize: the whole source faces (the common case, most often
     every face) by their vertices, indexing per-vertex screen data, and the pieces of the
-    faces that were cut with per-corner data. Triangle ``t`` is ``whole[t]`` for
+    faces that were cut with per-corner data. Triangle ``t`` is ``whole[:, t]`` for
     ``t < n_whole``, piece ``t - n_whole`` otherwise.
 
     Attributes
@@ -30,7 +30,8 @@ class ScreenTriangles:
         every vertex of a whole face (others, behind the eye, may not be).
     vertex_depth : (V,) float64 view depth of the vertices.
     vertex_inv_w : (V,) float64 perspective weights 1 / W (all 1 for orthographic).
-    whole : (n_whole, 3) int64 vertex indices of the whole faces, in the faces' order.
+    whole : (3, n_whole) int64 vertex indices of the whole faces (row k: corner k), in the
+        faces' order.
     piece_xy : (P, 3, 2) float64 screen positions of the pieces' corners.
     piece_depth, piece_inv_w : (P, 3) float64 their depth and perspective weight.
     face : (T,) int64 source face of each triangle (T = n_whole + P).
@@ -55,17 +56,20 @@ class ScreenTriangles:
     @property
     def n_whole(self) -> int:
         """How many triangles are whole faces (they come first)."""
-        return len(self.whole)
+        return self.whole.shape[1]
 
-    def corner_depths(self, index: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """The corners' depths and perspective weights (R, 3) float64 of the triangles
-        ``index`` (R,), in ascending order."""
-        split = int(np.searchsorted(index, self.n_whole))
-        corners = self.whole[index[:split]]
-        pieces = index[split:] - self.n_whole
-        return tuple(np.concatenate([v[corners], p[pieces]]) if len(pieces) else v[corners]
-                     for v, p in ((self.vertex_depth, self.piece_depth),
-                                  (self.vertex_inv_w, self.piece_inv_w)))
+    def corner_values(self, index: np.ndarray, perspective_weight: bool) -> np.ndarray:
+        """The corners' perspective weights 1 / W (``perspective_weight``) or depths, (3, R)
+        float64, of the triangles ``index`` (R,)."""
+        vertex, piece = ((self.vertex_inv_w, self.piece_inv_w) if perspective_weight
+                         else (self.vertex_depth, self.piece_depth))
+        if not len(piece) or index.max(initial=-1) < self.n_whole:
+            return vertex[np.take(self.whole, index, axis=1)]
+        out = np.empty((3, len(index)))
+        cut = index >= self.n_whole
+        out[:, ~cut] = vertex[np.take(self.whole, index[~cut], axis=1)]
+        out[:, cut] = piece[index[cut] - self.n_whole].T
+        return out
 
 
 def clip_planes(width: int, height: int, near: float) -> np.ndarray:
@@ -102,13 +106,12 @@ def clip_triangles(hom: np.ndarray, faces: np.ndarray, width: int, height: int,
     planes = clip_planes(width, height, near)
     # Each vertex's side of each plane as bits; a face is whole if all its corners are inside
     # every plane, and outside if its corners share an outside plane.
-    outside = plane_distances(hom, planes) < 0.0
-    outside_bits = sum(outside[:, k].astype(np.int64) << k for k in range(len(planes)))
-    corner_bits = outside_bits[faces]
-    any_out = corner_bits[:, 0] | corner_bits[:, 1] | corner_bits[:, 2]
-    all_out = corner_bits[:, 0] & corner_bits[:, 1] & corner_bits[:, 2]
+    corner_bits = outcodes(hom, planes)[faces.T]  # (3, F)
+    any_out = corner_bits[0] | corner_bits[1] | corner_bits[2]
+    all_out = corner_bits[0] & corner_bits[1] & corner_bits[2]
     whole_idx = np.flatnonzero(any_out == 0)
     cross_idx = np.flatnonzero((any_out != 0) & (all_out == 0))
+    whole = faces.T if len(whole_idx) == len(faces) else faces[whole_idx].T
 
     poly, count = _clip_polygons(hom[faces[cross_idx]], planes)
     piece_attr, piece_src = _fan(poly, count)
@@ -118,11 +121,22 @@ def clip_triangles(hom: np.ndarray, faces: np.ndarray, width: int, height: int,
     face = np.concatenate([whole_idx, cross_idx[piece_src]]) if len(piece_src) else whole_idx
     return ScreenTriangles(
         vertex_xy=vertex_xy, vertex_depth=hom[:, 3], vertex_inv_w=vertex_inv_w,
-        whole=faces[whole_idx], piece_xy=piece_attr[..., :2] / w[..., None],
+        whole=np.ascontiguousarray(whole), piece_xy=piece_attr[..., :2] / w[..., None],
         piece_depth=piece_attr[..., 3], piece_inv_w=1.0 / w,
         face=face.astype(np.int64, copy=False), piece_bary=piece_attr[..., 4:7],
         n_outside=int((all_out != 0).sum()), n_clipped=len(cross_idx),
     )
+
+
+def outcodes(hom: np.ndarray, planes: np.ndarray) -> np.ndarray:
+    """(V,) uint8: bit k set where the homogeneous point (V, 4) lies outside plane k of
+    ``planes`` (K, 5), K <= 8 (``plane_distances`` < 0), from contiguous columns."""
+    columns = [np.ascontiguousarray(hom[:, c]) for c in range(4)]
+    bits = np.zeros(len(hom), dtype=np.uint8)
+    for k, p in enumerate(planes):
+        distance = sum(columns[c] * p[c] for c in range(4) if p[c]) + p[4]
+        bits |= (distance < 0.0).view(np.uint8) << np.uint8(k)
+    return bits
 
 
 def _clip_polygons(corners: np.ndarray, planes: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -130,7 +130,7 @@ def rasterize_objects(objects: list[PreparedMesh], camera: Camera, scene: Scene
                              perspective_correct=scene.render.perspective_correct,
                              threads=scene.render.threads)
     rasterized = np.zeros(len(faces), dtype=bool)
-    rasterized[tris.face[setup.source]] = True
+    rasterized[tris.face[setup.drawn]] = True
     counts = {
         "input": int(len(faces)),
         "rasterized": int(rasterized.sum()),

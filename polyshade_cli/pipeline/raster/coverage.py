@@ -14,7 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from polyshade_cli.pipeline.raster.setup import HALF, SUBPIXEL, RasterSetup
+from polyshade_cli.pipeline.raster.setup import HALF, SUBPIXEL, Edges, RasterSetup
 
 TILE = 32
 
@@ -26,6 +26,9 @@ SLIVER_RATIO = 8  # bigger triangles covering less than 1/8 of their box: row sp
 
 
 CHUNK_ELEMENTS = 1 << 20
+
+
+TINY = 2  # boxes of at most TINY x TINY pixel centres: each centre tested alone
 
 
 def split_tiles(boxes: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -57,25 +60,26 @@ def _live_tiles(setup: RasterSetup, tri: np.ndarray, tiles: np.ndarray) -> np.nd
     function is affine, so its maximum over a tile is at one of the tile's corner pixels)."""
     x0, y0 = tiles[:, 0], tiles[:, 1]
     x1, y1 = x0 + tiles[:, 2] - 1, y0 + tiles[:, 3] - 1
-    best = np.maximum.reduce([setup.edges_at(tri, px, py)
+    edges = setup.edges(tri)
+    best = np.maximum.reduce([edges.at(px, py)
                               for px, py in ((x0, y0), (x1, y0), (x0, y1), (x1, y1))])
-    return (best + setup.bias[tri] >= 0).all(axis=1)
+    return (best + edges.bias >= 0).all(axis=0)
 
 
-def _depth_planes(setup: RasterSetup, tri: np.ndarray, e0: np.ndarray,
+def _depth_planes(setup: RasterSetup, tri: np.ndarray, edges: Edges, e0: np.ndarray,
                   dtype: type = np.float32) -> np.ndarray:
     """The depth measure ``q`` of ``depth_measure_keys`` as an affine function of the pixel
-    offset (i, j) from the pixel where the edge values are ``e0`` (N, 3): (3, N) rows in
+    offset (i, j) from the pixel where the edge values ``edges`` of triangles ``tri`` (N,)
+    are ``e0`` (3, N): (3, N) rows in
     ``dtype`` (q there, step in i, step in j). ``q = sum(E_k w_k) / area`` with w_k = 1 / W_k
     (perspective: q = 1 / depth) or the corner depths (orthographic: q = depth). Relative to
     a tile's origin float32 is ample; across a sliver's whole box float64 is used."""
-    weight = (setup.inv_w if setup.perspective else setup.depth)[tri]
-    weight = weight / setup.area[tri, None]
+    weight = setup.corner_weights(tri) / setup.area[tri]
     e0 = e0.astype(np.float64)
-    step_i = (-setup.dy[tri] * SUBPIXEL).astype(np.float64)
-    step_j = (setup.dx[tri] * SUBPIXEL).astype(np.float64)
-    return np.stack([np.einsum("nk,nk->n", e, weight) for e in (e0, step_i, step_j)]
-                    ).astype(dtype)
+    step_i = (-edges.dy * SUBPIXEL).astype(np.float64)
+    step_j = (edges.dx * SUBPIXEL).astype(np.float64)
+    return np.stack([e[0] * weight[0] + e[1] * weight[1] + e[2] * weight[2]
+                     for e in (e0, step_i, step_j)]).astype(dtype)
 
 
 @dataclass(frozen=True)
@@ -116,43 +120,68 @@ class SpanChunk:
         return _cover_spans(setup, self.tri, self.boxes, width)
 
 
+@dataclass(frozen=True)
+class TinyChunk:
+    """A batch of tiny triangles, whose boxes hold at most ``TINY`` x ``TINY`` pixel
+    centres: ``tri`` (n,). Each centre of a box is tested on its own."""
+
+    tri: np.ndarray
+
+    @property
+    def cost(self) -> int:
+        return len(self.tri) * 4
+
+    def fragments(self, setup: RasterSetup, width: int
+                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        return _cover_tiny(setup, self.tri, width)
+
+
+Chunk = TileChunk | SpanChunk | TinyChunk
+
+
 def cover_chunks(setup: RasterSetup, width: int, height: int,
-                 subset: np.ndarray | None = None) -> list[TileChunk | SpanChunk]:
-    """The coverage work of the triangles ``subset`` (indices into ``setup``; all if None),
+                 subset: np.ndarray | None = None) -> list[Chunk]:
+    """The coverage work of the triangles ``subset`` (ascending indices of drawn triangles
+    of ``setup``; all of ``setup.drawn`` if None),
     in chunks whose arrays stay near ``CHUNK_ELEMENTS`` elements.
 
-    Slivers (big triangles covering less than ``1 / SLIVER_RATIO`` of their box) are
-    rasterized as row spans (``_cover_spans``): they cost their rows and pixels, not their
-    box. Other triangles are cut into tiles of at most ``TILE`` pixels, those of big ones
-    lying wholly outside an edge dropped, and grouped by padded size; triangles spanning at
-    most ``SMALL_SPAN`` pixels are evaluated in int32.
+    Tiny triangles (a box of at most ``TINY`` x ``TINY`` pixel centres: most of a dense
+    mesh's) have each centre tested alone (``_cover_tiny``). Slivers (big triangles covering
+    less than ``1 / SLIVER_RATIO`` of their box) are rasterized as row spans
+    (``_cover_spans``): they cost their rows and pixels, not their box. Other triangles are
+    cut into tiles of at most ``TILE`` pixels, those of big ones lying wholly outside an edge
+    dropped, and grouped by padded size; triangles spanning at most ``SMALL_SPAN`` pixels
+    are evaluated in int32.
     """
-    boxes, small = setup.boxes, setup.small
-    rows = boxes[:, 3] - boxes[:, 1] + 1
-    box_area = rows * (boxes[:, 2] - boxes[:, 0] + 1)
-    sliver = ~small & (setup.area * SLIVER_RATIO < box_area * 2 * SUBPIXEL * SUBPIXEL)
-    chosen = np.ones(len(small), dtype=bool)
-    if subset is not None:
-        chosen[:] = False
-        chosen[subset] = True
-    chunks: list[TileChunk | SpanChunk] = []
-    spans = np.flatnonzero(sliver & chosen)
-    if len(spans):
+    chosen = setup.drawn if subset is None else subset
+    boxes = setup.boxes_of(chosen).T  # (n, 4)
+    cols, rows = boxes[:, 2] - boxes[:, 0] + 1, boxes[:, 3] - boxes[:, 1] + 1
+    is_tiny = (cols <= TINY) & (rows <= TINY)
+    tiny = chosen[is_tiny]
+    step = CHUNK_ELEMENTS // 16
+    chunks: list[Chunk] = [TinyChunk(tiny[s:s + step]) for s in range(0, len(tiny), step)]
+    keep = ~is_tiny
+    chosen, boxes, cols, rows = chosen[keep], boxes[keep], cols[keep], rows[keep]
+    small = setup.small[chosen]
+    box_area = rows * cols
+    sliver = ~small & (setup.area[chosen] * SLIVER_RATIO < box_area * 2 * SUBPIXEL * SUBPIXEL)
+    if sliver.any():
+        spans = chosen[sliver]
         # chunked by rows (the span arrays) and by box area (at most the fragments)
-        budget = np.maximum(np.cumsum(rows[spans] * 8) // CHUNK_ELEMENTS,
-                            np.cumsum(box_area[spans]) // (4 * CHUNK_ELEMENTS))
-        for part in np.split(spans, np.flatnonzero(np.diff(budget)) + 1):
-            chunks.append(SpanChunk(part, boxes[part]))
-    rest = np.flatnonzero(~sliver & chosen)
-    tri, tiles = split_tiles(boxes[rest])
-    tri = rest[tri]
-    big = np.flatnonzero(~small[tri])
+        budget = np.maximum(np.cumsum(rows[sliver] * 8) // CHUNK_ELEMENTS,
+                            np.cumsum(box_area[sliver]) // (4 * CHUNK_ELEMENTS))
+        for part in np.split(np.arange(len(spans)), np.flatnonzero(np.diff(budget)) + 1):
+            chunks.append(SpanChunk(spans[part], boxes[sliver][part]))
+    rest, boxes, small = chosen[~sliver], boxes[~sliver], small[~sliver]
+    local, tiles = split_tiles(boxes)
+    tri, small = rest[local], small[local]
+    big = np.flatnonzero(~small)
     live = np.ones(len(tri), dtype=bool)
     live[big] = _live_tiles(setup, tri[big], tiles[big])
-    tri, tiles = tri[live], tiles[live]
+    tri, tiles, small = tri[live], tiles[live], small[live]
     pw = PADDED_SIZES[np.searchsorted(PADDED_SIZES, tiles[:, 2])]
     ph = PADDED_SIZES[np.searchsorted(PADDED_SIZES, tiles[:, 3])]
-    group_key = (pw * (TILE + 1) + ph) * 2 + small[tri]
+    group_key = (pw * (TILE + 1) + ph) * 2 + small
     order = np.argsort(group_key, kind="stable")
     keys, starts = np.unique(group_key[order], return_index=True)
     ends = np.append(starts[1:], len(order))[:len(starts)]
@@ -192,10 +221,11 @@ def _cover_chunk(setup: RasterSetup, tri: np.ndarray, tiles: np.ndarray, gw: int
     ``SMALL_SPAN`` pixels: their edge values over the padded tile stay below 2^29.
     """
     x0, y0 = tiles[:, 0], tiles[:, 1]
-    e_origin = setup.edges_at(tri, x0, y0)  # (n, 3) int64
-    e0 = (e_origin + setup.bias[tri]).T.astype(dtype)  # (3, n)
-    step_i = (setup.dy[tri] * -SUBPIXEL).T.astype(dtype)
-    step_j = (setup.dx[tri] * SUBPIXEL).T.astype(dtype)
+    edges = setup.edges(tri)
+    e_origin = edges.at(x0, y0)  # (3, n) int64
+    e0 = (e_origin + edges.bias).astype(dtype)
+    step_i = (edges.dy * -SUBPIXEL).astype(dtype)
+    step_j = (edges.dx * SUBPIXEL).astype(dtype)
     jj = np.arange(gh, dtype=dtype)[:, None]  # (gh, 1)
     ii = np.arange(gw, dtype=dtype)[:, None]  # (gw, 1)
     limit = np.iinfo(dtype).max
@@ -209,10 +239,41 @@ def _cover_chunk(setup: RasterSetup, tri: np.ndarray, tiles: np.ndarray, gw: int
         test = rows[:, None, :] >= cols[None, :, :]  # (gh, gw, n)
         inside = test if inside is None else np.logical_and(inside, test, out=inside)
     j, i, t = np.nonzero(inside)
-    q0, qi, qj = _depth_planes(setup, tri, e_origin)
+    q0, qi, qj = _depth_planes(setup, tri, edges, e_origin)
     q = q0[t] + qi[t] * i.astype(np.float32) + qj[t] * j.astype(np.float32)
     pixel = (y0 * width + x0)[t] + j * width + i
     return pixel, tri[t], depth_measure_keys(q, setup.perspective)
+
+
+def _cover_tiny(setup: RasterSetup, tri: np.ndarray, width: int
+                ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Covered pixels of tiny triangles ``tri`` (n,) (``TinyChunk``); see ``iter_fragments``.
+
+    Each of the at most ``TINY`` x ``TINY`` pixel centres of a box is tested with the same
+    integer edge functions, top-left rule and depth planes as a tile of that box, so the
+    fragments are the same, without the padding and the search of a tile's mask."""
+    edges = setup.edges(tri)
+    x0, y0, x1, y1 = setup.boxes_of(tri)
+    e_origin = edges.at(x0, y0)
+    e_row = e_origin + edges.bias  # at (x0, y0 + j), in the loop
+    step_i, step_j = edges.dy * -SUBPIXEL, edges.dx * SUBPIXEL
+    q0, qi, qj = _depth_planes(setup, tri, edges, e_origin)
+    pixel, index, q = [], [], []
+    for j in range(TINY):
+        e = e_row
+        for i in range(TINY):
+            inside = (e[0] >= 0) & (e[1] >= 0) & (e[2] >= 0)
+            if i or j:
+                inside &= (x1 >= x0 + i) & (y1 >= y0 + j)
+            t = np.flatnonzero(inside)
+            pixel.append((y0[t] + j) * width + x0[t] + i)
+            index.append(t)
+            q.append(q0[t] + qi[t] * np.float32(i) + qj[t] * np.float32(j))
+            e = e + step_i
+        e_row = e_row + step_j
+    t = np.concatenate(index)
+    return np.concatenate(pixel), tri[t], depth_measure_keys(np.concatenate(q),
+                                                             setup.perspective)
 
 
 def _cover_spans(setup: RasterSetup, tri: np.ndarray, boxes: np.ndarray, width: int
@@ -229,19 +290,21 @@ def _cover_spans(setup: RasterSetup, tri: np.ndarray, boxes: np.ndarray, width: 
     """
     rows = boxes[:, 3] - boxes[:, 1] + 1
     # the depth measure as a plane over each box, from its first pixel, in float64
-    q0, qi, qj = _depth_planes(setup, tri, setup.edges_at(tri, boxes[:, 0], boxes[:, 1]),
+    edges = setup.edges(tri)
+    q0, qi, qj = _depth_planes(setup, tri, edges, edges.at(boxes[:, 0], boxes[:, 1]),
                                np.float64)
     pair = np.repeat(np.arange(len(tri)), rows)  # one entry per (triangle, row)
     row = boxes[pair, 1] + (np.arange(len(pair)) - np.repeat(np.cumsum(rows) - rows, rows))
     t = tri[pair]
-    dx, dy = setup.dx[t], setup.dy[t]  # (m, 3)
-    a = dx * ((row * SUBPIXEL + HALF)[:, None] - setup.ay[t]) + dy * setup.ax[t] + setup.bias[t]
+    dx, dy = edges.dx[:, pair], edges.dy[:, pair]  # (3, m)
+    a = (dx * ((row * SUBPIXEL + HALF) - edges.ay[:, pair]) + dy * edges.ax[:, pair]
+         + edges.bias[:, pair])
     num = a - dy * HALF
     den = np.where(dy == 0, 1, dy * SUBPIXEL)
     never = np.iinfo(np.int64).max // 4
-    upper = np.where(dy > 0, num // den, never).min(axis=1)
-    lower = np.where(dy < 0, -((-num) // den), -never).max(axis=1)
-    blocked = ((dy == 0) & (a < 0)).any(axis=1)
+    upper = np.where(dy > 0, num // den, never).min(axis=0)
+    lower = np.where(dy < 0, -((-num) // den), -never).max(axis=0)
+    blocked = ((dy == 0) & (a < 0)).any(axis=0)
     first = np.maximum(lower, boxes[pair, 0])
     count = np.where(blocked, 0, np.maximum(np.minimum(upper, boxes[pair, 2]) - first + 1, 0))
     q_first = (q0[pair] + qi[pair] * (first - boxes[pair, 0])

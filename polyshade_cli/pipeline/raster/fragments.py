@@ -77,14 +77,13 @@ def rasterize(tris: ScreenTriangles, width: int, height: int, *, perspective: bo
     del keys  # the whole image's buffer, no longer needed: large images peak here
     r = (key & np.uint64(0xFFFF_FFFF)).astype(np.int64)
     bary_screen, bary_persp = pixel_barycentrics(setup, r, pixel, width, perspective_correct)
-    src = setup.source[r]
-    piece = src >= tris.n_whole
+    piece = r >= tris.n_whole
     if piece.any():
-        basis = tris.piece_bary[src[piece] - tris.n_whole].astype(np.float32)  # (n, 3, 3)
+        basis = tris.piece_bary[r[piece] - tris.n_whole].astype(np.float32)  # (n, 3, 3)
         for bary in (bary_screen, bary_persp) if perspective_correct else (bary_screen,):
             bary[:, piece] = np.einsum("kn,nkc->cn", bary[:, piece], basis)
     frags = Fragments(
-        width=width, height=height, pixel=pixel, face=tris.face[src],
+        width=width, height=height, pixel=pixel, face=tris.face[r],
         bary_screen=bary_screen, bary_persp=bary_persp, depth=key_depths(key, setup.perspective),
         front=setup.front[r], perspective_correct=perspective_correct,
     )
@@ -109,15 +108,14 @@ def barycentric_planes(setup: RasterSetup, r: np.ndarray) -> np.ndarray:
     exact from the integer edge functions), that pixel (6-7) and the corners' 1 / W scaled
     to a maximum of 1 (8-10). The box lies in the image, so the offsets stay small and
     float32 keeps its precision even on a sliver whose corners lie far off screen."""
-    area = setup.area[r, None].astype(np.float64)
-    inv_w = setup.inv_w[r]
-    inv_w = inv_w / inv_w.max(axis=1, keepdims=True)  # only ratios matter
-    x0, y0 = setup.boxes[r, 0], setup.boxes[r, 1]
-    at_origin = setup.edges_at(r, x0, y0) / area
-    return np.ascontiguousarray(np.concatenate([
-        -setup.dy[r] * (SUBPIXEL / area), setup.dx[r] * (SUBPIXEL / area),
-        np.stack([x0, y0], axis=1), inv_w, at_origin,
-    ], axis=1).T, dtype=np.float32)
+    area = setup.area[r].astype(np.float64)
+    inv_w = setup.corner_inv_w(r)
+    inv_w = inv_w / inv_w.max(axis=0)  # only ratios matter
+    x0, y0 = setup.boxes_of(r)[:2]
+    edges = setup.edges(r)
+    at_origin = edges.at(x0, y0) / area
+    return np.concatenate([-edges.dy * (SUBPIXEL / area), edges.dx * (SUBPIXEL / area),
+                           np.stack([x0, y0]), inv_w, at_origin], dtype=np.float32)
 
 
 def pixel_barycentrics(setup: RasterSetup, r: np.ndarray, pixel: np.ndarray, width: int,

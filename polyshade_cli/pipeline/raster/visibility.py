@@ -14,14 +14,16 @@ from concurrent.futures import ThreadPoolExecutor
 import numpy as np
 
 from polyshade_cli.pipeline.raster.coverage import (
-    SpanChunk,
-    TileChunk,
+    Chunk,
     cover_chunks,
     depth_measure_keys,
 )
 from polyshade_cli.pipeline.raster.setup import RasterSetup
 
-OCCLUSION_BLOCK = 32  # pixel blocks of the occlusion test of back faces
+OCCLUSION_BITS = 5
+
+
+OCCLUSION_BLOCK = 1 << OCCLUSION_BITS  # pixel blocks of the occlusion test of back faces
 
 
 THREAD_BUFFER_BYTES = 1 << 29  # the threads' key buffers together (512 MB): fewer threads
@@ -47,17 +49,16 @@ def resolve_visibility(setup: RasterSetup, width: int, height: int, threads: int
     a lower one (``repeated_triangles``) are skipped either way when the boxes add up to
     more than ``REPEAT_CHECK_OVERDRAW`` images, which changes nothing either.
     """
-    b = setup.boxes
-    box_area = int(((b[:, 2] - b[:, 0] + 1) * (b[:, 3] - b[:, 1] + 1)).sum())
+    drawn = setup.drawn
+    b = setup.boxes_of(drawn)
+    box_area = int(((b[2] - b[0] + 1) * (b[3] - b[1] + 1)).sum())
     if box_area > REPEAT_CHECK_OVERDRAW * width * height:
-        distinct = ~repeated_triangles(setup)
-    else:  # coverage costs a few images at most: the search would not pay
-        distinct = np.ones(len(b), dtype=bool)
+        drawn = drawn[~repeated_triangles(setup)]
+    # else coverage costs a few images at most: the search would not pay
     if not occlusion:
-        return _resolve(setup, None if distinct.all() else np.flatnonzero(distinct), width,
-                        height, threads)
-    front = np.flatnonzero(setup.front & distinct)
-    back = np.flatnonzero(~setup.front & distinct)
+        return _resolve(setup, drawn, width, height, threads)
+    is_front = setup.front[drawn]
+    front, back = drawn[is_front], drawn[~is_front]
     keys = _resolve(setup, front, width, height, threads)
     back = back[~hidden_behind(setup, back, keys, width, height)]
     if len(back):
@@ -66,8 +67,9 @@ def resolve_visibility(setup: RasterSetup, width: int, height: int, threads: int
 
 
 def repeated_triangles(setup: RasterSetup) -> np.ndarray:
-    """Mask (R,) of the triangles whose snapped corners and corner depth measures (1 / W in
-    perspective, the depth otherwise) are bit-identical to those of a lower-numbered one.
+    """Mask (R,) of the drawn triangles (``setup.drawn``) whose snapped corners and corner
+    depth measures (1 / W in perspective, the depth otherwise) are bit-identical to those of
+    a lower-numbered one.
 
     Everything coverage computes for a triangle follows from these, so such a triangle has
     exactly the fragments of the lower one, with the same depth keys, and loses every tie
@@ -75,11 +77,13 @@ def repeated_triangles(setup: RasterSetup) -> np.ndarray:
     neighbours: a hash collision can at worst leave a copy unmarked, never mark a triangle
     that differs.
     """
-    count = len(setup.area)
-    weights = setup.inv_w if setup.perspective else setup.depth
-    rows = np.concatenate([setup.xy.reshape(count, 6).view(np.uint64),
-                           np.ascontiguousarray(weights, dtype=np.float64).view(np.uint64)],
-                          axis=1)  # (R, 9)
+    drawn = setup.drawn
+    count = len(drawn)
+    corners = np.ascontiguousarray(np.concatenate([np.take(setup.x, drawn, axis=1),
+                                                   np.take(setup.y, drawn, axis=1)]).T)
+    weights = np.ascontiguousarray(setup.corner_weights(drawn).T)  # (R, 3)
+    rows = np.concatenate([corners.view(np.uint64), weights.view(np.uint64)],
+                          axis=1)  # (R, 6): the int32 corners in pairs, the weights
     digest = np.zeros(count, dtype=np.uint64)
     for column in rows.T:
         digest = _mix(digest ^ column)
@@ -108,16 +112,18 @@ def hidden_behind(setup: RasterSetup, tri: np.ndarray, keys: np.ndarray, width: 
     bw, bh = -(-width // b), -(-height // b)
     grid = np.full((bh * b, bw * b), EMPTY_KEY, dtype=np.uint64)
     grid[:height, :width] = keys.reshape(height, width)
-    farthest = grid.reshape(bh, b, bw, b).max(axis=(1, 3)) >> np.uint64(32)
+    # rows of blocks first: a reduction over the outer axis runs on whole rows
+    farthest = (grid.reshape(bh, b, bw * b).max(axis=1).reshape(bh * bw, b).max(axis=1)
+                >> np.uint64(32))
+    weights = setup.corner_weights(tri)
     if setup.perspective:  # q = 1 / depth: the largest corner q is the nearest
-        nearest = setup.inv_w[tri].max(axis=1) * (1.0 + 1e-5)
+        nearest = weights.max(axis=0) * (1.0 + 1e-5)
     else:
-        nearest = setup.depth[tri].min(axis=1) * (1.0 - 1e-5)
+        nearest = weights.min(axis=0) * (1.0 - 1e-5)
     near = depth_measure_keys(nearest, setup.perspective) >> np.uint64(32)
-    boxes = setup.boxes[tri] // b
-    fits = (boxes[:, 2] - boxes[:, 0] <= 1) & (boxes[:, 3] - boxes[:, 1] <= 1)
-    behind = np.maximum.reduce([farthest[boxes[:, y], boxes[:, x]]
-                                for x in (0, 2) for y in (1, 3)])
+    x0, y0, x1, y1 = setup.boxes_of(tri) >> OCCLUSION_BITS
+    fits = (x1 - x0 <= 1) & (y1 - y0 <= 1)
+    behind = np.maximum.reduce([farthest[y * bw + x] for x in (x0, x1) for y in (y0, y1)])
     return fits & (near > behind)
 
 
@@ -133,7 +139,7 @@ def _resolve(setup: RasterSetup, subset: np.ndarray | None, width: int, height: 
     """
     chunks = cover_chunks(setup, width, height, subset)
 
-    def resolve(part: list[TileChunk | SpanChunk]) -> np.ndarray:
+    def resolve(part: list[Chunk]) -> np.ndarray:
         keys = np.full(width * height, EMPTY_KEY, dtype=np.uint64)
         for c in part:
             pixel, tri, key = c.fragments(setup, width)
@@ -145,7 +151,7 @@ def _resolve(setup: RasterSetup, subset: np.ndarray | None, width: int, height: 
     threads = max(1, min(threads, len(chunks), affordable))
     if threads == 1:
         return resolve(chunks)
-    parts: list[list[TileChunk | SpanChunk]] = [[] for _ in range(threads)]
+    parts: list[list[Chunk]] = [[] for _ in range(threads)]
     load = [0] * threads
     for c in sorted(chunks, key=lambda c: -c.cost):  # largest first, to the least loaded
         k = load.index(min(load))
