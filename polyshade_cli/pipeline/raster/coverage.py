@@ -238,7 +238,13 @@ def _cover_chunk(setup: RasterSetup, tri: np.ndarray, tiles: np.ndarray, gw: int
             cols[ii[:, 0, None] >= tiles[:, 2]] = limit
         test = rows[:, None, :] >= cols[None, :, :]  # (gh, gw, n)
         inside = test if inside is None else np.logical_and(inside, test, out=inside)
-    j, i, t = np.nonzero(inside)
+    # one flat search and a decode by scalar division (np.nonzero of a 3-D mask and
+    # np.divmod each cost about three times more)
+    flat = np.flatnonzero(inside)
+    ji = flat // len(tri)
+    t = flat - ji * len(tri)
+    j = ji // gw
+    i = ji - j * gw
     q0, qi, qj = _depth_planes(setup, tri, edges, e_origin)
     q = q0[t] + qi[t] * i.astype(np.float32) + qj[t] * j.astype(np.float32)
     pixel = (y0 * width + x0)[t] + j * width + i
