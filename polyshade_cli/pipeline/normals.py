@@ -79,8 +79,10 @@ def face_normals(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
     )
     length = _plane_norms(cross)
     valid = length > _DEGENERATE_SINE * _plane_norms(edge1) * _plane_norms(edge2)
-    normals = np.where(valid, cross / np.where(valid, length, np.inf), 0.0)
-    return np.ascontiguousarray(normals.T)
+    cross /= np.where(valid, length, 1.0)
+    if not valid.all():
+        cross[:, ~valid] = 0.0
+    return np.ascontiguousarray(cross.T)
 
 
 def crease_normals(
@@ -131,12 +133,14 @@ def crease_normals(
     smooth_length = _plane_norms(smooth_t)
     smooth_t /= np.where(smooth_length > _MIN_SUM_NORM, smooth_length, np.inf)
     vertex_normal = smooth_t.T.copy()
-    has_smooth = vertex_normal.any(axis=1)
+    has_smooth = smooth_length > _MIN_SUM_NORM  # the others were divided by inf: zero
     vertex_normal[~has_smooth] = FALLBACK_NORMAL
 
     split = _vertices_to_split(faces_t, normals_t, valid_face, smooth_t, crease_angle_deg)
     split[~has_smooth] = True  # their sum cancels out, so their corners need their own sums
-    split &= np.bincount(faces_t[:, valid_face].reshape(-1), minlength=vertex_count) > 0
+    referenced = np.zeros(vertex_count, dtype=bool)  # by a face with a normal
+    referenced[faces_t if valid_face.all() else faces_t[:, valid_face]] = True
+    split &= referenced
 
     # Corners of the vertices to split, grouped by vertex.
     corners = np.flatnonzero(split[corner_vertex])
@@ -357,8 +361,11 @@ def coincident_vertices(vertices: np.ndarray) -> tuple[np.ndarray, int]:
     coordinates' bits, then an exact comparison of neighbours: a hash collision can at worst
     leave two copies unmerged, never merge different positions.
     """
+    digest = row_hash(vertices)
+    if not (np.diff(np.sort(digest)) == 0).any():  # no two hashes equal: no two positions
+        return np.arange(len(vertices)), len(vertices)
     bits = (np.ascontiguousarray(vertices, dtype=np.float64) + 0.0).view(np.uint64)
-    order = np.argsort(row_hash(vertices))
+    order = np.argsort(digest)
     ordered = np.take(bits, order, axis=0)
     new = np.ones(len(order), dtype=bool)
     new[1:] = (ordered[1:] != ordered[:-1]).any(axis=1)

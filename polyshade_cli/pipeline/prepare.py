@@ -72,6 +72,10 @@ def prepare_mesh(
     index, faces, normals = _choose_normals(
         positions, faces, geometric, world_normals, crease_angle
     )
+    if len(index) == len(positions) and (index == np.arange(len(index))).all():
+        # no vertex was split nor reordered: no copies needed
+        return PreparedMesh(vertices=positions, faces=faces, vertex_normals=normals,
+                            face_normals=geometric, colors=mesh.colors)
     return PreparedMesh(
         vertices=positions[index],
         faces=faces,
