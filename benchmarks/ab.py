@@ -37,8 +37,8 @@ def run_once(package_root: Path, args: list[str]) -> tuple[float, float]:
     # -P: without it ``-m`` puts the working directory first on sys.path, and run from the
     # repository's root both sides would import the working tree's package
     out = subprocess.run([sys.executable, "-c", TIMED, sys.executable, "-P", "-m",
-                          "polyshade_cli", *args], env=env, cwd=Path.cwd(), capture_output=True, text=True,
-                         check=True).stdout.split()
+                          "polyshade_cli", *args], env=env, cwd=Path.cwd(),
+                         capture_output=True, text=True, check=True).stdout.split()
     return float(out[0]), int(out[1]) / 1024
 
 

@@ -275,6 +275,54 @@ def whole_process_section(tmp: Path, repeats: int) -> str:
                      "write (s)"], rows))
 
 
+def write_png(path: Path, pixels: np.ndarray, camera, level: int | None) -> None:
+    """Write encoded PNG pixels (H, W, 3) uint8 as polyshade does at zlib ``level``, or, if
+    None, at level 6 after libpng's default filter choice (what polyshade wrote before)."""
+    import OpenImageIO as oiio
+
+    from polyshade_cli.io.image import write_image
+
+    if level is not None:
+        write_image(path, pixels, None, camera, compression=level)
+        return
+    spec = oiio.ImageSpec(pixels.shape[1], pixels.shape[0], 3, oiio.UINT8)
+    spec.attribute("png:compressionLevel", 6)
+    out = oiio.ImageOutput.create(str(path))
+    out.open(str(path), spec)
+    out.write_image(pixels)
+    out.close()
+
+
+def png_section(tmp: Path, repeats: int) -> str:
+    """Write time and file size of PNG outputs at every zlib level of ``--png-compression``,
+    after the Up filter polyshade uses, and at level 6 after libpng's default filter choice
+    (each of the five filters tried per row)."""
+    from polyshade_cli.io.image import png_pixels
+    from polyshade_cli.scene.reader import load_scene
+
+    scenes = [("still-life.toml 640x480", load_scene(ROOT / "scenes" / "still-life.toml",
+                                                     METHODS))]
+    scenes += [(f"{name} 1024x1024", scene_for(path, (1024, 1024)))
+               for name, path in shared_files()[:1]]
+    rows = []
+    for name, scene in scenes:
+        result = render_scene(scene)
+        pixels = png_pixels(result.image, 8, False)
+        for level in [*range(10), None]:
+            label = ("6, libpng's filter choice (before)" if level is None
+                     else f"{level}{' (default)' if level == 6 else ''}, Up filter")
+            path = tmp / "level.png"
+            times = []
+            for _ in range(repeats):
+                t = time.perf_counter()
+                write_png(path, pixels, result.camera, level)
+                times.append(time.perf_counter() - t)
+            rows.append([name, label, statistics.median(times), path.stat().st_size])
+    return ("## PNG compression (`--png-compression LEVEL`)\n\nWriting a rendered image's "
+            "encoded pixels (OpenImageIO, libpng and zlib), median of the runs, and the file's "
+            "size.\n\n" + table(["image", "zlib level", "write (s)", "bytes"], rows))
+
+
 def adversarial_section(tmp: Path, repeats: int) -> str:
     """Whole-process time of one triangle repeated 10^6 times, as an OBJ (3 vertices) and as
     a binary STL (3 10^6 coincident corners to weld): every stage must stay near-linear."""
@@ -560,7 +608,8 @@ def main() -> None:
             print("# ab_section", file=sys.stderr)
             sections.append(ab_section(Path(tmp), max(args.repeats, 5), args.base))
             print(sections[-1] + "\n", flush=True)
-        for make in (batch_section, renders_section, whole_process_section, large_image_section,
+        for make in (batch_section, renders_section, whole_process_section, png_section,
+                     large_image_section,
                      adversarial_section, methods_section, fast_phong_section, threads_section,
                      scaling_section):
             print(f"# {make.__name__}", file=sys.stderr)

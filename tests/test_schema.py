@@ -128,6 +128,8 @@ def test_overrides_come_from_the_schema():
 
 @pytest.mark.parametrize("options, suffix, needle", [
     (["--bit-depth", "16"], ".exr", "--bit-depth: applies to .png outputs only, not .exr"),
+    (["--png-compression", "9"], ".exr",
+     "--png-compression: applies to .png outputs only, not .exr"),
     (["--background", "1,0,0", "--no-background"], ".png",
      "--background: cannot be combined with --no-background"),
 ])

@@ -60,6 +60,26 @@ def test_png_round_trip_equals_the_quantized_srgb_image(tmp_path, camera, bits, 
     np.testing.assert_array_equal(pixels, png_pixels(image, bits, alpha))
 
 
+def test_png_compression_levels_keep_the_pixels_and_order_the_sizes(tmp_path, camera):
+    """Every zlib level stores the same pixels; level 0 stores them uncompressed (the file
+    holds every byte), and the sizes fall from level 1 to 9 on a smooth render-like image
+    (a gradient on a flat background)."""
+    y, x = np.mgrid[0:96, 0:128].astype(np.float32)
+    image = np.zeros((96, 128, 4), dtype=np.float32)
+    disc = (x - 64) ** 2 + (y - 48) ** 2 < 40 ** 2
+    image[disc, :3] = (np.stack([x, y, x + y], axis=-1)[disc] / 230.0) ** 2
+    image[..., 3] = 1.0
+    sizes = {}
+    for level in (0, 1, 6, 9):
+        out = tmp_path / f"{level}.png"
+        write_image(out, image, None, camera, compression=level)
+        pixels, _ = read(out)
+        np.testing.assert_array_equal(pixels, png_pixels(image, 8, False))
+        sizes[level] = out.stat().st_size
+    assert sizes[0] > 96 * 128 * 3 > 4 * sizes[1]
+    assert sizes[1] > sizes[6] >= sizes[9]
+
+
 def test_srgb_transfer_function_matches_its_definition():
     x = np.array([0.0, 0.001, 0.0031308, 0.2, 0.5, 1.0, 2.0, -1.0])
     expected = [0.0, 0.01292, 0.04045, 0.484529, 0.735357, 1.0, 1.0, 0.0]

@@ -41,6 +41,7 @@ from polyshade_cli.errors import (
     ignore_signals,
 )
 from polyshade_cli.io.image import (
+    PngEncoding,
     check_folder_takes_files,
     check_output_path,
     check_writable_file,
@@ -126,7 +127,8 @@ def render(ctx: click.Context, inputs: tuple[str, ...], output: tuple[str, ...],
         def on_written(written: WrittenImage) -> None:
             records.append(image_report(written, meshes, ignored))
             progress.advance(None if quiet else one_line(wrote_line(records[-1], show_view)))
-        render_planned(plan, meshes, load_s, int(opts["bit_depth"]), on_written)
+        render_planned(plan, meshes, load_s, PngEncoding(int(opts["bit_depth"]),
+                                                         opts["png_compression"]), on_written)
     if depfile is not None:
         write_depfile(depfile, [image.output for image in plan], inputs, found)
     if opts["as_json"]:

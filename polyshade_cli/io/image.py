@@ -13,18 +13,30 @@ import os
 import threading
 from collections.abc import Callable
 from pathlib import Path
-from typing import TYPE_CHECKING, Protocol
+from typing import TYPE_CHECKING, NamedTuple, Protocol
 
 import numpy as np
 
 from polyshade_cli import __version__
 from polyshade_cli.errors import InputError
 from polyshade_cli.io.color import srgb8, srgb_encode
+from polyshade_cli.scene.schema import PNG_COMPRESSION
 
 if TYPE_CHECKING:
     import OpenImageIO as oiio
 
 SUPPORTED_OUTPUT_SUFFIXES = (".png", ".exr")
+
+
+PNG_FILTER_NONE, PNG_FILTER_UP = 0x08, 0x20  # libpng's filter flags (png:filter)
+
+
+class PngEncoding(NamedTuple):
+    """How PNG outputs are encoded: ``bit_depth`` 8 or 16 bits per channel, ``compression``
+    the zlib level 0-9."""
+
+    bit_depth: int = 8
+    compression: int = PNG_COMPRESSION
 
 
 class ImageCamera(Protocol):
@@ -184,7 +196,8 @@ def imath_matrix(m: np.ndarray) -> tuple[float, ...]:
 
 def write_image(path: Path, image: np.ndarray, depth: np.ndarray | None, camera: ImageCamera,
                 bit_depth: int = 8, alpha: bool = False,
-                cancelled: threading.Event | None = None) -> bool:
+                cancelled: threading.Event | None = None,
+                compression: int = PNG_COMPRESSION) -> bool:
     """Write a render to ``path`` (.png or .exr) atomically.
 
     Parameters
@@ -206,6 +219,8 @@ def write_image(path: Path, image: np.ndarray, depth: np.ndarray | None, camera:
     cancelled : threading.Event, optional
         Set by another thread to discard the image: checked before the temporary file is
         renamed over ``path``.
+    compression : int
+        PNG only: the zlib level, 0-9.
 
     Returns
     -------
@@ -226,12 +241,13 @@ def write_image(path: Path, image: np.ndarray, depth: np.ndarray | None, camera:
             return np.concatenate([image[top:bottom], depth[top:bottom, :, None]], axis=2
                                   ).astype(np.float32)
     elif image.dtype.kind == "u":
-        spec = _png_spec(image.shape[:2], 8 * image.dtype.itemsize, image.shape[2] == 4)
+        spec = _png_spec(image.shape[:2], 8 * image.dtype.itemsize, image.shape[2] == 4,
+                         compression)
 
         def band(top: int, bottom: int) -> np.ndarray:
             return image[top:bottom]
     else:
-        spec = _png_spec(image.shape[:2], bit_depth, alpha)
+        spec = _png_spec(image.shape[:2], bit_depth, alpha, compression)
 
         def band(top: int, bottom: int) -> np.ndarray:
             return png_pixels(image[top:bottom], bit_depth, alpha)
@@ -257,8 +273,13 @@ def _exr_spec(shape: tuple[int, int], camera: ImageCamera) -> oiio.ImageSpec:
     return spec
 
 
-def _png_spec(shape: tuple[int, int], bit_depth: int, alpha: bool) -> oiio.ImageSpec:
-    """The ImageSpec of a PNG of ``shape`` (H, W): 8 or 16-bit RGB, or RGBA with ``alpha``."""
+def _png_spec(shape: tuple[int, int], bit_depth: int, alpha: bool,
+              compression: int) -> oiio.ImageSpec:
+    """The ImageSpec of a PNG of ``shape`` (H, W): 8 or 16-bit RGB, or RGBA with ``alpha``,
+    compressed at zlib level ``compression`` after libpng's Up filter (each row less the one
+    above; none at level 0). Renders are smooth shading on a flat background: measured on
+    them, Up makes files as small as libpng's default choice among all five filters per row,
+    or smaller, in half the time or less (bench.py, PNG compression)."""
     import OpenImageIO as oiio
 
     height, width = shape
@@ -266,6 +287,8 @@ def _png_spec(shape: tuple[int, int], bit_depth: int, alpha: bool) -> oiio.Image
                           oiio.UINT8 if bit_depth == 8 else oiio.UINT16)
     if alpha:
         spec.alpha_channel = 3
+    spec.attribute("png:compressionLevel", compression)
+    spec.attribute("png:filter", PNG_FILTER_UP if compression else PNG_FILTER_NONE)
     return spec
 
 

@@ -198,6 +198,11 @@ class Setting:
     shown_default: str | None = None
 
 
+PNG_COMPRESSION = 6
+"""The default zlib level of PNG outputs (``--png-compression``), chosen by measurement:
+benchmarks/bench.py's section on PNG compression gives each level's time and size."""
+
+
 SETTINGS: tuple[Setting, ...] = (
     Setting("shading", "render", "shading", Method(),
             "Shading method, or a comma-separated list of methods (all: every method), one "
@@ -291,6 +296,10 @@ SETTINGS: tuple[Setting, ...] = (
     Setting("bit_depth", "run", "bit_depth", Choice(("8", "16")),
             "PNG bits per channel (an EXR is always 32-bit float).", flag="--bit-depth",
             default="8"),
+    Setting("png_compression", "run", "png_compression", Integer(0, 9),
+            "PNG zlib level: 0 stores the pixels uncompressed, 9 makes the smallest files "
+            "(several times slower to write).", flag="--png-compression",
+            default=PNG_COMPRESSION),
     Setting("depfile", "run", "depfile", OutputFile(),
             "Write a Make dependency file: the images as targets, every file read as "
             "prerequisites (as cc -MD -MP).", flag="--depfile"),
@@ -355,6 +364,7 @@ def in_file(section: str) -> dict[str, Setting]:
 
 OUTPUT_ONLY: dict[str, tuple[tuple[str, ...], Callable[[Any], bool]]] = {
     "bit_depth": ((".png",), lambda value: value != "8"),
+    "png_compression": ((".png",), lambda value: value != PNG_COMPRESSION),
 }
 """Settings that apply to some output formats only: the suffixes, and which values matter
 (``--bit-depth 8`` changes nothing on an EXR, ``--bit-depth 16`` would be ignored)."""
