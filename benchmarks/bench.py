@@ -533,13 +533,26 @@ def raster_time(mesh: Path, size: tuple[int, int], repeats: int, threads: int = 
 
 
 def threads_section(tmp: Path, repeats: int) -> str:
+    """The raster stage at 1 and 2 threads, alternately, each run a fresh process (the
+    median of 3 renders in it) whose peak RSS is that render's."""
     rows = []
-    for name, path in [icosphere_file(tmp, 6), icosphere_file(tmp, 8)]:
-        one, two = (raster_time(path, (1024, 1024), repeats, n) for n in (1, 2))
-        rows.append([name, one, two, f"{one / two:.2f}"])
+    meshes = [icosphere_file(tmp, 6), icosphere_file(tmp, 8),
+              *[m for m in shared_files() if m[0] != "armadillo.obj"]]
+    for name, path in meshes:
+        runs = {1: [], 2: []}
+        for _ in range(max(repeats, 3)):
+            for n in (1, 2):
+                runs[n].append(render_in_subprocess(path, (1024, 1024), "phong", 3, n))
+        one, two = (statistics.median(r["raster"] for r in runs[n]) for n in (1, 2))
+        peak = [statistics.median(r["peak_mb"] for r in runs[n]) for n in (1, 2)]
+        rows.append([name, one, two, f"{one / two:.2f}", *peak])
     return ("## Threads (raster stage, 1024x1024)\n\n`--threads N` shares the coverage "
-            "chunks; the output is byte-identical for every N (tested).\n\n"
-            + table(["mesh", "1 thread (s)", "2 threads (s)", "speed-up"], rows))
+            "chunks; the output is byte-identical for every N (tested). The default is 1: "
+            "with the coverage of tiny triangles this cheap, the work it shares is too "
+            "small a part of most renders for a second thread (its own key buffer, the "
+            "merge) to pay.\n\n"
+            + table(["mesh", "1 thread (s)", "2 threads (s)", "speed-up",
+                     "peak RSS 1 thread (MB)", "peak RSS 2 threads (MB)"], rows))
 
 
 def scaling_section(tmp: Path, repeats: int) -> str:

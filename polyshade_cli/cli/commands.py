@@ -23,7 +23,6 @@ from polyshade_cli import __version__
 from polyshade_cli.cli.batch import WrittenImage, render_planned
 from polyshade_cli.cli.depfile import check_depfile_paths, files_found, write_depfile
 from polyshade_cli.cli.guards import (
-    available_cores,
     check_memory,
     check_pixels,
     ignored_method_options,
@@ -98,9 +97,8 @@ def render(ctx: click.Context, inputs: tuple[str, ...], output: tuple[str, ...],
                                "template makes several images)", ctx)
     template = parse_template(output[0])
     shadings = list(dict.fromkeys(name for names in given.pop("shading", ()) for name in names))
-    threads = opts["threads"] or available_cores()
     scenes = [read_input(Path(src)) for src in inputs]
-    scenes = [replace(s, render=replace(s.render, threads=threads)) for s in scenes]
+    scenes = [replace(s, render=replace(s.render, threads=opts["threads"])) for s in scenes]
     plan = plan_images(inputs, scenes, given, shadings, template)
     depfile = opts["depfile"]
     check_plan(plan, given, opts["max_pixels"], depfile)

@@ -4,7 +4,6 @@ nothing."""
 
 from __future__ import annotations
 
-import os
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
@@ -134,14 +133,6 @@ def check_memory(scene: Scene, available: int | None,
         raise InputError(f"{scene.source or scene.objects[0].mesh}: {basis} need about "
                          f"{need / 2**30:.1f} GiB of memory, {available / 2**30:.1f} GiB "
                          "available")
-
-
-def available_cores() -> int:
-    """The cores this process may run on."""
-    try:
-        return len(os.sched_getaffinity(0))
-    except AttributeError:  # not on Linux
-        return os.cpu_count() or 1
 
 
 def ignored_method_options(given: Mapping[str, Any], scenes: list[Scene],

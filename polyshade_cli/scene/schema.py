@@ -291,8 +291,8 @@ SETTINGS: tuple[Setting, ...] = (
             "Refuse images with more pixels than this (a guard against typos such as "
             "--resolution 10000,10000).", flag="--max-pixels", default=8192 * 8192),
     Setting("threads", "run", "threads", Integer(1, MAX_THREADS),
-            "Threads sharing the rasterization; the image does not depend on it.",
-            flag="--threads", shown_default="the available cores"),
+            "Threads sharing the rasterization; the image does not depend on it (a second "
+            "thread pays on the largest meshes only).", flag="--threads", default=1),
     Setting("bit_depth", "run", "bit_depth", Choice(("8", "16")),
             "PNG bits per channel (an EXR is always 32-bit float).", flag="--bit-depth",
             default="8"),
