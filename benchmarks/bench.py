@@ -42,6 +42,7 @@ from polyshade_cli.pipeline.render import (
     load_meshes,
     prepare_objects,
     rasterize_objects,
+    rasterize_view,
     render_scene,
     scene_lighting,
 )
@@ -159,6 +160,87 @@ def table(header: list[str], rows: list[list]) -> str:
     lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
     lines += ["| " + " | ".join(cell(v) for v in row) + " |" for row in rows]
     return "\n".join(lines)
+
+
+def composite(view, colors: np.ndarray, scene: Scene) -> None:
+    """The colour and depth images ``render_scene`` composes from a view's colours."""
+    from polyshade_cli.pipeline.composite import color_image, depth_image
+
+    color_image(view.fragments, colors, scene.render.background, scene.render.transparent)
+    depth_image(view.fragments)
+
+
+def stage_times(mesh: Path, size: tuple[int, int], repeats: int) -> dict[str, float]:
+    """Median seconds of each step of prepare, raster and shade (Phong, 1 thread) for one
+    mesh, in this process, after one warm-up render: the steps ``render_scene`` runs, called
+    one by one."""
+    from polyshade_cli.pipeline.camera import build_camera
+    from polyshade_cli.pipeline.clip import clip_triangles
+    from polyshade_cli.pipeline.normals import face_normals, welded_crease_normals
+    from polyshade_cli.pipeline.raster import visibility
+    from polyshade_cli.pipeline.raster.fragments import pixel_barycentrics
+    from polyshade_cli.pipeline.raster.setup import setup_triangles
+    from polyshade_cli.pipeline.render import shade_view
+    from polyshade_cli.pipeline.transform import transform_mesh
+
+    scene = scene_for(mesh, size)
+    meshes = load_meshes(scene)
+    data = meshes[scene.objects[0].mesh]
+    render_scene(scene, meshes)
+    runs: dict[str, list[float]] = {}
+
+    def timed_step(name: str, step, *args, **kwargs):
+        t = time.perf_counter()
+        out = step(*args, **kwargs)
+        runs.setdefault(name, []).append(time.perf_counter() - t)
+        return out
+
+    for _ in range(repeats):
+        positions, faces, _ = timed_step("prepare: transform", transform_mesh, data.vertices,
+                                         data.faces, None, np.eye(4))
+        geometric = timed_step("prepare: face normals", face_normals, positions, faces)
+        timed_step("prepare: vertex normals (welded, crease-split)", welded_crease_normals,
+                   positions, faces, geometric, scene.render.crease_angle)
+        objects = prepare_objects(scene, meshes)
+        o = objects[0]
+        camera = timed_step("raster: camera", build_camera, scene.camera, o.vertices, *size)
+        hom = timed_step("raster: projection", camera.project, o.vertices)
+        tris = timed_step("raster: clip", clip_triangles, hom, o.faces, *size, camera.near)
+        setup = timed_step("raster: set-up", setup_triangles, tris, False, True, *size)
+        drawn = setup.drawn
+        front, back = drawn[setup.front[drawn]], drawn[~setup.front[drawn]]
+        keys = timed_step("raster: coverage and visibility, front faces",
+                          visibility._resolve, setup, front, *size, 1)
+        hidden = timed_step("raster: occlusion test of back faces", visibility.hidden_behind,
+                            setup, back, keys, *size)
+        keys_back = timed_step("raster: coverage and visibility, back faces left",
+                               visibility._resolve, setup, back[~hidden], *size, 1)
+        np.minimum(keys, keys_back, out=keys)
+        pixel = np.flatnonzero(keys != visibility.EMPTY_KEY)
+        r = (keys[pixel] & np.uint64(0xFFFF_FFFF)).astype(np.int64)
+        timed_step("raster: barycentrics of the visible pixels", pixel_barycentrics, setup, r,
+                   pixel, size[0], False)
+        view = rasterize_view(scene, objects)
+        colors, _ = timed_step("shade: Phong kernel", shade_view, view, objects, scene)
+        timed_step("shade: colour and depth images", composite, view, colors, scene)
+    return {k: statistics.median(v) for k, v in runs.items()}
+
+
+def stages_section(tmp: Path, repeats: int) -> str:
+    """Where the time goes: every step of prepare, raster and shade, for a mesh of large
+    triangles (the 80k icosphere) and the shared meshes bunny.ply and igea_1m.ply."""
+    meshes = [icosphere_file(tmp, 6), *[m for m in shared_files() if m[0] != "armadillo.obj"]]
+    columns = {name: stage_times(path, (1024, 1024), max(repeats, 3)) for name, path in meshes}
+    steps = list(next(iter(columns.values())))
+    rows = [[step, *(columns[name][step] for name, _ in meshes)] for step in steps]
+    rows.append(["total", *(sum(columns[name].values()) for name, _ in meshes)])
+    return ("## Where the time goes (Phong, 1024x1024, 1 thread)\n\nEach step of prepare, "
+            "raster and shade called on its own, in one process after a warm-up render; "
+            "medians, seconds. Rasterization is set-up (fixed point, boxes, which triangles "
+            "can draw), coverage and visibility of the front faces, the occlusion test that "
+            "skips the back faces they hide, the back faces left, and the barycentrics of the "
+            "visible pixels.\n\n"
+            + table(["step", *(name for name, _ in meshes)], rows))
 
 
 def renders_section(tmp: Path, repeats: int) -> str:
@@ -621,7 +703,8 @@ def main() -> None:
             print("# ab_section", file=sys.stderr)
             sections.append(ab_section(Path(tmp), max(args.repeats, 5), args.base))
             print(sections[-1] + "\n", flush=True)
-        for make in (batch_section, renders_section, whole_process_section, png_section,
+        for make in (stages_section, batch_section, renders_section, whole_process_section,
+                     png_section,
                      large_image_section,
                      adversarial_section, methods_section, fast_phong_section, threads_section,
                      scaling_section):

@@ -362,7 +362,7 @@ def coincident_vertices(vertices: np.ndarray) -> tuple[np.ndarray, int]:
     leave two copies unmerged, never merge different positions.
     """
     digest = row_hash(vertices)
-    if not (np.diff(np.sort(digest)) == 0).any():  # no two hashes equal: no two positions
+    if distinct_hashes(digest):  # no two positions can be equal
         return np.arange(len(vertices)), len(vertices)
     bits = (np.ascontiguousarray(vertices, dtype=np.float64) + 0.0).view(np.uint64)
     order = np.argsort(digest)
@@ -372,6 +372,17 @@ def coincident_vertices(vertices: np.ndarray) -> tuple[np.ndarray, int]:
     labels = np.empty(len(order), dtype=np.int64)
     labels[order] = np.cumsum(new) - 1
     return labels, int(new.sum())
+
+
+def distinct_hashes(digest: np.ndarray) -> bool:
+    """Whether the 64-bit hashes (N,) uint64 are all different. Only the hashes sharing a
+    slot of a table of at least 2 N slots (their low bits) are sorted and compared: a sort of
+    them all costs about twice as much."""
+    slots = 1 << max(2 * len(digest), 1).bit_length()
+    slot = (digest & np.uint64(slots - 1)).astype(np.intp)
+    crowded = np.bincount(slot, minlength=slots)[slot] > 1
+    shared = np.sort(digest[crowded])
+    return not (shared[1:] == shared[:-1]).any()
 
 
 def welded_crease_normals(positions: np.ndarray, faces: np.ndarray, geometric: np.ndarray,

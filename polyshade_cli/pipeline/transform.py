@@ -76,7 +76,10 @@ def transform_mesh(
         where the input row was zero or not finite or the transform collapses it.
     """
     linear = transform[:3, :3]
-    positions = vertices @ linear.T + transform[:3, 3]
+    if (transform == np.eye(4)).all():  # the same values as the product, -0.0 made 0.0
+        positions = vertices + 0.0
+    else:
+        positions = vertices @ linear.T + transform[:3, 3]
     determinant = np.linalg.det(linear)
     if determinant < 0:
         faces = faces[:, [0, 2, 1]]
