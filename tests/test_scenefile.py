@@ -659,7 +659,9 @@ def test_a_50000_level_dotted_header_is_refused_before_parsing(
     def no_parse(text: str) -> None:
         raise AssertionError("tomllib was called")
 
-    monkeypatch.setattr(reader.tomllib, "loads", no_parse)
+    import tomllib
+
+    monkeypatch.setattr(tomllib, "loads", no_parse)
     with pytest.raises(InputError) as caught:
         load_scene(path)
     assert str(caught.value) == f"{path}: invalid TOML: nested deeper than 32 levels"

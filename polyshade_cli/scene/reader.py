@@ -14,7 +14,6 @@ import difflib
 import json
 import math
 import re
-import tomllib
 from collections.abc import Callable, Collection, Mapping, Sequence
 from dataclasses import dataclass, replace
 from functools import partial
@@ -661,6 +660,8 @@ def load_scene(path: Path, methods: Collection[str]) -> Scene:
         For any problem with the file or its contents, with a one-line message that names
         the file (``str(path)``) and the key.
     """
+    import tomllib  # only here: most runs read no scene file
+
     text = _read_text(path)
     if toml_depth(text, MAX_SCENE_DEPTH) > MAX_SCENE_DEPTH:
         raise InputError(f"{path}: invalid TOML: nested deeper than {MAX_SCENE_DEPTH} levels")

@@ -9,8 +9,6 @@ lying wholly behind what they drew (checked per 32-pixel block) are then skipped
 
 from __future__ import annotations
 
-from concurrent.futures import ThreadPoolExecutor
-
 import numpy as np
 
 from polyshade_cli.pipeline.raster.coverage import (
@@ -157,6 +155,8 @@ def _resolve(setup: RasterSetup, subset: np.ndarray | None, width: int, height: 
         k = load.index(min(load))
         parts[k].append(c)
         load[k] += c.cost
+    from concurrent.futures import ThreadPoolExecutor  # only here: --threads 1 is the default
+
     with ThreadPoolExecutor(threads) as pool:
         buffers = list(pool.map(resolve, parts))
     for other in buffers[1:]:
