@@ -137,8 +137,21 @@ def one_render(mesh: Path, size: tuple[int, int], shading: str, repeats: int,
     out["render"] = statistics.median(r.timings_s["raster"] + r.timings_s["shade"] for r in runs)
     out["triangles"] = runs[0].triangles["input"]
     out["pixels"] = int(np.isfinite(runs[0].depth).sum())
-    out["peak_mb"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+    out["peak_mb"] = peak_rss_mb()
     return out
+
+
+def peak_rss_mb() -> float:
+    """This process's peak RSS (MB) since it started its program: Linux's VmHWM, which,
+    unlike ``ru_maxrss``, does not count the memory of the parent it was forked from (after
+    the bench's own in-process sections that is most of it)."""
+    try:
+        for line in Path("/proc/self/status").read_text().splitlines():
+            if line.startswith("VmHWM:"):
+                return int(line.split()[1]) / 1024
+    except OSError:
+        pass
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
 
 
 def render_in_subprocess(mesh: Path, size: tuple[int, int], shading: str, repeats: int,
@@ -703,11 +716,10 @@ def main() -> None:
             print("# ab_section", file=sys.stderr)
             sections.append(ab_section(Path(tmp), max(args.repeats, 5), args.base))
             print(sections[-1] + "\n", flush=True)
-        for make in (stages_section, batch_section, renders_section, whole_process_section,
-                     png_section,
+        for make in (batch_section, renders_section, whole_process_section, png_section,
                      large_image_section,
                      adversarial_section, methods_section, fast_phong_section, threads_section,
-                     scaling_section):
+                     scaling_section, stages_section):
             print(f"# {make.__name__}", file=sys.stderr)
             sections.append(make(Path(tmp), args.repeats))
             print(sections[-1] + "\n", flush=True)

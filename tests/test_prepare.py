@@ -493,3 +493,21 @@ def test_pair_chunks_do_not_change_the_result(monkeypatch, chunk: int) -> None:
     monkeypatch.setattr(prepare, "_PAIR_CHUNK", chunk)
     for got, want in zip(crease_normals(mesh.vertices, mesh.faces, fn, 5.0), expected, strict=True):
         np.testing.assert_array_equal(got, want)
+
+
+@settings(max_examples=60, deadline=None)
+@given(seed=st.integers(0, 2**31 - 1), n=st.integers(0, 3000), repeats=st.integers(0, 3),
+       low_bits=st.booleans())
+def test_distinct_hashes_equals_counting_the_distinct_values(seed, n, repeats, low_bits):
+    """The slot table's answer is exactly whether the hashes are all different: random hashes,
+    hashes that differ only above the table's bits (every one in one slot), and copies."""
+    from polyshade_cli.pipeline.normals import distinct_hashes
+
+    rng = np.random.default_rng(seed)
+    digest = rng.integers(0, 2**63, n, dtype=np.uint64)
+    if low_bits:
+        digest <<= np.uint64(40)
+    if n and repeats:
+        digest = np.concatenate([digest, rng.choice(digest, repeats)])
+        rng.shuffle(digest)
+    assert distinct_hashes(digest) == (len(np.unique(digest)) == len(digest))

@@ -63,12 +63,26 @@ def face_normals(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
     -------
     (F, 3) float64
         ``normalize((p1 - p0) x (p2 - p0))``; zero rows for zero-area (or numerically
-        degenerate, see ``_DEGENERATE_SINE``) and non-finite triangles.
+        degenerate, see ``_DEGENERATE_SINE``) and non-finite triangles. The transpose of
+        (3, F) component planes (Fortran order), which ``crease_normals`` uses uncopied.
     """
     # Component planes ((3, F) arrays, 1-D gathers) are several times faster than rows here.
     planes = np.ascontiguousarray(vertices.T)
-    index = np.ascontiguousarray(faces.T)
-    p0, p1, p2 = (np.take(planes, corner, axis=1) for corner in index)
+    normals = np.empty((3, len(faces)))
+    for start in range(0, len(faces), FACE_CHUNK):
+        part = slice(start, start + FACE_CHUNK)
+        normals[:, part] = _unit_cross_products(planes, faces[part])
+    return normals.T  # component planes underneath: crease_normals takes them as they are
+
+
+FACE_CHUNK = 1 << 15
+"""Faces whose normals are computed at a time: the temporaries of a chunk are reused from the
+heap, while those of a whole 1M-face mesh (about 250 MB) each cost their pages' faults."""
+
+
+def _unit_cross_products(planes: np.ndarray, faces: np.ndarray) -> np.ndarray:
+    """``face_normals`` (3, n) of faces (n, 3) over component planes (3, V)."""
+    p0, p1, p2 = (np.take(planes, corner, axis=1) for corner in faces.T)
     edge1, edge2 = p1 - p0, p2 - p0
     cross = np.stack(
         [
@@ -82,7 +96,7 @@ def face_normals(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
     cross /= np.where(valid, length, 1.0)
     if not valid.all():
         cross[:, ~valid] = 0.0
-    return np.ascontiguousarray(cross.T)
+    return cross
 
 
 def crease_normals(
@@ -172,9 +186,12 @@ def _vertices_to_split(
     split = np.zeros(smooth_t.shape[1], dtype=bool)
     if crease_angle_deg < 180.0:
         cos_half = np.cos(np.radians(crease_angle_deg / 2.0))
-        dots = sum(n * np.take(s, faces_t)
-                   for n, s in zip(normals_t, smooth_t, strict=True))  # (3, F)
-        split[faces_t[(dots < cos_half) & valid_face]] = True
+        for start in range(0, faces_t.shape[1], FACE_CHUNK):  # small temporaries
+            part = slice(start, start + FACE_CHUNK)
+            corners = faces_t[:, part]
+            dots = sum(n[part] * np.take(s, corners)
+                       for n, s in zip(normals_t, smooth_t, strict=True))  # (3, n)
+            split[corners[(dots < cos_half) & valid_face[part]]] = True
     return split
 
 
@@ -380,8 +397,12 @@ def distinct_hashes(digest: np.ndarray) -> bool:
     them all costs about twice as much."""
     slots = 1 << max(2 * len(digest), 1).bit_length()
     slot = (digest & np.uint64(slots - 1)).astype(np.intp)
-    crowded = np.bincount(slot, minlength=slots)[slot] > 1
-    shared = np.sort(digest[crowded])
+    rows = np.arange(len(digest))
+    owner = np.empty(slots, dtype=np.intp)
+    owner[slot] = rows  # one writer per slot wins: the others share it with the winner
+    crowded_slot = np.zeros(slots, dtype=bool)
+    crowded_slot[slot[owner[slot] != rows]] = True
+    shared = np.sort(digest[crowded_slot[slot]])
     return not (shared[1:] == shared[:-1]).any()
 
 

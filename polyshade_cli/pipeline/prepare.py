@@ -76,12 +76,12 @@ def prepare_mesh(
         # no vertex was split nor reordered: no copies needed
         return PreparedMesh(vertices=positions, faces=faces, vertex_normals=normals,
                             face_normals=geometric, colors=mesh.colors)
-    return PreparedMesh(
-        vertices=positions[index],
+    return PreparedMesh(  # np.take of rows: several times faster than indexing
+        vertices=np.take(positions, index, axis=0),
         faces=faces,
         vertex_normals=normals,
         face_normals=geometric,
-        colors=None if mesh.colors is None else mesh.colors[index],
+        colors=None if mesh.colors is None else np.take(mesh.colors, index, axis=0),
     )
 
 
