@@ -714,7 +714,7 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as tmp:
         if args.base:
             print("# ab_section", file=sys.stderr)
-            sections.append(ab_section(Path(tmp), max(args.repeats, 5), args.base))
+            sections.append(ab_section(Path(tmp), max(args.repeats, 7), args.base))
             print(sections[-1] + "\n", flush=True)
         for make in (batch_section, renders_section, whole_process_section, png_section,
                      large_image_section,
