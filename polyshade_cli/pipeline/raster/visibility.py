@@ -59,8 +59,8 @@ def resolve_visibility(setup: RasterSetup, width: int, height: int, threads: int
     front, back = drawn[is_front], drawn[~is_front]
     keys = _resolve(setup, front, width, height, threads)
     back = back[~hidden_behind(setup, back, keys, width, height)]
-    if len(back):
-        np.minimum(keys, _resolve(setup, back, width, height, threads), out=keys)
+    if len(back):  # into the same buffer: the minimum is order-free
+        _resolve(setup, back, width, height, threads, into=keys)
     return keys
 
 
@@ -108,11 +108,15 @@ def hidden_behind(setup: RasterSetup, tri: np.ndarray, keys: np.ndarray, width: 
     A block with an empty pixel hides nothing."""
     b = OCCLUSION_BLOCK
     bw, bh = -(-width // b), -(-height // b)
-    grid = np.full((bh * b, bw * b), EMPTY_KEY, dtype=np.uint64)
-    grid[:height, :width] = keys.reshape(height, width)
-    # rows of blocks first: a reduction over the outer axis runs on whole rows
-    farthest = (grid.reshape(bh, b, bw * b).max(axis=1).reshape(bh * bw, b).max(axis=1)
-                >> np.uint64(32))
+    # the whole blocks, as a view of the keys (rows of blocks first: a reduction over the
+    # outer axis runs on whole rows); a block reaching beyond the image hides nothing
+    whole_w, whole_h = width // b, height // b
+    inner = keys.reshape(height, width)[:whole_h * b, :whole_w * b]
+    farthest = np.full((bh, bw), EMPTY_KEY >> np.uint64(32), dtype=np.uint64)
+    farthest[:whole_h, :whole_w] = (inner.reshape(whole_h, b, whole_w * b).max(axis=1)
+                                    .reshape(whole_h, whole_w, b).max(axis=2)
+                                    >> np.uint64(32))
+    farthest = farthest.ravel()
     weights = setup.corner_weights(tri)
     if setup.perspective:  # q = 1 / depth: the largest corner q is the nearest
         nearest = weights.max(axis=0) * (1.0 + 1e-5)
@@ -126,8 +130,10 @@ def hidden_behind(setup: RasterSetup, tri: np.ndarray, keys: np.ndarray, width: 
 
 
 def _resolve(setup: RasterSetup, subset: np.ndarray | None, width: int, height: int,
-             threads: int) -> np.ndarray:
-    """``resolve_visibility`` of the triangles ``subset`` (all if None), without occlusion.
+             threads: int, into: np.ndarray | None = None) -> np.ndarray:
+    """``resolve_visibility`` of the triangles ``subset`` (all if None), without occlusion;
+    with ``into`` (width * height,) resolved into those keys (in place) instead of a new
+    buffer.
 
     With ``threads`` > 1 the chunks are shared out by cost among threads, each resolving into
     its own buffer (NumPy releases the GIL in its loops), as many threads as
@@ -137,8 +143,9 @@ def _resolve(setup: RasterSetup, subset: np.ndarray | None, width: int, height: 
     """
     chunks = cover_chunks(setup, width, height, subset)
 
-    def resolve(part: list[Chunk]) -> np.ndarray:
-        keys = np.full(width * height, EMPTY_KEY, dtype=np.uint64)
+    def resolve(part: list[Chunk], keys: np.ndarray | None = None) -> np.ndarray:
+        if keys is None:
+            keys = np.full(width * height, EMPTY_KEY, dtype=np.uint64)
         for c in part:
             pixel, tri, key = c.fragments(setup, width)
             np.minimum.at(keys, pixel, key | tri.astype(np.uint64))
@@ -148,7 +155,7 @@ def _resolve(setup: RasterSetup, subset: np.ndarray | None, width: int, height: 
     affordable = THREAD_BUFFER_BYTES // (width * height * 8)
     threads = max(1, min(threads, len(chunks), affordable))
     if threads == 1:
-        return resolve(chunks)
+        return resolve(chunks, into)
     parts: list[list[Chunk]] = [[] for _ in range(threads)]
     load = [0] * threads
     for c in sorted(chunks, key=lambda c: -c.cost):  # largest first, to the least loaded
@@ -158,7 +165,7 @@ def _resolve(setup: RasterSetup, subset: np.ndarray | None, width: int, height: 
     from concurrent.futures import ThreadPoolExecutor  # only here: --threads 1 is the default
 
     with ThreadPoolExecutor(threads) as pool:
-        buffers = list(pool.map(resolve, parts))
+        buffers = list(pool.map(resolve, parts, [into] + [None] * (threads - 1)))
     for other in buffers[1:]:
         np.minimum(buffers[0], other, out=buffers[0])
     return buffers[0]
