@@ -1,10 +1,11 @@
 """Coverage: the (pixel, triangle, depth key) fragments of set-up triangles.
 
-Boxes larger than ``TILE`` pixels are cut into tiles; a tile lying wholly outside one edge is
-dropped before any pixel is tested. Tiles are grouped by their padded size and each group is
-evaluated as (row, column, tile) arrays, in chunks of at most ``CHUNK_ELEMENTS`` pixels, so
-memory stays bounded whatever the triangle count. Triangles spanning at most ``SMALL_SPAN``
-pixels (most of them, in a large mesh) are evaluated in int32, which halves the memory
+A box of at most ``TINY`` x ``TINY`` pixel centres (most triangles of a dense mesh) has each
+centre tested on its own. Boxes larger than ``TILE`` pixels are cut into tiles; a tile lying
+wholly outside one edge is dropped before any pixel is tested. Tiles are grouped by their
+padded size and each group is evaluated as (row, column, tile) arrays, in chunks of at most
+``CHUNK_ELEMENTS`` pixels, so memory stays bounded whatever the triangle count. Triangles
+spanning at most ``SMALL_SPAN`` pixels are evaluated in int32, which halves the memory
 traffic; slivers are walked as row spans."""
 
 from __future__ import annotations

@@ -4,7 +4,12 @@ pixel boxes.
 Corners are snapped to a grid with ``SUBPIXEL_BITS`` fractional bits and the edge functions
 are evaluated exactly in integers, so two triangles sharing an edge see exactly opposite values
 along it; the top-left rule assigns a pixel centre lying exactly on an edge to one triangle
-only, so on a closed mesh every pixel is covered exactly once."""
+only, so on a closed mesh every pixel is covered exactly once.
+
+The set-up of every triangle is what the cheapest tests need (snapped corners in int32,
+twice the area, facing, pixel box); the edge functions are derived from the corners, chunk
+by chunk, only for the triangles that are drawn, so the back faces the occlusion test skips
+and the triangles without a pixel centre never get them."""
 
 from __future__ import annotations
 
