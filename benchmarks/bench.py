@@ -242,18 +242,27 @@ def stage_times(mesh: Path, size: tuple[int, int], repeats: int) -> dict[str, fl
 def stages_section(tmp: Path, repeats: int) -> str:
     """Where the time goes: every step of prepare, raster and shade, for a mesh of large
     triangles (the 80k icosphere) and the shared meshes bunny.ply and igea_1m.ply."""
-    meshes = [icosphere_file(tmp, 6), *[m for m in shared_files() if m[0] != "armadillo.obj"]]
-    columns = {name: stage_times(path, (1024, 1024), max(repeats, 3)) for name, path in meshes}
+    meshes = [(*icosphere_file(tmp, 6), (1024, 1024))]
+    meshes += [(name, path, (1024, 1024)) for name, path in shared_files()
+               if name != "armadillo.obj"]
+    meshes += [(f"{name} 3840x2160", path, (3840, 2160)) for name, path in shared_files()
+               if name == "bunny.ply"]
+    columns = {name: stage_times(path, size, max(repeats, 3)) for name, path, size in meshes}
     steps = list(next(iter(columns.values())))
-    rows = [[step, *(columns[name][step] for name, _ in meshes)] for step in steps]
-    rows.append(["total", *(sum(columns[name].values()) for name, _ in meshes)])
-    return ("## Where the time goes (Phong, 1024x1024, 1 thread)\n\nEach step of prepare, "
+    rows = [[step, *(columns[name][step] for name, _, _ in meshes)] for step in steps]
+    rows.append(["total", *(sum(columns[name].values()) for name, _, _ in meshes)])
+    counts = [evaluated_pixels(path, size) for _, path, size in meshes]
+    rows.append(["pixels drawn", *(f"{c[0]:,}" for c in counts)])
+    rows.append(["pixel centres tested, every triangle that can draw",
+                 *(f"{c[2]:,}" for c in counts)])
+    return ("## Where the time goes (Phong, 1 thread)\n\nAt 1024x1024 unless the column "
+            "says otherwise. Each step of prepare, "
             "raster and shade called on its own, in one process after a warm-up render; "
             "medians, seconds. Rasterization is set-up (fixed point, boxes, which triangles "
             "can draw), coverage and visibility of the front faces, the occlusion test that "
             "skips the back faces they hide, the back faces left, and the barycentrics of the "
             "visible pixels.\n\n"
-            + table(["step", *(name for name, _ in meshes)], rows))
+            + table(["step", *(name for name, _, _ in meshes)], rows))
 
 
 def renders_section(tmp: Path, repeats: int) -> str:
