@@ -13,6 +13,8 @@ from dataclasses import dataclass
 from enum import Enum
 from pathlib import Path
 
+from polyshade_cli.errors import InputError
+
 
 class FileKind(Enum):
     """What ``stat`` says a path is."""
@@ -74,3 +76,17 @@ def file_status(path: Path | str) -> FileStatus:
     if not stat.S_ISREG(info.st_mode):
         return FileStatus(FileKind.SPECIAL)
     return FileStatus(FileKind.EMPTY if info.st_size == 0 else FileKind.REGULAR)
+
+
+FILE_PROBLEMS = {FileKind.MISSING: "no such file", FileKind.DIRECTORY: "is a directory",
+                 FileKind.SPECIAL: "not a regular file", FileKind.EMPTY: "empty file"}
+
+
+def check_regular_file(path: Path) -> None:
+    """Raise ``InputError`` (one line naming ``path``) unless it is an existing, non-empty
+    regular file (a FIFO would block ``open``)."""
+    status = file_status(path)
+    if status.kind in (FileKind.INACCESSIBLE, FileKind.INVALID):
+        raise InputError(f"{path}: cannot access: {status.reason}")
+    if status.kind is not FileKind.REGULAR:
+        raise InputError(f"{path}: {FILE_PROBLEMS[status.kind]}")

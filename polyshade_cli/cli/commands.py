@@ -21,6 +21,7 @@ from click.core import ParameterSource
 
 from polyshade_cli import __version__
 from polyshade_cli.cli.batch import WrittenImage, render_planned
+from polyshade_cli.cli.compare import compare_images, heat_map
 from polyshade_cli.cli.depfile import check_depfile_paths, files_found, write_depfile
 from polyshade_cli.cli.guards import (
     check_memory,
@@ -45,6 +46,7 @@ from polyshade_cli.io.image import (
     check_output_path,
     check_writable_file,
     make_folder,
+    write_image,
 )
 from polyshade_cli.io.meshdata import MeshData
 from polyshade_cli.pipeline.render import check_camera, load_meshes, validate_scene
@@ -234,6 +236,36 @@ def load_new_meshes(scene: Scene, meshes: dict[Path, MeshData]) -> float:
     start = time.perf_counter()
     load_meshes(scene, meshes)
     return time.perf_counter() - start
+
+
+@cli.command(short_help="Compare two images: the largest and RMS difference in levels.")
+@click.argument("first", metavar="A", type=click.Path(path_type=Path, dir_okay=True))
+@click.argument("second", metavar="B", type=click.Path(path_type=Path, dir_okay=True))
+@click.option("--threshold", type=click.FloatRange(min=0.0), default=1.0, show_default=True,
+              metavar="LEVELS", help="Exit 1 when some channel of some pixel differs by more "
+                                     "than this many 8-bit levels.")
+@click.option("-o", "--output", "heat", type=click.Path(path_type=Path, dir_okay=True),
+              help="Write a heat map of the difference (.png): red up to the threshold, "
+                   "yellow beyond.")
+@click.option("--json", "as_json", is_flag=True, help="Print a JSON report on stdout.")
+def compare(first: Path, second: Path, threshold: float, heat: Path | None,
+            as_json: bool) -> int:
+    """Compare images A and B (two PNGs or two EXRs of one size): the largest and the RMS
+    difference of their colour channels in 8-bit levels (a PNG's stored levels, an EXR's
+    linear values times 255) and how many pixels differ by more than the threshold. Exit 0
+    when none does, 1 when some do, 2 on an error."""
+    if heat is not None:
+        if heat.suffix.lower() != ".png":
+            raise InputError(f"{heat}: the heat map is a .png")
+        check_output_path(heat)
+    difference = compare_images(first, second, threshold)
+    if heat is not None:
+        write_image(heat, heat_map(difference.per_pixel, threshold), None, None)
+    if as_json:
+        click.echo(json.dumps(difference.report()))
+    else:
+        click.echo(difference.line())
+    return 1 if difference.max_levels > threshold else 0
 
 
 @cli.command(short_help="Measure every method's speed against its accuracy (docs/study).")

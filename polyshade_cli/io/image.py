@@ -19,6 +19,7 @@ import numpy as np
 
 from polyshade_cli import __version__
 from polyshade_cli.errors import InputError
+from polyshade_cli.files import check_regular_file
 from polyshade_cli.io.color import srgb8, srgb_encode
 from polyshade_cli.scene.schema import PNG_COMPRESSION
 
@@ -189,12 +190,68 @@ def alpha_levels(alpha: np.ndarray, bit_depth: int) -> np.ndarray:
                                                           else np.uint16)
 
 
+COMPARED_CHANNELS = ("R", "G", "B", "A")
+
+
+def read_levels(path: Path) -> tuple[np.ndarray, tuple[str, ...]]:
+    """The colour channels of a PNG or EXR in 8-bit level units, for comparing images.
+
+    Returns
+    -------
+    levels : (H, W, C) float64
+        A PNG's stored levels scaled to 0-255 (a 16-bit one's divided by 257); an EXR's
+        linear values times 255 (as the shading tolerance counts levels).
+    channels : the names of the C channels: those of R, G, B and A the file holds.
+
+    Raises
+    ------
+    InputError
+        An unsupported suffix, or a file OpenImageIO cannot read.
+    """
+    import OpenImageIO as oiio
+
+    if path.suffix.lower() not in SUPPORTED_OUTPUT_SUFFIXES:
+        raise InputError(f"{path}: unsupported image format '{path.suffix}' "
+                         f"(supported: {', '.join(SUPPORTED_OUTPUT_SUFFIXES)})")
+    check_regular_file(path)
+    config = oiio.ImageSpec()
+    config.attribute("oiio:UnassociatedAlpha", 1)  # a PNG's bytes as stored
+    inp = oiio.ImageInput.open(str(path), config)
+    if inp is None:
+        raise InputError(f"{path}: cannot read image: {_one_line(oiio.geterror())}")
+    try:
+        spec = inp.spec()
+        stored = spec.format.basetype in (oiio.UINT8, oiio.UINT16)
+        pixels = inp.read_image(0, 0, 0, spec.nchannels, spec.format if stored
+                                else oiio.FLOAT)
+        error = inp.geterror()
+    finally:
+        inp.close()
+    if pixels is None or pixels.ndim != 3:
+        raise InputError(f"{path}: cannot read image: {_one_line(error) or 'no pixels'}")
+    names = tuple(spec.channelnames)
+    keep = [names.index(c) for c in COMPARED_CHANNELS if c in names]
+    if not keep:
+        raise InputError(f"{path}: no R, G, B or A channel")
+    levels = pixels[..., keep].astype(np.float64)
+    if pixels.dtype == np.uint16:
+        levels /= 257.0
+    elif pixels.dtype != np.uint8:
+        levels *= 255.0
+    return levels, tuple(names[k] for k in keep)
+
+
+def _one_line(message: str) -> str:
+    return " ".join(message.split())
+
+
 def imath_matrix(m: np.ndarray) -> tuple[float, ...]:
     """A (4, 4) matrix for column vectors as the 16 floats of an Imath matrix (row vectors)."""
     return tuple(float(v) for v in np.asarray(m).T.ravel())
 
 
-def write_image(path: Path, image: np.ndarray, depth: np.ndarray | None, camera: ImageCamera,
+def write_image(path: Path, image: np.ndarray, depth: np.ndarray | None,
+                camera: ImageCamera | None,
                 bit_depth: int = 8, alpha: bool = False,
                 cancelled: threading.Event | None = None,
                 compression: int = PNG_COMPRESSION) -> bool:
@@ -209,8 +266,9 @@ def write_image(path: Path, image: np.ndarray, depth: np.ndarray | None, camera:
         channels then give the bit depth and alpha.
     depth : (H, W) float32, or None for a PNG
         View depth (EXR channel Z; +inf where nothing is drawn).
-    camera : ImageCamera
-        The camera, stored as metadata (EXR: the standard worldToCamera and worldToNDC
+    camera : ImageCamera or None
+        The camera, stored as metadata (None: no camera, a PNG only, such as ``polyshade
+        compare``'s heat map) (EXR: the standard worldToCamera and worldToNDC
         matrices, in OpenEXR's conventions).
     bit_depth : int
         8 or 16, PNG only.
@@ -253,7 +311,8 @@ def write_image(path: Path, image: np.ndarray, depth: np.ndarray | None, camera:
             return png_pixels(image[top:bottom], bit_depth, alpha)
     spec.attribute("DateTime", "")  # no time stamp: identical inputs give identical bytes
     spec.attribute("Software", f"polyshade {__version__}")
-    spec.attribute("ImageDescription", json.dumps({"camera": camera.describe()}))
+    if camera is not None:
+        spec.attribute("ImageDescription", json.dumps({"camera": camera.describe()}))
     return _write_atomically(path, spec, band, cancelled)
 
 

@@ -31,7 +31,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from polyshade_cli.errors import InputError
-from polyshade_cli.files import FileKind, file_status
+from polyshade_cli.files import check_regular_file
 from polyshade_cli.io.color import srgb_to_linear
 from polyshade_cli.io.meshdata import MeshData
 from polyshade_cli.io.obj import read_obj
@@ -68,7 +68,7 @@ def load_mesh(path: Path, drop_invalid: bool = False) -> MeshData:
         trimesh met NaN, infinite or out-of-range values where integers belong, or the mesh
         has no faces, non-finite coordinates or out-of-range face indices.
     """
-    _check_regular_file(path)
+    check_regular_file(path)
     suffix = path.suffix.lower()
     if suffix not in SUPPORTED_MESH_SUFFIXES:
         raise InputError(
@@ -115,20 +115,6 @@ def _finite_normals(data: MeshData) -> MeshData:
     noun = "normal is" if count == 1 else "normals are"
     warning = f"{data.path}: {count} stored vertex {noun} not finite; computed instead"
     return replace(data, normals=normals, warnings=(*data.warnings, warning))
-
-
-FILE_PROBLEMS = {FileKind.MISSING: "no such file", FileKind.DIRECTORY: "is a directory",
-                 FileKind.SPECIAL: "not a regular file", FileKind.EMPTY: "empty file"}
-
-
-def _check_regular_file(path: Path) -> None:
-    """Refuse anything but an existing, non-empty regular file (a FIFO would block
-    ``open``)."""
-    status = file_status(path)
-    if status.kind in (FileKind.INACCESSIBLE, FileKind.INVALID):
-        raise InputError(f"{path}: cannot access: {status.reason}")
-    if status.kind is not FileKind.REGULAR:
-        raise InputError(f"{path}: {FILE_PROBLEMS[status.kind]}")
 
 
 def _read(path: Path, suffix: str) -> MeshData:
