@@ -29,6 +29,7 @@ from polyshade_cli.cli.guards import (
     ignored_method_options,
     memory_available,
 )
+from polyshade_cli.cli.info import mesh_report, report_lines
 from polyshade_cli.cli.params import schema_options
 from polyshade_cli.cli.plan import PlannedImage, parse_template, plan_images
 from polyshade_cli.cli.progress import Progress
@@ -48,6 +49,7 @@ from polyshade_cli.io.image import (
     make_folder,
     write_image,
 )
+from polyshade_cli.io.mesh import load_mesh
 from polyshade_cli.io.meshdata import MeshData
 from polyshade_cli.pipeline.render import check_camera, load_meshes, validate_scene
 from polyshade_cli.scene import schema
@@ -236,6 +238,24 @@ def load_new_meshes(scene: Scene, meshes: dict[Path, MeshData]) -> float:
     start = time.perf_counter()
     load_meshes(scene, meshes)
     return time.perf_counter() - start
+
+
+@cli.command(short_help="Describe meshes: counts, bounds, and whether they are well formed.")
+@click.argument("inputs", metavar="MESH...", nargs=-1, required=True,
+                type=click.Path(path_type=Path, dir_okay=True))
+@click.option("--json", "as_json", is_flag=True,
+              help="Print a JSON report on stdout (a list of them for several meshes).")
+def info(inputs: tuple[Path, ...], as_json: bool) -> None:
+    """Describe each MESH (.obj, .ply, .stl, .off) as render reads it: vertices, triangles,
+    bounds, stored normals and colours, degenerate triangles, boundary, non-manifold and
+    inconsistently wound edges, connected components."""
+    reports = [mesh_report(load_mesh(path)) for path in inputs]
+    if as_json:
+        click.echo(json.dumps(reports[0] if len(reports) == 1 else reports))
+        return
+    for report in reports:
+        for line in report_lines(report):
+            click.echo(one_line(line))
 
 
 @cli.command(short_help="Compare two images: the largest and RMS difference in levels.")

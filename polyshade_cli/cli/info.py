@@ -1,0 +1,104 @@
+"""``polyshade info MESH...``: what a mesh file holds and whether it is well formed.
+
+Counts from the triangles as ``render`` reads them (``io.mesh.load_mesh``): vertices,
+triangles, bounds, stored normals and colours, degenerate triangles, and the edges: boundary
+edges (one triangle), non-manifold ones (more than two) and inconsistently wound ones (two
+triangles running the edge the same way, so that one of them faces inwards: two-sided
+lighting then shades them as seen from opposite sides), and the connected components. The
+edges and components are those of the surface: vertices at one position count as one, as
+they do for the vertex normals (a cube stored with a vertex per face corner is closed)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from polyshade_cli.io.meshdata import MeshData
+from polyshade_cli.pipeline.normals import coincident_vertices, face_normals
+
+
+def mesh_report(mesh: MeshData) -> dict:
+    """The facts of a loaded mesh, as ``polyshade info --json`` prints them."""
+    vertices, faces = mesh.vertices, mesh.faces
+    used = np.unique(faces)
+    labels, positions = coincident_vertices(vertices)  # seams are not edges of the surface
+    welded = labels[faces]
+    boundary, non_manifold, inconsistent = edge_counts(welded, positions)
+    lo = vertices[used].min(axis=0) if len(used) else np.zeros(3)
+    hi = vertices[used].max(axis=0) if len(used) else np.zeros(3)
+    return {
+        "file": str(mesh.path),
+        "vertices": int(len(vertices)),
+        "triangles": int(len(faces)),
+        "bounds": [lo.tolist(), hi.tolist()],
+        "normals": mesh.normals is not None,
+        "colors": mesh.colors is not None,
+        "degenerate_triangles": int((~face_normals(vertices, faces).any(axis=1)).sum()),
+        "boundary_edges": boundary,
+        "non_manifold_edges": non_manifold,
+        "inconsistent_edges": inconsistent,
+        "positions": int(positions),
+        "components": connected_components(welded, positions),
+        "closed": boundary == 0 and non_manifold == 0,
+        "warnings": list(mesh.warnings),
+    }
+
+
+def edge_counts(faces: np.ndarray, vertex_count: int) -> tuple[int, int, int]:
+    """Boundary, non-manifold and inconsistently wound edges of triangles ``faces`` (F, 3).
+
+    An edge is an unordered pair of distinct vertices; a boundary edge has one triangle, a
+    non-manifold one more than two; an edge of two triangles is inconsistently wound when
+    both run it in the same direction (a consistently oriented surface runs it both ways)."""
+    start = faces.reshape(-1)
+    end = faces[:, [1, 2, 0]].reshape(-1)
+    proper = start != end
+    start, end = start[proper], end[proper]
+    undirected = np.minimum(start, end) * vertex_count + np.maximum(start, end)
+    counts = np.unique(undirected, return_counts=True)[1]
+    directed = start * vertex_count + end
+    pairs = np.flatnonzero(counts == 2)
+    order = np.argsort(undirected, kind="stable")
+    ranked = directed[order]
+    # the two directed edges of each edge of two triangles, next to each other once sorted
+    offsets = np.cumsum(counts) - counts
+    same_way = ranked[offsets[pairs]] == ranked[offsets[pairs] + 1]
+    return int((counts == 1).sum()), int((counts > 2).sum()), int(same_way.sum())
+
+
+def connected_components(faces: np.ndarray, vertex_count: int) -> int:
+    """How many sets of triangles are connected through shared vertices: each vertex takes
+    the smallest label among its triangles' until none changes (labels jump to their
+    label's label each round, so the rounds grow with the log of the longest path)."""
+    if not len(faces):
+        return 0
+    labels = np.arange(vertex_count)
+    while True:
+        smallest = labels[faces].min(axis=1)
+        updated = labels.copy()
+        for k in range(3):
+            np.minimum.at(updated, faces[:, k], smallest)
+        updated = updated[updated]
+        if np.array_equal(updated, labels):
+            break
+        labels = updated
+    return int(len(np.unique(labels[np.unique(faces)])))
+
+
+def report_lines(report: dict) -> list[str]:
+    """The report for people, a line each."""
+    lo, hi = report["bounds"]
+    stored = [name for name in ("normals", "colors") if report[name]]
+    return [
+        f"{report['file']}",
+        f"  {report['triangles']:,} triangles, {report['vertices']:,} vertices at "
+        f"{report['positions']:,} positions, {report['components']:,} connected "
+        "component(s)",
+        "  bounds " + " .. ".join("(" + ", ".join(f"{c:.6g}" for c in p) + ")"
+                                  for p in (lo, hi)),
+        f"  stored: {', '.join(stored) if stored else 'positions only'}",
+        f"  {'closed' if report['closed'] else 'open'}: {report['boundary_edges']:,} "
+        f"boundary, {report['non_manifold_edges']:,} non-manifold and "
+        f"{report['inconsistent_edges']:,} inconsistently wound edges; "
+        f"{report['degenerate_triangles']:,} degenerate triangles",
+        *(f"  warning: {w}" for w in report["warnings"]),
+    ]

@@ -1,0 +1,102 @@
+"""``polyshade info``: the counts of a mesh's surface, checked on meshes whose answer is known
+by construction."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+from conftest import write_obj
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from inprocess import run_cli
+
+from polyshade_cli import shapes
+
+
+def info(path) -> dict:
+    proc = run_cli("info", str(path), "--json")
+    assert proc.returncode == 0 and proc.stderr == "", proc.stderr
+    return json.loads(proc.stdout)
+
+
+@settings(max_examples=15, deadline=None)
+@given(level=st.integers(0, 3), flips=st.integers(0, 3), copies=st.integers(1, 3),
+       seed=st.integers(0, 2**31 - 1))
+def test_spheres_are_closed_and_flipped_triangles_show_their_three_edges(
+        tmp_path_factory, level, flips, copies, seed):
+    """``copies`` disjoint icospheres: closed, one component each; flipping ``flips``
+    triangles that share no edge makes exactly 3 edges each inconsistently wound."""
+    v, f, _ = shapes.icosphere(level)
+    rng = np.random.default_rng(seed)
+    faces = f.copy()
+    chosen: list[int] = []
+    for t in rng.permutation(len(f)):  # triangles sharing no vertex with those chosen
+        if len(chosen) == flips:
+            break
+        if not np.isin(f[t], f[chosen]).any():
+            chosen.append(int(t))
+    faces[chosen] = faces[chosen][:, [0, 2, 1]]
+    vertices = np.concatenate([v + [3.0 * k, 0, 0] for k in range(copies)])
+    all_faces = np.concatenate([faces + k * len(v) for k in range(copies)])
+    path = write_obj(tmp_path_factory.mktemp("info") / "spheres.obj", vertices, all_faces)
+    report = info(path)
+    assert report["triangles"] == len(all_faces) and report["vertices"] == len(vertices)
+    assert report["components"] == copies
+    assert report["boundary_edges"] == 0 and report["non_manifold_edges"] == 0
+    assert report["closed"]
+    assert report["inconsistent_edges"] == 3 * len(chosen) * copies
+
+
+@pytest.mark.parametrize("nx, ny", [(1, 1), (3, 2), (5, 7)])
+def test_a_grid_is_open_with_its_perimeter_as_boundary(tmp_path, nx, ny):
+    gx, gy = np.meshgrid(np.arange(nx + 1.0), np.arange(ny + 1.0))
+    vertices = np.stack([gx.ravel(), gy.ravel(), np.zeros(gx.size)], axis=1)
+    faces = []
+    for j in range(ny):
+        for i in range(nx):
+            a = j * (nx + 1) + i
+            faces += [[a, a + 1, a + nx + 2], [a, a + nx + 2, a + nx + 1]]
+    report = info(write_obj(tmp_path / "grid.obj", vertices, faces))
+    assert report["boundary_edges"] == 2 * (nx + ny)
+    assert report["non_manifold_edges"] == 0 and report["inconsistent_edges"] == 0
+    assert report["components"] == 1 and not report["closed"]
+    assert report["bounds"] == [[0.0, 0.0, 0.0], [float(nx), float(ny), 0.0]]
+
+
+def test_three_triangles_on_one_edge_make_it_non_manifold(tmp_path):
+    vertices = [[0, 0, 0], [1, 0, 0], [0, 1, 0], [0, -1, 0], [0, 0, 1]]
+    report = info(write_obj(tmp_path / "fan.obj", vertices, [[0, 1, 2], [1, 0, 3],
+                                                             [0, 1, 4]]))
+    assert report["non_manifold_edges"] == 1 and report["boundary_edges"] == 6
+
+
+def test_a_cube_stored_with_a_vertex_per_face_corner_is_closed(tmp_path):
+    """The surface's edges weld vertices at one position, as the normals do."""
+    corners = np.array([[x, y, z] for x in (0, 1) for y in (0, 1) for z in (0, 1)], float)
+    quads = [[0, 1, 3, 2], [4, 6, 7, 5], [0, 4, 5, 1], [2, 3, 7, 6], [0, 2, 6, 4],
+             [1, 5, 7, 3]]
+    vertices, faces = [], []
+    for quad in quads:
+        base = len(vertices)
+        vertices += corners[quad].tolist()
+        faces += [[base, base + 1, base + 2], [base, base + 2, base + 3]]
+    report = info(write_obj(tmp_path / "cube.obj", vertices, faces))
+    assert (report["vertices"], report["positions"]) == (24, 8)
+    assert report["closed"] and report["components"] == 1
+    assert report["inconsistent_edges"] == 0
+
+
+def test_several_meshes_give_a_list_and_a_bad_one_exits_2_with_one_line(tmp_path):
+    v, f, _ = shapes.icosphere(0)
+    good = write_obj(tmp_path / "a.obj", v, f)
+    proc = run_cli("info", str(good), str(good), "--json")
+    assert [r["triangles"] for r in json.loads(proc.stdout)] == [20, 20]
+    text = run_cli("info", str(good))
+    assert text.returncode == 0 and "20 triangles, 12 vertices at 12 positions" in text.stdout
+    (tmp_path / "empty.obj").write_text("")
+    proc = run_cli("info", str(good), str(tmp_path / "empty.obj"))
+    assert proc.returncode == 2 and proc.stdout == ""
+    assert proc.stderr.splitlines() == [f"polyshade: error: {tmp_path / 'empty.obj'}: "
+                                        "empty file"]
