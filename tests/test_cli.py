@@ -258,7 +258,7 @@ def test_the_interpreter_exits_2_with_one_line_and_writes_nothing(tmp_path, sphe
     check_bad_call(run_interpreter(*argv), tmp_path, out, needle)
 
 
-@pytest.mark.parametrize("output", ["x.jpg", "d", "f/x.png", "f/new/x.png"])
+@pytest.mark.parametrize("output", ["x.bmp", "d", "f/x.png", "f/new/x.png"])
 def test_bad_output_path_exits_2(tmp_path, sphere, output):
     (tmp_path / "d").mkdir()
     (tmp_path / "f").write_text("a file, not a folder")

@@ -116,7 +116,7 @@ def test_exr_levels_are_linear_values_times_255(tmp_path):
 
 @pytest.mark.parametrize("case, needle", [
     ("sizes", "sizes differ (16x12 and 17x12)"),
-    ("formats", "one is .png, the other .exr: compare images of one format"),
+    ("formats", "an EXR (linear values) against sRGB levels: compare an EXR with an EXR"),
     ("missing", "no such file"),
     ("garbage", "cannot read image: Not a PNG file"),
     ("heat suffix", "the heat map is a .png"),

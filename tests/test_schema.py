@@ -127,9 +127,16 @@ def test_overrides_come_from_the_schema():
 
 
 @pytest.mark.parametrize("options, suffix, needle", [
-    (["--bit-depth", "16"], ".exr", "--bit-depth: applies to .png outputs only, not .exr"),
+    (["--bit-depth", "16"], ".exr",
+     "--bit-depth: applies to .png, .tif, .tiff outputs only, not .exr"),
     (["--png-compression", "9"], ".exr",
      "--png-compression: applies to .png outputs only, not .exr"),
+    (["--quality", "50"], ".png", "--quality: applies to .jpg, .jpeg outputs only, not .png"),
+    (["--bit-depth", "16"], ".jpg",
+     "--bit-depth: applies to .png, .tif, .tiff outputs only, not .jpg"),
+    (["--no-background"], ".jpeg",
+     "{out}: a JPEG has no alpha channel for a transparent background (write a PNG, or "
+     "give a background)"),
     (["--background", "1,0,0", "--no-background"], ".png",
      "--background: cannot be combined with --no-background"),
 ])
@@ -137,7 +144,7 @@ def test_contradicting_options_exit_2_with_one_line(tmp_path, sphere, options, s
     out = tmp_path / f"x{suffix}"
     code, err, _ = run_main(["render", str(sphere), "-o", str(out), *options])
     assert code == 2
-    assert err.splitlines() == [f"polyshade: error: {needle}"]
+    assert err.splitlines() == [f"polyshade: error: {needle.replace('{out}', str(out))}"]
     assert not out.exists()
 
 

@@ -60,6 +60,37 @@ def test_png_round_trip_equals_the_quantized_srgb_image(tmp_path, camera, bits, 
     np.testing.assert_array_equal(pixels, png_pixels(image, bits, alpha))
 
 
+@pytest.mark.parametrize("suffix", [".tif", ".tiff"])
+@pytest.mark.parametrize("bits, alpha", [(8, False), (8, True), (16, False), (16, True)])
+def test_tiff_round_trip_equals_the_quantized_srgb_image(tmp_path, camera, suffix, bits,
+                                                         alpha):
+    image, depth = random_image(2)
+    write_image(tmp_path / f"a{suffix}", image, depth, camera, bit_depth=bits, alpha=alpha)
+    pixels, spec = read(tmp_path / f"a{suffix}")
+    assert spec.nchannels == (4 if alpha else 3)
+    np.testing.assert_array_equal(pixels, png_pixels(image, bits, alpha))
+
+
+def test_jpeg_is_within_a_few_levels_of_the_srgb_image_and_quality_orders_sizes(tmp_path,
+                                                                                camera):
+    """A smooth image survives JPEG within a few levels at the default quality; a lower
+    quality makes a smaller file."""
+    y, x = np.mgrid[0:64, 0:96].astype(np.float32)
+    image = np.ones((64, 96, 4), dtype=np.float32)
+    image[..., 0], image[..., 1], image[..., 2] = x / 95, y / 63, (x + y) / 158
+    sizes = {}
+    for quality in (30, 90):
+        out = tmp_path / f"q{quality}.jpg"
+        write_image(out, image ** 2.2, None, camera, quality=quality)
+        sizes[quality] = out.stat().st_size
+        if quality == 90:
+            pixels, spec = read(out)
+            assert spec.nchannels == 3
+            diff = np.abs(pixels.astype(int) - png_pixels(image ** 2.2, 8, False).astype(int))
+            assert diff.max() <= 6
+    assert sizes[30] < sizes[90]
+
+
 def test_png_compression_levels_keep_the_pixels_and_order_the_sizes(tmp_path, camera):
     """Every zlib level stores the same pixels; level 0 stores them uncompressed (the file
     holds every byte), and the sizes fall from level 1 to 9 on a smooth render-like image
@@ -95,8 +126,8 @@ def test_existing_file_is_replaced_atomically_and_no_temporary_remains(tmp_path,
 
 
 def test_unsupported_extension_is_refused_before_writing(tmp_path, camera):
-    with pytest.raises(InputError, match=r"unsupported output format '\.tif'.*\.png, \.exr"):
-        write_image(tmp_path / "a.tif", *random_image(), camera)
+    with pytest.raises(InputError, match=r"unsupported output format .\.bmp..*\.png, \.exr"):
+        write_image(tmp_path / "a.bmp", *random_image(), camera)
     assert list(tmp_path.iterdir()) == []
 
 

@@ -16,7 +16,7 @@ from itertools import groupby
 from pathlib import Path
 
 from polyshade_cli.cli.plan import PlannedImage
-from polyshade_cli.io.image import PngEncoding, write_image
+from polyshade_cli.io.image import ImageEncoding, write_image
 from polyshade_cli.io.meshdata import MeshData
 from polyshade_cli.io.writer import BackgroundWriter
 from polyshade_cli.pipeline.composite import color_image, depth_image, png_image
@@ -49,7 +49,7 @@ class WrittenImage:
 
 
 def render_planned(plan: Sequence[PlannedImage], meshes: dict[Path, MeshData],
-                   load_s: Sequence[float], png: PngEncoding,
+                   load_s: Sequence[float], encoding: ImageEncoding,
                    on_written: Callable[[WrittenImage], None]) -> None:
     """Render and write every image of ``plan``, calling ``on_written`` (in this thread) for
     each one once its file is complete, in the plan's order.
@@ -59,11 +59,11 @@ def render_planned(plan: Sequence[PlannedImage], meshes: dict[Path, MeshData],
     plan : the images, grouped by input and by view as ``plan_images`` makes them.
     meshes : every mesh of the plan, loaded.
     load_s : seconds it took to load each input's meshes, by input index.
-    png : how PNG outputs are encoded.
+    encoding : how the outputs of sRGB levels (PNG, TIFF, JPEG) are encoded.
     on_written : called with each image written.
     """
     def submit(image: PlannedImage, result: RenderResult) -> None:
-        writer.submit((image, result), _write_job(result, image, png))
+        writer.submit((image, result), _write_job(result, image, encoding))
         report(writer.finished())
 
     def report(done: list[tuple[tuple[PlannedImage, RenderResult], float]]) -> None:
@@ -72,12 +72,12 @@ def render_planned(plan: Sequence[PlannedImage], meshes: dict[Path, MeshData],
 
     with BackgroundWriter(pending=1, threaded=len(plan) > 1) as writer:
         for _, by_input in groupby(plan, key=lambda image: image.input_index):
-            _render_input(list(by_input), meshes, load_s, png, submit)
+            _render_input(list(by_input), meshes, load_s, encoding, submit)
         report(writer.close())
 
 
 def _render_input(images: list[PlannedImage], meshes: dict[Path, MeshData],
-                  load_s: Sequence[float], png: PngEncoding,
+                  load_s: Sequence[float], encoding: ImageEncoding,
                   submit: Callable[[PlannedImage, RenderResult], None]) -> None:
     """Prepare one input's objects once and render its views, handing each image to
     ``submit``."""
@@ -85,12 +85,12 @@ def _render_input(images: list[PlannedImage], meshes: dict[Path, MeshData],
     objects = prepare_objects(images[0].scene, meshes)
     shared = {"load": load_s[images[0].input_index], "prepare": time.perf_counter() - start}
     for _, by_view in groupby(images, key=lambda image: image.view_index):
-        _render_view(list(by_view), objects, shared, png, submit)
+        _render_view(list(by_view), objects, shared, encoding, submit)
         shared = {}
 
 
 def _render_view(images: list[PlannedImage], objects: list[PreparedMesh],
-                 shared: dict[str, float], png: PngEncoding,
+                 shared: dict[str, float], encoding: ImageEncoding,
                  submit: Callable[[PlannedImage, RenderResult], None]) -> None:
     """Rasterize one view once and shade each of its images from that visibility buffer;
     ``shared`` holds the seconds of the stages shared with earlier images, which the first
@@ -109,7 +109,8 @@ def _render_view(images: list[PlannedImage], objects: list[PreparedMesh],
             depth = depth_image(frags) if depth is None else depth
         else:  # only the covered pixels are encoded; the writer compresses
             pixels = png_image(frags.pixel, (frags.height, frags.width), colors,
-                               settings.background, settings.transparent, png.bit_depth)
+                               settings.background, settings.transparent,
+                               encoding.bit_depth)
         del colors
         timings = {"load": 0.0, "prepare": 0.0, "raster": 0.0, **shared,
                    "shade": time.perf_counter() - start}
@@ -119,14 +120,15 @@ def _render_view(images: list[PlannedImage], objects: list[PreparedMesh],
                                    shading_reports=reports))
 
 
-def _write_job(result: RenderResult, image: PlannedImage, png: PngEncoding
+def _write_job(result: RenderResult, image: PlannedImage, encoding: ImageEncoding
                ) -> Callable[[threading.Event], float | None]:
     """The writer's job for one image: write it, return the seconds it took (None if it
     was cancelled)."""
     def job(cancelled: threading.Event) -> float | None:
         start = time.perf_counter()
         written = write_image(Path(image.output), result.image, result.depth, result.camera,
-                              bit_depth=png.bit_depth, alpha=image.scene.render.transparent,
-                              cancelled=cancelled, compression=png.compression)
+                              bit_depth=encoding.bit_depth,
+                              alpha=image.scene.render.transparent, cancelled=cancelled,
+                              compression=encoding.compression, quality=encoding.quality)
         return time.perf_counter() - start if written else None
     return job

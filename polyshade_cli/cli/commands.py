@@ -42,7 +42,8 @@ from polyshade_cli.errors import (
     ignore_signals,
 )
 from polyshade_cli.io.image import (
-    PngEncoding,
+    JPEG_SUFFIXES,
+    ImageEncoding,
     check_folder_takes_files,
     check_output_path,
     check_writable_file,
@@ -81,10 +82,10 @@ def cli() -> None:
 @cli.command(epilog=EXAMPLES, short_help="Render meshes or scene files into PNG or EXR images.")
 @click.argument("inputs", metavar="INPUT...", nargs=-1, required=True)
 @click.option("-o", "--output", required=True, multiple=True,
-              help="Output image (.png or .exr), a template with the fields {model} (each "
-                   "input's file name without extension), {shading}, {view}, {width} and "
-                   "{height}; Python format specs allowed ({view:03d}). Missing folders are "
-                   "made.")
+              help="Output image (.png, .tif, .jpg or .exr), a template with the fields "
+                   "{model} (each input's file name without extension), {shading}, {view}, "
+                   "{width} and {height}; Python format specs allowed ({view:03d}). Missing "
+                   "folders are made.")
 @schema_options(METHODS)
 @click.pass_context
 def render(ctx: click.Context, inputs: tuple[str, ...], output: tuple[str, ...], **opts
@@ -129,8 +130,9 @@ def render(ctx: click.Context, inputs: tuple[str, ...], output: tuple[str, ...],
         def on_written(written: WrittenImage) -> None:
             records.append(image_report(written, meshes, ignored))
             progress.advance(None if quiet else one_line(wrote_line(records[-1], show_view)))
-        render_planned(plan, meshes, load_s, PngEncoding(int(opts["bit_depth"]),
-                                                         opts["png_compression"]), on_written)
+        encoding = ImageEncoding(int(opts["bit_depth"]), opts["png_compression"],
+                                 opts["quality"])
+        render_planned(plan, meshes, load_s, encoding, on_written)
     if depfile is not None:
         write_depfile(depfile, [image.output for image in plan], inputs, found)
     if opts["as_json"]:
@@ -145,6 +147,9 @@ def check_plan(plan: list[PlannedImage], given: dict, max_pixels: int,
     for image in plan:
         check_output_path(Path(image.output))
         schema.check_output(given, Path(image.output).suffix)
+        if Path(image.output).suffix.lower() in JPEG_SUFFIXES and image.scene.render.transparent:
+            raise InputError(f"{image.output}: a JPEG has no alpha channel for a transparent "
+                             "background (write a PNG, or give a background)")
     if depfile is not None:
         check_depfile(depfile, plan)
     check_no_file_is_a_folder(plan, depfile)
@@ -270,10 +275,10 @@ def info(inputs: tuple[Path, ...], as_json: bool) -> None:
 @click.option("--json", "as_json", is_flag=True, help="Print a JSON report on stdout.")
 def compare(first: Path, second: Path, threshold: float, heat: Path | None,
             as_json: bool) -> int:
-    """Compare images A and B (two PNGs or two EXRs of one size): the largest and the RMS
-    difference of their colour channels in 8-bit levels (a PNG's stored levels, an EXR's
-    linear values times 255) and how many pixels differ by more than the threshold. Exit 0
-    when none does, 1 when some do, 2 on an error."""
+    """Compare images A and B of one size (PNG, TIFF or JPEG, or two EXRs): the largest and
+    the RMS difference of their colour channels in 8-bit levels (stored sRGB levels, an
+    EXR's linear values times 255) and how many pixels differ by more than the threshold.
+    Exit 0 when none does, 1 when some do, 2 on an error."""
     if heat is not None:
         if heat.suffix.lower() != ".png":
             raise InputError(f"{heat}: the heat map is a .png")

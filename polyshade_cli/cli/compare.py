@@ -55,18 +55,19 @@ class Difference:
 
 
 def compare_images(first: Path, second: Path, threshold: float) -> Difference:
-    """Compare two PNG or two EXR images of one size (``Difference``).
+    """Compare two images of sRGB levels (PNG, TIFF, JPEG) or two EXRs, of one size
+    (``Difference``).
 
     Raises
     ------
     InputError
-        A file that cannot be read, images of different sizes, a PNG against an EXR (their
-        levels measure different things: sRGB-encoded against linear values), or no
-        colour channel in common.
+        A file that cannot be read, images of different sizes, an EXR against another
+        format (their levels measure different things: linear against sRGB-encoded
+        values), or no colour channel in common.
     """
-    if first.suffix.lower() != second.suffix.lower():
-        raise InputError(f"{first}, {second}: one is {first.suffix or 'unsuffixed'}, the "
-                         f"other {second.suffix or 'unsuffixed'}: compare images of one format")
+    if (first.suffix.lower() == ".exr") != (second.suffix.lower() == ".exr"):
+        raise InputError(f"{first}, {second}: an EXR (linear values) against sRGB levels: "
+                         "compare an EXR with an EXR")
     a, channels_a = read_levels(first)
     b, channels_b = read_levels(second)
     if a.shape[:2] != b.shape[:2]:

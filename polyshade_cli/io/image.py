@@ -1,4 +1,5 @@
-"""Write images with OpenImageIO: 8/16-bit sRGB PNG or 32-bit float linear EXR.
+"""Write images with OpenImageIO: 8/16-bit sRGB PNG or TIFF, 8-bit sRGB JPEG, or 32-bit
+float linear EXR.
 
 Files are written atomically: into a temporary file in the destination folder, renamed over
 the destination only once complete, so an interrupted or failed run never leaves a partial
@@ -21,23 +22,28 @@ from polyshade_cli import __version__
 from polyshade_cli.errors import InputError
 from polyshade_cli.files import check_regular_file
 from polyshade_cli.io.color import srgb8, srgb_encode
-from polyshade_cli.scene.schema import PNG_COMPRESSION
+from polyshade_cli.scene.schema import JPEG_QUALITY, PNG_COMPRESSION
 
 if TYPE_CHECKING:
     import OpenImageIO as oiio
 
-SUPPORTED_OUTPUT_SUFFIXES = (".png", ".exr")
+SUPPORTED_OUTPUT_SUFFIXES = (".png", ".exr", ".tif", ".tiff", ".jpg", ".jpeg")
+
+
+JPEG_SUFFIXES = (".jpg", ".jpeg")  # 8-bit RGB only: no alpha, no 16-bit levels
 
 
 PNG_FILTER_NONE, PNG_FILTER_UP = 0x08, 0x20  # libpng's filter flags (png:filter)
 
 
-class PngEncoding(NamedTuple):
-    """How PNG outputs are encoded: ``bit_depth`` 8 or 16 bits per channel, ``compression``
-    the zlib level 0-9."""
+class ImageEncoding(NamedTuple):
+    """How the outputs of sRGB levels (PNG, TIFF, JPEG) are encoded: ``bit_depth`` 8 or 16
+    bits per channel (PNG and TIFF), ``compression`` the PNG's zlib level 0-9, ``quality``
+    the JPEG's, 1-100."""
 
     bit_depth: int = 8
     compression: int = PNG_COMPRESSION
+    quality: int = JPEG_QUALITY
 
 
 class ImageCamera(Protocol):
@@ -194,13 +200,13 @@ COMPARED_CHANNELS = ("R", "G", "B", "A")
 
 
 def read_levels(path: Path) -> tuple[np.ndarray, tuple[str, ...]]:
-    """The colour channels of a PNG or EXR in 8-bit level units, for comparing images.
+    """The colour channels of an image in 8-bit level units, for comparing images.
 
     Returns
     -------
     levels : (H, W, C) float64
-        A PNG's stored levels scaled to 0-255 (a 16-bit one's divided by 257); an EXR's
-        linear values times 255 (as the shading tolerance counts levels).
+        A PNG's, TIFF's or JPEG's stored levels scaled to 0-255 (16-bit ones divided by
+        257); an EXR's linear values times 255 (as the shading tolerance counts levels).
     channels : the names of the C channels: those of R, G, B and A the file holds.
 
     Raises
@@ -254,8 +260,8 @@ def write_image(path: Path, image: np.ndarray, depth: np.ndarray | None,
                 camera: ImageCamera | None,
                 bit_depth: int = 8, alpha: bool = False,
                 cancelled: threading.Event | None = None,
-                compression: int = PNG_COMPRESSION) -> bool:
-    """Write a render to ``path`` (.png or .exr) atomically.
+                compression: int = PNG_COMPRESSION, quality: int = JPEG_QUALITY) -> bool:
+    """Write a render to ``path`` (.png, .tif, .jpg or .exr) atomically.
 
     Parameters
     ----------
@@ -279,6 +285,8 @@ def write_image(path: Path, image: np.ndarray, depth: np.ndarray | None,
         renamed over ``path``.
     compression : int
         PNG only: the zlib level, 0-9.
+    quality : int
+        JPEG only: 1-100.
 
     Returns
     -------
@@ -299,13 +307,13 @@ def write_image(path: Path, image: np.ndarray, depth: np.ndarray | None,
             return np.concatenate([image[top:bottom], depth[top:bottom, :, None]], axis=2
                                   ).astype(np.float32)
     elif image.dtype.kind == "u":
-        spec = _png_spec(image.shape[:2], 8 * image.dtype.itemsize, image.shape[2] == 4,
-                         compression)
+        spec = _levels_spec(path, image.shape[:2], 8 * image.dtype.itemsize,
+                            image.shape[2] == 4, compression, quality)
 
         def band(top: int, bottom: int) -> np.ndarray:
             return image[top:bottom]
     else:
-        spec = _png_spec(image.shape[:2], bit_depth, alpha, compression)
+        spec = _levels_spec(path, image.shape[:2], bit_depth, alpha, compression, quality)
 
         def band(top: int, bottom: int) -> np.ndarray:
             return png_pixels(image[top:bottom], bit_depth, alpha)
@@ -332,13 +340,18 @@ def _exr_spec(shape: tuple[int, int], camera: ImageCamera) -> oiio.ImageSpec:
     return spec
 
 
-def _png_spec(shape: tuple[int, int], bit_depth: int, alpha: bool,
-              compression: int) -> oiio.ImageSpec:
-    """The ImageSpec of a PNG of ``shape`` (H, W): 8 or 16-bit RGB, or RGBA with ``alpha``,
-    compressed at zlib level ``compression`` after libpng's Up filter (each row less the one
-    above; none at level 0). Renders are smooth shading on a flat background: measured on
-    them, Up makes files as small as libpng's default choice among all five filters per row,
-    or smaller, in half the time or less (bench.py, PNG compression)."""
+def _levels_spec(path: Path, shape: tuple[int, int], bit_depth: int, alpha: bool,
+                 compression: int, quality: int) -> oiio.ImageSpec:
+    """The ImageSpec of an image of sRGB levels of ``shape`` (H, W), 8 or 16-bit RGB, or
+    RGBA with ``alpha``, for the format of ``path``'s suffix:
+
+    - a PNG is compressed at zlib level ``compression`` after libpng's Up filter (each row
+      less the one above; none at level 0). Renders are smooth shading on a flat
+      background: measured on them, Up makes files as small as libpng's default choice among
+      all five filters per row, or smaller, in half the time or less (bench.py, PNG
+      compression);
+    - a TIFF is zip-compressed (lossless);
+    - a JPEG (8-bit RGB: ``check_plan`` refuses the rest) has the ``quality``."""
     import OpenImageIO as oiio
 
     height, width = shape
@@ -346,8 +359,14 @@ def _png_spec(shape: tuple[int, int], bit_depth: int, alpha: bool,
                           oiio.UINT8 if bit_depth == 8 else oiio.UINT16)
     if alpha:
         spec.alpha_channel = 3
-    spec.attribute("png:compressionLevel", compression)
-    spec.attribute("png:filter", PNG_FILTER_UP if compression else PNG_FILTER_NONE)
+    suffix = path.suffix.lower()
+    if suffix == ".png":
+        spec.attribute("png:compressionLevel", compression)
+        spec.attribute("png:filter", PNG_FILTER_UP if compression else PNG_FILTER_NONE)
+    elif suffix in JPEG_SUFFIXES:
+        spec.attribute("CompressionQuality", quality)
+    else:
+        spec.attribute("compression", "zip")
     return spec
 
 

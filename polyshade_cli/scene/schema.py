@@ -203,6 +203,10 @@ PNG_COMPRESSION = 6
 benchmarks/bench.py's section on PNG compression gives each level's time and size."""
 
 
+JPEG_QUALITY = 90
+"""The default quality of JPEG outputs (``--quality``)."""
+
+
 SETTINGS: tuple[Setting, ...] = (
     Setting("shading", "render", "shading", Method(),
             "Shading method, or a comma-separated list of methods (all: every method), one "
@@ -294,12 +298,14 @@ SETTINGS: tuple[Setting, ...] = (
             "Threads sharing the rasterization; the image does not depend on it (a second "
             "thread pays on the largest meshes only).", flag="--threads", default=1),
     Setting("bit_depth", "run", "bit_depth", Choice(("8", "16")),
-            "PNG bits per channel (an EXR is always 32-bit float).", flag="--bit-depth",
-            default="8"),
+            "PNG or TIFF bits per channel (a JPEG is 8-bit, an EXR 32-bit float).",
+            flag="--bit-depth", default="8"),
     Setting("png_compression", "run", "png_compression", Integer(0, 9),
             "PNG zlib level: 0 stores the pixels uncompressed, 9 makes the smallest files "
             "(several times slower to write).", flag="--png-compression",
             default=PNG_COMPRESSION),
+    Setting("quality", "run", "quality", Integer(1, 100), "JPEG quality.", flag="--quality",
+            default=JPEG_QUALITY),
     Setting("depfile", "run", "depfile", OutputFile(),
             "Write a Make dependency file: the images as targets, every file read as "
             "prerequisites (as cc -MD -MP).", flag="--depfile"),
@@ -363,8 +369,9 @@ def in_file(section: str) -> dict[str, Setting]:
 # --- combinations ------------------------------------------------------------------------------
 
 OUTPUT_ONLY: dict[str, tuple[tuple[str, ...], Callable[[Any], bool]]] = {
-    "bit_depth": ((".png",), lambda value: value != "8"),
+    "bit_depth": ((".png", ".tif", ".tiff"), lambda value: value != "8"),
     "png_compression": ((".png",), lambda value: value != PNG_COMPRESSION),
+    "quality": ((".jpg", ".jpeg"), lambda value: value != JPEG_QUALITY),
 }
 """Settings that apply to some output formats only: the suffixes, and which values matter
 (``--bit-depth 8`` changes nothing on an EXR, ``--bit-depth 16`` would be ignored)."""
