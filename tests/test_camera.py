@@ -173,3 +173,44 @@ def test_an_explicit_elevation_on_a_flat_scene_is_not_tilted_again():
     floor = np.random.default_rng(3).uniform(-1, 1, (30, 3)) * [1, 0, 1]
     camera = build_camera(CameraSettings(elevation=45.0), floor, 64, 48)
     np.testing.assert_allclose(camera.forward, [0, -np.sqrt(0.5), -np.sqrt(0.5)], atol=1e-9)
+
+
+@pytest.mark.parametrize("direction", [(1.0, 0.0, 0.0), (-1.0, -1.0, -1.0), (0.0, -3.0, 0.5),
+                                       (0.2, 0.1, -7.0)])
+def test_a_direction_looks_along_it_from_the_framing_distance(direction):
+    """f3d's --camera-direction: the camera looks along the direction at the focal point,
+    from the distance at which the bounding sphere fits (the default camera's)."""
+    cam = build_camera(CameraSettings(direction=direction), CUBE + [1.0, 2.0, 3.0], 400, 300)
+    unit = np.array(direction) / np.linalg.norm(direction)
+    np.testing.assert_allclose(cam.forward, unit, atol=1e-12)
+    np.testing.assert_allclose(cam.focal_point, [1.0, 2.0, 3.0])
+    default = build_camera(CameraSettings(), CUBE + [1.0, 2.0, 3.0], 400, 300)
+    np.testing.assert_allclose(np.linalg.norm(cam.position - cam.focal_point),
+                               np.linalg.norm(default.position - default.focal_point))
+
+
+def test_the_default_direction_given_is_the_default_camera():
+    given = build_camera(CameraSettings(direction=(0.0, 0.0, -1.0)), CUBE, 64, 48)
+    default = build_camera(CameraSettings(), CUBE, 64, 48)
+    np.testing.assert_array_equal(given.position, default.position)
+    np.testing.assert_array_equal(given.forward, default.forward)
+
+
+@pytest.mark.parametrize("orthographic", [False, True])
+@pytest.mark.parametrize("zoom", [0.5, 2.0, 8.0])
+def test_zoom_divides_the_field_of_view_and_keeps_the_camera_in_place(orthographic, zoom):
+    """f3d's --camera-zoom-factor (VTK's Zoom): the view angle, or the orthographic height,
+    divided by the factor once the scene is framed; the position stays."""
+    plain = build_camera(CameraSettings(orthographic=orthographic), CUBE, 64, 48)
+    zoomed = build_camera(CameraSettings(orthographic=orthographic, zoom=zoom), CUBE, 64, 48)
+    np.testing.assert_array_equal(zoomed.position, plain.position)
+    if orthographic:
+        np.testing.assert_allclose(zoomed.ortho_height * zoom, plain.ortho_height)
+    else:
+        np.testing.assert_allclose(zoomed.view_angle * zoom, plain.view_angle)
+    # the projected size of the cube grows by the factor (orthographic) or by the ratio of
+    # the half-angles' tangents (perspective)
+    spread = [np.ptp(c.project(CUBE)[:, 0] / c.project(CUBE)[:, 2]) for c in (plain, zoomed)]
+    expected = zoom if orthographic else (np.tan(np.radians(plain.view_angle / 2))
+                                          / np.tan(np.radians(zoomed.view_angle / 2)))
+    np.testing.assert_allclose(spread[1] / spread[0], expected, rtol=1e-9)

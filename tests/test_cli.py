@@ -593,3 +593,24 @@ def test_non_finite_stored_normals_are_computed_with_one_warning(tmp_path, name,
     assert recomputed.returncode == 0
     if count == 3:  # every stored normal is unusable: the same image as computed normals
         assert (tmp_path / "o.png").read_bytes() == (tmp_path / "r.png").read_bytes()
+
+
+def test_camera_direction_and_zoom_from_a_scene_file_or_the_command_line(tmp_path, sphere):
+    """The scene file's [camera] direction and zoom_factor give the image the options give,
+    and --camera-direction replaces a file's position (its implied reset)."""
+    scene = tmp_path / "s.toml"
+    scene.write_text(f'[[object]]\nmesh = "{sphere}"\n[camera]\ndirection = [-1, -1, -1]\n'
+                     'zoom_factor = 1.5\n[render]\nresolution = [48, 36]\n')
+    from_file, from_options = tmp_path / "file.exr", tmp_path / "options.exr"
+    assert run("render", str(scene), "-o", str(from_file), "--quiet").returncode == 0
+    assert run("render", str(sphere), "-o", str(from_options), "--resolution", "48,36",
+               "--camera-direction", "-1,-1,-1", "--camera-zoom-factor", "1.5",
+               "--quiet").returncode == 0
+    assert from_file.read_bytes() == from_options.read_bytes()
+    placed = tmp_path / "placed.toml"
+    placed.write_text(f'[[object]]\nmesh = "{sphere}"\n[camera]\nposition = [0, 0, 9]\n'
+                      '[render]\nresolution = [48, 36]\n')
+    replaced = tmp_path / "replaced.exr"
+    assert run("render", str(placed), "-o", str(replaced), "--camera-direction", "-1,-1,-1",
+               "--camera-zoom-factor", "1.5", "--quiet").returncode == 0
+    assert replaced.read_bytes() == from_options.read_bytes()

@@ -139,6 +139,8 @@ def test_overrides_come_from_the_schema():
      "give a background)"),
     (["--background", "1,0,0", "--no-background"], ".png",
      "--background: cannot be combined with --no-background"),
+    (["--camera-direction", "1,0,0", "--camera-position", "1,1,1"], ".png",
+     "--camera-position: cannot be combined with --camera-direction"),
 ])
 def test_contradicting_options_exit_2_with_one_line(tmp_path, sphere, options, suffix, needle):
     out = tmp_path / f"x{suffix}"

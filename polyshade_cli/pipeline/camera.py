@@ -19,6 +19,7 @@ from polyshade_cli.scene.model import CameraSettings
 # How camera problems are named: the option and the scene-file key.
 POSITION = schema.both_names("camera_position")
 VIEW_UP = schema.both_names("camera_view_up")
+DIRECTION = schema.both_names("camera_direction")
 FRAMING_MARGIN = 1.1  # the bounding sphere fills 1/1.1 of the shorter image side
 UP_VECTORS = {
     "+X": (1.0, 0.0, 0.0), "-X": (-1.0, 0.0, 0.0),
@@ -266,8 +267,10 @@ def build_camera(settings: CameraSettings, points: np.ndarray, width: int,
     if settings.position is not None:
         position = np.array(settings.position, dtype=np.float64)
     else:
-        position = focal + radius / np.sin(half_min) * framing_direction(columns, world_up,
-                                                                         settings)
+        towards_camera = (-_unit(np.array(settings.direction, dtype=np.float64), DIRECTION)
+                          if settings.direction is not None
+                          else framing_direction(columns, world_up, settings))
+        position = focal + radius / np.sin(half_min) * towards_camera
     offset = position - focal
     if not np.linalg.norm(offset) > 0.0:
         raise InputError(f"{POSITION}: equals the focal point")
@@ -285,10 +288,11 @@ def build_camera(settings: CameraSettings, points: np.ndarray, width: int,
     up = np.cross(right, forward)
     depth = sum((c - p) * f for c, p, f in zip(columns, position, forward, strict=True))
     aspect_fit = max(1.0, height / width)
-    ortho_height = 2.0 * radius * aspect_fit
+    ortho_height = 2.0 * radius * aspect_fit / settings.zoom
     near = _near_plane(depth, float(np.linalg.norm(hi - lo)))
     return Camera(position=position, focal_point=focal, forward=forward, right=right, up=up,
-                  width=width, height=height, view_angle=float(settings.view_angle),
+                  width=width, height=height,
+                  view_angle=float(settings.view_angle) / settings.zoom,
                   orthographic=settings.orthographic, ortho_height=ortho_height,
                   near=near)
 

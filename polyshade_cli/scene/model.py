@@ -25,6 +25,7 @@ MAX_INTENSITY = 1e6  # light and ambient colours, ka, kd, ks, attenuation coeffi
 MAX_EXPONENT = 1e6  # specular exponent ns (beyond it x^ns is 0 or 1 in float32 anyway)
 SCALE_RANGE = (1e-6, 1e6)  # |scale| of an object
 VIEW_ANGLE_RANGE = (0.1, 179.0)  # degrees; narrower fields of view run out of depth precision
+ZOOM_RANGE = (1e-3, 1e3)  # of the camera's zoom factor
 MAX_TURNTABLE = 3600  # views of a turntable (a tenth of a degree apart)
 VIEW_NAME = r"[A-Za-z0-9_][A-Za-z0-9_.-]{0,63}"  # a view's name: part of a file name
 
@@ -72,6 +73,8 @@ class CameraSettings:
     azimuth: float = 0.0
     elevation: float = 0.0
     up: str = "+Y"
+    direction: Vec3 | None = None  # look along it, framing the scene (no position given)
+    zoom: float = 1.0  # the field of view (or orthographic height) divided by it
 
 
 @dataclass(frozen=True)
