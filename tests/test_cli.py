@@ -10,6 +10,7 @@ writers and signals.
 from __future__ import annotations
 
 import json
+import os
 import re
 import signal
 import struct
@@ -614,3 +615,22 @@ def test_camera_direction_and_zoom_from_a_scene_file_or_the_command_line(tmp_pat
     assert run("render", str(placed), "-o", str(replaced), "--camera-direction", "-1,-1,-1",
                "--camera-zoom-factor", "1.5", "--quiet").returncode == 0
     assert replaced.read_bytes() == from_options.read_bytes()
+
+
+@pytest.mark.parametrize("words, cword, expected", [
+    ("polyshade com", 1, "plain,compare"),
+    ("polyshade render --sh", 2, "plain,--shading"),
+    ("polyshade render x.ply --fps-eval d", 4, "plain,direct"),
+    ("polyshade render x.ply --shading flat,go", 4, "plain,flat,gouraud"),
+])
+def test_shell_completion_offers_commands_options_and_choices(words, cword, expected):
+    """The README's completion (click's, through polyshade's own entry point): the script it
+    prints, and the completions of a command, an option and a choice."""
+    env = dict(os.environ, _POLYSHADE_COMPLETE="bash_source")
+    script = subprocess.run([sys.executable, "-m", "polyshade_cli"], env=env,
+                            capture_output=True, text=True, timeout=60)
+    assert script.returncode == 0 and "_polyshade_completion()" in script.stdout
+    env.update(_POLYSHADE_COMPLETE="bash_complete", COMP_WORDS=words, COMP_CWORD=str(cword))
+    proc = subprocess.run([sys.executable, "-m", "polyshade_cli"], env=env,
+                          capture_output=True, text=True, timeout=60)
+    assert proc.returncode == 0 and proc.stdout.splitlines() == [expected]

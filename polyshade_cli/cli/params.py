@@ -178,6 +178,15 @@ class MethodList(click.ParamType):
             names.append(match[0])
         return tuple(dict.fromkeys(names))
 
+    def shell_complete(self, ctx, param, incomplete):
+        """The method names (and ``all``) completing the last item of a list being typed."""
+        from click.shell_completion import CompletionItem
+
+        done, _, last = incomplete.rpartition(",")
+        prefix = f"{done}," if done else ""
+        return [CompletionItem(prefix + name) for name in (*self.methods, "all")
+                if name.casefold().startswith(last.casefold())]
+
 
 class ViewName(click.ParamType):
     """The name of a scene file's view: ``model.VIEW_NAME``."""
