@@ -54,14 +54,14 @@ def edge_counts(faces: np.ndarray, vertex_count: int) -> tuple[int, int, int]:
     proper = start != end
     start, end = start[proper], end[proper]
     undirected = np.minimum(start, end) * vertex_count + np.maximum(start, end)
-    counts = np.unique(undirected, return_counts=True)[1]
-    directed = start * vertex_count + end
-    pairs = np.flatnonzero(counts == 2)
-    order = np.argsort(undirected, kind="stable")
-    ranked = directed[order]
+    order = np.argsort(undirected)  # one sort: the edges' runs, and their directed keys
+    keys = undirected[order]
+    offsets = np.flatnonzero(np.concatenate([[True], keys[1:] != keys[:-1]]))
+    counts = np.diff(np.append(offsets, len(keys)))
+    ranked = (start * vertex_count + end)[order]
     # the two directed edges of each edge of two triangles, next to each other once sorted
-    offsets = np.cumsum(counts) - counts
-    same_way = ranked[offsets[pairs]] == ranked[offsets[pairs] + 1]
+    pairs = offsets[counts == 2]
+    same_way = ranked[pairs] == ranked[pairs + 1]
     return int((counts == 1).sum()), int((counts > 2).sum()), int(same_way.sum())
 
 
