@@ -566,6 +566,43 @@ def batch_section(tmp: Path, repeats: int) -> str:
             + table(["mesh", "load", "prepare", "raster", "shade", "write"], splits))
 
 
+def samples_section(tmp: Path, repeats: int) -> str:
+    """Anti-aliasing's cost: bunny at 1024 x 1024 in this process with ``samples`` N = 1 to
+    4 (median raster and shade seconds of ``repeats`` renders), and the peak RSS of whole
+    ``polyshade render`` processes at 1920 x 1080 (the 80k icosphere without
+    ../shared)."""
+    mesh = SHARED / "bunny.ply"
+    name = "bunny.ply"
+    if not mesh.exists():
+        name, mesh = icosphere_file(tmp, 6)
+    exe = str(Path(sys.executable).with_name("polyshade"))
+    rows = []
+    base_render = base_peak = None
+    for n in (1, 2, 3, 4):
+        scene = scene_for(mesh, (1024, 1024))
+        scene = Scene(objects=scene.objects,
+                      render=RenderSettings(width=1024, height=1024, samples=n))
+        meshes = load_meshes(scene)
+        render_scene(scene, meshes)  # warm-up
+        runs = [render_scene(scene, meshes).timings_s for _ in range(repeats)]
+        raster, shade = (statistics.median(r[k] for r in runs) for k in ("raster", "shade"))
+        peaks = [measured([exe, "render", str(mesh), "-o", str(tmp / "samples.png"),
+                           "--resolution", "1920,1080", "--samples", str(n), "--quiet"])[1]
+                 for _ in range(max(1, repeats // 2))]
+        peak = statistics.median(peaks) / 2**20
+        base_render = base_render or raster + shade
+        base_peak = base_peak or peak
+        rows.append([n, n * n, raster, shade, raster + shade,
+                     f"{(raster + shade) / base_render:.1f}", peak, f"{peak / base_peak:.2f}"])
+    return (f"## Anti-aliasing (`--samples N`, {name})\n\n"
+            "In this process at 1024 x 1024 (median of the renders after a warm-up), and the "
+            "peak RSS of a whole `polyshade render MESH -o x.png --resolution 1920,1080 "
+            "--samples N` process. The samples are rasterized, shaded and box-filtered in "
+            "bands of rows (`composite.SAMPLE_BAND` samples at a time).\n\n"
+            + table(["N", "samples a pixel", "raster (s)", "shade (s)", "render (s)",
+                     "render / N = 1", "peak RSS 1920x1080 (MB)", "RSS / N = 1"], rows))
+
+
 def ab_section(tmp: Path, repeats: int, base: str) -> str:
     """Issue 14's targets, this working tree against commit ``base``, interleaved run by
     run (base, then new, ``repeats`` times): in-process prepare and render (raster + shade,
@@ -726,7 +763,7 @@ def main() -> None:
             sections.append(ab_section(Path(tmp), max(args.repeats, 7), args.base))
             print(sections[-1] + "\n", flush=True)
         for make in (batch_section, renders_section, whole_process_section, png_section,
-                     large_image_section,
+                     samples_section, large_image_section,
                      adversarial_section, methods_section, fast_phong_section, threads_section,
                      scaling_section, stages_section):
             print(f"# {make.__name__}", file=sys.stderr)

@@ -295,6 +295,12 @@ def test_shading_methods_are_looked_up_at_call_time(
     assert loaded.objects[0].shading == "toon"
 
 
+def test_samples_key_is_read(tmp_path: Path) -> None:
+    touch(tmp_path / "m.ply")
+    text = '[render]\nsamples = 3\n[[object]]\nmesh = "m.ply"\n'
+    assert load_scene(write(tmp_path / "a.toml", text)).render.samples == 3
+
+
 def test_camera_cross_checks_need_all_fields(tmp_path: Path) -> None:
     touch(tmp_path / "m.ply")
     text = '[camera]\nposition = [0, 0, 1]\nview_up = [0, 0, 1]\n[[object]]\nmesh = "m.ply"\n'
@@ -334,6 +340,10 @@ BROKEN_SCENES = [
     ("[render]\nresolution = [640]\n" + OBJECT, "[render] resolution"),
     ("[render]\nresolution = [640.0, 480]\n" + OBJECT, "[render] resolution[1]"),
     ("[render]\nresolution = [true, 480]\n" + OBJECT, "[render] resolution[1]"),
+    ("[render]\nsamples = 0\n" + OBJECT, "[render] samples: expected an integer in [1, 16]"),
+    ("[render]\nsamples = 2.0\n" + OBJECT, "[render] samples"),
+    ("[render]\nsamples = true\n" + OBJECT, "[render] samples"),
+    ("[render]\nsamples = 17\n" + OBJECT, "[render] samples"),
     ('[render]\nshading = "Phong"\n' + OBJECT, "[render] shading"),
     ("[render]\nbackground = [1, 1, 2]\n" + OBJECT, "[render] background[3]"),
     ("[render]\nbackground = 0.5\n" + OBJECT, "[render] background"),

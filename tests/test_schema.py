@@ -83,7 +83,7 @@ def test_every_scene_file_key_of_the_schema_is_read(tmp_path):
     and refused with a bad one, naming the key."""
     (tmp_path / "m.obj").write_text("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n")
     good = {schema.Number: "1", schema.Vector: "[0.5, 0.25, 1]", schema.Flag: "true",
-            schema.Resolution: "[8, 6]"}
+            schema.Resolution: "[8, 6]", schema.Integer: "2"}
     for section in ("render", "camera", "material"):
         for key, setting in schema.in_file(section).items():
             kind = setting.kind
@@ -103,7 +103,7 @@ def test_every_scene_file_key_of_the_schema_is_read(tmp_path):
                      "material": scene.objects[0].material}[section]
             field = setting.field if setting.field != "resolution" else "width"
             expected = {schema.Number: 1.0, schema.Vector: (0.5, 0.25, 1.0), schema.Flag: True,
-                        schema.Resolution: 8}.get(type(kind), value.strip('"'))
+                        schema.Resolution: 8, schema.Integer: 2}.get(type(kind), value.strip('"'))
             assert getattr(where, field) == expected, key
             path.write_text(table.replace(value, '"bad value"') + obj.replace(value, '"bad"'))
             with pytest.raises(InputError, match=key):

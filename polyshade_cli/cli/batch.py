@@ -25,6 +25,7 @@ from polyshade_cli.pipeline.render import (
     RenderResult,
     prepare_objects,
     rasterize_view,
+    render_sampled_view,
     shade_view,
 )
 
@@ -95,6 +96,9 @@ def _render_view(images: list[PlannedImage], objects: list[PreparedMesh],
     """Rasterize one view once and shade each of its images from that visibility buffer;
     ``shared`` holds the seconds of the stages shared with earlier images, which the first
     image counts. The view's buffers are freed on return, before the next view."""
+    if images[0].scene.render.samples > 1:
+        _render_sampled_view(images, objects, shared, submit)
+        return
     start = time.perf_counter()
     view = rasterize_view(images[0].scene, objects)
     frags = view.fragments
@@ -118,6 +122,26 @@ def _render_view(images: list[PlannedImage], objects: list[PreparedMesh],
         submit(image, RenderResult(image=pixels, depth=depth, camera=view.camera,
                                    triangles=view.triangles, timings_s=timings,
                                    shading_reports=reports))
+
+
+def _render_sampled_view(images: list[PlannedImage], objects: list[PreparedMesh],
+                         shared: dict[str, float],
+                         submit: Callable[[PlannedImage, RenderResult], None]) -> None:
+    """``_render_view`` with several samples a pixel: the view's images are rendered
+    together, band by band (``render_sampled_view``), then handed over."""
+    start = time.perf_counter()
+    exr = any(Path(image.output).suffix.lower() == ".exr" for image in images)
+    view = render_sampled_view([image.scene for image in images], objects, data_channels=exr)
+    depth = depth_image(view.representative) if exr else None
+    raster_s = time.perf_counter() - start - sum(s.shade_s for s in view.images)
+    shared = {**shared, "raster": raster_s}
+    for image, result in zip(images, view.images, strict=True):
+        timings = {"load": 0.0, "prepare": 0.0, "raster": 0.0, **shared,
+                   "shade": result.shade_s}
+        shared = {}
+        submit(image, RenderResult(image=result.image, depth=depth, camera=view.camera,
+                                   triangles=view.triangles, timings_s=timings,
+                                   shading_reports=result.shading_reports))
 
 
 def _write_job(result: RenderResult, image: PlannedImage, encoding: ImageEncoding

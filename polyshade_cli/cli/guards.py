@@ -10,6 +10,7 @@ from typing import Any
 
 from polyshade_cli.errors import InputError
 from polyshade_cli.io.meshdata import MeshData
+from polyshade_cli.pipeline.composite import SAMPLE_BAND
 from polyshade_cli.scene import schema
 from polyshade_cli.scene.model import Scene
 
@@ -112,9 +113,15 @@ def estimated_memory(scene: Scene, meshes: dict[Path, MeshData] | None = None
                      ) -> tuple[int, str]:
     """Bytes a render of ``scene`` needs at its peak, and what the estimate rests on: the
     meshes' triangle counts once ``meshes`` holds them, else the mesh files' sizes."""
-    pixels = scene.render.width * scene.render.height
+    settings = scene.render
+    pixels = settings.width * settings.height
+    if settings.samples > 1:  # the image, and the samples of one band (render_sampled_view)
+        pixels += min(pixels * settings.samples ** 2,
+                      max(SAMPLE_BAND, settings.width * settings.samples ** 2))
     paths = dict.fromkeys(o.mesh for o in scene.objects)
-    size = f"{scene.render.width}x{scene.render.height} pixels"
+    size = f"{settings.width}x{settings.height} pixels"
+    if settings.samples > 1:
+        size += f" of {settings.samples}x{settings.samples} samples"
     if meshes is None:
         file_bytes = sum(p.stat().st_size for p in paths if p.is_file())
         return (pixels * BYTES_PER_PIXEL + file_bytes * BYTES_PER_FILE_BYTE,

@@ -139,7 +139,7 @@ def temporary_path(path: Path) -> Path:
     return path.parent / f".{stem}{tag}"
 
 
-BAND_PIXELS = 1 << 20
+BAND_PIXELS = 1 << 18
 """Pixels converted (quantized, or stacked with the depth) and handed to OpenImageIO at a
 time, in bands of whole rows (of 16 rows, an EXR's zip block, when writing): the file's
 pixels and the float temporaries (about 40 bytes a pixel) never exist for the whole image."""
@@ -173,11 +173,18 @@ def png_pixels(image: np.ndarray, bit_depth: int, alpha: bool) -> np.ndarray:
 
 
 def _quantized(image: np.ndarray, bit_depth: int, alpha: bool) -> np.ndarray:
-    """``png_pixels`` of one band of rows (h, W, 4) float32: (h, W, 3 or 4)."""
-    rgb = png_levels(image[..., :3], bit_depth)
+    """``png_pixels`` of one band of rows (h, W, 4) float32: (h, W, 3 or 4). With
+    ``alpha`` the colours, premultiplied in ``image`` (as OpenEXR's), are divided by the
+    alpha where it is partial (anti-aliased edges): PNG, TIFF and JPEG hold straight
+    colour."""
     if not alpha:
-        return rgb
-    return np.concatenate([rgb, alpha_levels(image[..., 3:4], bit_depth)], axis=2)
+        return png_levels(image[..., :3], bit_depth)
+    a = image[..., 3:4]
+    rgb = image[..., :3]
+    partial = (a > 0) & (a < 1)
+    if partial.any():
+        rgb = np.where(partial, rgb / np.where(partial, a, 1), rgb)
+    return np.concatenate([png_levels(rgb, bit_depth), alpha_levels(a, bit_depth)], axis=2)
 
 
 def png_levels(linear: np.ndarray, bit_depth: int) -> np.ndarray:
@@ -357,8 +364,9 @@ def _levels_spec(path: Path, shape: tuple[int, int], bit_depth: int, alpha: bool
     height, width = shape
     spec = oiio.ImageSpec(width, height, 4 if alpha else 3,
                           oiio.UINT8 if bit_depth == 8 else oiio.UINT16)
-    if alpha:
+    if alpha:  # straight colour (``png_pixels``), which OpenImageIO must not divide again
         spec.alpha_channel = 3
+        spec.attribute("oiio:UnassociatedAlpha", 1)
     suffix = path.suffix.lower()
     if suffix == ".png":
         spec.attribute("png:compressionLevel", compression)

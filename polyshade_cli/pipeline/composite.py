@@ -3,6 +3,8 @@ alpha, depth)."""
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 
 from polyshade_cli.io.image import alpha_levels, png_levels
@@ -51,3 +53,77 @@ def png_image(pixel: np.ndarray, shape: tuple[int, int], colors: np.ndarray,
     if transparent:
         out[:, 3][pixel] = alpha_levels(np.float32(1.0), bit_depth)
     return out.reshape(*shape, channels)
+
+
+SAMPLE_BAND = 1 << 20
+"""Samples resolved at a time with ``--samples`` above 1: the visibility buffer, fragments
+and colours of a band of rows this large exist at once, never those of the whole sampled
+image (``samples``**2 times the image)."""
+
+
+def band_rows(width: int, height: int, samples: int) -> list[tuple[int, int]]:
+    """The bands ``(first row, rows)`` of a ``width`` x ``height`` image whose samples
+    (``samples`` x ``samples`` a pixel) are resolved together: whole rows of pixels, about
+    ``SAMPLE_BAND`` samples each."""
+    rows = max(1, SAMPLE_BAND // (width * samples * samples))
+    return [(top, min(rows, height - top)) for top in range(0, height, rows)]
+
+
+def sample_ranks(samples: int) -> np.ndarray:
+    """(samples**2,) int64: the rank of each sample of a pixel (index ``b * samples + a``
+    for the sample at ((a + 0.5) / samples, (b + 0.5) / samples)) by its distance to the
+    pixel centre, nearest first, ties by index."""
+    offset = 2 * np.arange(samples) + 1 - samples  # twice the offset, in 1 / samples
+    squared = (offset[:, None] ** 2 + offset[None, :] ** 2).ravel()  # exact integers
+    order = np.lexsort((np.arange(samples * samples), squared))
+    ranks = np.empty(samples * samples, dtype=np.int64)
+    ranks[order] = np.arange(samples * samples)
+    return ranks
+
+
+def _pixels_of_samples(frags: Fragments, samples: int, first_row: int
+                       ) -> tuple[np.ndarray, np.ndarray]:
+    """For the fragments of a sampled image (``samples`` x ``samples`` per pixel), the
+    pixel (P,) int64 of each, flat in a band of pixel rows from ``first_row``, and its
+    sample index (P,) (``sample_ranks``)."""
+    column, row = frags.pixel % frags.width, frags.pixel // frags.width
+    pixel = (row // samples - first_row) * (frags.width // samples) + column // samples
+    return pixel, (row % samples) * samples + column % samples
+
+
+def box_filtered(frags: Fragments, colors: np.ndarray, samples: int, first_row: int,
+                 rows: int, fill: tuple[float, float, float, float]) -> np.ndarray:
+    """The mean of each pixel's samples, for a band of ``rows`` pixel rows from
+    ``first_row``: (4, rows * W) float32 linear RGBA (premultiplied), W the image's width
+    in pixels. ``frags`` are the band's fragments in the sampled image (``samples`` x
+    ``samples`` per pixel), ``colors`` (3, P) their colours (alpha 1); a sample nothing
+    covers counts as ``fill``. Sums are taken in float64."""
+    pixel, _ = _pixels_of_samples(frags, samples, first_row)
+    size = rows * (frags.width // samples)
+    per_pixel = samples * samples
+    covered = np.bincount(pixel, minlength=size).astype(np.float64)
+    empty = per_pixel - covered
+    planes = np.empty((4, size), dtype=np.float32)
+    for c in range(4):
+        sums = covered if c == 3 else np.bincount(pixel, weights=colors[c], minlength=size)
+        planes[c] = (sums + empty * fill[c]) / per_pixel
+    return planes
+
+
+def representative_fragments(frags: Fragments, samples: int, first_row: int, rows: int
+                             ) -> Fragments:
+    """One fragment per covered pixel of a band of ``rows`` pixel rows from ``first_row``,
+    numbered in the image of pixels (``frags`` are the band's fragments in the sampled
+    image): the covered sample nearest the pixel centre, ties in index order
+    (``sample_ranks``). Data channels (depth, normals, ids) are taken from it, never
+    averaged."""
+    width = frags.width // samples
+    pixel, sample = _pixels_of_samples(frags, samples, first_row)
+    rank = sample_ranks(samples)[sample]
+    best = np.full(rows * width, samples * samples, dtype=np.int64)
+    np.minimum.at(best, pixel, rank)
+    chosen = np.flatnonzero(rank == best[pixel])
+    chosen = chosen[np.argsort(pixel[chosen], kind="stable")]
+    picked = frags.select(chosen)
+    return replace(picked, width=width, height=frags.height // samples,
+                   pixel=pixel[chosen] + first_row * width)

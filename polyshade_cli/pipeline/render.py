@@ -17,9 +17,20 @@ from polyshade_cli.io.mesh import load_mesh
 from polyshade_cli.io.meshdata import MeshData
 from polyshade_cli.pipeline.camera import Camera, build_camera
 from polyshade_cli.pipeline.clip import clip_triangles
-from polyshade_cli.pipeline.composite import color_image, depth_image
+from polyshade_cli.pipeline.composite import (
+    band_rows,
+    box_filtered,
+    color_image,
+    depth_image,
+    representative_fragments,
+)
 from polyshade_cli.pipeline.prepare import PreparedMesh, prepare_mesh
-from polyshade_cli.pipeline.raster.fragments import Fragments, rasterize
+from polyshade_cli.pipeline.raster.fragments import (
+    Fragments,
+    concatenate_fragments,
+    visible_fragments,
+)
+from polyshade_cli.pipeline.raster.setup import RasterSetup, setup_triangles
 from polyshade_cli.pipeline.transform import object_transform, transform_mesh
 from polyshade_cli.scene.model import DEFAULT_AMBIENT, Light, Scene
 from polyshade_cli.shading import METHODS, ShadingMethod
@@ -115,6 +126,17 @@ def rasterize_objects(objects: list[PreparedMesh], camera: Camera, scene: Scene
     Returns the fragments (faces numbered across all objects), the (n_objects + 1,) offsets
     of each object's faces in that numbering, and the triangle counts.
     """
+    setup, face_offsets, counts = set_up_objects(objects, camera, scene)
+    frags = visible_fragments(setup, camera.width, camera.height,
+                              scene.render.perspective_correct, scene.render.threads)
+    return frags, face_offsets, counts
+
+
+def set_up_objects(objects: list[PreparedMesh], camera: Camera, scene: Scene
+                   ) -> tuple[RasterSetup, np.ndarray, dict[str, int]]:
+    """Project, clip and set up all objects' triangles for rasterization: the set-up (faces
+    numbered across all objects), the (n_objects + 1,) offsets of each object's faces in
+    that numbering, and the triangle counts (``RenderResult.triangles``)."""
     hom = np.concatenate([camera.project(o.vertices) for o in objects])
     vertex_offsets = np.cumsum([0] + [len(o.vertices) for o in objects])
     face_offsets = np.cumsum([0] + [len(o.faces) for o in objects])
@@ -124,11 +146,8 @@ def rasterize_objects(objects: list[PreparedMesh], camera: Camera, scene: Scene
     drawable = np.flatnonzero(np.concatenate([o.face_normals.any(axis=1) for o in objects]))
     tris = clip_triangles(hom, faces[drawable], camera.width, camera.height, camera.near)
     tris = replace(tris, face=drawable[tris.face])
-    frags, setup = rasterize(tris, camera.width, camera.height,
-                             perspective=not camera.orthographic,
-                             cull_back=scene.render.backface_culling,
-                             perspective_correct=scene.render.perspective_correct,
-                             threads=scene.render.threads)
+    setup = setup_triangles(tris, scene.render.backface_culling, not camera.orthographic,
+                            camera.width, camera.height)
     rasterized = np.zeros(len(faces), dtype=bool)
     rasterized[tris.face[setup.drawn]] = True
     counts = {
@@ -141,7 +160,7 @@ def rasterize_objects(objects: list[PreparedMesh], camera: Camera, scene: Scene
         "outside": tris.n_outside,
         "culled": setup.n_culled,
     }
-    return frags, face_offsets, counts
+    return setup, face_offsets, counts
 
 
 def object_method(scene: Scene, k: int) -> ShadingMethod:
@@ -169,9 +188,7 @@ def shade_objects(frags: Fragments, face_offsets: np.ndarray, objects: list[Prep
                                        scene.objects[k].material,
                                        method.options_of(scene.render))
         if report:
-            total = reports.setdefault(method.name, dict.fromkeys(report, 0))
-            for key, count in report.items():
-                total[key] = total.get(key, 0) + count
+            add_reports(reports, {method.name: report})
         return colors
 
     if not len(frags.face):  # nothing drawn: no kernel needs to run
@@ -187,6 +204,14 @@ def shade_objects(frags: Fragments, face_offsets: np.ndarray, objects: list[Prep
         sub = frags if mask.all() else frags.select(mask)
         colors[:, mask] = shade(k, replace(sub, face=sub.face - face_offsets[k]))
     return colors, reports
+
+
+def add_reports(total: dict[str, dict[str, int]], more: dict[str, dict[str, int]]) -> None:
+    """Add the methods' counts ``more`` into ``total`` (``RenderResult.shading_reports``)."""
+    for name, report in more.items():
+        counts = total.setdefault(name, dict.fromkeys(report, 0))
+        for key, count in report.items():
+            counts[key] = counts.get(key, 0) + count
 
 
 @dataclass(frozen=True)
@@ -229,10 +254,104 @@ def shade_view(view: RasterizedView, objects: list[PreparedMesh], scene: Scene
     lighting = scene_lighting(scene, view.camera)
     colors, reports = shade_objects(view.fragments, view.face_offsets, objects, scene,
                                     view.camera, lighting)
+    check_finite(colors)
+    return colors, reports
+
+
+@dataclass(frozen=True)
+class SampledImage:
+    """One shading of a view rendered with several samples a pixel
+    (``render_sampled_view``).
+
+    Attributes
+    ----------
+    image : (H, W, 4) float32 linear RGBA, premultiplied by alpha: each pixel the mean of
+        its samples.
+    shading_reports : the methods' counts (``RenderResult.shading_reports``), summed over
+        the bands of rows shaded one at a time (a triangle in several bands counts in each).
+    shade_s : seconds spent shading and filtering its samples.
+    """
+
+    image: np.ndarray
+    shading_reports: dict[str, dict[str, int]]
+    shade_s: float
+
+
+@dataclass(frozen=True)
+class SampledView:
+    """One view rendered with several samples a pixel (``render_sampled_view``).
+
+    Attributes
+    ----------
+    camera : the image's camera.
+    triangles : the counts of ``RenderResult.triangles`` (of the sampled rasterization).
+    representative : each covered pixel's representative sample
+        (``composite.representative_fragments``), pixels numbered in the image, which the
+        data channels are taken from; None where they were not asked for.
+    images : each shading's image.
+    """
+
+    camera: Camera
+    triangles: dict[str, int]
+    representative: Fragments | None
+    images: list[SampledImage]
+
+
+def render_sampled_view(scenes: list[Scene], objects: list[PreparedMesh],
+                        data_channels: bool = True) -> SampledView:
+    """Render one view with ``samples`` x ``samples`` samples a pixel (``[render]
+    samples`` > 1 of the scenes), in each of ``scenes``: the first is the one the view is
+    rasterized for, the others differ from it in shading methods, materials and lights only
+    (as for ``shade_view``). ``data_channels``: keep each pixel's representative sample.
+
+    The scene is rasterized at ``samples`` times the resolution, with the same camera (its
+    framing depends on the image's aspect alone), and every shading of a band of rows is
+    shaded and box-filtered (``composite.box_filtered``) before the next band is
+    rasterized: memory holds the samples of one band (``composite.SAMPLE_BAND``), never
+    the whole sampled image's.
+    """
+    settings = scenes[0].render
+    n, width, height = settings.samples, settings.width, settings.height
+    camera = build_camera(scenes[0].camera, np.concatenate([o.vertices for o in objects]),
+                          width, height)
+    sampled = replace(camera, width=n * width, height=n * height)
+    setup, face_offsets, counts = set_up_objects(objects, sampled, scenes[0])
+    lightings = [scene_lighting(scene, sampled) for scene in scenes]
+    planes = [np.empty((4, width * height), dtype=np.float32) for _ in scenes]
+    reports: list[dict[str, dict[str, int]]] = [{} for _ in scenes]
+    shade_s = [0.0] * len(scenes)
+    representatives = []
+    for first, rows in band_rows(width, height, n):
+        frags = visible_fragments(setup, sampled.width, sampled.height,
+                                  settings.perspective_correct, settings.threads,
+                                  rows=(first * n, rows * n))
+        if data_channels:
+            representatives.append(representative_fragments(frags, n, first, rows))
+        for k, scene in enumerate(scenes):
+            start = time.perf_counter()
+            colors, band_reports = shade_objects(frags, face_offsets, objects, scene, sampled,
+                                                 lightings[k])
+            check_finite(colors)
+            add_reports(reports[k], band_reports)
+            fill = ((0.0, 0.0, 0.0, 0.0) if scene.render.transparent
+                    else (*scene.render.background, 1.0))
+            planes[k][:, first * width:(first + rows) * width] = box_filtered(
+                frags, colors, n, first, rows, fill)
+            shade_s[k] += time.perf_counter() - start
+        del frags
+    images = [SampledImage(image=p.T.reshape(height, width, 4), shading_reports=r,
+                           shade_s=t) for p, r, t in zip(planes, reports, shade_s, strict=True)]
+    representative = (concatenate_fragments(representatives, width, height)
+                      if data_channels else None)
+    return SampledView(camera=camera, triangles=counts, representative=representative,
+                       images=images)
+
+
+def check_finite(colors: np.ndarray) -> None:
+    """Raise ``RuntimeError`` if a shaded colour (3, P) is not finite (a kernel's bug)."""
     if not np.isfinite(colors).all():
         raise RuntimeError(f"{int((~np.isfinite(colors)).any(axis=0).sum())} pixels have "
                            "non-finite colours")
-    return colors, reports
 
 
 def render_scene(scene: Scene, meshes: dict[Path, MeshData] | None = None) -> RenderResult:
@@ -245,13 +364,21 @@ def render_scene(scene: Scene, meshes: dict[Path, MeshData] | None = None) -> Re
     t1 = clock()
     objects = prepare_objects(scene, meshes)
     t2 = clock()
-    view = rasterize_view(scene, objects)
-    t3 = clock()
-    colors, reports = shade_view(view, objects, scene)
-    image = color_image(view.fragments, colors, scene.render.background,
-                        scene.render.transparent)
-    depth = depth_image(view.fragments)
-    t4 = clock()
+    if scene.render.samples > 1:
+        view = render_sampled_view([scene], objects)
+        (sampled,) = view.images
+        image, reports, shade_s = sampled.image, sampled.shading_reports, sampled.shade_s
+        depth = depth_image(view.representative)
+        t4 = clock()
+        t3 = t4 - shade_s
+    else:
+        view = rasterize_view(scene, objects)
+        t3 = clock()
+        colors, reports = shade_view(view, objects, scene)
+        image = color_image(view.fragments, colors, scene.render.background,
+                            scene.render.transparent)
+        depth = depth_image(view.fragments)
+        t4 = clock()
     return RenderResult(image=image, depth=depth, camera=view.camera, triangles=view.triangles,
                         timings_s=dict(load=t1 - t0, prepare=t2 - t1, raster=t3 - t2,
                                        shade=t4 - t3),

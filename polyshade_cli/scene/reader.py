@@ -218,6 +218,14 @@ def read_vec3(value: object, label: str, rng: schema.Number | _Magnitude = ANY) 
     return (x, y, z)
 
 
+def read_integer(value: object, label: str, rng: schema.Integer) -> int:
+    """Read an integer within ``rng``."""
+    if (not isinstance(value, int) or isinstance(value, bool) or value < rng.lo
+            or (rng.hi is not None and value > rng.hi)):
+        _fail(label, rng.text, value)
+    return value
+
+
 def read_nonzero_vec3(value: object, label: str, rng: schema.Number = ANY) -> Vec3:
     """Read three numbers within ``rng`` that are not all zero (see ``read_vec3``)."""
     vector = read_vec3(value, label, rng)
@@ -251,6 +259,8 @@ def reader_of(kind: schema.Kind, methods: Collection[str]) -> Reader:
             return partial(read_nonzero_vec3, rng=kind.component)
         case schema.Vector():
             return partial(read_vec3, rng=kind.component)
+        case schema.Integer():
+            return partial(read_integer, rng=kind)
         case schema.Resolution():
             return partial(read_resolution, largest=kind.largest)
         case schema.Choice():

@@ -34,6 +34,7 @@ from polyshade_cli.scene.model import (
     MAX_EXPONENT,
     MAX_INTENSITY,
     MAX_RESOLUTION,
+    MAX_SAMPLES,
     MAX_THREADS,
     MAX_TURNTABLE,
     SPECULAR_MODELS,
@@ -78,6 +79,13 @@ class Integer(NamedTuple):
 
     lo: int
     hi: int | None = None
+
+    @property
+    def text(self) -> str:
+        """The accepted integers, as messages and the docs describe them."""
+        if self.hi is None:
+            return f"an integer >= {self.lo}"
+        return f"an integer in [{self.lo}, {self.hi}]"
 
 
 class Vector(NamedTuple):
@@ -215,6 +223,10 @@ SETTINGS: tuple[Setting, ...] = (
             toml="shading", flag="--shading", overrides_objects="shading", multiple=True),
     Setting("resolution", "render", "resolution", Resolution(),
             "Image size in pixels.", toml="resolution", flag="--resolution"),
+    Setting("samples", "render", "samples", Integer(1, MAX_SAMPLES),
+            "Anti-aliasing: N x N samples a pixel on an ordered grid, averaged in linear "
+            "light (1: one at the pixel centre, no anti-aliasing).", toml="samples",
+            flag="--samples"),
     Setting("background", "render", "background", COLOR,
             "Background colour, linear RGB in [0, 1].", toml="background",
             flag="--background", conflicts=("no_background",),

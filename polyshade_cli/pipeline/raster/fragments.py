@@ -52,7 +52,7 @@ class Fragments:
         return self.bary_persp if self.perspective_correct else self.bary_screen
 
     def select(self, mask: np.ndarray) -> Fragments:
-        """The fragments where ``mask`` (P,) bool is True."""
+        """The fragments where ``mask`` (P,) bool is True (or at the indices ``mask``)."""
         persp = None if self.bary_persp is None else self.bary_persp[:, mask]
         return replace(self, pixel=self.pixel[mask], face=self.face[mask],
                        bary_screen=self.bary_screen[:, mask], bary_persp=persp,
@@ -71,23 +71,37 @@ def rasterize(tris: ScreenTriangles, width: int, height: int, *, perspective: bo
     counts).
     """
     setup = setup_triangles(tris, cull_back, perspective, width, height)
-    keys = resolve_visibility(setup, width, height, threads)
+    return visible_fragments(setup, width, height, perspective_correct, threads), setup
+
+
+def visible_fragments(setup: RasterSetup, width: int, height: int,
+                      perspective_correct: bool = False, threads: int = 1,
+                      rows: tuple[int, int] | None = None) -> Fragments:
+    """The fragments of the visible pixels of set-up triangles (``rasterize``), of the whole
+    ``width`` x ``height`` image or, with ``rows = (first, count)``, of that band of rows
+    only: the visibility buffer then holds the band alone, and the fragments keep their
+    pixel indices in the whole image."""
+    first, count = (0, height) if rows is None else rows
+    band = setup if rows is None else setup.band(first, count)
+    keys = resolve_visibility(band, width, count, threads)
     pixel = np.flatnonzero(keys != EMPTY_KEY)
     key = keys[pixel]
     del keys  # the whole image's buffer, no longer needed: large images peak here
     r = (key & np.uint64(0xFFFF_FFFF)).astype(np.int64)
-    bary_screen, bary_persp = pixel_barycentrics(setup, r, pixel, width, perspective_correct)
+    bary_screen, bary_persp = pixel_barycentrics(band, r, pixel, width, perspective_correct)
+    tris = setup.screen
     piece = r >= tris.n_whole
     if piece.any():
         basis = tris.piece_bary[r[piece] - tris.n_whole].astype(np.float32)  # (n, 3, 3)
         for bary in (bary_screen, bary_persp) if perspective_correct else (bary_screen,):
             bary[:, piece] = np.einsum("kn,nkc->cn", bary[:, piece], basis)
-    frags = Fragments(
+    if first:
+        pixel += first * width
+    return Fragments(
         width=width, height=height, pixel=pixel, face=tris.face[r],
         bary_screen=bary_screen, bary_persp=bary_persp, depth=key_depths(key, setup.perspective),
         front=setup.front[r], perspective_correct=perspective_correct,
     )
-    return frags, setup
 
 
 def present(indices: np.ndarray, size: int) -> tuple[np.ndarray, np.ndarray]:
@@ -143,3 +157,19 @@ def pixel_barycentrics(setup: RasterSetup, r: np.ndarray, pixel: np.ndarray, wid
         return b, None
     bw = b * np.take(planes[8:11], local, axis=1)
     return b, bw / (bw[0] + bw[1] + bw[2])
+
+
+def concatenate_fragments(parts: list[Fragments], width: int, height: int) -> Fragments:
+    """The fragments of several disjoint sets of pixels of one ``width`` x ``height`` image
+    (``parts``: at least one, in ascending order of their pixels) as one."""
+    first = parts[0]
+    persp = (None if first.bary_persp is None
+             else np.concatenate([p.bary_persp for p in parts], axis=1))
+    return Fragments(
+        width=width, height=height, pixel=np.concatenate([p.pixel for p in parts]),
+        face=np.concatenate([p.face for p in parts]),
+        bary_screen=np.concatenate([p.bary_screen for p in parts], axis=1), bary_persp=persp,
+        depth=np.concatenate([p.depth for p in parts]),
+        front=np.concatenate([p.front for p in parts]),
+        perspective_correct=first.perspective_correct,
+    )

@@ -13,7 +13,7 @@ and the triangles without a pixel centre never get them."""
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -108,6 +108,18 @@ class RasterSetup:
     def corner_inv_w(self, r: np.ndarray) -> np.ndarray:
         """The corners' perspective weights 1 / W (3, n) float64 of triangles ``r`` (n,)."""
         return self.screen.corner_values(r, True)
+
+    def band(self, first_row: int, rows: int) -> RasterSetup:
+        """The set-up of the band of pixel rows ``first_row`` to ``first_row + rows - 1``
+        as an image of its own, ``rows`` high: the corners moved up by ``first_row`` pixels
+        (exactly, in fixed point: the edge functions relative to the corners and the
+        top-left rule do not change), the boxes clipped to the band and the drawn triangles
+        those with a pixel row in it."""
+        y0 = np.maximum(self.boxes[1] - first_row, 0)
+        y1 = np.minimum(self.boxes[3] - first_row, rows - 1)
+        drawn = self.drawn[y0[self.drawn] <= y1[self.drawn]]
+        return replace(self, drawn=drawn, y=self.y - np.int32(first_row * SUBPIXEL),
+                       boxes=np.stack([self.boxes[0], y0, self.boxes[2], y1]))
 
 
 def setup_triangles(tris: ScreenTriangles, cull_back: bool, perspective: bool, width: int,
