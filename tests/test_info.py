@@ -86,6 +86,20 @@ def test_a_cube_stored_with_a_vertex_per_face_corner_is_closed(tmp_path):
     assert (report["vertices"], report["positions"]) == (24, 8)
     assert report["closed"] and report["components"] == 1
     assert report["inconsistent_edges"] == 0
+    assert report["polygons"] == report["triangles"] == 12
+
+
+def test_polygons_are_counted_before_triangulation(tmp_path):
+    """A cube of 6 quads and a pentagon: 15 triangles from 7 polygons, in both reports."""
+    v, quads = shapes.cube(1.0)
+    lines = [f"v {x} {y} {z}" for x, y, z in v] + ["v 3 0 0", "v 4 0 0", "v 4.5 1 0",
+                                                     "v 3.5 2 0", "v 2.5 1 0"]
+    lines += ["f " + " ".join(str(i + 1) for i in q) for q in quads] + ["f 9 10 11 12 13"]
+    path = tmp_path / "mixed.obj"
+    path.write_text("\n".join(lines) + "\n")
+    report = info(path)
+    assert (report["triangles"], report["polygons"]) == (15, 7)
+    assert "15 triangles (from 7 polygons)" in run_cli("info", str(path)).stdout
 
 
 def test_several_meshes_give_a_list_and_a_bad_one_exits_2_with_one_line(tmp_path):

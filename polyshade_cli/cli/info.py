@@ -1,12 +1,13 @@
 """``polyshade info MESH...``: what a mesh file holds and whether it is well formed.
 
 Counts from the triangles as ``render`` reads them (``io.mesh.load_mesh``): vertices,
-triangles, bounds, stored normals and colours, degenerate triangles, and the edges: boundary
-edges (one triangle), non-manifold ones (more than two) and inconsistently wound ones (two
-triangles running the edge the same way, so that one of them faces inwards: two-sided
-lighting then shades them as seen from opposite sides), and the connected components. The
-edges and components are those of the surface: vertices at one position count as one, as
-they do for the vertex normals (a cube stored with a vertex per face corner is closed)."""
+triangles (and the file's polygons they were triangulated from), bounds, stored normals and
+colours, degenerate triangles, and the edges: boundary edges (one triangle), non-manifold
+ones (more than two) and inconsistently wound ones (two triangles running the edge the same
+way, so that one of them faces inwards: two-sided lighting then shades them as seen from
+opposite sides), and the connected components. The edges and components are those of the
+surface: vertices at one position count as one, as they do for the vertex normals (a cube
+stored with a vertex per face corner is closed)."""
 
 from __future__ import annotations
 
@@ -29,6 +30,8 @@ def mesh_report(mesh: MeshData) -> dict:
         "file": str(mesh.path),
         "vertices": int(len(vertices)),
         "triangles": int(len(faces)),
+        "polygons": (int(len(faces)) if mesh.polygons is None
+                     else int(len(np.unique(mesh.polygons)))),
         "bounds": [lo.tolist(), hi.tolist()],
         "normals": mesh.normals is not None,
         "colors": mesh.colors is not None,
@@ -90,7 +93,10 @@ def report_lines(report: dict) -> list[str]:
     stored = [name for name in ("normals", "colors") if report[name]]
     return [
         f"{report['file']}",
-        f"  {report['triangles']:,} triangles, {report['vertices']:,} vertices at "
+        f"  {report['triangles']:,} triangles"
+        + (f" (from {report['polygons']:,} polygons)"
+           if report["polygons"] != report["triangles"] else "")
+        + f", {report['vertices']:,} vertices at "
         f"{report['positions']:,} positions, {report['components']:,} connected "
         "component(s)",
         "  bounds " + " .. ".join("(" + ", ".join(f"{c:.6g}" for c in p) + ")"

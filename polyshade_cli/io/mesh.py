@@ -298,7 +298,8 @@ def _drop_invalid(data: MeshData) -> MeshData:
     uses_bad = bad_vertex[np.clip(faces, 0, max(vertex_count - 1, 0))].any(axis=1) & ~out_of_range
     if not (out_of_range.any() or bad_vertex.any()):
         return data
-    kept = faces[~(out_of_range | uses_bad)]
+    keep = ~(out_of_range | uses_bad)
+    kept = faces[keep]
     if len(faces) and not len(kept):
         raise InputError(f"{data.path}: every face uses invalid vertices or indices: nothing "
                          "is left after --drop-invalid")
@@ -311,6 +312,7 @@ def _drop_invalid(data: MeshData) -> MeshData:
         data, vertices=data.vertices[used], faces=lookup[kept],
         normals=None if data.normals is None else data.normals[used],
         colors=None if data.colors is None else data.colors[used],
+        polygons=None if data.polygons is None else data.polygons[keep],
         warnings=(*data.warnings, warning))
 
 

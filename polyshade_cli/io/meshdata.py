@@ -28,6 +28,10 @@ class MeshData:
         Linear RGB in [0, 1], decoded from the file's 8-bit sRGB vertex colours (PLY
         ``red green blue``; alpha is ignored) or an OBJ's material colours (MTL ``Kd``).
         None if absent.
+    polygons : (F,) int64 or None
+        The polygon of the file each triangle comes from (0, 1, ... in the file's order of
+        polygons), for the faces triangulated from quads and n-gons of an OBJ or PLY; None
+        when every face of the file is a triangle (or, for OFF and STL, not known).
     warnings : tuple of str
         Problems that did not stop the reading (a missing material library, dropped faces,
         stored normals that are not finite), one line each naming the file.
@@ -42,5 +46,6 @@ class MeshData:
     faces: np.ndarray
     normals: np.ndarray | None
     colors: np.ndarray | None
+    polygons: np.ndarray | None = None
     warnings: tuple[str, ...] = ()
     sources: tuple[Path, ...] = ()

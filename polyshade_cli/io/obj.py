@@ -20,7 +20,7 @@ import numpy as np
 from polyshade_cli.errors import InputError
 from polyshade_cli.files import FileKind, file_status
 from polyshade_cli.io.meshdata import MeshData
-from polyshade_cli.io.polygons import triangulate_polygons
+from polyshade_cli.io.polygons import polygon_of_triangles, triangulate_polygons
 from polyshade_cli.io.text import read_rows
 
 NO_INDEX = np.iinfo(np.int64).min  # an empty slot, as in "f 1//3"
@@ -116,6 +116,7 @@ def read_obj(path: Path, raw: bytes) -> MeshData:
         path=path, vertices=vertices, faces=triangulate_polygons(vertices, inverse, sizes),
         normals=_normal_rows(vn, unique[:, 1]) if has_normals else None,
         colors=_material_rows(kd, materials, unique[:, 2]) if use_colors else None,
+        polygons=polygon_of_triangles(sizes),
         warnings=tuple(warnings), sources=tuple(dict.fromkeys(sources)))
 
 

@@ -28,7 +28,7 @@ import numpy as np
 from polyshade_cli.errors import InputError
 from polyshade_cli.io.color import srgb_to_linear
 from polyshade_cli.io.meshdata import MeshData
-from polyshade_cli.io.polygons import triangulate_polygons
+from polyshade_cli.io.polygons import polygon_of_triangles, triangulate_polygons
 from polyshade_cli.io.text import read_rows
 
 PLY_DTYPES = {"char": np.int8, "uchar": np.uint8, "short": np.int16, "ushort": np.uint16,
@@ -628,6 +628,7 @@ def _mixed_mesh(path: Path, vertex: np.ndarray, name: str, lists: _Lists) -> Mes
     if vertices is None:
         return None
     corners, sizes = lists.corners(np.int64), lists.sizes
+    polygons = None
     if name == "tristrips":
         rows = np.split(corners, np.cumsum(sizes)[:-1])
         faces = strip_triangles(np.concatenate([np.append(r, -1) for r in rows]))
@@ -637,8 +638,10 @@ def _mixed_mesh(path: Path, vertex: np.ndarray, name: str, lists: _Lists) -> Mes
         faces = _fans(corners, sizes)  # load_mesh reports the bad indices
     else:
         faces = triangulate_polygons(vertices, corners, sizes)
+        polygons = polygon_of_triangles(sizes)
     return MeshData(path=path, vertices=vertices, faces=faces,
-                    normals=_ply_columns(vertex, "nx", "ny", "nz"), colors=_ply_colors(vertex))
+                    normals=_ply_columns(vertex, "nx", "ny", "nz"), colors=_ply_colors(vertex),
+                    polygons=polygons)
 
 
 def _fans(corners: np.ndarray, sizes: np.ndarray) -> np.ndarray:
@@ -821,7 +824,8 @@ def ply_faces(data: MeshData, elements: dict) -> MeshData:
         return data  # load_mesh reports the bad indices
     if (sizes < 3).any():
         return data
-    return replace(data, faces=triangulate_polygons(data.vertices, corners, sizes))
+    return replace(data, faces=triangulate_polygons(data.vertices, corners, sizes),
+                   polygons=polygon_of_triangles(sizes))
 
 
 def _strip_mesh(data: MeshData, elements: dict) -> MeshData:

@@ -48,6 +48,15 @@ def _triangulate(vertices: np.ndarray, corners: np.ndarray, sizes: np.ndarray
     return out
 
 
+def polygon_of_triangles(sizes: np.ndarray) -> np.ndarray | None:
+    """The polygon (T,) int64 each triangle of ``triangulate_polygons`` comes from, for
+    polygons of ``sizes`` (P,) corners; None if all are triangles."""
+    sizes = np.asarray(sizes, dtype=np.int64)
+    if (sizes == 3).all():
+        return None
+    return np.repeat(np.arange(len(sizes)), sizes - 2)
+
+
 def convex_polygons(points: np.ndarray) -> np.ndarray:
     """Mask (N,) of the polygons with corners ``points`` (N, n, 3) that turn the same way
     as their Newell normal at every corner: a fan from corner 0 triangulates them."""

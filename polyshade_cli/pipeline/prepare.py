@@ -34,6 +34,9 @@ class PreparedMesh:
         zero-area faces.
     colors : (V', 3) float32 or None
         Linear vertex colours, or None.
+    polygons : (F,) int64 or None
+        The file's polygon each face was triangulated from (``MeshData.polygons``), or
+        None.
     """
 
     vertices: np.ndarray
@@ -41,6 +44,7 @@ class PreparedMesh:
     vertex_normals: np.ndarray
     face_normals: np.ndarray
     colors: np.ndarray | None
+    polygons: np.ndarray | None = None
 
 
 def prepare_mesh(
@@ -75,13 +79,15 @@ def prepare_mesh(
     if len(index) == len(positions) and (index == np.arange(len(index))).all():
         # no vertex was split nor reordered: no copies needed
         return PreparedMesh(vertices=positions, faces=faces, vertex_normals=normals,
-                            face_normals=geometric, colors=mesh.colors)
+                            face_normals=geometric, colors=mesh.colors,
+                            polygons=mesh.polygons)
     return PreparedMesh(  # np.take of rows: several times faster than indexing
         vertices=np.take(positions, index, axis=0),
         faces=faces,
         vertex_normals=normals,
         face_normals=geometric,
         colors=None if mesh.colors is None else np.take(mesh.colors, index, axis=0),
+        polygons=mesh.polygons,
     )
 
 

@@ -54,19 +54,64 @@ def face_sides(frags: Fragments, lookup: np.ndarray, count: int) -> np.ndarray:
 
 def shade_flat(frags: Fragments, mesh: PreparedMesh, camera: Camera, lighting: Lighting,
                material: Material, options: Options) -> Shaded:
-    """Constant-intensity shading: one intensity per face, evaluated at its centroid with the
-    geometric face normal (turned towards the viewer), L and V at the centroid, and the mean
-    of its corners' diffuse colours."""
+    """Constant-intensity shading: one intensity per polygon, evaluated at its centroid with
+    its plane's normal (turned towards the viewer), L and V at the centroid, and the mean of
+    its corners' diffuse colours. A polygon is a face, or, for the triangles of a quad or an
+    n-gon of the file (``mesh.polygons``), that polygon (``polygon_planes``): its triangles
+    show one value, as the text's constant-intensity shading gives each polygon."""
     faces, lookup = present(frags.face, len(mesh.faces))
-    corners = mesh.faces[faces]
-    centroid = mesh.vertices[corners].mean(axis=1).T  # (3, n)
-    to_viewer = camera.to_viewer(centroid)
-    normal = (mesh.face_normals[faces] * face_sides(frags, lookup, len(faces))[:, None]
-              ).T.astype(np.float32)
     od = diffuse_colors(mesh, material)
-    od = od if od.ndim == 1 else od[corners].mean(axis=1).T
+    if mesh.polygons is None:
+        corners = mesh.faces[faces]
+        centroid = mesh.vertices[corners].mean(axis=1).T  # (3, n)
+        normal = mesh.face_normals[faces]
+        od = od if od.ndim == 1 else od[corners].mean(axis=1).T
+    else:
+        centroid, normal, od = polygon_planes(mesh, faces, od)
+    to_viewer = camera.to_viewer(centroid)
+    normal = (normal * face_sides(frags, lookup, len(faces))[:, None]).T.astype(np.float32)
     intensity = illuminate(centroid, normal, to_viewer, od, material, lighting)
     return np.take(intensity, lookup[frags.face], axis=1), {}
+
+
+def polygon_planes(mesh: PreparedMesh, faces: np.ndarray, od: np.ndarray
+                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """For the faces ``faces`` (n,) of a mesh with ``polygons``, the centroid (3, n), the
+    unit normal (n, 3) and the diffuse colour ((3,), or (3, n) from per-vertex ``od``
+    (V, 3)) of each one's polygon, from all the polygon's triangles (present or not): the
+    area-weighted mean of their centroids and of their corners' mean colours, and the
+    polygon's vector area (the sum of their cross products: its Newell normal, for a
+    non-planar polygon too). A polygon of zero area keeps each face's own values."""
+    polygons = mesh.polygons
+    wanted = np.zeros(int(polygons.max()) + 1, dtype=bool)
+    wanted[polygons[faces]] = True
+    members = np.flatnonzero(wanted[polygons])  # every triangle of those polygons
+    _, number = present(polygons[members], len(wanted))
+    owner = number[polygons[members]]
+    count = int(owner.max()) + 1
+    corners = mesh.faces[members]
+    points = mesh.vertices[corners]  # (m, 3, 3)
+    cross = np.cross(points[:, 1] - points[:, 0], points[:, 2] - points[:, 0])
+    weight = np.sqrt((cross * cross).sum(axis=1))
+
+    def weighted_mean(values: np.ndarray) -> np.ndarray:  # (C, m) -> (C, count)
+        sums = np.stack([np.bincount(owner, weights=weight * v, minlength=count)
+                         for v in values])
+        return sums / np.maximum(np.bincount(owner, weights=weight, minlength=count), 1e-300)
+
+    area = np.stack([np.bincount(owner, weights=c, minlength=count) for c in cross.T], axis=1)
+    length = np.sqrt((area * area).sum(axis=1))
+    mine = number[polygons[faces]]
+    flat = length[mine] > 0
+    own = mesh.vertices[mesh.faces[faces]].mean(axis=1).T
+    centroid = np.where(flat, weighted_mean(points.mean(axis=1).T)[:, mine], own)
+    normal = np.where(flat[:, None], area[mine] / np.where(length > 0, length, 1)[mine, None],
+                      mesh.face_normals[faces])
+    if od.ndim == 2:
+        own_od = od[mesh.faces[faces]].mean(axis=1).T
+        od = np.where(flat, weighted_mean(od[corners].mean(axis=1).T)[:, mine],
+                      own_od).astype(np.float32)
+    return centroid, normal, od
 
 
 def shade_gouraud(frags: Fragments, mesh: PreparedMesh, camera: Camera, lighting: Lighting,
