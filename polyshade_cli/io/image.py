@@ -139,10 +139,15 @@ def temporary_path(path: Path) -> Path:
     return path.parent / f".{stem}{tag}"
 
 
-BAND_PIXELS = 1 << 18
+BAND_PIXELS = 1 << 20
 """Pixels converted (quantized, or stacked with the depth) and handed to OpenImageIO at a
 time, in bands of whole rows (of 16 rows, an EXR's zip block, when writing): the file's
-pixels and the float temporaries (about 40 bytes a pixel) never exist for the whole image."""
+pixels and the float temporaries never exist for the whole image."""
+
+
+QUANTIZE_PIXELS = 1 << 18
+"""Pixels of a linear image quantized at a time by ``png_pixels`` (its float temporaries
+take about 40 bytes a pixel): the peak of an anti-aliased PNG's write without it."""
 
 
 def png_pixels(image: np.ndarray, bit_depth: int, alpha: bool) -> np.ndarray:
@@ -166,7 +171,7 @@ def png_pixels(image: np.ndarray, bit_depth: int, alpha: bool) -> np.ndarray:
     height, width = image.shape[:2]
     out = np.empty((height, width, 4 if alpha else 3),
                    dtype=np.uint8 if bit_depth == 8 else np.uint16)
-    rows = max(1, BAND_PIXELS // max(width, 1))
+    rows = max(1, QUANTIZE_PIXELS // max(width, 1))
     for top in range(0, height, rows):  # in bands: the temporaries stay small
         out[top:top + rows] = _quantized(image[top:top + rows], bit_depth, alpha)
     return out
