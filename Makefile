@@ -77,7 +77,10 @@ clean:
 	rm -rf out .pytest_cache
 
 # Pictures in the docs, each made by a command anyone can rerun.
-docs: docs/still-life.png
+docs: docs/still-life.png docs/data-channels.md
+
+docs/data-channels.md: docs/make_data_channels.py scenes/still-life.toml $(SOURCES) $(VENV)/.compiled
+	$(BIN)/python docs/make_data_channels.py
 
 docs/still-life.png: scenes/still-life.toml $(wildcard scenes/meshes/*) $(SOURCES) $(VENV)/.compiled
 	$(BIN)/polyshade render $< -o $@ --quiet

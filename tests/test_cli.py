@@ -201,6 +201,7 @@ BAD_CALLS = [
     (["{sphere}", "--samples", "0"], "--samples"),
     (["{sphere}", "--samples", "17"], "--samples"),
     (["{sphere}", "--samples", "2.5"], "--samples"),
+    (["{sphere}", "--aov", "albedo"], "--aov"),
     (["{sphere}", "--camera-azimuth-angle", "inf"], "--camera-azimuth-angle"),
     (["{sphere}", "--material", "ns=3.4028235677973366e+38"], "--material"),
     (["{sphere}", "--camera-elevation-angle", "nan"], "--camera-elevation-angle"),

@@ -23,10 +23,12 @@ from polyshade_cli.pipeline.composite import color_image, depth_image, png_image
 from polyshade_cli.pipeline.prepare import PreparedMesh
 from polyshade_cli.pipeline.render import (
     RenderResult,
+    channel_header,
     prepare_objects,
     rasterize_view,
     render_sampled_view,
     shade_view,
+    view_channels,
 )
 
 
@@ -108,9 +110,12 @@ def _render_view(images: list[PlannedImage], objects: list[PreparedMesh],
         start = time.perf_counter()
         colors, reports = shade_view(view, objects, image.scene)
         settings = image.scene.render
+        channels = []
         if Path(image.output).suffix.lower() == ".exr":
             pixels = color_image(frags, colors, settings.background, settings.transparent)
             depth = depth_image(frags) if depth is None else depth
+            channels = view_channels(image.scene, objects, frags, view.face_offsets,
+                                     view.camera, frags.pixel)
         else:  # only the covered pixels are encoded; the writer compresses
             pixels = png_image(frags.pixel, (frags.height, frags.width), colors,
                                settings.background, settings.transparent,
@@ -121,7 +126,7 @@ def _render_view(images: list[PlannedImage], objects: list[PreparedMesh],
         shared = {}
         submit(image, RenderResult(image=pixels, depth=depth, camera=view.camera,
                                    triangles=view.triangles, timings_s=timings,
-                                   shading_reports=reports))
+                                   shading_reports=reports, channels=channels))
 
 
 def _render_sampled_view(images: list[PlannedImage], objects: list[PreparedMesh],
@@ -139,9 +144,12 @@ def _render_sampled_view(images: list[PlannedImage], objects: list[PreparedMesh]
         timings = {"load": 0.0, "prepare": 0.0, "raster": 0.0, **shared,
                    "shade": result.shade_s}
         shared = {}
+        channels = [] if not exr else view_channels(
+            image.scene, objects, view.representative, view.face_offsets, view.sampled_camera,
+            view.sample_pixel)
         submit(image, RenderResult(image=result.image, depth=depth, camera=view.camera,
                                    triangles=view.triangles, timings_s=timings,
-                                   shading_reports=result.shading_reports))
+                                   shading_reports=result.shading_reports, channels=channels))
 
 
 def _write_job(result: RenderResult, image: PlannedImage, encoding: ImageEncoding
@@ -151,6 +159,8 @@ def _write_job(result: RenderResult, image: PlannedImage, encoding: ImageEncodin
     def job(cancelled: threading.Event) -> float | None:
         start = time.perf_counter()
         written = write_image(Path(image.output), result.image, result.depth, result.camera,
+                              channels=result.channels,
+                              header=channel_header() if result.channels else None,
                               bit_depth=encoding.bit_depth,
                               alpha=image.scene.render.transparent, cancelled=cancelled,
                               compression=encoding.compression, quality=encoding.quality)

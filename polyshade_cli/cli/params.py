@@ -188,6 +188,13 @@ class MethodList(click.ParamType):
                 if name.casefold().startswith(last.casefold())]
 
 
+class ChannelList(MethodList):
+    """Comma-separated names of data channels (``schema.ChannelList``), ``all`` for every
+    one; a tuple of names without repeats."""
+
+    name = "CHANNEL[,CHANNEL...]"
+
+
 class ViewName(click.ParamType):
     """The name of a scene file's view: ``model.VIEW_NAME``."""
 
@@ -273,6 +280,8 @@ def click_type(kind: schema.Kind, methods: Mapping[str, object] | None = None
             return Choice(kind)
         case schema.Method():
             return MethodList(methods if methods is not None else {})
+        case schema.ChannelList(options=options):
+            return ChannelList(dict.fromkeys(options))
         case schema.ViewName():
             return ViewName()
         case schema.OutputFile():

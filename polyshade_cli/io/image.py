@@ -12,7 +12,7 @@ from __future__ import annotations
 import json
 import os
 import threading
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, NamedTuple, Protocol
 
@@ -272,7 +272,9 @@ def write_image(path: Path, image: np.ndarray, depth: np.ndarray | None,
                 camera: ImageCamera | None,
                 bit_depth: int = 8, alpha: bool = False,
                 cancelled: threading.Event | None = None,
-                compression: int = PNG_COMPRESSION, quality: int = JPEG_QUALITY) -> bool:
+                compression: int = PNG_COMPRESSION, quality: int = JPEG_QUALITY,
+                channels: Sequence[tuple[str, np.ndarray]] = (),
+                header: dict[str, str] | None = None) -> bool:
     """Write a render to ``path`` (.png, .tif, .jpg or .exr) atomically.
 
     Parameters
@@ -299,6 +301,10 @@ def write_image(path: Path, image: np.ndarray, depth: np.ndarray | None,
         PNG only: the zlib level, 0-9.
     quality : int
         JPEG only: 1-100.
+    channels : sequence of (str, (H, W) float32)
+        EXR only: data channels written after Z, by name.
+    header : dict of str to str, optional
+        EXR only: more string attributes of the header (what the data channels mean).
 
     Returns
     -------
@@ -313,11 +319,14 @@ def write_image(path: Path, image: np.ndarray, depth: np.ndarray | None,
     check_output_path(path)
     make_folder(path, "image")
     if path.suffix.lower() == ".exr":
-        spec = _exr_spec(depth.shape, camera)
+        spec = _exr_spec(depth.shape, camera, [name for name, _ in channels])
+        for key, value in (header or {}).items():
+            spec.attribute(key, value)
 
-        def band(top: int, bottom: int) -> np.ndarray:  # RGBA and Z, float32
-            return np.concatenate([image[top:bottom], depth[top:bottom, :, None]], axis=2
-                                  ).astype(np.float32)
+        def band(top: int, bottom: int) -> np.ndarray:  # RGBA, Z and the data, float32
+            return np.concatenate([image[top:bottom], depth[top:bottom, :, None],
+                                   *(plane[top:bottom, :, None] for _, plane in channels)],
+                                  axis=2).astype(np.float32)
     elif image.dtype.kind == "u":
         spec = _levels_spec(path, image.shape[:2], 8 * image.dtype.itemsize,
                             image.shape[2] == 4, compression, quality)
@@ -336,14 +345,15 @@ def write_image(path: Path, image: np.ndarray, depth: np.ndarray | None,
     return _write_atomically(path, spec, band, cancelled)
 
 
-def _exr_spec(shape: tuple[int, int], camera: ImageCamera) -> oiio.ImageSpec:
-    """The ImageSpec of an EXR of ``shape`` (H, W): float32 R, G, B, A and Z, zip-compressed,
-    with the camera's matrices."""
+def _exr_spec(shape: tuple[int, int], camera: ImageCamera, extra: list[str]
+              ) -> oiio.ImageSpec:
+    """The ImageSpec of an EXR of ``shape`` (H, W): float32 R, G, B, A, Z and the ``extra``
+    channels, zip-compressed, with the camera's matrices."""
     import OpenImageIO as oiio
 
     height, width = shape
-    spec = oiio.ImageSpec(width, height, 5, oiio.FLOAT)
-    spec.channelnames = ("R", "G", "B", "A", "Z")
+    spec = oiio.ImageSpec(width, height, 5 + len(extra), oiio.FLOAT)
+    spec.channelnames = ("R", "G", "B", "A", "Z", *extra)
     spec.alpha_channel, spec.z_channel = 3, 4
     spec.attribute("compression", "zip")
     spec.attribute("worldtocamera", oiio.TypeDesc("matrix"),

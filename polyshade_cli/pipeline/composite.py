@@ -1,5 +1,5 @@
 """Compositing (the resolve stage): from shaded visible pixels to full images (colour with
-alpha, depth)."""
+alpha, depth, data channels), and the resolve of several samples a pixel."""
 
 from __future__ import annotations
 
@@ -7,8 +7,12 @@ from dataclasses import replace
 
 import numpy as np
 
+from polyshade_cli.errors import InputError
 from polyshade_cli.io.image import alpha_levels, png_levels
-from polyshade_cli.pipeline.raster.fragments import Fragments
+from polyshade_cli.pipeline.camera import Camera
+from polyshade_cli.pipeline.prepare import PreparedMesh
+from polyshade_cli.pipeline.raster.fragments import Fragments, present
+from polyshade_cli.shading.basic import interpolate_over_faces, polygon_planes
 
 
 def color_image(frags: Fragments, colors: np.ndarray, background: tuple[float, float, float],
@@ -111,12 +115,12 @@ def box_filtered(frags: Fragments, colors: np.ndarray, samples: int, first_row: 
 
 
 def representative_fragments(frags: Fragments, samples: int, first_row: int, rows: int
-                             ) -> Fragments:
+                             ) -> tuple[Fragments, np.ndarray]:
     """One fragment per covered pixel of a band of ``rows`` pixel rows from ``first_row``,
     numbered in the image of pixels (``frags`` are the band's fragments in the sampled
     image): the covered sample nearest the pixel centre, ties in index order
-    (``sample_ranks``). Data channels (depth, normals, ids) are taken from it, never
-    averaged."""
+    (``sample_ranks``), and where each was sampled (P,), in the sampled image's pixels.
+    Data channels (depth, normals, ids) are taken from it, never averaged."""
     width = frags.width // samples
     pixel, sample = _pixels_of_samples(frags, samples, first_row)
     rank = sample_ranks(samples)[sample]
@@ -126,4 +130,100 @@ def representative_fragments(frags: Fragments, samples: int, first_row: int, row
     chosen = chosen[np.argsort(pixel[chosen], kind="stable")]
     picked = frags.select(chosen)
     return replace(picked, width=width, height=frags.height // samples,
-                   pixel=pixel[chosen] + first_row * width)
+                   pixel=pixel[chosen] + first_row * width), picked.pixel
+
+
+CHANNEL_NAMES = {
+    "normal": ("N.X", "N.Y", "N.Z"),
+    "position": ("P.X", "P.Y", "P.Z"),
+    "id": ("id.object", "id.triangle"),
+    "method": ("method",),
+}
+"""The EXR channels of each data channel of ``--aov`` beside R, G, B, A and Z (``depth`` is
+Z, always written)."""
+
+
+CHANNEL_MEANINGS = {
+    "N": "the shading normal (unit, world space): the interpolated vertex normal, or the "
+         "face's (its polygon's) for flat shading, turned towards the viewer on back faces; "
+         "0 where nothing is drawn",
+    "P": "the world-space surface point seen at the pixel's sample; 0 where nothing is drawn",
+    "id": "object (in the scene's order, from 0) and triangle (of the object's mesh after "
+          "triangulation, from 0), exact integers in float32; -1 where nothing is drawn",
+    "method": "the code of the shading method of the pixel's object (polyshade:methods); -1 "
+              "where nothing is drawn",
+}
+"""What each group of data channels holds, recorded in the EXR's header."""
+
+
+EXACT_FLOAT32 = 1 << 24  # integers below it are exact in float32
+
+
+def data_channels(names: tuple[str, ...], frags: Fragments, sample_pixel: np.ndarray,
+                  camera: Camera, objects: list[PreparedMesh], face_offsets: np.ndarray,
+                  object_methods: list[str], method_codes: dict[str, int]
+                  ) -> list[tuple[str, np.ndarray]]:
+    """The EXR data channels ``names`` (of ``CHANNEL_NAMES``; ``depth`` is Z and adds none)
+    of an image, each an (H, W) float32 plane, with its channel name.
+
+    ``frags`` hold one fragment per covered pixel, numbered in the image (a pixel's
+    representative sample with several samples a pixel, ``representative_fragments``);
+    ``sample_pixel`` (P,) is where each was sampled, in ``camera``'s pixels (the sampled
+    image's camera, or the image's own, with ``frags.pixel``); faces are numbered across
+    ``objects`` by ``face_offsets`` (n + 1,); ``object_methods`` names each object's
+    shading method, ``method_codes`` gives their codes.
+    """
+    size = frags.width * frags.height
+    shape = (frags.height, frags.width)
+    owner = np.searchsorted(face_offsets, frags.face, side="right") - 1
+    local = frags.face - face_offsets[owner]
+    out: list[tuple[str, np.ndarray]] = []
+
+    def planes(values: np.ndarray, fill: float, channels: tuple[str, ...]) -> None:
+        for name, row in zip(channels, values, strict=True):
+            plane = np.full(size, fill, dtype=np.float32)
+            plane[frags.pixel] = row
+            out.append((name, plane.reshape(shape)))
+
+    if "normal" in names:
+        normals = np.zeros((3, len(frags.face)), dtype=np.float32)
+        for k, mesh in enumerate(objects):
+            mine = np.flatnonzero(owner == k)
+            if len(mine):
+                normals[:, mine] = shading_normals(mesh, local[mine], frags.select(mine),
+                                                   object_methods[k] == "flat")
+        normals *= np.where(frags.front, 1.0, -1.0).astype(np.float32)
+        planes(normals, 0.0, CHANNEL_NAMES["normal"])
+    if "position" in names:
+        points, _ = camera.unproject(sample_pixel, frags.depth)
+        planes(points, 0.0, CHANNEL_NAMES["position"])
+    if "id" in names:
+        if len(frags.face) and max(int(local.max()), len(objects)) >= EXACT_FLOAT32:
+            raise InputError(f"--aov id: a triangle index of {int(local.max()):,} is not "
+                             "exact in float32 (at most 2^24 triangles an object)")
+        planes(np.stack([owner, local]).astype(np.float32), -1.0, CHANNEL_NAMES["id"])
+    if "method" in names:
+        codes = np.array([method_codes[m] for m in object_methods], dtype=np.float32)
+        planes(codes[owner][None], -1.0, CHANNEL_NAMES["method"])
+    return out
+
+
+def shading_normals(mesh: PreparedMesh, face: np.ndarray, frags: Fragments, flat: bool
+                    ) -> np.ndarray:
+    """Unit shading normals (3, P) float32 of ``frags`` on faces ``face`` (P,) of ``mesh``,
+    as seen from the front: the face's (its polygon's) normal for ``flat`` shading, else
+    the vertex normals interpolated with the fragments' barycentrics and renormalized (the
+    face normal where they cancel)."""
+    if flat:
+        used, lookup = present(face, len(mesh.faces))
+        if mesh.polygons is None:
+            normal = mesh.face_normals[used]
+        else:
+            _, normal, _ = polygon_planes(mesh, used, np.zeros(3, dtype=np.float32))
+        return normal[lookup[face]].T.astype(np.float32)
+    normals = interpolate_over_faces(mesh.vertex_normals.T, mesh.faces, face, frags.bary)
+    length = np.sqrt((normals * normals).sum(axis=0))
+    cancel = length < 1e-6
+    normals[:, cancel] = mesh.face_normals[face[cancel]].T
+    length[cancel] = 1.0
+    return normals / length

@@ -7,7 +7,7 @@ object shaded by its registered method (``shading.METHODS``).
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -18,9 +18,11 @@ from polyshade_cli.io.meshdata import MeshData
 from polyshade_cli.pipeline.camera import Camera, build_camera
 from polyshade_cli.pipeline.clip import clip_triangles
 from polyshade_cli.pipeline.composite import (
+    CHANNEL_MEANINGS,
     band_rows,
     box_filtered,
     color_image,
+    data_channels,
     depth_image,
     representative_fragments,
 )
@@ -60,6 +62,8 @@ class RenderResult:
     shading_reports : the counts each method's kernel reported, by method name, summed over
         the objects it shaded (fast-phong: triangles and fallbacks); methods that reported
         nothing are absent.
+    channels : the data channels asked for (``[render] aov``): (EXR channel name, (H, W)
+        float32 plane) pairs, ``composite.data_channels``.
     """
 
     image: np.ndarray
@@ -68,6 +72,7 @@ class RenderResult:
     triangles: dict[str, int]
     timings_s: dict[str, float]
     shading_reports: dict[str, dict[str, int]]
+    channels: list[tuple[str, np.ndarray]] = field(default_factory=list)
 
 
 def load_meshes(scene: Scene, meshes: dict[Path, MeshData] | None = None
@@ -288,12 +293,20 @@ class SampledView:
     representative : each covered pixel's representative sample
         (``composite.representative_fragments``), pixels numbered in the image, which the
         data channels are taken from; None where they were not asked for.
+    sample_pixel : (P,) int64 where each representative was sampled, in the pixels of
+        ``sampled_camera`` (None with ``representative``).
+    sampled_camera : the camera of the sampled image (``samples`` times the resolution).
+    face_offsets : (n_objects + 1,) offsets of each object's faces in the fragments'
+        numbering.
     images : each shading's image.
     """
 
     camera: Camera
     triangles: dict[str, int]
     representative: Fragments | None
+    sample_pixel: np.ndarray | None
+    sampled_camera: Camera
+    face_offsets: np.ndarray
     images: list[SampledImage]
 
 
@@ -320,13 +333,15 @@ def render_sampled_view(scenes: list[Scene], objects: list[PreparedMesh],
     planes = [np.empty((4, width * height), dtype=np.float32) for _ in scenes]
     reports: list[dict[str, dict[str, int]]] = [{} for _ in scenes]
     shade_s = [0.0] * len(scenes)
-    representatives = []
+    representatives, sample_pixels = [], []
     for first, rows in band_rows(width, height, n):
         frags = visible_fragments(setup, sampled.width, sampled.height,
                                   settings.perspective_correct, settings.threads,
                                   rows=(first * n, rows * n))
         if data_channels:
-            representatives.append(representative_fragments(frags, n, first, rows))
+            picked, at = representative_fragments(frags, n, first, rows)
+            representatives.append(picked)
+            sample_pixels.append(at)
         for k, scene in enumerate(scenes):
             start = time.perf_counter()
             colors, band_reports = shade_objects(frags, face_offsets, objects, scene, sampled,
@@ -341,10 +356,39 @@ def render_sampled_view(scenes: list[Scene], objects: list[PreparedMesh],
         del frags
     images = [SampledImage(image=p.T.reshape(height, width, 4), shading_reports=r,
                            shade_s=t) for p, r, t in zip(planes, reports, shade_s, strict=True)]
-    representative = (concatenate_fragments(representatives, width, height)
-                      if data_channels else None)
+    representative = sample_pixel = None
+    if data_channels:
+        representative = concatenate_fragments(representatives, width, height)
+        sample_pixel = np.concatenate(sample_pixels)
     return SampledView(camera=camera, triangles=counts, representative=representative,
+                       sample_pixel=sample_pixel, sampled_camera=sampled, face_offsets=face_offsets,
                        images=images)
+
+
+METHOD_CODES = {name: code for code, name in enumerate(METHODS)}
+"""The code of each shading method in the ``method`` data channel (the registry's order)."""
+
+
+def channel_header() -> dict[str, str]:
+    """The EXR header attributes that say what the data channels hold: ``polyshade:channels``
+    (``composite.CHANNEL_MEANINGS``, JSON) and ``polyshade:methods`` (the method of each
+    code of the ``method`` channel, JSON)."""
+    import json
+
+    return {"polyshade:channels": json.dumps(CHANNEL_MEANINGS),
+            "polyshade:methods": json.dumps({str(c): n for n, c in METHOD_CODES.items()})}
+
+
+def view_channels(scene: Scene, objects: list[PreparedMesh], frags: Fragments,
+                  face_offsets: np.ndarray, camera: Camera, sample_pixel: np.ndarray
+                  ) -> list[tuple[str, np.ndarray]]:
+    """The data channels ``scene.render.aov`` of a view (``composite.data_channels``):
+    ``frags`` one fragment per covered pixel, sampled at ``sample_pixel`` of ``camera``."""
+    if not set(scene.render.aov) - {"depth"}:
+        return []
+    methods = [object_method(scene, k).name for k in range(len(objects))]
+    return data_channels(scene.render.aov, frags, sample_pixel, camera, objects,
+                         face_offsets, methods, METHOD_CODES)
 
 
 def check_finite(colors: np.ndarray) -> None:
@@ -369,6 +413,8 @@ def render_scene(scene: Scene, meshes: dict[Path, MeshData] | None = None) -> Re
         (sampled,) = view.images
         image, reports, shade_s = sampled.image, sampled.shading_reports, sampled.shade_s
         depth = depth_image(view.representative)
+        channels = view_channels(scene, objects, view.representative, view.face_offsets,
+                                 view.sampled_camera, view.sample_pixel)
         t4 = clock()
         t3 = t4 - shade_s
     else:
@@ -378,8 +424,10 @@ def render_scene(scene: Scene, meshes: dict[Path, MeshData] | None = None) -> Re
         image = color_image(view.fragments, colors, scene.render.background,
                             scene.render.transparent)
         depth = depth_image(view.fragments)
+        channels = view_channels(scene, objects, view.fragments, view.face_offsets,
+                                 view.camera, view.fragments.pixel)
         t4 = clock()
     return RenderResult(image=image, depth=depth, camera=view.camera, triangles=view.triangles,
                         timings_s=dict(load=t1 - t0, prepare=t2 - t1, raster=t3 - t2,
                                        shade=t4 - t3),
-                        shading_reports=reports)
+                        shading_reports=reports, channels=channels)

@@ -21,6 +21,7 @@ MAX_RESOLUTION = 16384  # largest accepted image width or height, in pixels
 # Bounds that keep every intermediate finite in float32 (|x| < 3e38):
 MAX_COORDINATE = 1e9  # positions, directions, translations
 MAX_THREADS = 256
+DATA_CHANNELS = ("depth", "normal", "position", "id", "method")  # --aov: an EXR's channels
 MAX_SAMPLES = 16  # --samples: 256 samples a pixel at most
 MAX_INTENSITY = 1e6  # light and ambient colours, ka, kd, ks, attenuation coefficients
 MAX_EXPONENT = 1e6  # specular exponent ns (beyond it x^ns is 0 or 1 in float32 anyway)
@@ -120,6 +121,7 @@ class RenderSettings:
     threads: int = 1  # rasterization threads (the CLI's default is the available cores)
     drop_invalid: bool = False  # drop faces using non-finite/huge vertices instead of refusing
     samples: int = 1  # anti-aliasing: samples x samples samples a pixel, box-filtered
+    aov: tuple[str, ...] = ()  # data channels of an EXR beside colour and depth (DATA_CHANNELS)
 
 
 @dataclass(frozen=True)

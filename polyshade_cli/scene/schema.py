@@ -28,6 +28,7 @@ from typing import Any, NamedTuple
 
 from polyshade_cli.errors import InputError
 from polyshade_cli.scene.model import (
+    DATA_CHANNELS,
     DEFAULT_AMBIENT,
     FAST_PHONG_EVALUATIONS,
     MAX_COORDINATE,
@@ -123,6 +124,13 @@ class Method(NamedTuple):
     lists of them, ``all`` for every method, and collects repeated options."""
 
 
+class ChannelList(NamedTuple):
+    """Comma-separated names of an EXR's data channels (``model.DATA_CHANNELS``; ``all``
+    for every one)."""
+
+    options: tuple[str, ...] = DATA_CHANNELS
+
+
 class ViewName(NamedTuple):
     """The name of one of a scene file's views (``[[view]]``; ``model.VIEW_NAME``)."""
 
@@ -144,8 +152,8 @@ class MaterialTerms(NamedTuple):
     """``ka=..,kd=..,ks=..,ns=..`` on the command line: the ``MATERIAL_TERMS`` settings."""
 
 
-Kind = (Number | Integer | Vector | Resolution | Choice | Method | ViewName | OutputFile | Flag
-        | LightSpec | MaterialTerms)
+Kind = (Number | Integer | Vector | Resolution | Choice | Method | ChannelList | ViewName
+        | OutputFile | Flag | LightSpec | MaterialTerms)
 
 COORDINATE = Number(-MAX_COORDINATE, MAX_COORDINATE)
 INTENSITY = Number(0.0, MAX_INTENSITY)
@@ -231,6 +239,10 @@ SETTINGS: tuple[Setting, ...] = (
             "Background colour, linear RGB in [0, 1].", toml="background",
             flag="--background", conflicts=("no_background",),
             implies=(("transparent", False),)),
+    Setting("aov", "render", "aov", ChannelList(),
+            "EXR data channels beside R, G, B, A and Z: depth (Z), normal (N.X, N.Y, N.Z), "
+            "position (P.X, P.Y, P.Z), id (id.object, id.triangle), method; comma-separated, "
+            "all for every one.", flag="--aov"),
     Setting("no_background", "render", "transparent", Flag(),
             "Transparent background (alpha 0).", toml="no_background", flag="--no-background"),
     Setting("camera_position", "camera", "position", POSITION, "Camera position (world).",
@@ -392,6 +404,7 @@ def in_file(section: str) -> dict[str, Setting]:
 
 OUTPUT_ONLY: dict[str, tuple[tuple[str, ...], Callable[[Any], bool]]] = {
     "bit_depth": ((".png", ".tif", ".tiff"), lambda value: value != "8"),
+    "aov": ((".exr",), bool),
     "png_compression": ((".png",), lambda value: value != PNG_COMPRESSION),
     "quality": ((".jpg", ".jpeg"), lambda value: value != JPEG_QUALITY),
 }
