@@ -203,10 +203,12 @@ def test_full_scene_round_trips(tmp_path: Path) -> None:
         ),
         shading="flat",
         crease_angle=30.0,
+        material_given=frozenset({"color", "ka", "kd", "ks", "ns", "specular_color"}),
     )
     assert first.mesh.is_absolute() and first.mesh.samefile(sphere)
     assert first.mesh.name == "sphere.ply"
-    assert second == SceneObject(mesh=cube, scale=(1.0, -2.0, 3.5), material=Material(ns=0.0))
+    assert second == SceneObject(mesh=cube, scale=(1.0, -2.0, 3.5), material=Material(ns=0.0),
+                                 material_given=frozenset({"ns"}))
 
 
 def test_numbers_are_floats_and_sizes_ints(tmp_path: Path) -> None:

@@ -2,12 +2,13 @@
 
 Counts from the triangles as ``render`` reads them (``io.mesh.load_mesh``): vertices,
 triangles (and the file's polygons they were triangulated from), bounds, stored normals and
-colours, degenerate triangles, and the edges: boundary edges (one triangle), non-manifold
-ones (more than two) and inconsistently wound ones (two triangles running the edge the same
-way, so that one of them faces inwards: two-sided lighting then shades them as seen from
-opposite sides), and the connected components. The edges and components are those of the
-surface: vertices at one position count as one, as they do for the vertex normals (a cube
-stored with a vertex per face corner is closed)."""
+colours, the file's materials that set terms (MTL Ka, Ks, Ns), degenerate triangles, and the
+edges: boundary edges (one triangle), non-manifold ones (more than two) and inconsistently
+wound ones (two triangles running the edge the same way, so that one of them faces inwards:
+two-sided lighting then shades them as seen from opposite sides), and the connected
+components. The edges and components are those of the surface: vertices at one position
+count as one, as they do for the vertex normals (a cube stored with a vertex per face corner
+is closed)."""
 
 from __future__ import annotations
 
@@ -35,6 +36,7 @@ def mesh_report(mesh: MeshData) -> dict:
         "bounds": [lo.tolist(), hi.tolist()],
         "normals": mesh.normals is not None,
         "colors": mesh.colors is not None,
+        "materials": {m.name: m.terms for m in mesh.materials},
         "degenerate_triangles": int((~face_normals(vertices, faces).any(axis=1)).sum()),
         "boundary_edges": boundary,
         "non_manifold_edges": non_manifold,
@@ -102,6 +104,7 @@ def report_lines(report: dict) -> list[str]:
         "  bounds " + " .. ".join("(" + ", ".join(f"{c:.6g}" for c in p) + ")"
                                   for p in (lo, hi)),
         f"  stored: {', '.join(stored) if stored else 'positions only'}",
+        *([f"  materials: {', '.join(report['materials'])}"] if report["materials"] else []),
         f"  {'closed' if report['closed'] else 'open'}: {report['boundary_edges']:,} "
         f"boundary, {report['non_manifold_edges']:,} non-manifold and "
         f"{report['inconsistent_edges']:,} inconsistently wound edges; "

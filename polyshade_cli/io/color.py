@@ -22,9 +22,13 @@ def srgb_to_linear(srgb8: np.ndarray) -> np.ndarray:
     (..., 3) float32
         Linear RGB in [0, 1].
     """
-    c = np.arange(256, dtype=np.float64) / 255.0
-    table = np.where(c <= 0.04045, c / 12.92, ((c + 0.055) / 1.055) ** 2.4).astype(np.float32)
-    return table[srgb8]
+    return srgb_decode(np.arange(256, dtype=np.float64) / 255.0)[srgb8]
+
+
+def srgb_decode(encoded: np.ndarray) -> np.ndarray:
+    """Decode sRGB-encoded values in [0, 1] (any shape) to linear float32."""
+    c = np.asarray(encoded, dtype=np.float64)
+    return np.where(c <= 0.04045, c / 12.92, ((c + 0.055) / 1.055) ** 2.4).astype(np.float32)
 
 
 def srgb_encode(linear: np.ndarray) -> np.ndarray:

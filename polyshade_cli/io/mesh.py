@@ -313,6 +313,7 @@ def _drop_invalid(data: MeshData) -> MeshData:
         normals=None if data.normals is None else data.normals[used],
         colors=None if data.colors is None else data.colors[used],
         polygons=None if data.polygons is None else data.polygons[keep],
+        face_materials=None if data.face_materials is None else data.face_materials[keep],
         warnings=(*data.warnings, warning))
 
 

@@ -9,6 +9,22 @@ import numpy as np
 
 
 @dataclass(frozen=True)
+class FileMaterial:
+    """A material of a mesh file (an OBJ's MTL ``newmtl``), as the scene's ``Material``
+    fields it gives (``ka``, ``ks``, ``specular_color``, ``ns``); its ``Kd`` is in the
+    mesh's vertex colours.
+
+    Attributes
+    ----------
+    name : the material's name.
+    terms : the ``Material`` fields it sets, by field name.
+    """
+
+    name: str
+    terms: dict[str, object]
+
+
+@dataclass(frozen=True)
 class MeshData:
     """A triangle mesh as read from a file, in object space.
 
@@ -32,6 +48,11 @@ class MeshData:
         The polygon of the file each triangle comes from (0, 1, ... in the file's order of
         polygons), for the faces triangulated from quads and n-gons of an OBJ or PLY; None
         when every face of the file is a triangle (or, for OFF and STL, not known).
+    face_materials : (F,) int64 or None
+        The material of each face, an index into ``materials`` (-1: none); None when no
+        material of the file sets a term.
+    materials : tuple of FileMaterial
+        The file's materials that faces use, by index.
     warnings : tuple of str
         Problems that did not stop the reading (a missing material library, dropped faces,
         stored normals that are not finite), one line each naming the file.
@@ -47,5 +68,7 @@ class MeshData:
     normals: np.ndarray | None
     colors: np.ndarray | None
     polygons: np.ndarray | None = None
+    face_materials: np.ndarray | None = None
+    materials: tuple[FileMaterial, ...] = ()
     warnings: tuple[str, ...] = ()
     sources: tuple[Path, ...] = ()

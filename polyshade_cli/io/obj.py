@@ -3,9 +3,10 @@
 Our own reader rather than trimesh's, for what a renderer needs from the format: polygons
 triangulated by ``polygons.triangulate_polygons`` (trimesh fans them, which is wrong for
 concave ones), relative (negative) indices, ``vn`` normals per corner, the diffuse colour
-``Kd`` of ``usemtl`` materials as vertex colours, and one-line errors that give the line.
-A missing material library or texture is a warning, not a failure; textures and the other
-MTL terms are not used (the scene's material gives ka, ks and ns).
+``Kd`` of ``usemtl`` materials as vertex colours, their ``Ka``, ``Ks`` and ``Ns`` as each
+face's material (``MeshData.face_materials``), and one-line errors that give the line. A
+missing material library or texture is a warning, not a failure; textures and the other MTL
+statements are not used.
 
 A vertex of the result is a distinct (position, normal, material) triple of the face
 corners, so positions that are not used by a face are dropped.
@@ -19,9 +20,11 @@ import numpy as np
 
 from polyshade_cli.errors import InputError
 from polyshade_cli.files import FileKind, file_status
-from polyshade_cli.io.meshdata import MeshData
+from polyshade_cli.io.color import srgb_decode
+from polyshade_cli.io.meshdata import FileMaterial, MeshData
 from polyshade_cli.io.polygons import polygon_of_triangles, triangulate_polygons
 from polyshade_cli.io.text import read_rows
+from polyshade_cli.scene.model import MAX_EXPONENT
 
 NO_INDEX = np.iinfo(np.int64).min  # an empty slot, as in "f 1//3"
 
@@ -104,19 +107,30 @@ def read_obj(path: Path, raw: bytes) -> MeshData:
                                           (at[V], at[VT], at[VN]))
     warnings: list[str] = []
     sources: list[Path] = []
-    kd = _material_colors(path, libraries, materials, warnings, sources)
+    kd, terms = _material_terms(path, libraries, materials, warnings, sources)
     use_colors = any(name in kd for name in materials)
     has_normals = bool((corner_vn >= 0).any())
-    corner_mtl = (_corner_materials(switches, corner_line) if use_colors
+    corner_mtl = (_corner_materials(switches, corner_line) if use_colors or terms
                   else np.zeros_like(corner_v))
+    face_materials, file_materials = None, ()
+    if terms:  # a face's material is its polygon's first corner's
+        first_corner = np.cumsum(sizes) - sizes
+        face_materials = np.repeat(corner_mtl[first_corner], sizes - 2)
+        file_materials = tuple(FileMaterial(name, terms.get(name, {})) for name in materials)
     unique, inverse = _distinct_triples(corner_v, np.maximum(corner_vn + 1, 0) * has_normals,
                                         corner_mtl + 1)
     vertices = v[unique[:, 0]]
+    colors = _material_rows(kd, materials, unique[:, 2]) if use_colors else None
+    vertex_colors = _vertex_colors(path, lines, at[V], warnings)
+    if vertex_colors is not None:
+        own = vertex_colors[unique[:, 0]]
+        colors = own if colors is None else colors * own
     return MeshData(
         path=path, vertices=vertices, faces=triangulate_polygons(vertices, inverse, sizes),
         normals=_normal_rows(vn, unique[:, 1]) if has_normals else None,
-        colors=_material_rows(kd, materials, unique[:, 2]) if use_colors else None,
-        polygons=polygon_of_triangles(sizes),
+        colors=colors,
+        polygons=polygon_of_triangles(sizes), face_materials=face_materials,
+        materials=file_materials,
         warnings=tuple(warnings), sources=tuple(dict.fromkeys(sources)))
 
 
@@ -171,6 +185,29 @@ def _corner_materials(switches: list[tuple[int, int]], corner_line: np.ndarray
     lines_at, ids = (np.array(x, dtype=np.int64) for x in zip(*switches, strict=True))
     before = np.searchsorted(lines_at, corner_line)
     return np.where(before > 0, ids[np.maximum(before - 1, 0)], -1)
+
+
+def _vertex_colors(path: Path, lines: list[str], at: np.ndarray, warnings: list[str]
+                   ) -> np.ndarray | None:
+    """The linear colours (N, 3) float32 of the ``v x y z r g b`` lines ``at`` (N,): the
+    extension MeshLab and others write, sRGB-encoded values in [0, 1] (PLY's 8-bit colours
+    scaled), decoded as PLY's are; None when the first ``v`` line has no colour. Colours on
+    some lines only, or outside [0, 1], are a warning and ignored."""
+    if not len(at) or len(_uncommented(lines[at[0]]).split()) != 7:
+        return None
+    words, counts = _words(lines, at, 1)
+    if not (counts == 6).all():
+        warnings.append(f"{path}: vertex colours (v x y z r g b) on some vertices only; "
+                        "ignored")
+        return None
+    try:
+        rgb = words.reshape(-1, 6)[:, 3:].astype(np.float64)
+    except ValueError:
+        rgb = np.full((len(at), 3), np.nan)
+    if not ((rgb >= 0.0) & (rgb <= 1.0)).all():
+        warnings.append(f"{path}: vertex colours outside [0, 1]; ignored")
+        return None
+    return srgb_decode(rgb)
 
 
 def _normal_rows(vn: np.ndarray, index: np.ndarray) -> np.ndarray:
@@ -412,27 +449,29 @@ def _distinct_triples(a: np.ndarray, b: np.ndarray, c: np.ndarray
     return unique, inverse.reshape(-1)
 
 
-def _material_colors(path: Path, libraries: list[str], used: dict[str, int],
-                     warnings: list[str], sources: list[Path]
-                     ) -> dict[str, tuple[float, float, float]]:
+def _material_terms(path: Path, libraries: list[str], used: dict[str, int],
+                    warnings: list[str], sources: list[Path]
+                    ) -> tuple[dict[str, tuple[float, float, float]], dict[str, dict]]:
     """``Kd`` of the ``used`` materials in the OBJ's ``libraries`` (resolved against its
-    folder), by name; a library that is missing or not a regular file, and texture maps,
-    become ``warnings`` (appended to); the libraries read and the existing texture files
-    they reference are appended to ``sources``."""
+    folder), by name, and the ``Material`` fields their ``Ka``, ``Ks`` and ``Ns`` give
+    (``_material_fields``), by name; a library that is missing or not a regular file, and
+    texture maps, become ``warnings`` (appended to); the libraries read and the existing
+    texture files they reference are appended to ``sources``."""
     kd: dict[str, tuple[float, float, float]] = {}
+    terms: dict[str, dict] = {}
     textures: set[str] = set()
     for name in libraries:
         library = path.parent / name
         text = _library_text(path, name, library, warnings)
         if text is not None:
             sources.append(library)
-            textures |= _read_library(library, text, used, kd, warnings, sources)
+            textures |= _read_library(library, text, used, kd, terms, warnings, sources)
     if textures:
         warnings.append(f"{path}: texture maps are not applied ({', '.join(sorted(textures))})")
     missing = sorted(set(used) - set(kd))
     if kd and missing:
         warnings.append(f"{path}: materials without a Kd colour: {', '.join(missing)}")
-    return kd
+    return kd, terms
 
 
 def _library_text(path: Path, name: str, library: Path, warnings: list[str]) -> str | None:
@@ -454,11 +493,12 @@ def _library_text(path: Path, name: str, library: Path, warnings: list[str]) -> 
 
 
 def _read_library(library: Path, text: str, used: dict[str, int],
-                  kd: dict[str, tuple[float, float, float]], warnings: list[str],
-                  sources: list[Path]) -> set[str]:
-    """Add the ``Kd`` of the ``used`` materials of the MTL ``text`` to ``kd``; a bad ``Kd``
-    is a warning; the texture files of those materials that exist are appended to
-    ``sources``. Returns the texture-map keywords of those materials."""
+                  kd: dict[str, tuple[float, float, float]], terms: dict[str, dict],
+                  warnings: list[str], sources: list[Path]) -> set[str]:
+    """Add the ``Kd`` of the ``used`` materials of the MTL ``text`` to ``kd`` and the
+    fields their ``Ka``, ``Ks`` and ``Ns`` give to ``terms``; a bad value is a warning; the
+    texture files of those materials that exist are appended to ``sources``. Returns the
+    texture-map keywords of those materials."""
     textures = set()
     current = None
     for line in text.splitlines():
@@ -471,6 +511,9 @@ def _read_library(library: Path, text: str, used: dict[str, int],
             rgb = _kd(library, current, words, warnings)
             if rgb is not None:
                 kd[current] = rgb
+        elif words[0] in ("Ka", "Ks", "Ns") and current in used and len(words) >= 2:
+            fields = _material_fields(library, current, words, warnings)
+            terms.setdefault(current, {}).update(fields)
         elif words[0].lower().startswith("map_") and current in used:
             textures.add(words[0])
             texture = library.parent / words[-1]  # options such as -s 1 1 1 come first
@@ -481,14 +524,42 @@ def _read_library(library: Path, text: str, used: dict[str, int],
 
 def _kd(library: Path, material: str, words: list[str], warnings: list[str]
         ) -> tuple[float, float, float] | None:
-    """The colour of a ``Kd`` statement ``words`` of ``material``, or None with a warning if
-    it is not 3 numbers in [0, 1] (``Kd r`` means ``Kd r r r``)."""
+    """The colour of a ``Kd`` (or ``Ka``, ``Ks``) statement ``words`` of ``material``, or
+    None with a warning if it is not 3 numbers in [0, 1] (``Kd r`` means ``Kd r r r``)."""
+    key = words[0]
     try:
         rgb = tuple(float(x) for x in (words[1:4] if len(words) >= 4 else words[1:2] * 3))
     except ValueError:
-        warnings.append(f"{library}: material {material}: Kd is not 3 numbers; ignored")
+        warnings.append(f"{library}: material {material}: {key} is not 3 numbers; ignored")
         return None
     if all(np.isfinite(rgb)) and all(0.0 <= c <= 1.0 for c in rgb):
         return rgb
-    warnings.append(f"{library}: material {material}: Kd outside [0, 1]; ignored")
+    warnings.append(f"{library}: material {material}: {key} outside [0, 1]; ignored")
     return None
+
+
+def _material_fields(library: Path, material: str, words: list[str], warnings: list[str]
+                     ) -> dict[str, object]:
+    """The ``Material`` fields an MTL ``Ka``, ``Ks`` or ``Ns`` statement ``words`` gives (none,
+    with a warning, for a bad value). The model's ambient and specular terms are a weight
+    times a colour: ``Ka`` gives ``ka``, its largest component (the ambient term takes the
+    diffuse colour); ``Ks`` gives ``ks``, its largest component, and ``specular_color``, Ks
+    divided by it, so that their product is Ks; ``Ns`` (in [0, 1e6]) gives ``ns``."""
+    if words[0] == "Ns":
+        try:
+            ns = float(words[1])
+        except ValueError:
+            ns = float("nan")
+        if not 0.0 <= ns <= MAX_EXPONENT:
+            warnings.append(f"{library}: material {material}: Ns is not a number in "
+                            f"[0, {MAX_EXPONENT:g}]; ignored")
+            return {}
+        return {"ns": ns}
+    rgb = _kd(library, material, words, warnings)
+    if rgb is None:
+        return {}
+    top = max(rgb)
+    if words[0] == "Ka":
+        return {"ka": top}
+    color = tuple(c / top for c in rgb) if top > 0 else (1.0, 1.0, 1.0)
+    return {"ks": top, "specular_color": color}

@@ -10,7 +10,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from polyshade_cli.io.meshdata import MeshData
+from polyshade_cli.io.meshdata import FileMaterial, MeshData
 from polyshade_cli.pipeline.normals import face_normals, welded_crease_normals
 from polyshade_cli.pipeline.transform import transform_mesh
 
@@ -37,6 +37,10 @@ class PreparedMesh:
     polygons : (F,) int64 or None
         The file's polygon each face was triangulated from (``MeshData.polygons``), or
         None.
+    face_materials : (F,) int64 or None
+        Each face's material of the file (``MeshData.face_materials``), or None.
+    materials : tuple of FileMaterial
+        The file's materials (``MeshData.materials``).
     """
 
     vertices: np.ndarray
@@ -45,6 +49,8 @@ class PreparedMesh:
     face_normals: np.ndarray
     colors: np.ndarray | None
     polygons: np.ndarray | None = None
+    face_materials: np.ndarray | None = None
+    materials: tuple[FileMaterial, ...] = ()
 
 
 def prepare_mesh(
@@ -80,7 +86,8 @@ def prepare_mesh(
         # no vertex was split nor reordered: no copies needed
         return PreparedMesh(vertices=positions, faces=faces, vertex_normals=normals,
                             face_normals=geometric, colors=mesh.colors,
-                            polygons=mesh.polygons)
+                            polygons=mesh.polygons, face_materials=mesh.face_materials,
+                            materials=mesh.materials)
     return PreparedMesh(  # np.take of rows: several times faster than indexing
         vertices=np.take(positions, index, axis=0),
         faces=faces,
@@ -88,6 +95,8 @@ def prepare_mesh(
         face_normals=geometric,
         colors=None if mesh.colors is None else np.take(mesh.colors, index, axis=0),
         polygons=mesh.polygons,
+        face_materials=mesh.face_materials,
+        materials=mesh.materials,
     )
 
 

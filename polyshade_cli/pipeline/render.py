@@ -34,7 +34,7 @@ from polyshade_cli.pipeline.raster.fragments import (
 )
 from polyshade_cli.pipeline.raster.setup import RasterSetup, setup_triangles
 from polyshade_cli.pipeline.transform import object_transform, transform_mesh
-from polyshade_cli.scene.model import DEFAULT_AMBIENT, Light, Scene
+from polyshade_cli.scene.model import DEFAULT_AMBIENT, Light, Material, Scene, SceneObject
 from polyshade_cli.shading import METHODS, ShadingMethod
 from polyshade_cli.shading.illumination import Lighting
 
@@ -168,6 +168,18 @@ def set_up_objects(objects: list[PreparedMesh], camera: Camera, scene: Scene
     return setup, face_offsets, counts
 
 
+def object_materials(obj: SceneObject, mesh: PreparedMesh | MeshData) -> dict[int, Material]:
+    """The material of each of ``mesh``'s file materials (``face_materials`` index; -1: the
+    faces without one) on the object ``obj``: its own material with the file material's
+    terms (MTL Ka, Ks, Ns) for the fields the scene file and the command line did not give
+    (``SceneObject.material_given``)."""
+    out = {-1: obj.material}
+    for index, file_material in enumerate(mesh.materials):
+        terms = {f: v for f, v in file_material.terms.items() if f not in obj.material_given}
+        out[index] = replace(obj.material, **terms)
+    return out
+
+
 def object_method(scene: Scene, k: int) -> ShadingMethod:
     """The registered method that shades object ``k`` of the scene."""
     return METHODS[scene.objects[k].shading or scene.render.shading]
@@ -187,13 +199,26 @@ def shade_objects(frags: Fragments, face_offsets: np.ndarray, objects: list[Prep
     material, and the methods' reports (``RenderResult.shading_reports``)."""
     reports: dict[str, dict[str, int]] = {}
 
-    def shade(k: int, sub: Fragments) -> np.ndarray:
+    def shade_with(k: int, sub: Fragments, material: Material) -> np.ndarray:
         method = object_method(scene, k)
-        colors, report = method.kernel(sub, objects[k], camera, lighting,
-                                       scene.objects[k].material,
+        colors, report = method.kernel(sub, objects[k], camera, lighting, material,
                                        method.options_of(scene.render))
         if report:
             add_reports(reports, {method.name: report})
+        return colors
+
+    def shade(k: int, sub: Fragments) -> np.ndarray:
+        if objects[k].face_materials is None:
+            return shade_with(k, sub, scene.objects[k].material)
+        materials = object_materials(scene.objects[k], objects[k])
+        group = np.take(objects[k].face_materials, sub.face)
+        present_groups = np.unique(group)
+        if len(present_groups) == 1:
+            return shade_with(k, sub, materials[int(present_groups[0])])
+        colors = np.empty((3, len(sub.face)), dtype=np.float32)
+        for g in present_groups.tolist():
+            mask = group == g
+            colors[:, mask] = shade_with(k, sub.select(mask), materials[g])
         return colors
 
     if not len(frags.face):  # nothing drawn: no kernel needs to run

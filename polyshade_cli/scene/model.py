@@ -100,6 +100,9 @@ class SceneObject:
     material: Material = field(default_factory=Material)
     shading: str | None = None  # None: the scene's [render] shading
     crease_angle: float | None = None  # None: the scene's [render] crease_angle
+    # the Material fields the scene file or the command line gave, which a mesh file's own
+    # materials (MTL Ka, Ks, Ns) do not replace
+    material_given: frozenset[str] = frozenset()
 
 
 @dataclass(frozen=True)

@@ -515,6 +515,9 @@ def _read_object(value: object, where: str, folder: Path, methods: Collection[st
     if "mesh" not in got:
         raise _Invalid(f"{_child(where, 'mesh')}: missing, every [[object]] needs a mesh file")
     got["mesh"] = resolve_mesh(got["mesh"], folder, _child(where, "mesh"))
+    if "material" in got:  # read_fields checked it is a table of known keys
+        keys = schema.in_file("material")
+        got["material_given"] = frozenset(keys[key].field for key in value["material"])
     return SceneObject(**got)
 
 

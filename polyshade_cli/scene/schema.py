@@ -457,9 +457,10 @@ def apply_overrides(scene: Scene, given: Mapping[str, Any]) -> Scene:
     nothing here.
 
     ``render`` and ``camera`` settings replace their fields; ``material`` settings every
-    object's material (``--material`` its terms); ``--light`` the scene's lights (when any is
-    given) and ``--ambient`` its ambient term; a setting with ``overrides_objects`` also
-    clears that field of every object, so the command line's value applies to all of them.
+    object's material (``--material`` its terms), recorded in its ``material_given``;
+    ``--light`` the scene's lights (when any is given) and ``--ambient`` its ambient term;
+    a setting with ``overrides_objects`` also clears that field of every object, so the
+    command line's value applies to all of them.
     """
     sections: dict[str, dict[str, Any]] = {"render": {}, "camera": {}, "material": {}}
     cleared = {}
@@ -478,6 +479,7 @@ def apply_overrides(scene: Scene, given: Mapping[str, Any]) -> Scene:
         if setting.overrides_objects:
             cleared[setting.overrides_objects] = None
     objects = tuple(replace(obj, material=replace(obj.material, **sections["material"]),
+                            material_given=obj.material_given | set(sections["material"]),
                             **cleared) for obj in scene.objects)
     return replace(scene, render=replace(scene.render, **sections["render"]),
                    camera=replace(scene.camera, **sections["camera"]), objects=objects,

@@ -1,0 +1,149 @@
+"""Materials from the file: an OBJ's ``usemtl`` groups shaded with their MTL Ka, Kd, Ks and
+Ns, unless the scene file or the command line gives the term."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+from inprocess import run_cli
+
+from polyshade_cli.io.mesh import load_mesh
+from polyshade_cli.pipeline.render import render_scene
+from polyshade_cli.scene import schema
+from polyshade_cli.scene.model import (
+    CameraSettings,
+    Light,
+    Material,
+    RenderSettings,
+    Scene,
+    SceneObject,
+)
+
+LIGHT = np.array([0.3, 0.5, 0.8])
+AMBIENT = 0.2
+MTL = """newmtl shiny
+Ka 0.3 0.1 0.2
+Kd 0.9 0.5 0.1
+Ks 0.6 0.3 0.0
+Ns 12
+# a comment line
+newmtl matte
+Kd 0.2 0.4 0.8
+Ka 0.5
+Ks 0 0 0
+Ns 3
+"""
+OBJ = """mtllib two.mtl
+v -2 -1 0
+v 0 -1 0
+v 0 1 0
+v -2 1 0
+v 0.1 -1 0
+v 2 -1 0
+v 2 1 0
+v 0.1 1 0
+usemtl shiny
+f 1 2 3 4
+usemtl matte
+f 5 6 7 8
+"""
+
+
+@pytest.fixture()
+def two_materials(tmp_path):
+    (tmp_path / "two.mtl").write_text(MTL)
+    path = tmp_path / "two.obj"
+    path.write_text(OBJ)
+    return path
+
+
+def expected(material: Material, kd_color, to_viewer=(0.0, 0.0, 1.0)) -> np.ndarray:
+    """The model for the plane's normal +Z under the white directional light: (3,)."""
+    n, v = np.array([0.0, 0.0, 1.0]), np.asarray(to_viewer)
+    light = LIGHT / np.linalg.norm(LIGHT)
+    h = (light + v) / np.linalg.norm(light + v)
+    od = np.asarray(material.color) * np.asarray(kd_color)
+    i = (material.ka * AMBIENT * od + material.kd * od * max(n @ light, 0.0)
+         + material.ks * np.asarray(material.specular_color) * max(n @ h, 0.0) ** material.ns)
+    return np.clip(i, 0.0, 1.0)
+
+
+def render(path, obj: SceneObject | None = None):
+    obj = obj or SceneObject(mesh=path)
+    scene = Scene(objects=(obj,),
+                  render=RenderSettings(width=80, height=40, shading="flat", transparent=True),
+                  camera=CameraSettings(orthographic=True), lights=(Light("directional",
+                                                                          tuple(LIGHT)),),
+                  ambient=(AMBIENT,) * 3)
+    result = render_scene(scene)
+    left, right = result.image[20, 30], result.image[20, 50]  # the quads span 22-58
+    assert left[3] == 1 and right[3] == 1
+    return left[:3], right[:3]
+
+
+def test_each_group_has_its_own_closed_form_intensity(two_materials):
+    """Each usemtl group shows the model with its own terms: ka the largest component of
+    Ka, ks and the specular colour from Ks (ks Os = Ks), ns from Ns, Od the material's
+    colour times Kd."""
+    mesh = load_mesh(two_materials)
+    assert [m.name for m in mesh.materials] == ["shiny", "matte"]
+    assert mesh.face_materials.tolist() == [0, 0, 1, 1]
+    base = Material()
+    shiny = Material(color=base.color, ka=0.3, kd=base.kd, ks=0.6, ns=12.0,
+                     specular_color=(1.0, 0.5, 0.0))
+    matte = Material(color=base.color, ka=0.5, kd=base.kd, ks=0.0, ns=3.0)
+    left, right = render(two_materials)
+    np.testing.assert_allclose(left, expected(shiny, (0.9, 0.5, 0.1)), atol=2e-6)
+    np.testing.assert_allclose(right, expected(matte, (0.2, 0.4, 0.8)), atol=2e-6)
+
+
+def test_the_scene_and_the_command_line_override_the_file(two_materials, tmp_path):
+    """A term the scene gives (``material_given``) replaces the file's in every group; the
+    others stay the file's. The command line's ``--material ks=0`` removes both groups'
+    highlights, as a scene file's ``material = { ns = 5 }`` sets both exponents."""
+    given = SceneObject(mesh=two_materials, material=Material(ns=5.0),
+                        material_given=frozenset({"ns"}))
+    left, _ = render(two_materials, given)
+    shiny = Material(ka=0.3, ks=0.6, ns=5.0, specular_color=(1.0, 0.5, 0.0))
+    np.testing.assert_allclose(left, expected(shiny, (0.9, 0.5, 0.1)), atol=2e-6)
+    scene = schema.apply_overrides(Scene(objects=(SceneObject(mesh=two_materials),)),
+                                   {"material": {"ks": 0.0}})
+    assert scene.objects[0].material_given == {"ks"}
+    left, _ = render(two_materials, scene.objects[0])
+    np.testing.assert_allclose(left, expected(Material(ka=0.3, ks=0.0, ns=12.0),
+                                              (0.9, 0.5, 0.1)), atol=2e-6)
+    scene_file = tmp_path / "s.toml"
+    scene_file.write_text(f'[[object]]\nmesh = "{two_materials}"\nmaterial = {{ ns = 5 }}\n')
+    from polyshade_cli.scene.reader import load_scene
+    from polyshade_cli.shading import METHODS
+
+    assert load_scene(scene_file, METHODS).objects[0].material_given == {"ns"}
+
+
+def test_bad_terms_are_warnings_and_ignored(tmp_path):
+    """A bad Ns or Ks is a warning naming the library and the material, and is ignored: the
+    group keeps the object's own term."""
+    (tmp_path / "two.mtl").write_text("newmtl shiny\nNs lots\nKs 2 0 0\nnewmtl matte\n"
+                                      "Ns 3\n")
+    path = tmp_path / "two.obj"
+    path.write_text(OBJ)
+    mesh = load_mesh(path)
+    library = tmp_path / "two.mtl"
+    assert f"{library}: material shiny: Ns is not a number in [0, 1e+06]; ignored" in \
+        mesh.warnings
+    assert f"{library}: material shiny: Ks outside [0, 1]; ignored" in mesh.warnings
+    assert [m.terms for m in mesh.materials] == [{}, {"ns": 3.0}]
+    proc = run_cli("render", str(path), "-o", str(tmp_path / "x.png"), "--json")
+    assert proc.returncode == 0 and "Ns is not a number" in proc.stderr
+
+
+def test_info_lists_the_materials_and_their_terms(two_materials):
+    proc = run_cli("info", str(two_materials), "--json")
+    report = json.loads(proc.stdout)
+    shiny = {"ka": 0.3, "ks": 0.6, "specular_color": [1.0, 0.5, 0.0], "ns": 12.0}
+    assert report["materials"] == {"shiny": shiny,
+                                   "matte": {"ka": 0.5, "ks": 0.0,
+                                             "specular_color": [1.0, 1.0, 1.0], "ns": 3.0}}
+    assert "materials: shiny, matte" in run_cli("info", str(two_materials)).stdout
