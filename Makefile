@@ -77,7 +77,10 @@ clean:
 	rm -rf out .pytest_cache
 
 # Pictures in the docs, each made by a command anyone can rerun.
-docs: docs/still-life.png docs/data-channels.md
+docs: docs/methods.png docs/still-life.png docs/data-channels.md
+
+docs/methods.png: docs/make_methods_picture.py scenes/meshes/torus.ply $(SOURCES) $(VENV)/.compiled
+	$(BIN)/python docs/make_methods_picture.py
 
 docs/data-channels.md: docs/make_data_channels.py scenes/still-life.toml $(SOURCES) $(VENV)/.compiled
 	$(BIN)/python docs/make_data_channels.py
