@@ -114,3 +114,31 @@ def test_several_meshes_give_a_list_and_a_bad_one_exits_2_with_one_line(tmp_path
     assert proc.returncode == 2 and proc.stdout == ""
     assert proc.stderr.splitlines() == [f"polyshade: error: {tmp_path / 'empty.obj'}: "
                                         "empty file"]
+
+
+def test_render_warns_of_inconsistent_winding_with_infos_count(tmp_path):
+    """A sphere with three triangles flipped: ``render`` warns once, with the count
+    ``info`` gives (9 edges), for smooth shading; flat shading (which the winding does not
+    harm) and the intact sphere get no warning."""
+    v, f, _ = shapes.icosphere(2)
+    flipped = f.copy()
+    chosen = [0]
+    for t in range(1, len(f)):  # triangles sharing no vertex with those chosen
+        if len(chosen) < 3 and not np.isin(f[t], f[chosen]).any():
+            chosen.append(t)
+    flipped[chosen] = flipped[chosen][:, ::-1]
+    bad = write_obj(tmp_path / "bad.obj", v, flipped)
+    good = write_obj(tmp_path / "good.obj", v, f)
+    assert info(bad)["inconsistent_edges"] == 9
+    out = str(tmp_path / "x.png")
+    proc = run_cli("render", str(bad), "-o", out, "--resolution", "64,48")
+    assert proc.returncode == 0
+    assert proc.stderr.splitlines()[0] == (
+        f"polyshade: warning: {bad}: 9 edges are wound inconsistently (their two faces run "
+        "them the same way): smooth shading shows dark patches there")
+    report = json.loads(run_cli("render", str(bad), "-o", out, "--resolution", "64,48",
+                                "--json", "-q").stdout)
+    assert len(report["warnings"]) == 1
+    for args in ([str(bad), "--shading", "flat"], [str(good)]):
+        proc = run_cli("render", *args, "-o", out, "--resolution", "64,48")
+        assert proc.returncode == 0 and "warning" not in proc.stderr

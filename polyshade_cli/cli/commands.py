@@ -28,6 +28,7 @@ from polyshade_cli.cli.guards import (
     check_pixels,
     ignored_method_options,
     memory_available,
+    winding_warnings,
 )
 from polyshade_cli.cli.info import mesh_report, report_lines
 from polyshade_cli.cli.params import schema_options
@@ -114,6 +115,7 @@ def render(ctx: click.Context, inputs: tuple[str, ...], output: tuple[str, ...],
                     if scene.views]
     # Every input is read before any output is written: a bad input writes nothing.
     meshes, load_s = load_plan(plan, len(inputs))
+    ignored += winding_warnings([image.scene for image in plan], meshes)
     found = [f for src, scene in zip(inputs, scenes, strict=True)
              for f in files_found(src, scene, meshes)]
     check_nothing_read_is_written(plan, depfile, found)

@@ -8,9 +8,11 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
+from polyshade_cli.cli.info import inconsistent_edges
 from polyshade_cli.errors import InputError
 from polyshade_cli.io.meshdata import MeshData
 from polyshade_cli.pipeline.composite import SAMPLE_BAND
+from polyshade_cli.pipeline.normals import winding_is_consistent
 from polyshade_cli.scene import schema
 from polyshade_cli.scene.model import Scene
 
@@ -140,6 +142,27 @@ def check_memory(scene: Scene, available: int | None,
         raise InputError(f"{scene.source or scene.objects[0].mesh}: {basis} need about "
                          f"{need / 2**30:.1f} GiB of memory, {available / 2**30:.1f} GiB "
                          "available")
+
+
+def winding_warnings(scenes: list[Scene], meshes: Mapping[Path, MeshData]) -> list[str]:
+    """A warning (one line) for each mesh with inconsistently wound edges that an object
+    shades smoothly (any method but flat): two-sided lighting shades the faces wound the
+    other way as seen from behind, with their normals turned, which shows as dark patches.
+    The quick test (``normals.winding_is_consistent``) clears ordinary meshes; the edges
+    are counted (``info.inconsistent_edges``) only for those it does not."""
+    smooth = {obj.mesh for scene in scenes for obj in scene.objects
+              if (obj.shading or scene.render.shading) != "flat"}
+    warnings = []
+    for path in (p for p in meshes if p in smooth):
+        mesh = meshes[path]
+        if not len(mesh.faces) or winding_is_consistent(mesh.vertices, mesh.faces):
+            continue
+        count = inconsistent_edges(mesh.vertices, mesh.faces)
+        if count:
+            warnings.append(f"{path}: {count:,} edges are wound inconsistently (their two "
+                            "faces run them the same way): smooth shading shows dark patches "
+                            "there")
+    return warnings
 
 
 def ignored_method_options(given: Mapping[str, Any], scenes: list[Scene],

@@ -48,6 +48,13 @@ def mesh_report(mesh: MeshData) -> dict:
     }
 
 
+def inconsistent_edges(vertices: np.ndarray, faces: np.ndarray) -> int:
+    """The inconsistently wound edges (``edge_counts``) of faces (F, 3) of ``vertices``
+    (V, 3), vertices at one position welded."""
+    labels, positions = coincident_vertices(vertices)
+    return edge_counts(labels[faces], positions)[2]
+
+
 def edge_counts(faces: np.ndarray, vertex_count: int) -> tuple[int, int, int]:
     """Boundary, non-manifold and inconsistently wound edges of triangles ``faces`` (F, 3).
 
