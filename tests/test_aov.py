@@ -120,3 +120,30 @@ def test_channels_do_not_change_the_colour(scene_file, tmp_path):
     pixels = oiio.ImageBuf(str(plain)).get_pixels(oiio.FLOAT)
     for k, name in enumerate("RGBAZ"):
         np.testing.assert_array_equal(pixels[..., k], ch[name])
+
+
+def test_method_channel_marks_fast_phongs_fallback_pixels(tmp_path):
+    """On a coarse sphere with a tight highlight, fast-phong falls back to exact Phong on
+    some triangles: the method channel gives those pixels phong's code, and there the image
+    equals ``--shading phong``'s bit for bit (the fallback is exact Phong from the same
+    normals); the others keep fast-phong's code."""
+    v, f, _ = shapes.icosphere(2)
+    mesh = write_obj(tmp_path / "coarse.obj", v, f)
+    common = ["--resolution", "120,90", "--material", "ks=0.8,ns=200", "--aov", "method"]
+    images = {}
+    for shading in ("fast-phong", "phong"):
+        out = tmp_path / f"{shading}.exr"
+        proc = run_cli("render", str(mesh), "-o", str(out), "--shading", shading, *common)
+        assert proc.returncode == 0, proc.stderr
+        buf = oiio.ImageBuf(str(out))
+        images[shading] = (buf.get_pixels(oiio.FLOAT),
+                           list(buf.spec().channelnames).index("method"))
+    pixels, at = images["fast-phong"]
+    method = pixels[..., at]
+    fallback = method == METHOD_CODES["phong"]
+    quadratic = method == METHOD_CODES["fast-phong"]
+    assert fallback.sum() > 20 and quadratic.sum() > 1000  # 10 of 122 triangles fall back
+    assert ((method == -1) == np.isinf(pixels[..., 4])).all()  # Z: +inf where empty
+    phong = images["phong"][0]
+    np.testing.assert_array_equal(pixels[fallback][:, :3], phong[fallback][:, :3])
+    assert (pixels[quadratic][:, :3] != phong[quadratic][:, :3]).any()

@@ -150,8 +150,9 @@ CHANNEL_MEANINGS = {
     "P": "the world-space surface point seen at the pixel's sample; 0 where nothing is drawn",
     "id": "object (in the scene's order, from 0) and triangle (of the object's mesh after "
           "triangulation, from 0), exact integers in float32; -1 where nothing is drawn",
-    "method": "the code of the shading method of the pixel's object (polyshade:methods); -1 "
-              "where nothing is drawn",
+    "method": "the code of the method whose formula shaded the pixel (polyshade:methods): its "
+              "object's, or phong where fast-phong fell back to exact Phong; -1 where nothing "
+              "is drawn",
 }
 """What each group of data channels holds, recorded in the EXR's header."""
 
@@ -161,7 +162,7 @@ EXACT_FLOAT32 = 1 << 24  # integers below it are exact in float32
 
 def data_channels(names: tuple[str, ...], frags: Fragments, sample_pixel: np.ndarray,
                   camera: Camera, objects: list[PreparedMesh], face_offsets: np.ndarray,
-                  object_methods: list[str], method_codes: dict[str, int]
+                  object_methods: list[str], method_codes: np.ndarray | None
                   ) -> list[tuple[str, np.ndarray]]:
     """The EXR data channels ``names`` (of ``CHANNEL_NAMES``; ``depth`` is Z and adds none)
     of an image, each an (H, W) float32 plane, with its channel name.
@@ -171,7 +172,8 @@ def data_channels(names: tuple[str, ...], frags: Fragments, sample_pixel: np.nda
     ``sample_pixel`` (P,) is where each was sampled, in ``camera``'s pixels (the sampled
     image's camera, or the image's own, with ``frags.pixel``); faces are numbered across
     ``objects`` by ``face_offsets`` (n + 1,); ``object_methods`` names each object's
-    shading method, ``method_codes`` gives their codes.
+    shading method, ``method_codes`` (P,) gives the code of the method that shaded each
+    fragment (for ``method``).
     """
     size = frags.width * frags.height
     shape = (frags.height, frags.width)
@@ -203,8 +205,7 @@ def data_channels(names: tuple[str, ...], frags: Fragments, sample_pixel: np.nda
                              "exact in float32 (at most 2^24 triangles an object)")
         planes(np.stack([owner, local]).astype(np.float32), -1.0, CHANNEL_NAMES["id"])
     if "method" in names:
-        codes = np.array([method_codes[m] for m in object_methods], dtype=np.float32)
-        planes(codes[owner][None], -1.0, CHANNEL_NAMES["method"])
+        planes(method_codes.astype(np.float32)[None], -1.0, CHANNEL_NAMES["method"])
     return out
 
 

@@ -7,6 +7,7 @@ object shaded by its registered method (``shading.METHODS``).
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
@@ -199,7 +200,7 @@ def shade_objects(frags: Fragments, face_offsets: np.ndarray, objects: list[Prep
     material, and the methods' reports (``RenderResult.shading_reports``)."""
     reports: dict[str, dict[str, int]] = {}
 
-    def shade_with(k: int, sub: Fragments, material: Material) -> np.ndarray:
+    def shade(k: int, sub: Fragments, material: Material) -> np.ndarray:
         method = object_method(scene, k)
         colors, report = method.kernel(sub, objects[k], camera, lighting, material,
                                        method.options_of(scene.render))
@@ -207,33 +208,45 @@ def shade_objects(frags: Fragments, face_offsets: np.ndarray, objects: list[Prep
             add_reports(reports, {method.name: report})
         return colors
 
-    def shade(k: int, sub: Fragments) -> np.ndarray:
+    return by_object_and_material(frags, face_offsets, objects, scene, shade, 3,
+                                  np.float32), reports
+
+
+def by_object_and_material(frags: Fragments, face_offsets: np.ndarray,
+                           objects: list[PreparedMesh], scene: Scene,
+                           compute: Callable[[int, Fragments, Material], np.ndarray],
+                           rows: int, dtype: type) -> np.ndarray:
+    """``compute(k, fragments, material)`` (rows, n) for the fragments of each object ``k``
+    (faces numbered in its mesh) and each of its materials (``object_materials``),
+    gathered into one (rows, P) array of ``dtype``. The usual case, one object of one
+    material, makes no selection and no scatter."""
+    def per_material(k: int, sub: Fragments) -> np.ndarray:
         if objects[k].face_materials is None:
-            return shade_with(k, sub, scene.objects[k].material)
+            return compute(k, sub, scene.objects[k].material)
         materials = object_materials(scene.objects[k], objects[k])
         group = np.take(objects[k].face_materials, sub.face)
         present_groups = np.unique(group)
         if len(present_groups) == 1:
-            return shade_with(k, sub, materials[int(present_groups[0])])
-        colors = np.empty((3, len(sub.face)), dtype=np.float32)
+            return compute(k, sub, materials[int(present_groups[0])])
+        out = np.empty((rows, len(sub.face)), dtype=dtype)
         for g in present_groups.tolist():
             mask = group == g
-            colors[:, mask] = shade_with(k, sub.select(mask), materials[g])
-        return colors
+            out[:, mask] = compute(k, sub.select(mask), materials[g])
+        return out
 
-    if not len(frags.face):  # nothing drawn: no kernel needs to run
-        return np.zeros((3, 0), dtype=np.float32), reports
-    if len(objects) == 1:  # the usual case: no selection and scatter
-        return shade(0, frags), reports
-    colors = np.zeros((3, len(frags.face)), dtype=np.float32)
+    if not len(frags.face):  # nothing drawn: nothing to compute
+        return np.zeros((rows, 0), dtype=dtype)
+    if len(objects) == 1:
+        return per_material(0, frags)
+    out = np.zeros((rows, len(frags.face)), dtype=dtype)
     owner = np.searchsorted(face_offsets, frags.face, side="right") - 1
     for k in range(len(objects)):
         mask = owner == k
         if not mask.any():
             continue
         sub = frags if mask.all() else frags.select(mask)
-        colors[:, mask] = shade(k, replace(sub, face=sub.face - face_offsets[k]))
-    return colors, reports
+        out[:, mask] = per_material(k, replace(sub, face=sub.face - face_offsets[k]))
+    return out
 
 
 def add_reports(total: dict[str, dict[str, int]], more: dict[str, dict[str, int]]) -> None:
@@ -408,12 +421,34 @@ def view_channels(scene: Scene, objects: list[PreparedMesh], frags: Fragments,
                   face_offsets: np.ndarray, camera: Camera, sample_pixel: np.ndarray
                   ) -> list[tuple[str, np.ndarray]]:
     """The data channels ``scene.render.aov`` of a view (``composite.data_channels``):
-    ``frags`` one fragment per covered pixel, sampled at ``sample_pixel`` of ``camera``."""
+    ``frags`` one fragment per covered pixel, sampled at ``sample_pixel`` of ``camera``
+    (the camera the view was shaded with)."""
     if not set(scene.render.aov) - {"depth"}:
         return []
     methods = [object_method(scene, k).name for k in range(len(objects))]
+    codes = None
+    if "method" in scene.render.aov:
+        codes = pixel_method_codes(scene, objects, frags, face_offsets, camera)
     return data_channels(scene.render.aov, frags, sample_pixel, camera, objects,
-                         face_offsets, methods, METHOD_CODES)
+                         face_offsets, methods, codes)
+
+
+def pixel_method_codes(scene: Scene, objects: list[PreparedMesh], frags: Fragments,
+                       face_offsets: np.ndarray, camera: Camera) -> np.ndarray:
+    """The code (``METHOD_CODES``) of the method whose formula shaded each of ``frags``:
+    its object's method, or the one it fell back to there (``ShadingMethod.pixel_methods``)
+    with the same lights, material and options as the shading."""
+    lighting = scene_lighting(scene, camera)
+
+    def codes(k: int, sub: Fragments, material: Material) -> np.ndarray:
+        method = object_method(scene, k)
+        if method.pixel_methods is None:
+            return np.full((1, len(sub.face)), METHOD_CODES[method.name], dtype=np.int64)
+        names, index = method.pixel_methods(sub, objects[k], camera, lighting, material,
+                                            method.options_of(scene.render))
+        return np.array([METHOD_CODES[n] for n in names], dtype=np.int64)[index][None]
+
+    return by_object_and_material(frags, face_offsets, objects, scene, codes, 1, np.int64)[0]
 
 
 def check_finite(colors: np.ndarray) -> None:

@@ -45,6 +45,11 @@ Shaded = tuple[np.ndarray, dict[str, int]]
 Kernel = Callable[["Fragments", "PreparedMesh", "Camera", "Lighting", Material, Options],
                   Shaded]
 
+PixelMethods = Callable[["Fragments", "PreparedMesh", "Camera", "Lighting", Material, Options],
+                        tuple[tuple[str, ...], np.ndarray]]
+"""Which method's formula a kernel applies at each pixel: the names used, and each pixel's
+(P,) index among them (a kernel that falls back to another method at some pixels says so)."""
+
 
 def _always_valid(settings: RenderSettings, material: Material) -> str | None:
     return None
@@ -65,6 +70,8 @@ class ShadingMethod:
     problem : ``problem(settings, material)`` says why the method cannot render an object
         with ``material`` under ``settings`` (a one-line message naming the options), or
         returns None; ``validate`` runs it before anything is rendered or written.
+    pixel_methods : for a kernel that shades some pixels by another method's formula, which
+        one at each pixel (the ``method`` data channel); None: this method everywhere.
     """
 
     name: str
@@ -72,6 +79,7 @@ class ShadingMethod:
     color: str
     options: tuple[str, ...] = ()
     problem: Callable[[RenderSettings, Material], str | None] = _always_valid
+    pixel_methods: PixelMethods | None = None
 
     @property
     def report_key(self) -> str:

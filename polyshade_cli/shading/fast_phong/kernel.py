@@ -81,6 +81,19 @@ def shade_fast_phong(frags: Fragments, mesh: PreparedMesh, camera: Camera,
     return out, report
 
 
+def fast_phong_pixel_methods(frags: Fragments, mesh: PreparedMesh, camera: Camera,
+                             lighting: Lighting, material: Material, options: Options
+                             ) -> tuple[tuple[str, ...], np.ndarray]:
+    """Which pixels of ``frags`` ``shade_fast_phong`` shades by its quadratics (index 0,
+    fast-phong) and which by its exact-Phong fallback (1, phong): the same set-up, so the
+    same triangles fall back."""
+    frags = replace(frags, perspective_correct=False)
+    setup, _ = fast_phong_setup(frags, mesh, camera, lighting, material,
+                                options["fast_phong_tolerance"], options["fast_phong_eval"])
+    exact = np.take(setup.fallback, np.take(setup.lookup, frags.face))
+    return ("fast-phong", "phong"), exact.astype(np.int64)
+
+
 def specular_model_problem(settings: RenderSettings, material: Material) -> str | None:
     """Why fast-phong cannot shade ``material`` under ``settings``, or None: its specular
     term is Blinn's."""
@@ -389,4 +402,4 @@ def length_buckets(longest: int) -> list[tuple[int, int]]:
 
 register(ShadingMethod(name="fast-phong", kernel=shade_fast_phong, color="tab:red",
                       options=("fast_phong_tolerance", "fast_phong_eval"),
-                      problem=specular_model_problem))
+                      problem=specular_model_problem, pixel_methods=fast_phong_pixel_methods))
