@@ -147,3 +147,15 @@ def test_method_channel_marks_fast_phongs_fallback_pixels(tmp_path):
     phong = images["phong"][0]
     np.testing.assert_array_equal(pixels[fallback][:, :3], phong[fallback][:, :3])
     assert (pixels[quadratic][:, :3] != phong[quadratic][:, :3]).any()
+
+
+@pytest.mark.parametrize("suffix", [".png", ".tif", ".jpg"])
+def test_data_channels_need_an_exr(scene_file, tmp_path, suffix):
+    """``--aov`` with an output of sRGB levels: exit 2, one line naming the option and the
+    format, nothing written; ``--aov depth`` alone is no exception (Z is an EXR channel)."""
+    for channels in ("normal", "depth"):
+        out = tmp_path / f"x{suffix}"
+        proc = run_cli("render", str(scene_file), "-o", str(out), "--aov", channels)
+        assert proc.returncode == 2 and not out.exists()
+        assert proc.stderr.splitlines() == [
+            f"polyshade: error: --aov: applies to .exr outputs only, not {suffix}"]
