@@ -28,7 +28,7 @@ from polyshade_cli.cli.guards import (
     check_pixels,
     ignored_method_options,
     memory_available,
-    winding_warnings,
+    winding_warning,
 )
 from polyshade_cli.cli.info import mesh_report, report_lines
 from polyshade_cli.cli.params import schema_options
@@ -115,7 +115,6 @@ def render(ctx: click.Context, inputs: tuple[str, ...], output: tuple[str, ...],
                     if scene.views]
     # Every input is read before any output is written: a bad input writes nothing.
     meshes, load_s = load_plan(plan, len(inputs))
-    ignored += winding_warnings([image.scene for image in plan], meshes)
     found = [f for src, scene in zip(inputs, scenes, strict=True)
              for f in files_found(src, scene, meshes)]
     check_nothing_read_is_written(plan, depfile, found)
@@ -169,7 +168,9 @@ def load_plan(plan: list[PlannedImage], n_inputs: int
     took."""
     meshes: dict[Path, MeshData] = {}
     firsts = {image.input_index: image.scene for image in reversed(plan)}
-    load_s = [load_new_meshes(firsts[i], meshes) for i in range(n_inputs)]
+    smooth = {obj.mesh for image in plan for obj in image.scene.objects
+              if (obj.shading or image.scene.render.shading) != "flat"}
+    load_s = [load_new_meshes(firsts[i], meshes, smooth) for i in range(n_inputs)]
     views = {}
     available = memory_available()
     for image in plan:
@@ -239,11 +240,18 @@ def read_input(path: Path) -> Scene:
     return Scene(objects=(SceneObject(mesh=path),))
 
 
-def load_new_meshes(scene: Scene, meshes: dict[Path, MeshData]) -> float:
-    """Load the scene's meshes that are not in ``meshes`` yet into it; return the seconds
-    it took."""
+def load_new_meshes(scene: Scene, meshes: dict[Path, MeshData], smooth: set[Path]) -> float:
+    """Load the scene's meshes that are not in ``meshes`` yet into it, those in ``smooth``
+    (shaded by a method that interpolates, whose images inconsistent winding spoils; flat
+    shading is not harmed) with the warning of ``winding_warning`` if it applies; return the
+    seconds it took, the check included."""
     start = time.perf_counter()
+    new = [path for path in dict.fromkeys(o.mesh for o in scene.objects) if path not in meshes]
     load_meshes(scene, meshes)
+    for path in new:
+        warning = winding_warning(meshes[path]) if path in smooth else None
+        if warning is not None:
+            meshes[path] = replace(meshes[path], warnings=(*meshes[path].warnings, warning))
     return time.perf_counter() - start
 
 

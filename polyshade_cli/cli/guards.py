@@ -144,25 +144,19 @@ def check_memory(scene: Scene, available: int | None,
                          "available")
 
 
-def winding_warnings(scenes: list[Scene], meshes: Mapping[Path, MeshData]) -> list[str]:
-    """A warning (one line) for each mesh with inconsistently wound edges that an object
-    shades smoothly (any method but flat): two-sided lighting shades the faces wound the
-    other way as seen from behind, with their normals turned, which shows as dark patches.
-    The quick test (``normals.winding_is_consistent``) clears ordinary meshes; the edges
-    are counted (``info.inconsistent_edges``) only for those it does not."""
-    smooth = {obj.mesh for scene in scenes for obj in scene.objects
-              if (obj.shading or scene.render.shading) != "flat"}
-    warnings = []
-    for path in (p for p in meshes if p in smooth):
-        mesh = meshes[path]
-        if not len(mesh.faces) or winding_is_consistent(mesh.vertices, mesh.faces):
-            continue
-        count = inconsistent_edges(mesh.vertices, mesh.faces)
-        if count:
-            warnings.append(f"{path}: {count:,} edges are wound inconsistently (their two "
-                            "faces run them the same way): smooth shading shows dark patches "
-                            "there")
-    return warnings
+def winding_warning(mesh: MeshData) -> str | None:
+    """A warning (one line) if ``mesh`` has inconsistently wound edges: two-sided lighting
+    shades the faces wound the other way as seen from behind, with their normals turned,
+    which shows as dark patches under smooth shading. The quick test
+    (``normals.winding_is_consistent``) clears ordinary meshes; the edges are counted
+    (``info.inconsistent_edges``) only for those it does not."""
+    if not len(mesh.faces) or winding_is_consistent(mesh.vertices, mesh.faces):
+        return None
+    count = inconsistent_edges(mesh.vertices, mesh.faces)
+    if not count:
+        return None
+    return (f"{mesh.path}: {count:,} edges are wound inconsistently (their two faces run "
+            "them the same way): smooth shading shows dark patches there")
 
 
 def ignored_method_options(given: Mapping[str, Any], scenes: list[Scene],

@@ -2,13 +2,13 @@
 
 Counts from the triangles as ``render`` reads them (``io.mesh.load_mesh``): vertices,
 triangles (and the file's polygons they were triangulated from), bounds, stored normals and
-colours, the file's materials that set terms (MTL Ka, Ks, Ns), degenerate triangles, and the
-edges: boundary edges (one triangle), non-manifold ones (more than two) and inconsistently
-wound ones (two triangles running the edge the same way, so that one of them faces inwards:
-two-sided lighting then shades them as seen from opposite sides), and the connected
-components. The edges and components are those of the surface: vertices at one position
-count as one, as they do for the vertex normals (a cube stored with a vertex per face corner
-is closed)."""
+colours, the file's materials (with the terms they set: MTL Ka, Ks, Ns), degenerate
+triangles, and the edges: boundary edges (one triangle), non-manifold ones (more than two)
+and inconsistently wound ones (two triangles running the edge the same way, so that one of
+them faces inwards: two-sided lighting then shades them as seen from opposite sides), and
+the connected components. The edges and components are those of the surface: vertices at
+one position count as one, as they do for the vertex normals (a cube stored with a vertex
+per face corner is closed)."""
 
 from __future__ import annotations
 

@@ -148,8 +148,9 @@ CHANNEL_MEANINGS = {
          "face's (its polygon's) for flat shading, turned towards the viewer on back faces; "
          "0 where nothing is drawn",
     "P": "the world-space surface point seen at the pixel's sample; 0 where nothing is drawn",
-    "id": "object (in the scene's order, from 0) and triangle (of the object's mesh after "
-          "triangulation, from 0), exact integers in float32; -1 where nothing is drawn",
+    "id": "object (in the scene's order, from 0) and triangle (of the object's mesh as read: "
+          "after triangulation and --drop-invalid, from 0), exact integers in float32; -1 "
+          "where nothing is drawn",
     "method": "the code of the method whose formula shaded the pixel (polyshade:methods): its "
               "object's, or phong where fast-phong fell back to exact Phong; -1 where nothing "
               "is drawn",
@@ -193,7 +194,7 @@ def data_channels(names: tuple[str, ...], frags: Fragments, sample_pixel: np.nda
             mine = np.flatnonzero(owner == k)
             if len(mine):
                 normals[:, mine] = shading_normals(mesh, local[mine], frags.select(mine),
-                                                   object_methods[k] == "flat")
+                                                   object_methods[k])
         normals *= np.where(frags.front, 1.0, -1.0).astype(np.float32)
         planes(normals, 0.0, CHANNEL_NAMES["normal"])
     if "position" in names:
@@ -209,20 +210,22 @@ def data_channels(names: tuple[str, ...], frags: Fragments, sample_pixel: np.nda
     return out
 
 
-def shading_normals(mesh: PreparedMesh, face: np.ndarray, frags: Fragments, flat: bool
+def shading_normals(mesh: PreparedMesh, face: np.ndarray, frags: Fragments, method: str
                     ) -> np.ndarray:
     """Unit shading normals (3, P) float32 of ``frags`` on faces ``face`` (P,) of ``mesh``,
-    as seen from the front: the face's (its polygon's) normal for ``flat`` shading, else
-    the vertex normals interpolated with the fragments' barycentrics and renormalized (the
-    face normal where they cancel)."""
-    if flat:
+    as seen from the front, as the shading ``method`` takes them: the face's (its
+    polygon's) normal for flat shading, else the vertex normals interpolated and
+    renormalized (the face normal where they cancel), in screen space for fast-phong (its
+    quadratics are), with the fragments' barycentrics for the others."""
+    if method == "flat":
         used, lookup = present(face, len(mesh.faces))
         if mesh.polygons is None:
             normal = mesh.face_normals[used]
         else:
             _, normal, _ = polygon_planes(mesh, used, np.zeros(3, dtype=np.float32))
         return normal[lookup[face]].T.astype(np.float32)
-    normals = interpolate_over_faces(mesh.vertex_normals.T, mesh.faces, face, frags.bary)
+    bary = frags.bary_screen if method == "fast-phong" else frags.bary
+    normals = interpolate_over_faces(mesh.vertex_normals.T, mesh.faces, face, bary)
     length = np.sqrt((normals * normals).sum(axis=0))
     cancel = length < 1e-6
     normals[:, cancel] = mesh.face_normals[face[cancel]].T

@@ -410,13 +410,15 @@ def winding_is_consistent(vertices: np.ndarray, faces: np.ndarray) -> bool:
     """Whether no two faces (F, 3) run an edge the same way, vertices (V, 3) at one
     position counting as one (as for the normals): on a consistently wound surface the two
     faces of an edge run it in opposite directions. False also where more than two faces
-    share an edge (some two of them then run it alike). The directed edges' exact keys go
-    through a bijective mix and ``distinct_hashes``: about 0.2 s for 10^6 faces."""
+    share an edge (some two of them then run it alike). One in-place sort of the directed
+    edges' exact keys: 0.3 s for igea_1m's 10^6 faces in a fresh process (a hash table,
+    ``distinct_hashes``, is as fast warm but pays up to twice that in page faults)."""
     labels, count = coincident_vertices(vertices)
     welded = np.take(labels, faces) if count < len(labels) else faces
     keys = (welded.ravel().astype(np.uint64) * np.uint64(count)
             + np.roll(welded, -1, axis=1).ravel().astype(np.uint64))
-    return distinct_hashes(_mix(keys))
+    keys.sort()
+    return not (keys[1:] == keys[:-1]).any()
 
 
 def welded_crease_normals(positions: np.ndarray, faces: np.ndarray, geometric: np.ndarray,
