@@ -183,7 +183,7 @@ CASES = [
          "2 vertices have non-finite coordinates (NaN or Inf; --drop-invalid"),
     Case(BAD, "NaN coordinates with --drop-invalid",
          text_file("n.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nv nan 0 0\nf 1 2 3\nf 1 2 4\n",
-                   "--drop-invalid"), 0, "dropped 1 faces using 1 vertices"),
+                   "--drop-invalid"), 0, "dropped 1 face using 1 vertex"),
     Case(BAD, "coordinates beyond 1e9",
          text_file("h.obj", "v 0 0 0\nv 1 0 0\nv 0 2e9 0\nf 1 2 3\n"), 2,
          "1 vertex has coordinates beyond +-1e+09"),

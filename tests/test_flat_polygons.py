@@ -97,3 +97,23 @@ def test_dropped_faces_keep_their_polygons(tmp_path):
     mesh = load_mesh(path, drop_invalid=True)
     assert mesh.polygons.tolist() == [1, 1, 2, 2]
     assert len(mesh.faces) == 4
+
+
+@pytest.mark.parametrize("suffix", [".obj", ".ply"])
+def test_drop_invalid_drops_a_polygon_whole_and_counts_polygons(tmp_path, suffix):
+    """A quad with one NaN corner goes whole, both triangles (not the half whose corners are
+    finite), and the warning counts it as the file's one face."""
+    rows = ["0 0 0", "1 0 0", "1 1 0", "nan 1 0", "2 0 0", "2 1 0"]
+    if suffix == ".obj":
+        text = "".join(f"v {r}\n" for r in rows) + "f 1 2 3 4\nf 2 5 6 3\n"
+    else:
+        text = ("ply\nformat ascii 1.0\nelement vertex 6\nproperty float x\nproperty float y\n"
+                "property float z\nelement face 2\nproperty list uchar int vertex_indices\n"
+                "end_header\n" + "".join(f"{r}\n" for r in rows) + "4 0 1 2 3\n4 1 4 5 2\n")
+    path = tmp_path / f"q{suffix}"
+    path.write_text(text)
+    mesh = load_mesh(path, drop_invalid=True)
+    assert len(mesh.faces) == 2 and mesh.polygons.tolist() == [1, 1]
+    assert mesh.warnings[-1] == (f"{path}: dropped 1 face using 1 vertex with non-finite or "
+                                 "huge coordinates (--drop-invalid)")
+    assert mesh.vertices[:, 0].min() == 1.0  # the first quad's other corners went with it

@@ -520,7 +520,7 @@ def test_drop_invalid_on_a_mesh_without_faces_or_with_unused_bad_vertices(tmp_pa
                      XYZ)
     mesh = load_mesh(path, drop_invalid=True)
     assert len(mesh.vertices) == 3 and mesh.warnings == (
-        f"{path}: dropped 1 unused vertices with non-finite or huge coordinates "
+        f"{path}: dropped 1 unused vertex with non-finite or huge coordinates "
         "(--drop-invalid)",)
     every = write_ply(tmp_path / "e.ply", ["0 0 0", "1 0 0", "nan 1 0"], ["3 0 1 2"], XYZ)
     assert load_error_dropping(every) == (f"{every}: every face uses invalid vertices or "

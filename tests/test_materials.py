@@ -147,3 +147,53 @@ def test_info_lists_the_materials_and_their_terms(two_materials):
                                    "matte": {"ka": 0.5, "ks": 0.0,
                                              "specular_color": [1.0, 1.0, 1.0], "ns": 3.0}}
     assert "materials: shiny, matte" in run_cli("info", str(two_materials)).stdout
+
+
+@pytest.mark.parametrize("shading", ["flat", "gouraud", "phong", "fast-phong"])
+def test_many_materials_shade_each_face_as_its_material_alone(tmp_path, shading):
+    """A smooth bumpy grid of quads cycling through five materials (two of them equal, so
+    four distinct): every pixel equals, bit for bit, the render of the same mesh with its
+    face's material on every face; the materials are shaded part by part
+    (``prepare.mesh_of_faces``), each on the faces it shows."""
+    from polyshade_cli.pipeline.render import load_meshes, prepare_objects, rasterize_view
+
+    n = 12
+    xs, ys = np.meshgrid(np.linspace(-1, 1, n + 1), np.linspace(-1, 1, n + 1))
+    zs = 0.15 * np.sin(3 * xs) * np.cos(2 * ys)
+    vertices = "".join(f"v {x} {y} {z}\n" for x, y, z in zip(xs.ravel(), ys.ravel(),
+                                                                zs.ravel(), strict=True))
+    names = ["a", "b", "c", "a2", "d"]
+    mtl = "".join(f"newmtl {m}\nKs {ks} {ks} {ks}\nNs {ns}\nKa {ka}\n" for m, ks, ns, ka in
+                  zip(names, (0.5, 0.9, 0.0, 0.5, 0.3), (10, 80, 5, 10, 300),
+                      (0.2, 0.4, 0.6, 0.2, 1.0), strict=True))
+    (tmp_path / "m.mtl").write_text(mtl)
+
+    def grid(material_of) -> str:
+        lines = []
+        for j in range(n):
+            for i in range(n):
+                a = j * (n + 1) + i + 1
+                lines += [f"usemtl {material_of(i, j)}", f"f {a} {a + 1} {a + n + 2} {a + n + 1}"]
+        return "mtllib m.mtl\n" + vertices + "\n".join(lines) + "\n"
+
+    def scene_of(path):
+        return Scene(objects=(SceneObject(mesh=path),),
+                     render=RenderSettings(width=90, height=70, shading=shading),
+                     camera=CameraSettings(elevation=35.0),
+                     lights=(Light("point", (0.3, 0.8, 1.5)),), ambient=(0.2, 0.2, 0.2))
+
+    cycle = (tmp_path / "cycle.obj")
+    cycle.write_text(grid(lambda i, j: names[(i + 2 * j) % len(names)]))
+    scene = scene_of(cycle)
+    mixed = render_scene(scene).image
+    objects = prepare_objects(scene, load_meshes(scene))
+    frags = rasterize_view(scene, objects).fragments
+    material = objects[0].face_materials[frags.face]
+    assert len(np.unique(material)) == 5
+    for index, name in enumerate(names):
+        alone = tmp_path / f"{name}.obj"
+        alone.write_text(grid(lambda i, j, name=name: name))
+        image = render_scene(scene_of(alone)).image.reshape(-1, 4)
+        mine = frags.pixel[material == index]
+        assert len(mine) > 50
+        np.testing.assert_array_equal(mixed.reshape(-1, 4)[mine], image[mine])

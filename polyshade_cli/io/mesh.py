@@ -299,6 +299,10 @@ def _drop_invalid(data: MeshData) -> MeshData:
     if not (out_of_range.any() or bad_vertex.any()):
         return data
     keep = ~(out_of_range | uses_bad)
+    if data.polygons is not None:  # a polygon of the file goes whole, not triangle by triangle
+        keep &= ~np.isin(data.polygons, data.polygons[~keep])
+        uses_bad = _whole_polygons(data.polygons, uses_bad)
+        out_of_range = _whole_polygons(data.polygons, out_of_range)
     kept = faces[keep]
     if len(faces) and not len(kept):
         raise InputError(f"{data.path}: every face uses invalid vertices or indices: nothing "
@@ -317,19 +321,36 @@ def _drop_invalid(data: MeshData) -> MeshData:
         warnings=(*data.warnings, warning))
 
 
+def _whole_polygons(polygons: np.ndarray, triangles: np.ndarray) -> np.ndarray:
+    """Mask (P',) of the polygons (numbered as in ``polygons`` (F,), each triangle's) of
+    which one triangle or more is in the mask ``triangles`` (F,): files count faces as
+    polygons."""
+    mask = np.zeros(int(polygons.max()) + 1 if len(polygons) else 0, dtype=bool)
+    mask[polygons[triangles]] = True
+    return mask
+
+
 def _dropped(uses_bad: np.ndarray, bad_vertex: np.ndarray, out_of_range: np.ndarray) -> str:
-    """What ``_drop_invalid`` dropped, from its masks of the faces (F,) using bad vertices,
-    of the bad vertices (V,) and of the faces (F,) with out-of-range indices."""
+    """What ``_drop_invalid`` dropped, from its masks of the faces (of the file: triangles or
+    polygons) using bad vertices, of the bad vertices (V,) and of the faces with
+    out-of-range indices."""
     parts = []
     if uses_bad.any():
-        parts.append(f"{int(uses_bad.sum())} faces using {int(bad_vertex.sum())} vertices with "
-                     "non-finite or huge coordinates")
-    if out_of_range.any():
-        parts.append(f"{int(out_of_range.sum())} faces with out-of-range vertex indices")
-    if not parts:  # only unused vertices were invalid
-        parts.append(f"{int(bad_vertex.sum())} unused vertices with non-finite or huge "
+        parts.append(f"{_counted(uses_bad.sum(), 'face')} using "
+                     f"{_counted(bad_vertex.sum(), 'vertex', 'vertices')} with non-finite or huge "
                      "coordinates")
+    if out_of_range.any():
+        parts.append(f"{_counted(out_of_range.sum(), 'face')} with out-of-range vertex indices")
+    if not parts:  # only unused vertices were invalid
+        parts.append(f"{_counted(bad_vertex.sum(), 'unused vertex', 'unused vertices')} with "
+                     "non-finite or huge coordinates")
     return " and ".join(parts)
+
+
+def _counted(n: int, one: str, many: str | None = None) -> str:
+    """``1 face``, ``2 faces``: a count with its noun."""
+    n = int(n)
+    return f"{n:,} {one if n == 1 else many or one + 's'}"
 
 
 def _validate(data: MeshData) -> None:

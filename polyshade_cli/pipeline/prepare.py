@@ -53,6 +53,30 @@ class PreparedMesh:
     materials: tuple[FileMaterial, ...] = ()
 
 
+def mesh_of_faces(mesh: PreparedMesh, faces: np.ndarray) -> tuple[PreparedMesh, np.ndarray]:
+    """The part of ``mesh`` made of the faces ``faces`` (n,) (ascending, distinct) and, for
+    a mesh with ``polygons``, the other triangles of their polygons (flat shading takes a
+    polygon's whole plane), with only the vertices they use; and the (n,) index of each of
+    ``faces`` in it. Its cost is that of the faces, not of the whole mesh: a mesh of many
+    materials is shaded part by part."""
+    kept = faces
+    if mesh.polygons is not None:  # a polygon's triangles are consecutive
+        polygons = np.unique(mesh.polygons[faces])
+        first = np.searchsorted(mesh.polygons, polygons, side="left")
+        count = np.searchsorted(mesh.polygons, polygons, side="right") - first
+        kept = np.repeat(first - np.cumsum(count) + count, count) + np.arange(int(count.sum()))
+    corners = mesh.faces[kept]
+    used, local = np.unique(corners, return_inverse=True)
+    part = PreparedMesh(
+        vertices=mesh.vertices[used], faces=local.reshape(corners.shape),
+        vertex_normals=mesh.vertex_normals[used], face_normals=mesh.face_normals[kept],
+        colors=None if mesh.colors is None else mesh.colors[used],
+        polygons=None if mesh.polygons is None else mesh.polygons[kept],
+        face_materials=None if mesh.face_materials is None else mesh.face_materials[kept],
+        materials=mesh.materials)
+    return part, np.searchsorted(kept, faces)
+
+
 def prepare_mesh(
     mesh: MeshData, transform: np.ndarray, crease_angle: float, recompute_normals: bool
 ) -> PreparedMesh:

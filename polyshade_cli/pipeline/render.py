@@ -27,7 +27,7 @@ from polyshade_cli.pipeline.composite import (
     depth_image,
     representative_fragments,
 )
-from polyshade_cli.pipeline.prepare import PreparedMesh, prepare_mesh
+from polyshade_cli.pipeline.prepare import PreparedMesh, mesh_of_faces, prepare_mesh
 from polyshade_cli.pipeline.raster.fragments import (
     Fragments,
     concatenate_fragments,
@@ -169,16 +169,20 @@ def set_up_objects(objects: list[PreparedMesh], camera: Camera, scene: Scene
     return setup, face_offsets, counts
 
 
-def object_materials(obj: SceneObject, mesh: PreparedMesh | MeshData) -> dict[int, Material]:
-    """The material of each of ``mesh``'s file materials (``face_materials`` index; -1: the
-    faces without one) on the object ``obj``: its own material with the file material's
-    terms (MTL Ka, Ks, Ns) for the fields the scene file and the command line did not give
-    (``SceneObject.material_given``)."""
-    out = {-1: obj.material}
-    for index, file_material in enumerate(mesh.materials):
+def object_materials(obj: SceneObject, mesh: PreparedMesh | MeshData
+                     ) -> tuple[list[Material], np.ndarray]:
+    """The distinct materials of the object ``obj`` with ``mesh``'s file materials, and a
+    (M + 1,) int64 table from ``face_materials`` + 1 (0: the faces without one) to them.
+    A face takes ``obj``'s own material with its file material's terms (MTL Ka, Ks, Ns)
+    for the fields the scene file and the command line did not give
+    (``SceneObject.material_given``). Files with thousands of materials usually differ in
+    ``Kd`` alone (a vertex colour): they make one material."""
+    distinct: dict[Material, int] = {obj.material: 0}
+    table = [0]
+    for file_material in mesh.materials:
         terms = {f: v for f, v in file_material.terms.items() if f not in obj.material_given}
-        out[index] = replace(obj.material, **terms)
-    return out
+        table.append(distinct.setdefault(replace(obj.material, **terms), len(distinct)))
+    return list(distinct), np.array(table, dtype=np.int64)
 
 
 def object_method(scene: Scene, k: int) -> ShadingMethod:
@@ -200,9 +204,9 @@ def shade_objects(frags: Fragments, face_offsets: np.ndarray, objects: list[Prep
     material, and the methods' reports (``RenderResult.shading_reports``)."""
     reports: dict[str, dict[str, int]] = {}
 
-    def shade(k: int, sub: Fragments, material: Material) -> np.ndarray:
+    def shade(k: int, sub: Fragments, mesh: PreparedMesh, material: Material) -> np.ndarray:
         method = object_method(scene, k)
-        colors, report = method.kernel(sub, objects[k], camera, lighting, material,
+        colors, report = method.kernel(sub, mesh, camera, lighting, material,
                                        method.options_of(scene.render))
         if report:
             add_reports(reports, {method.name: report})
@@ -214,24 +218,32 @@ def shade_objects(frags: Fragments, face_offsets: np.ndarray, objects: list[Prep
 
 def by_object_and_material(frags: Fragments, face_offsets: np.ndarray,
                            objects: list[PreparedMesh], scene: Scene,
-                           compute: Callable[[int, Fragments, Material], np.ndarray],
+                           compute: Callable[[int, Fragments, PreparedMesh, Material],
+                                             np.ndarray],
                            rows: int, dtype: type) -> np.ndarray:
-    """``compute(k, fragments, material)`` (rows, n) for the fragments of each object ``k``
-    (faces numbered in its mesh) and each of its materials (``object_materials``),
-    gathered into one (rows, P) array of ``dtype``. The usual case, one object of one
-    material, makes no selection and no scatter."""
+    """``compute(k, fragments, mesh, material)`` (rows, n) for the fragments of each object
+    ``k`` and each of its materials (``object_materials``), gathered into one (rows, P)
+    array of ``dtype``: ``mesh`` is the object's prepared mesh, or for an object of several
+    materials the part of it those fragments show (``prepare.mesh_of_faces``), the
+    fragments' faces numbered in it. The usual case, one object of one material, makes no
+    selection and no scatter."""
     def per_material(k: int, sub: Fragments) -> np.ndarray:
         if objects[k].face_materials is None:
-            return compute(k, sub, scene.objects[k].material)
-        materials = object_materials(scene.objects[k], objects[k])
-        group = np.take(objects[k].face_materials, sub.face)
-        present_groups = np.unique(group)
-        if len(present_groups) == 1:
-            return compute(k, sub, materials[int(present_groups[0])])
+            return compute(k, sub, objects[k], scene.objects[k].material)
+        materials, table = object_materials(scene.objects[k], objects[k])
+        group = np.take(table, np.take(objects[k].face_materials, sub.face) + 1)
+        if (group == group[0]).all():
+            return compute(k, sub, objects[k], materials[int(group[0])])
+        # one sort, then each material's fragments as one run, shaded on the part of the
+        # mesh they show: no pass over all fragments or all faces per material
+        order = np.argsort(group, kind="stable")
+        starts = np.flatnonzero(np.diff(group[order], prepend=-1))
         out = np.empty((rows, len(sub.face)), dtype=dtype)
-        for g in present_groups.tolist():
-            mask = group == g
-            out[:, mask] = compute(k, sub.select(mask), materials[g])
+        for run in np.split(order, starts[1:]):
+            faces, local = np.unique(sub.face[run], return_inverse=True)
+            part, index = mesh_of_faces(objects[k], faces)
+            frags = replace(sub.select(run), face=index[local])
+            out[:, run] = compute(k, frags, part, materials[int(group[run[0]])])
         return out
 
     if not len(frags.face):  # nothing drawn: nothing to compute
@@ -440,11 +452,11 @@ def pixel_method_codes(scene: Scene, objects: list[PreparedMesh], frags: Fragmen
     with the same lights, material and options as the shading."""
     lighting = scene_lighting(scene, camera)
 
-    def codes(k: int, sub: Fragments, material: Material) -> np.ndarray:
+    def codes(k: int, sub: Fragments, mesh: PreparedMesh, material: Material) -> np.ndarray:
         method = object_method(scene, k)
         if method.pixel_methods is None:
             return np.full((1, len(sub.face)), METHOD_CODES[method.name], dtype=np.int64)
-        names, index = method.pixel_methods(sub, objects[k], camera, lighting, material,
+        names, index = method.pixel_methods(sub, mesh, camera, lighting, material,
                                             method.options_of(scene.render))
         return np.array([METHOD_CODES[n] for n in names], dtype=np.int64)[index][None]
 
