@@ -131,21 +131,24 @@ def test_bad_terms_are_warnings_and_ignored(tmp_path):
     path.write_text(OBJ)
     mesh = load_mesh(path)
     library = tmp_path / "two.mtl"
-    assert f"{library}: material shiny: Ns is not a number in [0, 1e+06]; ignored" in \
-        mesh.warnings
+    assert f"{library}: material shiny: Ns is not one number; ignored" in mesh.warnings
     assert f"{library}: material shiny: Ks outside [0, 1]; ignored" in mesh.warnings
     assert [m.terms for m in mesh.materials] == [{}, {"ns": 3.0}]
     proc = run_cli("render", str(path), "-o", str(tmp_path / "x.png"), "--json")
-    assert proc.returncode == 0 and "Ns is not a number" in proc.stderr
+    assert proc.returncode == 0 and "Ns is not one number" in proc.stderr
 
 
 def test_info_lists_the_materials_and_their_terms(two_materials):
     proc = run_cli("info", str(two_materials), "--json")
     report = json.loads(proc.stdout)
-    shiny = {"ka": 0.3, "ks": 0.6, "specular_color": [1.0, 0.5, 0.0], "ns": 12.0}
+    shiny = {"Kd": [0.9, 0.5, 0.1], "ka": 0.3, "ks": 0.6, "specular_color": [1.0, 0.5, 0.0],
+             "ns": 12.0}
     assert report["materials"] == {"shiny": shiny,
-                                   "matte": {"ka": 0.5, "ks": 0.0,
+                                   "matte": {"Kd": [0.2, 0.4, 0.8], "ka": 0.5, "ks": 0.0,
                                              "specular_color": [1.0, 1.0, 1.0], "ns": 3.0}}
+    (two_materials.parent / "two.mtl").write_text("newmtl shiny\nKd 1 0 0\n")
+    report = json.loads(run_cli("info", str(two_materials), "--json").stdout)
+    assert report["materials"] == {"shiny": {"Kd": [1.0, 0.0, 0.0]}, "matte": {}}
     assert "materials: shiny, matte" in run_cli("info", str(two_materials)).stdout
 
 
@@ -197,3 +200,55 @@ def test_many_materials_shade_each_face_as_its_material_alone(tmp_path, shading)
         mine = frags.pixel[material == index]
         assert len(mine) > 50
         np.testing.assert_array_equal(mixed.reshape(-1, 4)[mine], image[mine])
+
+
+def test_mtl_problems_are_one_line_each_naming_the_materials(tmp_path):
+    """Bad statements: 1 or 3 numbers spelled in ASCII for colours, one number for Ns, each
+    problem one line per library however often it occurs (the materials named, five at
+    most); materials defined twice and used materials no library defines are said; a
+    Latin-1 name matches in the OBJ and the MTL alike."""
+    names = [f"m{k}" for k in range(8)]
+    mtl = "".join(f"newmtl {m}\nKs 2 2 2\nKs 2 2 2\n" for m in names)
+    mtl += ("newmtl a\nKs 0.2 0.8\nKa 1 1 1 1\nNs\nNs 5 extra\nKd 0_1 0 0\n"
+            "Ka \u0663 0 0\nnewmtl a\nKd 0.5 0.5 0.5\n")
+    (tmp_path / "p.mtl").write_bytes(mtl.encode() + "newmtl caf\xe9\nKs 0.5\n".encode("latin-1"))
+    obj = "mtllib p.mtl\nv 0 0 0\nv 1 0 0\nv 0 1 0\n"
+    obj += "".join(f"usemtl {m}\nf 1 2 3\n" for m in [*names, "a", "nosuch"])
+    path = tmp_path / "p.obj"
+    path.write_bytes(obj.encode() + "usemtl caf\xe9\nf 1 2 3\n".encode("latin-1"))
+    mesh = load_mesh(path)
+    library = tmp_path / "p.mtl"
+    assert mesh.warnings == (
+        f"{library}: materials m0, m1, m2, m3, m4 and 3 more: Ks outside [0, 1]; ignored",
+        f"{library}: material a: Ks is not 1 or 3 numbers; ignored",
+        f"{library}: material a: Ka is not 1 or 3 numbers; ignored",
+        f"{library}: material a: Ns is not one number; ignored",
+        f"{library}: material a: Kd is not 1 or 3 numbers; ignored",
+        f"{library}: material a: defined again (the later statements replace the earlier)",
+        f"{path}: no material library defines material nosuch; the scene's material is used",
+        f"{path}: materials without a Kd colour: m0, m1, m2, m3, m4, m5, m6, m7, caf\xe9",
+    )
+    by_name = {m.name: m.terms for m in mesh.materials}
+    assert by_name["caf\xe9"] == {"ks": 0.5, "specular_color": (1.0, 1.0, 1.0)}
+    assert by_name["a"] == {} and by_name["m0"] == {}
+
+
+@pytest.mark.parametrize("rows, warning", [
+    (["0 0 0 1 0.5 0", "1 0 0 0 1 0", "0 1 0 a b c"], "that are not numbers; ignored"),
+    (["0 0 0 1 0.5 0", "1 0 0 0 1 0", "0 1 0 0_1 0 0"], "that are not numbers; ignored"),
+    (["0 0 0 1 0.5", "1 0 0 0 1", "0 1 0 1 1"], "v lines of 5 numbers (neither x y z [w] nor"),
+    (["0 0 0 1 1 1 1", "1 0 0 1 1 1 1", "0 1 0 1 1 1 1"], "v lines of 7 numbers"),
+    (["0 0 0 1 2 0", "1 0 0 0 1 0", "0 1 0 1 1 1"], "vertex colours outside [0, 1]; ignored"),
+])
+def test_bad_vertex_colours_are_one_warning(tmp_path, rows, warning):
+    path = tmp_path / "c.obj"
+    path.write_text("".join(f"v {r}\n" for r in rows) + "f 1 2 3\n")
+    mesh = load_mesh(path)
+    assert mesh.colors is None and len(mesh.warnings) == 1 and warning in mesh.warnings[0]
+
+
+def test_a_w_coordinate_is_not_a_colour(tmp_path):
+    path = tmp_path / "w.obj"
+    path.write_text("v 0 0 0 1\nv 1 0 0 1\nv 0 1 0 1\nf 1 2 3\n")
+    mesh = load_mesh(path)
+    assert mesh.colors is None and mesh.warnings == ()

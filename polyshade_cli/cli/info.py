@@ -36,7 +36,8 @@ def mesh_report(mesh: MeshData) -> dict:
         "bounds": [lo.tolist(), hi.tolist()],
         "normals": mesh.normals is not None,
         "colors": mesh.colors is not None,
-        "materials": {m.name: m.terms for m in mesh.materials},
+        "materials": {m.name: ({} if m.kd is None else {"Kd": list(m.kd)}) | m.terms
+                      for m in mesh.materials},
         "degenerate_triangles": int((~face_normals(vertices, faces).any(axis=1)).sum()),
         "boundary_edges": boundary,
         "non_manifold_edges": non_manifold,

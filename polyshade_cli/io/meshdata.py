@@ -11,17 +11,19 @@ import numpy as np
 @dataclass(frozen=True)
 class FileMaterial:
     """A material of a mesh file (an OBJ's MTL ``newmtl``), as the scene's ``Material``
-    fields it gives (``ka``, ``ks``, ``specular_color``, ``ns``); its ``Kd`` is in the
-    mesh's vertex colours.
+    fields it gives (``ka``, ``ks``, ``specular_color``, ``ns``) and its ``Kd``, which the
+    mesh's vertex colours hold.
 
     Attributes
     ----------
     name : the material's name.
     terms : the ``Material`` fields it sets, by field name.
+    kd : its ``Kd`` colour, or None.
     """
 
     name: str
     terms: dict[str, object]
+    kd: tuple[float, float, float] | None = None
 
 
 @dataclass(frozen=True)
@@ -52,7 +54,7 @@ class MeshData:
         The material of each face, an index into ``materials`` (-1: none); None when no
         material of the file sets a term.
     materials : tuple of FileMaterial
-        The file's materials that faces use, by index.
+        The file's materials that faces use, by index (``face_materials``).
     warnings : tuple of str
         Problems that did not stop the reading (a missing material library, dropped faces,
         stored normals that are not finite), one line each naming the file.

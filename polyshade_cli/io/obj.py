@@ -112,11 +112,12 @@ def read_obj(path: Path, raw: bytes) -> MeshData:
     has_normals = bool((corner_vn >= 0).any())
     corner_mtl = (_corner_materials(switches, corner_line) if use_colors or terms
                   else np.zeros_like(corner_v))
-    face_materials, file_materials = None, ()
+    file_materials = tuple(FileMaterial(name, terms.get(name, {}), kd.get(name))
+                           for name in materials)
+    face_materials = None
     if terms:  # a face's material is its polygon's first corner's
         first_corner = np.cumsum(sizes) - sizes
         face_materials = np.repeat(corner_mtl[first_corner], sizes - 2)
-        file_materials = tuple(FileMaterial(name, terms.get(name, {})) for name in materials)
     unique, inverse = _distinct_triples(corner_v, np.maximum(corner_vn + 1, 0) * has_normals,
                                         corner_mtl + 1)
     vertices = v[unique[:, 0]]
@@ -191,19 +192,31 @@ def _vertex_colors(path: Path, lines: list[str], at: np.ndarray, warnings: list[
                    ) -> np.ndarray | None:
     """The linear colours (N, 3) float32 of the ``v x y z r g b`` lines ``at`` (N,): the
     extension MeshLab and others write, sRGB-encoded values in [0, 1] (PLY's 8-bit colours
-    scaled), decoded as PLY's are; None when the first ``v`` line has no colour. Colours on
-    some lines only, or outside [0, 1], are a warning and ignored."""
-    if not len(at) or len(_uncommented(lines[at[0]]).split()) != 7:
+    scaled), decoded as PLY's are; None when the first ``v`` line has no colour (3 numbers,
+    or 4: x y z w). Colours on some lines only, numbers that are not colours (5, or more
+    than 6), colours that are not numbers or lie outside [0, 1] are a warning and
+    ignored."""
+    numbers = len(_uncommented(lines[at[0]]).split()) - 1 if len(at) else 3
+    if numbers in (3, 4):
+        return None
+    if numbers != 6:
+        warnings.append(f"{path}: v lines of {numbers} numbers (neither x y z [w] nor "
+                        "x y z r g b): the numbers after x y z are ignored")
         return None
     words, counts = _words(lines, at, 1)
     if not (counts == 6).all():
         warnings.append(f"{path}: vertex colours (v x y z r g b) on some vertices only; "
                         "ignored")
         return None
+    colours = words.reshape(-1, 6)[:, 3:].reshape(-1)
     try:
-        rgb = words.reshape(-1, 6)[:, 3:].astype(np.float64)
+        if _unplain(colours) is not None:
+            raise ValueError
+        rgb = colours.astype(np.float64).reshape(-1, 3)
     except ValueError:
-        rgb = np.full((len(at), 3), np.nan)
+        warnings.append(f"{path}: vertex colours (v x y z r g b) that are not numbers; "
+                        "ignored")
+        return None
     if not ((rgb >= 0.0) & (rgb <= 1.0)).all():
         warnings.append(f"{path}: vertex colours outside [0, 1]; ignored")
         return None
@@ -454,24 +467,44 @@ def _material_terms(path: Path, libraries: list[str], used: dict[str, int],
                     ) -> tuple[dict[str, tuple[float, float, float]], dict[str, dict]]:
     """``Kd`` of the ``used`` materials in the OBJ's ``libraries`` (resolved against its
     folder), by name, and the ``Material`` fields their ``Ka``, ``Ks`` and ``Ns`` give
-    (``_material_fields``), by name; a library that is missing or not a regular file, and
-    texture maps, become ``warnings`` (appended to); the libraries read and the existing
-    texture files they reference are appended to ``sources``."""
+    (``_material_fields``), by name. A library that is missing or not a regular file,
+    texture maps, bad values (one line per library and problem, naming the materials),
+    materials defined twice and used materials no library defines become ``warnings``
+    (appended to); the libraries read and the existing texture files they reference are
+    appended to ``sources``."""
     kd: dict[str, tuple[float, float, float]] = {}
     terms: dict[str, dict] = {}
     textures: set[str] = set()
+    defined: set[str] = set()
+    problems: dict[tuple[Path, str], dict[str, None]] = {}
+    read_any = False
     for name in libraries:
         library = path.parent / name
         text = _library_text(path, name, library, warnings)
         if text is not None:
+            read_any = True
             sources.append(library)
-            textures |= _read_library(library, text, used, kd, terms, warnings, sources)
+            textures |= _read_library(library, text, used, kd, terms, defined, problems,
+                                      sources)
+    for (library, problem), names in problems.items():
+        warnings.append(f"{library}: {_listed(list(names), 'material')}: {problem}")
     if textures:
         warnings.append(f"{path}: texture maps are not applied ({', '.join(sorted(textures))})")
-    missing = sorted(set(used) - set(kd))
+    undefined = [m for m in used if m not in defined]
+    if read_any and undefined:
+        warnings.append(f"{path}: no material library defines "
+                        f"{_listed(undefined, 'material')}; the scene's material is used")
+    missing = [m for m in used if m in defined and m not in kd]
     if kd and missing:
         warnings.append(f"{path}: materials without a Kd colour: {', '.join(missing)}")
     return kd, terms
+
+
+def _listed(names: list[str], noun: str, shown: int = 5) -> str:
+    """``material a``, ``materials a, b, c and 12 more``."""
+    head = ", ".join(names[:shown])
+    more = f" and {len(names) - shown} more" if len(names) > shown else ""
+    return f"{noun}{'s' if len(names) > 1 else ''} {head}{more}"
 
 
 def _library_text(path: Path, name: str, library: Path, warnings: list[str]) -> str | None:
@@ -486,19 +519,25 @@ def _library_text(path: Path, name: str, library: Path, warnings: list[str]) -> 
         warnings.append(f"{path}: material library {name} is not a regular file; ignored")
         return None
     try:
-        return library.read_bytes().decode("utf-8", errors="replace")
+        raw = library.read_bytes()
     except OSError as exc:
         warnings.append(f"{path}: cannot read material library {name}: {exc.strerror}")
         return None
+    try:  # decoded as the OBJ is, so that names in either code page match
+        return raw.decode("utf-8")
+    except UnicodeDecodeError:
+        return raw.decode("latin-1")
 
 
 def _read_library(library: Path, text: str, used: dict[str, int],
                   kd: dict[str, tuple[float, float, float]], terms: dict[str, dict],
-                  warnings: list[str], sources: list[Path]) -> set[str]:
-    """Add the ``Kd`` of the ``used`` materials of the MTL ``text`` to ``kd`` and the
-    fields their ``Ka``, ``Ks`` and ``Ns`` give to ``terms``; a bad value is a warning; the
-    texture files of those materials that exist are appended to ``sources``. Returns the
-    texture-map keywords of those materials."""
+                  defined: set[str], problems: dict[tuple[Path, str], dict[str, None]],
+                  sources: list[Path]) -> set[str]:
+    """Add the ``Kd`` of the ``used`` materials of the MTL ``text`` to ``kd``, the fields
+    their ``Ka``, ``Ks`` and ``Ns`` give to ``terms`` and their names to ``defined``; bad
+    values and repeated definitions go to ``problems`` (by library and problem, the
+    materials); the texture files of those materials that exist are appended to
+    ``sources``. Returns the texture-map keywords of those materials."""
     textures = set()
     current = None
     for line in text.splitlines():
@@ -507,14 +546,22 @@ def _read_library(library: Path, text: str, used: dict[str, int],
             continue
         if words[0] == "newmtl":
             current = " ".join(words[1:])
-        elif words[0] == "Kd" and current in used and len(words) >= 2:
-            rgb = _kd(library, current, words, warnings)
-            if rgb is not None:
-                kd[current] = rgb
-        elif words[0] in ("Ka", "Ks", "Ns") and current in used and len(words) >= 2:
-            fields = _material_fields(library, current, words, warnings)
-            terms.setdefault(current, {}).update(fields)
-        elif words[0].lower().startswith("map_") and current in used:
+            if current in used:
+                if current in defined:
+                    problems.setdefault((library, "defined again (the later statements "
+                                         "replace the earlier)"), {})[current] = None
+                defined.add(current)
+        elif current not in used:
+            continue
+        elif words[0] in ("Kd", "Ka", "Ks", "Ns"):
+            value, problem = _mtl_value(words)
+            if problem is not None:
+                problems.setdefault((library, problem), {})[current] = None
+            elif words[0] == "Kd":
+                kd[current] = value
+            else:
+                terms.setdefault(current, {}).update(_material_fields(words[0], value))
+        elif words[0].lower().startswith("map_"):
             textures.add(words[0])
             texture = library.parent / words[-1]  # options such as -s 1 1 1 come first
             if len(words) > 1 and file_status(texture).regular:
@@ -522,44 +569,37 @@ def _read_library(library: Path, text: str, used: dict[str, int],
     return textures
 
 
-def _kd(library: Path, material: str, words: list[str], warnings: list[str]
-        ) -> tuple[float, float, float] | None:
-    """The colour of a ``Kd`` (or ``Ka``, ``Ks``) statement ``words`` of ``material``, or
-    None with a warning if it is not 3 numbers in [0, 1] (``Kd r`` means ``Kd r r r``)."""
-    key = words[0]
-    try:
-        rgb = tuple(float(x) for x in (words[1:4] if len(words) >= 4 else words[1:2] * 3))
-    except ValueError:
-        warnings.append(f"{library}: material {material}: {key} is not 3 numbers; ignored")
-        return None
-    if all(np.isfinite(rgb)) and all(0.0 <= c <= 1.0 for c in rgb):
-        return rgb
-    warnings.append(f"{library}: material {material}: {key} outside [0, 1]; ignored")
-    return None
-
-
-def _material_fields(library: Path, material: str, words: list[str], warnings: list[str]
-                     ) -> dict[str, object]:
-    """The ``Material`` fields an MTL ``Ka``, ``Ks`` or ``Ns`` statement ``words`` gives (none,
-    with a warning, for a bad value). The model's ambient and specular terms are a weight
-    times a colour: ``Ka`` gives ``ka``, its largest component (the ambient term takes the
-    diffuse colour); ``Ks`` gives ``ks``, its largest component, and ``specular_color``, Ks
-    divided by it, so that their product is Ks; ``Ns`` (in [0, 1e6]) gives ``ns``."""
-    if words[0] == "Ns":
-        try:
-            ns = float(words[1])
-        except ValueError:
-            ns = float("nan")
+def _mtl_value(words: list[str]) -> tuple[object, str | None]:
+    """The value of an MTL ``Kd``, ``Ka``, ``Ks`` (1 or 3 numbers in [0, 1]: ``Kd r``
+    means ``Kd r r r``) or ``Ns`` (one number in [0, 1e6]) statement ``words``, and None;
+    or None and the problem. Numbers are spelled in ASCII, as in the OBJ; ``spectral`` and
+    ``xyz`` colours are not read."""
+    key, values = words[0], words[1:]
+    if key == "Ns":
+        if len(values) != 1 or not _is_number(values[0]):
+            return None, "Ns is not one number; ignored"
+        ns = float(values[0])
         if not 0.0 <= ns <= MAX_EXPONENT:
-            warnings.append(f"{library}: material {material}: Ns is not a number in "
-                            f"[0, {MAX_EXPONENT:g}]; ignored")
-            return {}
-        return {"ns": ns}
-    rgb = _kd(library, material, words, warnings)
-    if rgb is None:
-        return {}
-    top = max(rgb)
-    if words[0] == "Ka":
+            return None, f"Ns outside [0, {MAX_EXPONENT:g}]; ignored"
+        return ns, None
+    if len(values) not in (1, 3) or not all(_is_number(v) for v in values):
+        return None, f"{key} is not 1 or 3 numbers; ignored"
+    rgb = tuple(float(v) for v in values * (3 // len(values)))
+    if not all(0.0 <= c <= 1.0 for c in rgb):
+        return None, f"{key} outside [0, 1]; ignored"
+    return rgb, None
+
+
+def _material_fields(key: str, value: object) -> dict[str, object]:
+    """The ``Material`` fields an MTL ``Ka``, ``Ks`` or ``Ns`` of ``value`` (``_mtl_value``)
+    gives. The model's ambient and specular terms are a weight times a colour: ``Ka`` gives
+    ``ka``, its largest component (the ambient term takes the diffuse colour); ``Ks`` gives
+    ``ks``, its largest component, and ``specular_color``, Ks divided by it, so that their
+    product is Ks; ``Ns`` gives ``ns``."""
+    if key == "Ns":
+        return {"ns": value}
+    top = max(value)
+    if key == "Ka":
         return {"ka": top}
-    color = tuple(c / top for c in rgb) if top > 0 else (1.0, 1.0, 1.0)
+    color = tuple(c / top for c in value) if top > 0 else (1.0, 1.0, 1.0)
     return {"ks": top, "specular_color": color}
