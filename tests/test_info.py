@@ -142,3 +142,15 @@ def test_render_warns_of_inconsistent_winding_with_infos_count(tmp_path):
     for args in ([str(bad), "--shading", "flat"], [str(good)]):
         proc = run_cli("render", *args, "-o", out, "--resolution", "64,48")
         assert proc.returncode == 0 and "warning" not in proc.stderr
+
+
+def test_info_takes_drop_invalid_as_its_error_suggests(tmp_path):
+    """The error for NaN coordinates suggests --drop-invalid; info has it too and then
+    reports the rest of the mesh with the warning."""
+    path = tmp_path / "nan.obj"
+    path.write_text("v 0 0 0\nv 1 0 0\nv 0 1 0\nv nan 0 1\nf 1 2 3\nf 1 2 4\n")
+    refused = run_cli("info", str(path))
+    assert refused.returncode == 2 and "--drop-invalid" in refused.stderr
+    report = json.loads(run_cli("info", str(path), "--drop-invalid", "--json").stdout)
+    assert report["triangles"] == 1 and len(report["warnings"]) == 1
+    assert "dropped 1 face using 1 vertex" in report["warnings"][0]

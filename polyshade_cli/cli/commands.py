@@ -260,11 +260,12 @@ def load_new_meshes(scene: Scene, meshes: dict[Path, MeshData], smooth: set[Path
                 type=click.Path(path_type=Path, dir_okay=True))
 @click.option("--json", "as_json", is_flag=True,
               help="Print a JSON report on stdout (a list of them for several meshes).")
-def info(inputs: tuple[Path, ...], as_json: bool) -> None:
-    """Describe each MESH (.obj, .ply, .stl, .off) as render reads it: vertices, triangles,
-    bounds, stored normals and colours, degenerate triangles, boundary, non-manifold and
-    inconsistently wound edges, connected components."""
-    reports = [mesh_report(load_mesh(path)) for path in inputs]
+@click.option("--drop-invalid", is_flag=True, help=schema.BY_NAME["drop_invalid"].help)
+def info(inputs: tuple[Path, ...], as_json: bool, drop_invalid: bool) -> None:
+    """Describe each MESH (.obj, .ply, .stl, .off) as render reads it: vertices, triangles
+    and polygons, bounds, stored normals and colours, materials, degenerate triangles,
+    boundary, non-manifold and inconsistently wound edges, connected components."""
+    reports = [mesh_report(load_mesh(path, drop_invalid=drop_invalid)) for path in inputs]
     if as_json:
         click.echo(json.dumps(reports[0] if len(reports) == 1 else reports))
         return
