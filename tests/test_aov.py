@@ -159,3 +159,14 @@ def test_data_channels_need_an_exr(scene_file, tmp_path, suffix):
         assert proc.returncode == 2 and not out.exists()
         assert proc.stderr.splitlines() == [
             f"polyshade: error: --aov: applies to .exr outputs only, not {suffix}"]
+
+
+def test_repeated_aov_lists_add_up(scene_file, tmp_path):
+    """``--aov normal --aov id,normal`` is ``--aov normal,id``, as --shading lists add up."""
+    out = tmp_path / "x.exr"
+    proc = run_cli("render", str(scene_file), "-o", str(out), "--aov", "normal", "--aov",
+                   "id,normal")
+    assert proc.returncode == 0, proc.stderr
+    names = oiio.ImageBuf(str(out)).spec().channelnames
+    assert set(names) == {"R", "G", "B", "A", "Z", "N.X", "N.Y", "N.Z", "id.object",
+                          "id.triangle"}

@@ -103,6 +103,8 @@ def render(ctx: click.Context, inputs: tuple[str, ...], output: tuple[str, ...],
                                "template makes several images)", ctx)
     template = parse_template(output[0])
     shadings = list(dict.fromkeys(name for names in given.pop("shading", ()) for name in names))
+    if "aov" in given:  # repeated lists add up, as --shading's
+        given["aov"] = tuple(dict.fromkeys(name for names in given["aov"] for name in names))
     scenes = [read_input(Path(src)) for src in inputs]
     scenes = [replace(s, render=replace(s.render, threads=opts["threads"])) for s in scenes]
     plan = plan_images(inputs, scenes, given, shadings, template)

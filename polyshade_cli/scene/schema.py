@@ -242,7 +242,7 @@ SETTINGS: tuple[Setting, ...] = (
     Setting("aov", "render", "aov", ChannelList(),
             "EXR data channels beside R, G, B, A and Z: depth (Z), normal (N.X, N.Y, N.Z), "
             "position (P.X, P.Y, P.Z), id (id.object, id.triangle), method; comma-separated, "
-            "all for every one.", flag="--aov"),
+            "all for every one; repeatable, the lists add up.", flag="--aov", multiple=True),
     Setting("no_background", "render", "transparent", Flag(),
             "Transparent background (alpha 0).", toml="no_background", flag="--no-background"),
     Setting("camera_position", "camera", "position", POSITION, "Camera position (world).",
