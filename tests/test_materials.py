@@ -239,6 +239,7 @@ def test_mtl_problems_are_one_line_each_naming_the_materials(tmp_path):
     (["0 0 0 1 0.5", "1 0 0 0 1", "0 1 0 1 1"], "v lines of 5 numbers (neither x y z [w] nor"),
     (["0 0 0 1 1 1 1", "1 0 0 1 1 1 1", "0 1 0 1 1 1 1"], "v lines of 7 numbers"),
     (["0 0 0 1 2 0", "1 0 0 0 1 0", "0 1 0 1 1 1"], "vertex colours outside [0, 1]; ignored"),
+    (["0 0 0 1 1 1", "1 0 0", "0 1 0 1 1 1"], "on some vertices only; ignored"),
 ])
 def test_bad_vertex_colours_are_one_warning(tmp_path, rows, warning):
     path = tmp_path / "c.obj"
