@@ -603,6 +603,59 @@ def samples_section(tmp: Path, repeats: int) -> str:
                      "render / N = 1", "peak RSS 1920x1080 (MB)", "RSS / N = 1"], rows))
 
 
+def many_materials_obj(tmp: Path, materials: int, distinct_ns: bool) -> Path:
+    """A 200 x 200 grid of quads, face k with ``usemtl m(k mod materials)``; the MTL gives
+    every material its own Kd and, if ``distinct_ns``, its own Ns (else one Ks and Ns)."""
+    n = 200
+    lines = ["mtllib m.mtl"]
+    lines += [f"v {i} {j} 0" for j in range(n + 1) for i in range(n + 1)]
+    for k in range(n * n):
+        a = (k // n) * (n + 1) + k % n + 1
+        lines += [f"usemtl m{k % materials}", f"f {a} {a + 1} {a + n + 2} {a + n + 1}"]
+    (tmp / "m.mtl").write_text("".join(
+        f"newmtl m{m}\nKd {m % 7 / 7:.3f} 0.5 0.5\nKs 0.2 0.2 0.2\n"
+        + (f"Ns {10 + m}\n" if distinct_ns else "Ns 40\n") for m in range(materials)))
+    path = tmp / f"materials-{materials}-{distinct_ns}.obj"
+    path.write_text("\n".join(lines) + "\n")
+    return path
+
+
+def checks_section(tmp: Path, repeats: int) -> str:
+    """What files of many materials cost to shade (the shade stage of ``polyshade render``,
+    256 x 256), and the winding check on igea_1m (``normals.winding_is_consistent``) in a
+    fresh process."""
+    exe = str(Path(sys.executable).with_name("polyshade"))
+    rows = []
+    for materials, distinct in ((1, False), (20000, False), (1000, True), (20000, True)):
+        what = "distinct Ns" if distinct else "Kd alone differs" if materials > 1 else "one"
+        path = many_materials_obj(tmp, materials, distinct)
+        for shading in ("phong", "fast-phong"):
+            shade = statistics.median(
+                json.loads(measured([exe, "render", str(path), "-o", str(tmp / "m.png"),
+                                     "--resolution", "256,256", "--shading", shading,
+                                     "--json", "--quiet"])[2])["timings_s"]["shade"]
+                for _ in range(max(1, repeats // 2)))
+            noun = "materials" if materials > 1 else "material"
+            rows.append([f"{materials:,} {noun} ({what})", shading, shade])
+    text = ("## Checks and materials\n\nShade stage (s) of `polyshade render GRID.obj -o x.png "
+            "--resolution 256,256` for a 200 x 200 grid of quads cycling through N "
+            "materials (`many_materials_obj`): materials that end up equal are shaded "
+            "together, distinct ones part by part on the faces they show.\n\n"
+            + table(["file", "method", "shade (s)"], rows))
+    if (SHARED / "igea_1m.ply").is_file():
+        code = ("import sys, time; from pathlib import Path; "
+                "from polyshade_cli.io.mesh import load_mesh; "
+                "from polyshade_cli.pipeline.normals import winding_is_consistent; "
+                "m = load_mesh(Path(sys.argv[1])); t = time.perf_counter(); "
+                "winding_is_consistent(m.vertices, m.faces); print(time.perf_counter() - t)")
+        times = [float(subprocess.run([sys.executable, "-c", code, str(SHARED / "igea_1m.ply")],
+                                      capture_output=True, text=True, check=True).stdout)
+                 for _ in range(3)]
+        text += ("\n\nThe winding check of igea_1m (10^6 faces) in a fresh process, 3 runs: "
+                 + ", ".join(f"{t:.3f}" for t in times) + " s.")
+    return text
+
+
 def ab_section(tmp: Path, repeats: int, base: str) -> str:
     """Issue 14's targets, this working tree against commit ``base``, interleaved run by
     run (base, then new, ``repeats`` times): in-process prepare and render (raster + shade,
@@ -763,7 +816,7 @@ def main() -> None:
             sections.append(ab_section(Path(tmp), max(args.repeats, 7), args.base))
             print(sections[-1] + "\n", flush=True)
         for make in (batch_section, renders_section, whole_process_section, png_section,
-                     samples_section, large_image_section,
+                     samples_section, checks_section, large_image_section,
                      adversarial_section, methods_section, fast_phong_section, threads_section,
                      scaling_section, stages_section):
             print(f"# {make.__name__}", file=sys.stderr)

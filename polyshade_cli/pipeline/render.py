@@ -169,7 +169,7 @@ def set_up_objects(objects: list[PreparedMesh], camera: Camera, scene: Scene
     return setup, face_offsets, counts
 
 
-def object_materials(obj: SceneObject, mesh: PreparedMesh | MeshData
+def object_materials(obj: SceneObject, mesh: PreparedMesh
                      ) -> tuple[list[Material], np.ndarray]:
     """The distinct materials of the object ``obj`` with ``mesh``'s file materials, and a
     (M + 1,) int64 table from ``face_materials`` + 1 (0: the faces without one) to them.
