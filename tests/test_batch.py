@@ -28,6 +28,7 @@ from polyshade_cli.cli.plan import parse_template
 from polyshade_cli.cli.progress import bar_line
 from polyshade_cli.errors import InputError
 from polyshade_cli.io.writer import BackgroundWriter
+from polyshade_cli.shading import METHODS
 
 SMALL = ("--resolution", "40,30")
 
@@ -55,7 +56,7 @@ def nothing_written(folder: Path, before: set[str]) -> bool:
 
 
 def test_a_batch_is_byte_identical_to_single_renders_and_its_json_matches(tmp_path, meshes):
-    """2 meshes x 4 shadings x 3 turntable views: 24 files, each the bytes of its single
+    """2 meshes x every shading x 3 turntable views: one file each, the bytes of its single
     render at the view's azimuth; one JSON record per image, with the totals."""
     proc = run_cli("render", *map(str, meshes), "-o",
                    str(tmp_path / "out" / "{model}-{shading}-{view}.png"), "--shading", "all",
@@ -64,9 +65,10 @@ def test_a_batch_is_byte_identical_to_single_renders_and_its_json_matches(tmp_pa
     assert (proc.returncode, proc.stderr) == (0, "")
     report = json.loads(proc.stdout)
     records = report["renders"]
-    assert report["images"] == len(records) == 24
-    assert len(list((tmp_path / "out").iterdir())) == 24
-    methods = ["flat", "gouraud", "phong", "fast-phong"]
+    images = 2 * len(METHODS) * 3
+    assert report["images"] == len(records) == images
+    assert len(list((tmp_path / "out").iterdir())) == images
+    methods = list(METHODS)
     expected = [(m.stem, s, k) for m in meshes for k in range(3) for s in methods]
     assert [(Path(r["input"]).stem, r["shading"], r["view"]) for r in records] == expected
     for stage in ("load", "prepare", "raster", "shade", "write"):

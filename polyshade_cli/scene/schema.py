@@ -317,6 +317,11 @@ SETTINGS: tuple[Setting, ...] = (
             "fast-phong: shade a triangle with exact Phong where its estimated error exceeds "
             "this fraction of full intensity; inf shows the raw method.",
             toml="fps_tolerance", flag="--fps-tolerance", shown_default="1/255"),
+    Setting("tolerance", "render", "tolerance", Number(0.0, 255.0),
+            "auto: the largest difference from the --shading phong image allowed at any "
+            "pixel, in 8-bit levels (linear values times 255); fast-phong: its fallback "
+            "tolerance in levels (--fps-tolerance L/255).", toml="tolerance",
+            flag="--tolerance", conflicts=("fast_phong_tolerance",), shown_default="1"),
     Setting("fast_phong_eval", "render", "fast_phong_eval", Choice(FAST_PHONG_EVALUATIONS),
             "fast-phong: evaluate the quadratics directly, or by forward differences along "
             "scan lines (two float32 additions per pixel).", toml="fps_eval",

@@ -60,6 +60,15 @@ def shade_flat(frags: Fragments, mesh: PreparedMesh, camera: Camera, lighting: L
     n-gon of the file (``mesh.polygons``), that polygon (``polygon_planes``): its triangles
     show one value, as the text's constant-intensity shading gives each polygon."""
     faces, lookup = present(frags.face, len(mesh.faces))
+    intensity = flat_colors(faces, face_sides(frags, lookup, len(faces)), mesh, camera,
+                            lighting, material)
+    return np.take(intensity, lookup[frags.face], axis=1), {}
+
+
+def flat_colors(faces: np.ndarray, sides: np.ndarray, mesh: PreparedMesh, camera: Camera,
+                lighting: Lighting, material: Material) -> np.ndarray:
+    """``shade_flat``'s colours (3, n) float32 of the faces ``faces`` (n,) seen from the
+    sides ``sides`` (n,) (+1 front, -1 back: ``face_sides``)."""
     od = diffuse_colors(mesh, material)
     if mesh.polygons is None:
         corners = mesh.faces[faces]
@@ -69,9 +78,8 @@ def shade_flat(frags: Fragments, mesh: PreparedMesh, camera: Camera, lighting: L
     else:
         centroid, normal, od = polygon_planes(mesh, faces, od)
     to_viewer = camera.to_viewer(centroid)
-    normal = (normal * face_sides(frags, lookup, len(faces))[:, None]).T.astype(np.float32)
-    intensity = illuminate(centroid, normal, to_viewer, od, material, lighting)
-    return np.take(intensity, lookup[frags.face], axis=1), {}
+    normal = (normal * sides[:, None]).T.astype(np.float32)
+    return illuminate(centroid, normal, to_viewer, od, material, lighting)
 
 
 def polygon_planes(mesh: PreparedMesh, faces: np.ndarray, od: np.ndarray

@@ -58,7 +58,7 @@ def shade_fast_phong(frags: Fragments, mesh: PreparedMesh, camera: Camera,
     the attenuation of point lights, and V (so H) of a perspective viewer. Normals are
     interpolated in screen space whatever ``frags.perspective_correct`` says (the method is
     affine in screen space). Each triangle's error is bounded rigorously; where the bound
-    exceeds ``options["fast_phong_tolerance"]`` it is estimated at sample points instead
+    exceeds the tolerance (``fallback_tolerance``) it is estimated at sample points instead
     (which can miss a very narrow highlight between them), and triangles whose estimate
     exceeds the tolerance, ones whose normal at the centroid vanishes and ones cut by the
     near plane are shaded with exact Phong from the same screen-space normals. The report
@@ -67,8 +67,7 @@ def shade_fast_phong(frags: Fragments, mesh: PreparedMesh, camera: Camera,
     """
     frags = replace(frags, perspective_correct=False)
     setup, report = fast_phong_setup(frags, mesh, camera, lighting, material,
-                                     options["fast_phong_tolerance"],
-                                     options["fast_phong_eval"])
+                                     fallback_tolerance(options), options["fast_phong_eval"])
     # every pixel through the quadratics (finite placeholders for fallback triangles), then
     # the few fallback pixels overwritten: cheaper than splitting the fragments in two
     local = np.take(setup.lookup, frags.face)
@@ -89,9 +88,16 @@ def fast_phong_pixel_methods(frags: Fragments, mesh: PreparedMesh, camera: Camer
     same triangles fall back."""
     frags = replace(frags, perspective_correct=False)
     setup, _ = fast_phong_setup(frags, mesh, camera, lighting, material,
-                                options["fast_phong_tolerance"], options["fast_phong_eval"])
+                                fallback_tolerance(options), options["fast_phong_eval"])
     exact = np.take(setup.fallback, np.take(setup.lookup, frags.face))
     return ("fast-phong", "phong"), exact.astype(np.int64)
+
+
+def fallback_tolerance(options: Options) -> float:
+    """The error (full intensity 1) above which a triangle falls back to exact Phong:
+    ``--tolerance`` (8-bit levels) divided by 255, else ``--fps-tolerance``."""
+    levels = options["tolerance"]
+    return options["fast_phong_tolerance"] if levels is None else levels / 255.0
 
 
 def specular_model_problem(settings: RenderSettings, material: Material) -> str | None:
@@ -401,5 +407,5 @@ def length_buckets(longest: int) -> list[tuple[int, int]]:
 
 
 register(ShadingMethod(name="fast-phong", kernel=shade_fast_phong, color="tab:red",
-                      options=("fast_phong_tolerance", "fast_phong_eval"),
+                      options=("fast_phong_tolerance", "fast_phong_eval", "tolerance"),
                       problem=specular_model_problem, pixel_methods=fast_phong_pixel_methods))

@@ -1,0 +1,247 @@
+"""``--shading auto``: each triangle shaded by the cheapest method whose error against exact
+Phong shading (the same illumination model, the same interpolation) is provably within the
+tolerance.
+
+The ladder is flat, then Gouraud, then Phong, cheapest first: a triangle takes flat
+shading where ``bounds.flat_bound`` is within the tolerance, else Gouraud where
+``bounds.gouraud_bound`` is, else Phong. Fast Phong is not on it: in this NumPy
+implementation its kernel costs as much per pixel as Phong's, or more, besides its
+per-triangle set-up (docs/performance.md, "Shading kernels alone"), so it is never the
+cheapest. Each kernel then runs once, on the pixels of the triangles chosen for it.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from polyshade_cli.conventions import dot3
+from polyshade_cli.pipeline.camera import Camera
+from polyshade_cli.pipeline.prepare import PreparedMesh
+from polyshade_cli.pipeline.raster.fragments import Fragments
+from polyshade_cli.scene.model import Material
+from polyshade_cli.shading.auto.bounds import (
+    Patches,
+    Spread,
+    gouraud_bound,
+    phong_variation,
+    point_shift,
+    rounding_margin,
+    term_jets,
+)
+from polyshade_cli.shading.basic import (
+    diffuse_colors,
+    flat_colors,
+    shade_gouraud,
+    shade_phong,
+)
+from polyshade_cli.shading.illumination import Lighting, illuminate
+from polyshade_cli.shading.registry import Options, Shaded, ShadingMethod, register
+
+LADDER = ("flat", "gouraud", "phong")
+"""The methods ``auto`` chooses from, cheapest first."""
+
+REASONS = ("flat_within_tolerance", "gouraud_within_tolerance", "phong_no_bound_held",
+           "phong_vanishing_normal", "phong_small_triangle")
+"""Why a triangle took its method (the report's ``reasons``): flat's or Gouraud's bound is
+within the tolerance; neither is; the interpolated normal may vanish over the triangle;
+the triangle covers too few pixels for a bound to pay (``MIN_PIXELS``). No bound is tried
+in the last two cases."""
+
+MIN_PIXELS = 32
+"""The fewest pixels (samples) of a triangle for its bounds to be computed: below it they
+cost more than a cheaper method could save (about 1 us a triangle against 0.03-0.06 us a
+pixel saved; benchmarks/bench.py's section "auto")."""
+
+MIN_SHARE = 0.25
+"""The least share of the fragments in faces of ``MIN_PIXELS`` or more for any bound to be
+tried: below it, selecting the fragments of the other methods costs more than they save,
+and Phong shades them all at once."""
+
+DEFAULT_TOLERANCE = 1.0
+"""``--tolerance`` of ``auto`` when none is given, in 8-bit levels."""
+
+MIN_NORMAL_LENGTH = 1e-3
+"""The least length of the raw interpolated normal over a triangle for the bounds to be
+tried (Phong falls back to the face normal below 1e-6)."""
+
+
+@dataclass(frozen=True)
+class Choice:
+    """The method of each face of a mesh, for some fragments.
+
+    method : (F,) int8 index in ``LADDER`` (Phong for the faces not drawn); reason : (F,)
+    int8 index in ``REASONS``; flat : (3, F) float32 flat shading's colours of the faces
+    that take it (zeros elsewhere), None if none does; pixels : (F,) each face's
+    fragments.
+    """
+
+    method: np.ndarray
+    reason: np.ndarray
+    flat: np.ndarray | None
+    pixels: np.ndarray
+
+    def only_phong(self) -> bool:
+        """Whether every face takes Phong (no fragment needs selecting)."""
+        return self.flat is None and not (self.method == LADDER.index("gouraud")).any()
+
+    def report(self) -> dict[str, int]:
+        """The counts of ``shade_auto``'s report: triangles (drawn) and pixels by method
+        under ``triangles.NAME`` and ``pixels.NAME``, triangles by reason under
+        ``reasons.REASON``."""
+        drawn = self.pixels > 0
+        triangles = np.bincount(self.method[drawn], minlength=len(LADDER))
+        pixels = np.bincount(self.method, weights=self.pixels, minlength=len(LADDER))
+        reasons = np.bincount(self.reason[drawn], minlength=len(REASONS))
+        return {
+            **{f"triangles.{n}": int(c) for n, c in zip(LADDER, triangles, strict=True)},
+            **{f"pixels.{n}": int(c) for n, c in zip(LADDER, pixels, strict=True)},
+            **{f"reasons.{n}": int(c) for n, c in zip(REASONS, reasons, strict=True)}}
+
+
+def tolerance_levels(options: Options) -> float:
+    """The tolerance in 8-bit levels: ``--tolerance``, else ``DEFAULT_TOLERANCE``."""
+    given = options["tolerance"]
+    return DEFAULT_TOLERANCE if given is None else float(given)
+
+
+def shade_auto(frags: Fragments, mesh: PreparedMesh, camera: Camera, lighting: Lighting,
+               material: Material, options: Options) -> Shaded:
+    """Each face's pixels shaded by its method (``choose_methods``): flat's colours of the
+    faces taken as they are, Gouraud's and Phong's kernels run once each on their pixels.
+    The report is ``Choice.report``'s."""
+    choice = choose_methods(frags, mesh, camera, lighting, material,
+                            tolerance_levels(options) / 255.0)
+    if choice.only_phong():
+        return shade_phong(frags, mesh, camera, lighting, material, {})[0], choice.report()
+    method = np.take(choice.method, frags.face)
+    if choice.flat is None:
+        out = np.empty((3, len(frags.face)), dtype=np.float32)
+    else:  # every pixel from its face's flat colour, then the others overwritten
+        out = np.take(choice.flat, frags.face, axis=1)
+    for k, kernel in ((LADDER.index("gouraud"), shade_gouraud),
+                      (LADDER.index("phong"), shade_phong)):
+        mine = np.flatnonzero(method == k)
+        if len(mine) == len(method):
+            out = kernel(frags, mesh, camera, lighting, material, {})[0]
+        elif len(mine):
+            out[:, mine] = kernel(frags.select(mine), mesh, camera, lighting, material, {})[0]
+    return out, choice.report()
+
+
+def auto_pixel_methods(frags: Fragments, mesh: PreparedMesh, camera: Camera,
+                       lighting: Lighting, material: Material, options: Options
+                       ) -> tuple[tuple[str, ...], np.ndarray]:
+    """The method ``shade_auto`` shades each pixel of ``frags`` with (the same choice)."""
+    choice = choose_methods(frags, mesh, camera, lighting, material,
+                            tolerance_levels(options) / 255.0)
+    return LADDER, np.take(choice.method, frags.face).astype(np.int64)
+
+
+def choose_methods(frags: Fragments, mesh: PreparedMesh, camera: Camera, lighting: Lighting,
+                   material: Material, tolerance: float) -> Choice:
+    """The cheapest method of ``LADDER`` for each face drawn in ``frags`` whose bound on
+    the error against Phong is within ``tolerance`` (full intensity 1); Phong where none
+    is, and where no bound is tried: faces with fewer than ``MIN_PIXELS`` fragments, and
+    all faces when those with more hold under ``MIN_SHARE`` of the fragments."""
+    pixels = np.bincount(frags.face, minlength=len(mesh.faces))
+    method = np.full(len(pixels), LADDER.index("phong"), dtype=np.int8)
+    reason = np.full(len(pixels), REASONS.index("phong_small_triangle"), dtype=np.int8)
+    tried = np.flatnonzero(pixels >= MIN_PIXELS)
+    if pixels[tried].sum() < MIN_SHARE * len(frags.face):
+        return Choice(method=method, reason=reason, flat=None, pixels=pixels)
+    back = np.zeros(len(pixels), dtype=bool)
+    back[frags.face[~frags.front]] = True
+    sides = np.where(back[tried], -1.0, 1.0)
+    tried_method, reason[tried], colors = bounded_methods(
+        tried, sides, mesh, camera, frags.perspective_correct, lighting, material, tolerance)
+    method[tried] = tried_method
+    flat = None
+    is_flat = tried_method == LADDER.index("flat")
+    if is_flat.any():
+        flat = np.zeros((3, len(pixels)), dtype=np.float32)
+        flat[:, tried[is_flat]] = colors[:, is_flat]
+    return Choice(method=method, reason=reason, flat=flat, pixels=pixels)
+
+
+def bounded_methods(faces: np.ndarray, sides: np.ndarray, mesh: PreparedMesh, camera: Camera,
+                    perspective_correct: bool, lighting: Lighting, material: Material,
+                    tolerance: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """For the faces ``faces`` (n,) seen from ``sides`` (n,): each one's method and reason
+    (n,) from the bounds, and flat shading's colours (3, n) float32 where it takes flat
+    (zeros elsewhere: flat colours are only computed where the bound may hold)."""
+    patches, depths = triangle_patches(faces, sides, mesh, camera, material)
+    to_viewer = camera.to_viewer(patches.centroid)
+    centre = illuminate(patches.centroid, patches.normal.astype(np.float32), to_viewer,
+                        patches.colors, material, lighting)
+    margin = rounding_margin(lighting, material)
+    usable = patches.shortest_normal > 0.0
+    flat = np.zeros((3, len(faces)), dtype=np.float32)
+    # the bounds are infinite where they do not hold, and 0 x inf (NaN) is read as inf
+    with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
+        terms = term_jets(patches, to_viewer,
+                          None if camera.orthographic else camera.position, lighting,
+                          material)
+        # flat's bound is its colour's distance from Phong's at the centroid plus Phong's
+        # variation: the colours are only computed where the variation leaves room
+        variation = phong_variation(terms, patches.spread) + margin
+        flat_ok = usable & (variation <= tolerance)
+        if flat_ok.any():
+            some = np.flatnonzero(flat_ok)
+            flat[:, some] = flat_colors(faces[some], sides[some], mesh, camera, lighting,
+                                        material)
+            flat_ok[some] = (np.abs(flat[:, some] - centre[:, some]).max(axis=0)
+                             + variation[some] <= tolerance)
+            flat[:, some[~flat_ok[some]]] = 0.0
+        shift = 0.0
+        if not camera.orthographic and not perspective_correct:
+            shift = point_shift(depths, patches.spread.point)
+        gouraud_ok = (usable & ~flat_ok
+                      & (gouraud_bound(terms, patches.spread, centre, shift) + margin
+                         <= tolerance))
+    method = np.full(len(faces), LADDER.index("phong"), dtype=np.int64)
+    method[gouraud_ok] = LADDER.index("gouraud")
+    method[flat_ok] = LADDER.index("flat")
+    reason = np.where(usable, method, REASONS.index("phong_vanishing_normal"))
+    return method, reason, flat
+
+
+def triangle_patches(faces: np.ndarray, sides: np.ndarray, mesh: PreparedMesh,
+                     camera: Camera, material: Material) -> tuple[Patches, np.ndarray]:
+    """What the bounds need of the faces ``faces`` (n,) seen from ``sides`` (n,)
+    (``bounds.Patches``), and their corners' view depths (3, n)."""
+    corners = np.take(np.ascontiguousarray(mesh.faces.T), faces, axis=1)  # (3, n)
+    world = np.take(np.ascontiguousarray(mesh.vertices.T), corners, axis=1).swapaxes(0, 1)
+    normals = (np.take(np.ascontiguousarray(mesh.vertex_normals.T), corners,
+                       axis=1).swapaxes(0, 1) * sides)  # (corner, component, n)
+    mean = normals.mean(axis=0)
+    length = np.sqrt(dot3(mean, mean))
+    normal_spread = np.sqrt(np.max([dot3(m - mean, m - mean) for m in normals], axis=0))
+    with np.errstate(invalid="ignore", divide="ignore"):
+        unit = np.nan_to_num(mean / length)
+    # |N| >= N . u for the unit mean u, and N . u is smallest at a corner
+    shortest = np.min([dot3(m, unit) for m in normals], axis=0)
+    centroid = world.mean(axis=0)
+    reach = np.sqrt(np.max([dot3(p - centroid, p - centroid) for p in world], axis=0))
+    od = diffuse_colors(mesh, material).astype(np.float64)
+    if od.ndim == 1:
+        colors, color_spread, color_top = od, 0.0, float(od.max())
+    else:
+        corner_od = np.take(np.ascontiguousarray(od.T), corners, axis=1).swapaxes(0, 1)
+        colors = corner_od.mean(axis=0)
+        color_spread = np.sqrt(np.max([dot3(c - colors, c - colors) for c in corner_od],
+                                      axis=0))
+        color_top = corner_od.max(axis=(0, 1))
+    patches = Patches(corners=world, centroid=centroid,
+                      plane=np.ascontiguousarray(mesh.face_normals[faces].T),
+                      normal=unit,
+                      shortest_normal=np.where(shortest > MIN_NORMAL_LENGTH, shortest, 0.0),
+                      spread=Spread(normal=normal_spread, point=reach, color=color_spread),
+                      color_top=color_top, colors=colors.astype(np.float32))
+    screen = camera.world_to_screen  # row 2: the view depth
+    return patches, np.stack([screen[2, :3] @ p + screen[2, 3] for p in world])
+
+
+register(ShadingMethod(name="auto", kernel=shade_auto, color="tab:purple",
+                       options=("tolerance",), pixel_methods=auto_pixel_methods))
