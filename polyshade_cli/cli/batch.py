@@ -24,6 +24,7 @@ from polyshade_cli.pipeline.prepare import PreparedMesh
 from polyshade_cli.pipeline.render import (
     RenderResult,
     channel_header,
+    method_map,
     prepare_objects,
     rasterize_view,
     render_sampled_view,
@@ -124,9 +125,12 @@ def _render_view(images: list[PlannedImage], objects: list[PreparedMesh],
         timings = {"load": 0.0, "prepare": 0.0, "raster": 0.0, **shared,
                    "shade": time.perf_counter() - start}
         shared = {}
+        methods = None if image.method_map is None else method_map(
+            image.scene, objects, frags, view.face_offsets, view.camera)
         submit(image, RenderResult(image=pixels, depth=depth, camera=view.camera,
                                    triangles=view.triangles, timings_s=timings,
-                                   shading_reports=reports, channels=channels))
+                                   shading_reports=reports, channels=channels,
+                                   method_map=methods))
 
 
 def _render_sampled_view(images: list[PlannedImage], objects: list[PreparedMesh],
@@ -136,7 +140,9 @@ def _render_sampled_view(images: list[PlannedImage], objects: list[PreparedMesh]
     together, band by band (``render_sampled_view``), then handed over."""
     start = time.perf_counter()
     exr = any(Path(image.output).suffix.lower() == ".exr" for image in images)
-    view = render_sampled_view([image.scene for image in images], objects, data_channels=exr)
+    maps = any(image.method_map is not None for image in images)
+    view = render_sampled_view([image.scene for image in images], objects,
+                               data_channels=exr or maps)
     depth = depth_image(view.representative) if exr else None
     raster_s = time.perf_counter() - start - sum(s.shade_s for s in view.images)
     shared = {**shared, "raster": raster_s}
@@ -146,18 +152,26 @@ def _render_sampled_view(images: list[PlannedImage], objects: list[PreparedMesh]
         shared = {}
         channels = [] if not exr else view_channels(
             image.scene, objects, view.representative, view.face_offsets, view.sampled_camera,
-            view.sample_pixel)
+            view.sample_pixel, result.method_codes)
+        methods = None if image.method_map is None else method_map(
+            image.scene, objects, view.representative, view.face_offsets, view.sampled_camera,
+            result.method_codes)
         submit(image, RenderResult(image=result.image, depth=depth, camera=view.camera,
                                    triangles=view.triangles, timings_s=timings,
-                                   shading_reports=result.shading_reports, channels=channels))
+                                   shading_reports=result.shading_reports, channels=channels,
+                                   method_map=methods))
 
 
 def _write_job(result: RenderResult, image: PlannedImage, encoding: ImageEncoding
                ) -> Callable[[threading.Event], float | None]:
-    """The writer's job for one image: write it, return the seconds it took (None if it
-    was cancelled)."""
+    """The writer's job for one image: write its method map (if any), then the image;
+    return the seconds it took (None if it was cancelled)."""
     def job(cancelled: threading.Event) -> float | None:
         start = time.perf_counter()
+        if image.method_map is not None and not write_image(
+                Path(image.method_map), result.method_map, None, None, cancelled=cancelled,
+                compression=encoding.compression):
+            return None
         written = write_image(Path(image.output), result.image, result.depth, result.camera,
                               channels=result.channels,
                               header=channel_header() if result.channels else None,

@@ -107,7 +107,7 @@ def render(ctx: click.Context, inputs: tuple[str, ...], output: tuple[str, ...],
         given["aov"] = tuple(dict.fromkeys(name for names in given["aov"] for name in names))
     scenes = [read_input(Path(src)) for src in inputs]
     scenes = [replace(s, render=replace(s.render, threads=opts["threads"])) for s in scenes]
-    plan = plan_images(inputs, scenes, given, shadings, template)
+    plan = plan_images(inputs, scenes, given, shadings, template, opts["debug_methods"])
     depfile = opts["depfile"]
     check_plan(plan, given, opts["max_pixels"], depfile)
     ignored = ignored_method_options(given, [image.scene for image in plan], METHODS)
@@ -137,7 +137,7 @@ def render(ctx: click.Context, inputs: tuple[str, ...], output: tuple[str, ...],
                                  opts["quality"])
         render_planned(plan, meshes, load_s, encoding, on_written)
     if depfile is not None:
-        write_depfile(depfile, [image.output for image in plan], inputs, found)
+        write_depfile(depfile, [f for image in plan for f in image.files], inputs, found)
     if opts["as_json"]:
         click.echo(json.dumps(run_report(records, time.perf_counter() - start)))
 
@@ -148,7 +148,8 @@ def check_plan(plan: list[PlannedImage], given: dict, max_pixels: int,
     options do not apply to them, whose methods cannot render their objects, or whose
     images are too large for ``--max-pixels`` or the memory available."""
     for image in plan:
-        check_output_path(Path(image.output))
+        for path in image.files:
+            check_output_path(Path(path))
         schema.check_output(given, Path(image.output).suffix)
         if Path(image.output).suffix.lower() in JPEG_SUFFIXES and image.scene.render.transparent:
             raise InputError(f"{image.output}: a JPEG has no alpha channel for a transparent "
@@ -196,7 +197,7 @@ def check_nothing_read_is_written(plan: list[PlannedImage], depfile: Path | None
     """Refuse an output or a depfile that is one of the files the run reads through its
     inputs (a texture an MTL names, a scene's mesh)."""
     read = {os.path.abspath(p) for p in found}
-    for path, what in ([(image.output, image.output) for image in plan]
+    for path, what in ([(path, path) for image in plan for path in image.files]
                        + ([(str(depfile), f"--depfile {depfile}")] if depfile else [])):
         if os.path.abspath(path) in read:
             raise InputError(f"{what}: is also a file the run reads")
@@ -205,7 +206,8 @@ def check_nothing_read_is_written(plan: list[PlannedImage], depfile: Path | None
 def make_folders(plan: list[PlannedImage], depfile: Path | None) -> None:
     """Make the missing output folders, once every check has passed, and check that each
     takes new files: a folder that cannot be written is found before the first image."""
-    files = [*(Path(image.output) for image in plan), *([depfile] if depfile else [])]
+    files = [*(Path(f) for image in plan for f in image.files),
+             *([depfile] if depfile else [])]
     for path in {f.parent: f for f in files}.values():
         make_folder(path, "image" if path != depfile else "dependency file")
         check_folder_takes_files(path, "image" if path != depfile else "dependency file")
@@ -214,13 +216,13 @@ def make_folders(plan: list[PlannedImage], depfile: Path | None) -> None:
 def check_no_file_is_a_folder(plan: list[PlannedImage], depfile: Path | None) -> None:
     """Refuse a plan in which an output (or the depfile) is a folder that another output's
     missing folders would make."""
-    files = {os.path.abspath(p): p for p in (*(i.output for i in plan),
+    files = {os.path.abspath(p): p for p in (*(f for i in plan for f in i.files),
                                               *([str(depfile)] if depfile else []))}
-    for image in plan:
-        for folder in Path(os.path.abspath(image.output)).parents:
+    for path in (f for image in plan for f in image.files):
+        for folder in Path(os.path.abspath(path)).parents:
             if str(folder) in files:
                 raise InputError(f"{files[str(folder)]}: would be both a file and the folder "
-                                 f"of {image.output}")
+                                 f"of {path}")
 
 
 def check_depfile(depfile: Path, plan: list[PlannedImage]) -> None:
@@ -230,7 +232,8 @@ def check_depfile(depfile: Path, plan: list[PlannedImage]) -> None:
     check_writable_file(depfile, "dependency file")
     same = os.path.abspath(depfile)
     for image in plan:
-        for path, what in ((image.source, "an input"), (image.output, "an output image")):
+        for path, what in ((image.source, "an input"),
+                           *((f, "an output image") for f in image.files)):
             if os.path.abspath(path) == same:
                 raise InputError(f"--depfile {depfile}: is also {what}")
 

@@ -159,17 +159,35 @@ def winding_warning(mesh: MeshData) -> str | None:
             "them the same way): smooth shading shows dark patches there")
 
 
-def ignored_method_options(given: Mapping[str, Any], scenes: list[Scene],
-                           methods: Mapping[str, Any]) -> list[str]:
-    """Warnings (one line each) for the options given that are some shading method's own
-    (``ShadingMethod.options``) while no object of ``scenes`` is shaded by such a method,
-    e.g. ``--fps-eval`` without fast-phong: they change nothing."""
+REFUSED_UNLESS_USED = frozenset({"tolerance"})
+"""Method options refused, not ignored, where no method in use takes them: a user who asks
+for an error bound must not silently get a method without one."""
+
+
+def unused_method_options(given: Mapping[str, Any], scenes: list[Scene],
+                          methods: Mapping[str, Any]) -> list[tuple[str, list[str]]]:
+    """The options given that are some shading method's own (``ShadingMethod.options``)
+    while no object of ``scenes`` is shaded by such a method, each with those methods."""
     used = {obj.shading or scene.render.shading for scene in scenes for obj in scene.objects}
-    warnings = []
+    unused = []
     for name in given:
         field = schema.BY_NAME[name].field
         owners = [key for key, m in methods.items() if field in m.options]
         if owners and not used & set(owners):
-            shown = " or ".join(f"--shading {key}" for key in owners)
-            warnings.append(f"{schema.spell(name)}: ignored, it applies to {shown} only")
+            unused.append((name, owners))
+    return unused
+
+
+def ignored_method_options(given: Mapping[str, Any], scenes: list[Scene],
+                           methods: Mapping[str, Any]) -> list[str]:
+    """Warnings (one line each) for the options given that no method in use takes, e.g.
+    ``--fps-eval`` without fast-phong: they change nothing. Raises ``InputError`` for those
+    of ``REFUSED_UNLESS_USED``: ``--tolerance`` with flat, Gouraud or Phong alone."""
+    warnings = []
+    for name, owners in unused_method_options(given, scenes, methods):
+        shown = " or ".join(f"--shading {key}" for key in owners)
+        if name in REFUSED_UNLESS_USED:
+            raise InputError(f"{schema.spell(name)}: applies to {shown} only (the methods "
+                             "in use have no tolerance)")
+        warnings.append(f"{schema.spell(name)}: ignored, it applies to {shown} only")
     return warnings

@@ -103,6 +103,7 @@ class PlannedImage:
     view : the view's name, its index in a turntable, or 0 for the one view of a run
         without views.
     output : the output file, as the template gives it.
+    method_map : the ``--debug-methods`` PNG beside it (``method_map_path``), or None.
     """
 
     source: str
@@ -112,6 +113,17 @@ class PlannedImage:
     shading: str
     view: int | str
     output: str
+    method_map: str | None = None
+
+    @property
+    def files(self) -> tuple[str, ...]:
+        """Every file the image writes: the output, then its method map if any."""
+        return (self.output,) if self.method_map is None else (self.output, self.method_map)
+
+
+def method_map_path(output: str) -> str:
+    """The ``--debug-methods`` PNG of an output: ``out/a.png`` gives ``out/a.methods.png``."""
+    return str(Path(output).with_suffix(".methods.png"))
 
 
 def scene_views(source: str, scene: Scene, given: Mapping[str, Any]
@@ -146,7 +158,8 @@ def scene_views(source: str, scene: Scene, given: Mapping[str, Any]
 
 
 def plan_images(sources: Sequence[str], scenes: Sequence[Scene], given: Mapping[str, Any],
-                shadings: Sequence[str], template: OutputTemplate) -> list[PlannedImage]:
+                shadings: Sequence[str], template: OutputTemplate,
+                method_maps: bool = False) -> list[PlannedImage]:
     """Every image of a run, input by input, view by view, shading by shading.
 
     Parameters
@@ -155,6 +168,7 @@ def plan_images(sources: Sequence[str], scenes: Sequence[Scene], given: Mapping[
     given : the command line's settings (without ``shading``), applied to every scene.
     shadings : the methods of ``--shading``, in order; empty for each scene's own.
     template : the output template.
+    method_maps : each image also writes its ``--debug-methods`` PNG.
 
     Raises
     ------
@@ -170,9 +184,12 @@ def plan_images(sources: Sequence[str], scenes: Sequence[Scene], given: Mapping[
                 values = {"model": Path(source).stem, "shading": shading, "view": view,
                           "width": image_scene.render.width,
                           "height": image_scene.render.height}
+                output = template.expand(values)
                 plan.append(PlannedImage(source=source, input_index=i, view_index=v,
                                          scene=image_scene, shading=shading, view=view,
-                                         output=template.expand(values)))
+                                         output=output,
+                                         method_map=(method_map_path(output) if method_maps
+                                                     else None)))
     check_distinct_outputs(plan, template)
     return plan
 
@@ -181,8 +198,8 @@ def check_distinct_outputs(plan: Sequence[PlannedImage], template: OutputTemplat
     """Refuse a plan in which two images would write the same file, naming what tells
     them apart and the field the output name needs for it."""
     first: dict[str, PlannedImage] = {}
-    for image in plan:
-        key = os.path.normcase(os.path.abspath(image.output))
+    for image, path in ((i, path) for i in plan for path in i.files):
+        key = os.path.normcase(os.path.abspath(path))
         other = first.setdefault(key, image)
         if other is image:
             continue
@@ -194,4 +211,4 @@ def check_distinct_outputs(plan: Sequence[PlannedImage], template: OutputTemplat
             what, field = f"views {other.view} and {image.view}", "view"
         hint = (f"their {{{field}}} is the same" if field in template.fields
                 else f"put {{{field}}} in the output name")
-        raise InputError(f"{template.text}: {what} would both write {image.output} ({hint})")
+        raise InputError(f"{template.text}: {what} would both write {path} ({hint})")

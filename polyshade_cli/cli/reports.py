@@ -26,7 +26,7 @@ def image_report(written: WrittenImage, meshes: dict[Path, MeshData],
     timings["total"] = sum(timings.values())
     return {
         "output": planned.output,
-        "outputs": [planned.output],
+        "outputs": list(planned.files),
         "width": scene.render.width,
         "height": scene.render.height,
         "shading": planned.shading,
@@ -34,13 +34,24 @@ def image_report(written: WrittenImage, meshes: dict[Path, MeshData],
         "view": planned.view,
         "input": planned.source,
         "triangles": result.triangles,
-        **{METHODS[name].report_key: report for name, report in result.shading_reports.items()},
+        **{METHODS[name].report_key: nested(report)
+           for name, report in result.shading_reports.items()},
         "camera": result.camera.describe(),
         "threads": scene.render.threads,
         "warnings": [*warnings, *(w for path in dict.fromkeys(o.mesh for o in scene.objects)
                                   for w in meshes[path].warnings)],
         "timings_s": {k: round(v, 6) for k, v in timings.items()},
     }
+
+
+def nested(report: dict[str, int]) -> dict:
+    """A method's counts with dotted keys made mappings: ``{"pixels.flat": 3}`` gives
+    ``{"pixels": {"flat": 3}}``."""
+    out: dict = {}
+    for key, count in report.items():
+        group, _, name = key.rpartition(".")
+        (out.setdefault(group, {}) if group else out)[name] = count
+    return out
 
 
 def run_report(records: list[dict], wall_s: float) -> dict:

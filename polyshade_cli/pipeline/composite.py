@@ -115,12 +115,13 @@ def box_filtered(frags: Fragments, colors: np.ndarray, samples: int, first_row: 
 
 
 def representative_fragments(frags: Fragments, samples: int, first_row: int, rows: int
-                             ) -> tuple[Fragments, np.ndarray]:
+                             ) -> tuple[Fragments, np.ndarray, np.ndarray]:
     """One fragment per covered pixel of a band of ``rows`` pixel rows from ``first_row``,
     numbered in the image of pixels (``frags`` are the band's fragments in the sampled
     image): the covered sample nearest the pixel centre, ties in index order
-    (``sample_ranks``), and where each was sampled (P,), in the sampled image's pixels.
-    Data channels (depth, normals, ids) are taken from it, never averaged."""
+    (``sample_ranks``), where each was sampled (P,), in the sampled image's pixels, and
+    its index (P,) among ``frags``. Data channels (depth, normals, ids) are taken from it,
+    never averaged."""
     width = frags.width // samples
     pixel, sample = _pixels_of_samples(frags, samples, first_row)
     rank = sample_ranks(samples)[sample]
@@ -129,8 +130,8 @@ def representative_fragments(frags: Fragments, samples: int, first_row: int, row
     chosen = np.flatnonzero(rank == best[pixel])
     chosen = chosen[np.argsort(pixel[chosen], kind="stable")]
     picked = frags.select(chosen)
-    return replace(picked, width=width, height=frags.height // samples,
-                   pixel=pixel[chosen] + first_row * width), picked.pixel
+    return (replace(picked, width=width, height=frags.height // samples,
+                    pixel=pixel[chosen] + first_row * width), picked.pixel, chosen)
 
 
 CHANNEL_NAMES = {

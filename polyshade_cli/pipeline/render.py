@@ -65,6 +65,8 @@ class RenderResult:
         nothing are absent.
     channels : the data channels asked for (``[render] aov``): (EXR channel name, (H, W)
         float32 plane) pairs, ``composite.data_channels``.
+    method_map : (H, W, 3) uint8 sRGB, each pixel in its method's colour
+        (``method_map``), or None where it was not asked for.
     """
 
     image: np.ndarray
@@ -74,6 +76,7 @@ class RenderResult:
     timings_s: dict[str, float]
     shading_reports: dict[str, dict[str, int]]
     channels: list[tuple[str, np.ndarray]] = field(default_factory=list)
+    method_map: np.ndarray | None = None
 
 
 def load_meshes(scene: Scene, meshes: dict[Path, MeshData] | None = None
@@ -325,11 +328,15 @@ class SampledImage:
     shading_reports : the methods' counts (``RenderResult.shading_reports``), summed over
         the bands of rows shaded one at a time (a triangle in several bands counts in each).
     shade_s : seconds spent shading and filtering its samples.
+    method_codes : (P,) the code (``METHOD_CODES``) of the method that shaded each of the
+        view's representative samples, taken as the bands were shaded (a method's choice
+        may depend on the band's fragments); None with no representatives.
     """
 
     image: np.ndarray
     shading_reports: dict[str, dict[str, int]]
     shade_s: float
+    method_codes: np.ndarray | None = None
 
 
 @dataclass(frozen=True)
@@ -384,14 +391,18 @@ def render_sampled_view(scenes: list[Scene], objects: list[PreparedMesh],
     reports: list[dict[str, dict[str, int]]] = [{} for _ in scenes]
     shade_s = [0.0] * len(scenes)
     representatives, sample_pixels = [], []
+    codes: list[list[np.ndarray]] = [[] for _ in scenes]
     for first, rows in band_rows(width, height, n):
         frags = visible_fragments(setup, sampled.width, sampled.height,
                                   settings.perspective_correct, settings.threads,
                                   rows=(first * n, rows * n))
         if data_channels:
-            picked, at = representative_fragments(frags, n, first, rows)
+            picked, at, chosen = representative_fragments(frags, n, first, rows)
             representatives.append(picked)
             sample_pixels.append(at)
+            for k, scene in enumerate(scenes):
+                codes[k].append(pixel_method_codes(scene, objects, frags, face_offsets,
+                                                   sampled)[chosen])
         for k, scene in enumerate(scenes):
             start = time.perf_counter()
             colors, band_reports = shade_objects(frags, face_offsets, objects, scene, sampled,
@@ -404,8 +415,9 @@ def render_sampled_view(scenes: list[Scene], objects: list[PreparedMesh],
                 frags, colors, n, first, rows, fill)
             shade_s[k] += time.perf_counter() - start
         del frags
-    images = [SampledImage(image=p.T.reshape(height, width, 4), shading_reports=r,
-                           shade_s=t) for p, r, t in zip(planes, reports, shade_s, strict=True)]
+    images = [SampledImage(image=p.T.reshape(height, width, 4), shading_reports=r, shade_s=t,
+                           method_codes=np.concatenate(c) if data_channels else None)
+              for p, r, t, c in zip(planes, reports, shade_s, codes, strict=True)]
     representative = sample_pixel = None
     if data_channels:
         representative = concatenate_fragments(representatives, width, height)
@@ -430,16 +442,16 @@ def channel_header() -> dict[str, str]:
 
 
 def view_channels(scene: Scene, objects: list[PreparedMesh], frags: Fragments,
-                  face_offsets: np.ndarray, camera: Camera, sample_pixel: np.ndarray
-                  ) -> list[tuple[str, np.ndarray]]:
+                  face_offsets: np.ndarray, camera: Camera, sample_pixel: np.ndarray,
+                  codes: np.ndarray | None = None) -> list[tuple[str, np.ndarray]]:
     """The data channels ``scene.render.aov`` of a view (``composite.data_channels``):
     ``frags`` one fragment per covered pixel, sampled at ``sample_pixel`` of ``camera``
-    (the camera the view was shaded with)."""
+    (the camera the view was shaded with); ``codes`` their methods' codes if known
+    (``SampledImage.method_codes``), else ``pixel_method_codes`` of ``frags``."""
     if not set(scene.render.aov) - {"depth"}:
         return []
     methods = [object_method(scene, k).name for k in range(len(objects))]
-    codes = None
-    if "method" in scene.render.aov:
+    if "method" in scene.render.aov and codes is None:
         codes = pixel_method_codes(scene, objects, frags, face_offsets, camera)
     return data_channels(scene.render.aov, frags, sample_pixel, camera, objects,
                          face_offsets, methods, codes)
@@ -461,6 +473,30 @@ def pixel_method_codes(scene: Scene, objects: list[PreparedMesh], frags: Fragmen
         return np.array([METHOD_CODES[n] for n in names], dtype=np.int64)[index][None]
 
     return by_object_and_material(frags, face_offsets, objects, scene, codes, 1, np.int64)[0]
+
+
+TABLEAU = {"tab:blue": (31, 119, 180), "tab:orange": (255, 127, 14), "tab:green": (44, 160, 44),
+           "tab:red": (214, 39, 40), "tab:purple": (148, 103, 189), "tab:brown": (140, 86, 75),
+           "tab:pink": (227, 119, 194), "tab:gray": (127, 127, 127),
+           "tab:olive": (188, 189, 34), "tab:cyan": (23, 190, 207)}
+"""matplotlib's tab10 colours as 8-bit sRGB: the methods' plot colours
+(``ShadingMethod.color``) in the ``--debug-methods`` maps, without importing matplotlib."""
+
+
+def method_map(scene: Scene, objects: list[PreparedMesh], frags: Fragments,
+               face_offsets: np.ndarray, camera: Camera, codes: np.ndarray | None = None
+               ) -> np.ndarray:
+    """(H, W, 3) uint8 sRGB image of ``frags`` (one fragment per covered pixel, shaded with
+    ``camera``): each pixel in the colour of the method whose formula shaded it (``codes``,
+    else ``pixel_method_codes`` of ``frags``; ``TABLEAU``, white for another colour),
+    black where nothing is drawn."""
+    if codes is None:
+        codes = pixel_method_codes(scene, objects, frags, face_offsets, camera)
+    palette = np.array([TABLEAU.get(METHODS[name].color, (255, 255, 255))
+                        for name in METHOD_CODES], dtype=np.uint8)
+    out = np.zeros((frags.height * frags.width, 3), dtype=np.uint8)
+    out[frags.pixel] = palette[codes]
+    return out.reshape(frags.height, frags.width, 3)
 
 
 def check_finite(colors: np.ndarray) -> None:
@@ -486,7 +522,7 @@ def render_scene(scene: Scene, meshes: dict[Path, MeshData] | None = None) -> Re
         image, reports, shade_s = sampled.image, sampled.shading_reports, sampled.shade_s
         depth = depth_image(view.representative)
         channels = view_channels(scene, objects, view.representative, view.face_offsets,
-                                 view.sampled_camera, view.sample_pixel)
+                                 view.sampled_camera, view.sample_pixel, sampled.method_codes)
         t4 = clock()
         t3 = t4 - shade_s
     else:

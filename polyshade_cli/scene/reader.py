@@ -360,6 +360,9 @@ def _read_render(value: object, where: str, methods: Collection[str]) -> RenderS
     """Read ``[render]`` into ``RenderSettings`` (the schema's ``render`` settings)."""
     settings = schema.in_file("render")
     got = read_fields(value, where, section_fields("render", methods))
+    if "tolerance" in got and "fps_tolerance" in got:
+        raise _Invalid(f"{_child(where, 'tolerance')}: cannot be combined with fps_tolerance "
+                       "(tolerance is fast-phong's fallback tolerance in levels)")
     fields = {settings[key].field: v for key, v in got.items()}
     if "resolution" in fields:
         fields["width"], fields["height"] = fields.pop("resolution")

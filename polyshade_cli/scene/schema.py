@@ -348,6 +348,11 @@ SETTINGS: tuple[Setting, ...] = (
     Setting("depfile", "run", "depfile", OutputFile(),
             "Write a Make dependency file: the images as targets, every file read as "
             "prerequisites (as cc -MD -MP).", flag="--depfile"),
+    Setting("debug_methods", "run", "debug_methods", Flag(),
+            "Also write NAME.methods.png beside each image NAME.EXT: each pixel in the colour "
+            "of the method whose formula shaded it (flat grey, Gouraud blue, Phong green, "
+            "fast-phong red): auto's choices and fast-phong's fallbacks at a glance.",
+            flag="--debug-methods"),
     Setting("as_json", "run", "as_json", Flag(), "Print a JSON report on stdout.",
             flag="--json"),
     Setting("quiet", "run", "quiet", Flag(), "Print nothing but errors.", flag="--quiet",

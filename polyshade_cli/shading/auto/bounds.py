@@ -153,6 +153,8 @@ def value_range(g: Jet, value: np.ndarray, spread: Spread) -> tuple[np.ndarray, 
 def where(mask: np.ndarray, f: Jet, g: Jet) -> Jet:
     """``f``'s bounds where ``mask`` (n,), ``g``'s elsewhere."""
     def pick(x: Array, y: Array) -> Array:
+        if x is y or (isinstance(x, float) and isinstance(y, float) and x == y):
+            return x  # the same bound either way: no (n,) array
         return np.where(mask, x, y)
 
     return Jet(top=pick(f.top, g.top), d1=tuple(map(pick, f.d1, g.d1)),
