@@ -11,8 +11,13 @@ import numpy as np
 import OpenImageIO as oiio
 import pytest
 
-from polyshade_cli.shading import METHODS
-from polyshade_cli.study.sweep import COLUMNS, StudySettings, read_csv
+from polyshade_cli.study.sweep import (
+    BY_LABEL,
+    COLUMNS,
+    STUDY_METHODS,
+    StudySettings,
+    read_csv,
+)
 
 
 @pytest.mark.slow
@@ -41,7 +46,14 @@ def test_quick_study_writes_consistent_results(tmp_path):
     rows = read_csv(out / "results.csv")
     assert list(rows[0]) == list(COLUMNS)
     settings = StudySettings.quick()
-    assert len(rows) == len(settings.scenes) * len(settings.runs()) * len(METHODS)
+    assert len(rows) == len(settings.scenes) * len(settings.runs()) * len(STUDY_METHODS)
+    # auto at L is within L levels of Phong's image of the same tessellation, everywhere
+    for row in rows:
+        method = BY_LABEL[row["method"]]
+        if method.method == "auto":
+            assert row["max_diff_phong_levels"] <= method.tolerance, row
+        elif method.method == "phong":
+            assert row["max_diff_phong_levels"] == 0.0
     sizes = {(r["width"], r["height"]) for r in rows}
     assert sizes == {settings.size, *settings.other_sizes}
     for scene in {r["scene"] for r in rows}:

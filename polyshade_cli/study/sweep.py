@@ -37,8 +37,34 @@ from polyshade_cli.study.analytic import Ellipsoid, reference_image
 
 COLUMNS = ("scene", "triangles", "method", "width", "height", "time_s", "kernel_s",
            "max_error_levels", "rms_error_levels", "mach_band", "highlight_error",
-           "fallback_triangles")
+           "fallback_triangles", "max_diff_phong_levels")
 AMBIENT = (0.05, 0.05, 0.05)
+
+
+@dataclass(frozen=True)
+class StudyMethod:
+    """One method of the sweep: ``label`` (the ``method`` column), the registered
+    ``method`` and its ``--tolerance`` (None: the method's default)."""
+
+    label: str
+    method: str
+    tolerance: float | None = None
+
+    @property
+    def color(self) -> str:
+        """Its colour in the plots: its method's."""
+        return METHODS[self.method].color
+
+
+AUTO_TOLERANCES = (1.0, 0.25)
+"""The tolerances (levels) ``auto`` is swept at: its rows are ``auto@1`` and ``auto@0.25``."""
+
+STUDY_METHODS = (tuple(StudyMethod(name, name) for name in METHODS if name != "auto")
+                 + tuple(StudyMethod(f"auto@{t:g}", "auto", t) for t in AUTO_TOLERANCES))
+"""The sweep's methods: every registered method, ``auto`` at each of ``AUTO_TOLERANCES``;
+Phong first is not needed (``run_study`` renders it first for ``max_diff_phong_levels``)."""
+
+BY_LABEL = {m.label: m for m in STUDY_METHODS}
 
 
 @dataclass(frozen=True)
@@ -106,19 +132,25 @@ def tessellation(surface: Ellipsoid, level: int) -> MeshData:
     return MeshData(Path(f"{surface}-{level}"), v, f, vn, None)
 
 
-def scene_for(study: StudyScene, mesh: Path, method: str, size: tuple[int, int]) -> Scene:
+def scene_for(study: StudyScene, mesh: Path, method: StudyMethod,
+              size: tuple[int, int]) -> Scene:
     """The renderer's scene for one tessellation, method and size."""
     return Scene(objects=(SceneObject(mesh=mesh, material=study.material),),
-                 render=RenderSettings(width=size[0], height=size[1], shading=method),
+                 render=RenderSettings(width=size[0], height=size[1], shading=method.method,
+                                       tolerance=method.tolerance),
                  camera=study.camera, lights=study.lights, ambient=AMBIENT)
 
 
-def measure(study: StudyScene, level: int, method: str, size: tuple[int, int],
-            repeats: int, exact: tuple[np.ndarray, np.ndarray] | None = None
+def measure(study: StudyScene, level: int, method: StudyMethod | str, size: tuple[int, int],
+            repeats: int, exact: tuple[np.ndarray, np.ndarray] | None = None,
+            phong: np.ndarray | None = None
             ) -> tuple[dict, np.ndarray, tuple[np.ndarray, np.ndarray]]:
     """One row of ``results.csv``, with the rendered image (H, W, 3) and the exact image and
     its coverage (``analytic.reference_image``; pass them back in ``exact`` for the same scene
-    and size, the camera being fixed)."""
+    and size, the camera being fixed). ``phong`` is Phong's image (H, W, 3) of the same
+    tessellation and size, for ``max_diff_phong_levels`` (NaN without it); ``method`` a
+    ``StudyMethod`` or a label of ``STUDY_METHODS``."""
+    method = BY_LABEL[method] if isinstance(method, str) else method
     mesh = tessellation(study.surface, level)
     scene = scene_for(study, mesh.path, method, size)
     runs = [render_scene(scene, {mesh.path: mesh}) for _ in range(repeats)]
@@ -131,7 +163,7 @@ def measure(study: StudyScene, level: int, method: str, size: tuple[int, int],
     both = covered & np.isfinite(result.depth)
     worst, rms = metrics.error_levels(image, reference, both)
     row = {
-        "scene": study.name, "triangles": len(mesh.faces), "method": method,
+        "scene": study.name, "triangles": len(mesh.faces), "method": method.label,
         "width": size[0], "height": size[1],
         "time_s": statistics.median(r.timings_s["raster"] + r.timings_s["shade"] for r in runs),
         "kernel_s": statistics.median(r.timings_s["shade"] for r in runs),
@@ -141,6 +173,8 @@ def measure(study: StudyScene, level: int, method: str, size: tuple[int, int],
         "fallback_triangles": sum(n for report in result.shading_reports.values()
                                   for k, n in report.items()
                                   if k.startswith("fallback_")),
+        "max_diff_phong_levels": (float("nan") if phong is None
+                                  else float(np.abs(image - phong).max() * metrics.LEVELS)),
     }
     return row, image, exact
 
@@ -169,8 +203,10 @@ def run_study(settings: StudySettings, progress: Callable[[str], None] = lambda 
         for size, level in settings.runs():
             if size != exact_size:
                 exact, exact_size = None, size
-            for method in METHODS:
-                row, _, exact = measure(study, level, method, size, settings.repeats, exact)
+            _, phong, exact = measure(study, level, "phong", size, 1, exact)
+            for method in STUDY_METHODS:
+                row, _, exact = measure(study, level, method, size, settings.repeats, exact,
+                                        phong)
                 rows.append(row)
                 progress(f"{study.name} {row['triangles']} {method} {size[0]}x{size[1]}: "
                          f"rms {row['rms_error_levels']:.2f} levels, {row['time_s']:.3f} s")
