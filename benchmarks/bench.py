@@ -6,6 +6,8 @@ Sections (each a markdown table, medians of ``--repeats`` runs):
   rasterization, shade = shading + resolve), triangles/s and pixels/s of the render, and the
   peak memory of a fresh process doing that render (each row runs in its own subprocess);
 - methods: every shading kernel alone on one visibility buffer, against Gouraud's;
+- auto: ``--shading auto``'s shade stage against Phong's, the pixels each method took and
+  what an oracle could have given to flat or Gouraud;
 - fast-phong against Phong by pixels per triangle;
 - batches: shadings x turntable views in one process against one process per image;
 - whole process: ``polyshade render MESH -o out.png`` from a cold shell, with start-up
@@ -31,11 +33,13 @@ import subprocess
 import sys
 import tempfile
 import time
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
 
 from polyshade_cli import shapes
+from polyshade_cli.cli.commands import read_input
 from polyshade_cli.pipeline.camera import build_camera
 from polyshade_cli.pipeline.raster.coverage import TILE
 from polyshade_cli.pipeline.render import (
@@ -43,11 +47,14 @@ from polyshade_cli.pipeline.render import (
     prepare_objects,
     rasterize_objects,
     rasterize_view,
+    render_sampled_view,
     render_scene,
     scene_lighting,
+    shade_view,
 )
 from polyshade_cli.scene.model import RenderSettings, Scene, SceneObject
 from polyshade_cli.shading import METHODS
+from polyshade_cli.shading.auto import kernel as auto_kernel
 
 ROOT = Path(__file__).resolve().parents[1]
 SHARED = ROOT.parent / "shared" / "meshes"
@@ -656,6 +663,99 @@ def checks_section(tmp: Path, repeats: int) -> str:
     return text
 
 
+def auto_scenes(tmp: Path) -> list[tuple[str, Scene]]:
+    """The scenes of the auto section at 1024 x 1024: bunny.ply and fandisk.obj (with
+    ../shared), the 80k icosphere, and the still-life scene with every object's shading
+    left to ``--shading``."""
+    meshes = [icosphere_file(tmp, 6)]
+    meshes += [(name, SHARED / name) for name in ("bunny.ply", "fandisk.obj")
+               if (SHARED / name).is_file()]
+    scenes = [(name, scene_for(path, (1024, 1024))) for name, path in meshes]
+    still = read_input(ROOT / "scenes" / "still-life.toml")
+    still = replace(still, render=replace(still.render, width=1024, height=1024, samples=1),
+                    objects=tuple(replace(o, shading=None) for o in still.objects))
+    return [*scenes, ("still-life.toml", still)]
+
+
+def with_shading(scene: Scene, shading: str, samples: int) -> Scene:
+    return replace(scene, render=replace(scene.render, shading=shading, samples=samples))
+
+
+def shade_runs(scene: Scene, repeats: int) -> dict[str, list]:
+    """Phong's and auto's shade-stage seconds of one view, interleaved ``repeats`` times
+    (with samples: shading and box-filtering every band), and each one's last image
+    (colours of the fragments, or the filtered image) and report."""
+    objects = prepare_objects(scene, load_meshes(scene))
+    view = rasterize_view(scene, objects) if scene.render.samples == 1 else None
+    out: dict[str, list] = {"phong": [], "auto": []}
+    last = {}
+    for _ in range(repeats + 1):  # the first pair warms up
+        for shading in out:
+            shaded = with_shading(scene, shading, scene.render.samples)
+            if view is not None:
+                start = time.perf_counter()
+                colors, reports = shade_view(view, objects, shaded)
+                seconds = time.perf_counter() - start
+            else:
+                image = render_sampled_view([shaded], objects, data_channels=False).images[0]
+                colors, reports, seconds = image.image, image.shading_reports, image.shade_s
+            out[shading].append(seconds)
+            last[shading] = (colors, reports)
+    return {k: [v[1:], *last[k]] for k, v in out.items()}
+
+
+def oracle_share(scene: Scene, tolerance: float) -> float:
+    """The share of the pixels (one sample each) whose triangle an oracle could give to flat
+    or Gouraud shading: its largest actual difference from Phong over its pixels, the
+    better of the two, within ``tolerance`` levels. No bound can do better."""
+    objects = prepare_objects(scene, load_meshes(scene))
+    view = rasterize_view(scene, objects)
+    colors = {s: shade_view(view, objects, with_shading(scene, s, 1))[0]
+              for s in ("flat", "gouraud", "phong")}
+    faces = view.fragments.face
+    best = np.full(int(faces.max()) + 1, np.inf)
+    for s in ("flat", "gouraud"):
+        worst = np.zeros_like(best)
+        np.maximum.at(worst, faces, np.abs(colors[s] - colors["phong"]).max(axis=0) * 255)
+        best = np.minimum(best, worst)
+    return float((best[faces] <= tolerance).mean())
+
+
+def auto_section(tmp: Path, repeats: int) -> str:
+    """``--shading auto`` (tolerance 1 level) against Phong: the shade stage of one view,
+    interleaved run by run, at 1024 x 1024 with one sample and 4 x 4 samples a pixel; the
+    pixels each method took, the largest difference from Phong's image, and what share an
+    oracle could have given to flat or Gouraud."""
+    rows = []
+    for name, scene in auto_scenes(tmp):
+        oracle = oracle_share(scene, 1.0)
+        for samples in (1, 4):
+            runs = shade_runs(with_shading(scene, "phong", samples), max(repeats, 5))
+            phong_s, auto_s = (statistics.median(runs[k][0]) for k in ("phong", "auto"))
+            ratio = statistics.median(a / p for a, p in zip(runs["auto"][0], runs["phong"][0],
+                                                            strict=True))
+            report = runs["auto"][2]["auto"]
+            pixels = [report[f"pixels.{m}"] for m in ("flat", "gouraud", "phong")]
+            share = [f"{100 * p / max(sum(pixels), 1):.0f}" for p in pixels]
+            diff = float(np.abs(runs["auto"][1][:3] - runs["phong"][1][:3]).max() * 255
+                         if samples == 1 else
+                         np.abs(runs["auto"][1][..., :3] - runs["phong"][1][..., :3]).max()
+                         * 255)
+            rows.append([name, samples * samples, phong_s, auto_s, f"{ratio:.2f}", *share,
+                         f"{diff:.2f}", f"{100 * oracle:.0f}" if samples == 1 else ""])
+    return ("## Automatic method (`--shading auto`, tolerance 1 level)\n\n"
+            "The shade stage of one view at 1024 x 1024 (all objects auto, against all "
+            "Phong), the two interleaved run by run after a warm-up pair; auto / Phong is the "
+            "median of the runs' ratios. The shares are of the pixels (samples) each method "
+            "shaded; the oracle column is the share of pixels whose triangle's actual error "
+            "(flat's or Gouraud's, the better, over its pixels at one sample) is within the "
+            "level, which no bound can exceed. Triangles of fewer than "
+            f"{auto_kernel.MIN_PIXELS} samples take Phong without a bound.\n\n"
+            + table(["scene", "samples a pixel", "Phong shade (s)", "auto shade (s)",
+                     "auto / Phong", "flat %", "Gouraud %", "Phong %",
+                     "max diff from Phong (levels)", "oracle flat or Gouraud %"], rows))
+
+
 def ab_section(tmp: Path, repeats: int, base: str) -> str:
     """Issue 14's targets, this working tree against commit ``base``, interleaved run by
     run (base, then new, ``repeats`` times): in-process prepare and render (raster + shade,
@@ -816,7 +916,7 @@ def main() -> None:
             sections.append(ab_section(Path(tmp), max(args.repeats, 7), args.base))
             print(sections[-1] + "\n", flush=True)
         for make in (batch_section, renders_section, whole_process_section, png_section,
-                     samples_section, checks_section, large_image_section,
+                     samples_section, auto_section, checks_section, large_image_section,
                      adversarial_section, methods_section, fast_phong_section, threads_section,
                      scaling_section, stages_section):
             print(f"# {make.__name__}", file=sys.stderr)

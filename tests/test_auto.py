@@ -2,9 +2,9 @@
 camera, lights and material; the methods it must choose where the answer is known; its
 options, report, data channel and method maps.
 
-The property tests lower ``MIN_PIXELS`` and ``MIN_SHARE`` to nothing, so that the bounds
-decide every triangle of their small images (with the defaults, small triangles take Phong
-without a bound, which is exact).
+The property tests lower ``MIN_PIXELS`` and ``MIN_SHARE`` to nothing and let every split
+pay, so that the bounds decide every triangle of their small images (with the defaults,
+small triangles take Phong without a bound, which is exact).
 """
 
 from __future__ import annotations
@@ -40,13 +40,14 @@ LEVEL = 1.0 / 255.0
 
 @contextmanager
 def every_triangle_bounded():
-    """Let the bounds decide every triangle, however few its pixels."""
-    saved = auto.MIN_PIXELS, auto.MIN_SHARE
-    auto.MIN_PIXELS, auto.MIN_SHARE = 1, 0.0
+    """Let the bounds decide every triangle, however few its pixels, whatever the split
+    costs."""
+    saved = auto.MIN_PIXELS, auto.MIN_SHARE, auto.split_pays
+    auto.MIN_PIXELS, auto.MIN_SHARE, auto.split_pays = 1, 0.0, lambda *_: True
     try:
         yield
     finally:
-        auto.MIN_PIXELS, auto.MIN_SHARE = saved
+        auto.MIN_PIXELS, auto.MIN_SHARE, auto.split_pays = saved
 
 
 def render(mesh: Path, shading: str, material: Material, lights, camera: CameraSettings,

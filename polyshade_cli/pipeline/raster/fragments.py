@@ -52,11 +52,14 @@ class Fragments:
         return self.bary_persp if self.perspective_correct else self.bary_screen
 
     def select(self, mask: np.ndarray) -> Fragments:
-        """The fragments where ``mask`` (P,) bool is True (or at the indices ``mask``)."""
-        persp = None if self.bary_persp is None else self.bary_persp[:, mask]
-        return replace(self, pixel=self.pixel[mask], face=self.face[mask],
-                       bary_screen=self.bary_screen[:, mask], bary_persp=persp,
-                       depth=self.depth[mask], front=self.front[mask])
+        """The fragments where ``mask`` (P,) bool is True (or at the indices ``mask``).
+        Gathered with ``np.take`` at indices: several times faster than boolean or
+        fancy indexing of the (3, P) barycentrics."""
+        index = np.flatnonzero(mask) if mask.dtype == bool else mask
+        persp = None if self.bary_persp is None else np.take(self.bary_persp, index, axis=1)
+        return replace(self, pixel=np.take(self.pixel, index), face=np.take(self.face, index),
+                       bary_screen=np.take(self.bary_screen, index, axis=1), bary_persp=persp,
+                       depth=np.take(self.depth, index), front=np.take(self.front, index))
 
 
 def rasterize(tris: ScreenTriangles, width: int, height: int, *, perspective: bool,

@@ -43,11 +43,21 @@ LADDER = ("flat", "gouraud", "phong")
 """The methods ``auto`` chooses from, cheapest first."""
 
 REASONS = ("flat_within_tolerance", "gouraud_within_tolerance", "phong_no_bound_held",
-           "phong_vanishing_normal", "phong_small_triangle")
+           "phong_vanishing_normal", "phong_small_triangle", "phong_split_would_not_pay")
 """Why a triangle took its method (the report's ``reasons``): flat's or Gouraud's bound is
 within the tolerance; neither is; the interpolated normal may vanish over the triangle;
-the triangle covers too few pixels for a bound to pay (``MIN_PIXELS``). No bound is tried
-in the last two cases."""
+the triangle covers too few pixels for a bound to pay (``MIN_PIXELS``, ``MIN_SHARE``); a
+cheaper method's bound held, but splitting the fragments between the methods would cost
+more than it saves (``split_pays``). No bound is tried in the third and fourth cases."""
+
+PIXEL_COST = {"flat": 0.03, "gouraud": 0.3}
+"""The cost of a pixel of flat shading (its face's colour gathered) and of Gouraud's
+kernel, in units of a pixel of Phong's with one light (``phong_pixel_cost``); measured by
+benchmarks/bench.py's section "auto"."""
+
+SPLIT_COST = 0.12
+"""The cost of a pixel of a method that shades part of the fragments: its fragments
+gathered (``Fragments.select``) and its colours scattered back, in the same units."""
 
 MIN_PIXELS = 32
 """The fewest pixels (samples) of a triangle for its bounds to be computed: below it they
@@ -126,7 +136,9 @@ def shade_auto(frags: Fragments, mesh: PreparedMesh, camera: Camera, lighting: L
         if len(mine) == len(method):
             out = kernel(frags, mesh, camera, lighting, material, {})[0]
         elif len(mine):
-            out[:, mine] = kernel(frags.select(mine), mesh, camera, lighting, material, {})[0]
+            colors = kernel(frags.select(mine), mesh, camera, lighting, material, {})[0]
+            for row, values in zip(out, colors, strict=True):  # row by row: 3x faster
+                row[mine] = values
     return out, choice.report()
 
 
@@ -157,12 +169,38 @@ def choose_methods(frags: Fragments, mesh: PreparedMesh, camera: Camera, lightin
     tried_method, reason[tried], colors = bounded_methods(
         tried, sides, mesh, camera, frags.perspective_correct, lighting, material, tolerance)
     method[tried] = tried_method
+    if not split_pays(np.bincount(tried_method, weights=pixels[tried],
+                                  minlength=len(LADDER)), len(frags.face), len(lighting.lights)):
+        cheaper = tried[tried_method != LADDER.index("phong")]
+        method[cheaper] = LADDER.index("phong")
+        reason[cheaper] = REASONS.index("phong_split_would_not_pay")
+        return Choice(method=method, reason=reason, flat=None, pixels=pixels)
     flat = None
     is_flat = tried_method == LADDER.index("flat")
     if is_flat.any():
         flat = np.zeros((3, len(pixels)), dtype=np.float32)
         flat[:, tried[is_flat]] = colors[:, is_flat]
     return Choice(method=method, reason=reason, flat=flat, pixels=pixels)
+
+
+def phong_pixel_cost(lights: int) -> float:
+    """The cost of a pixel of Phong's kernel with ``lights`` lights, 1 for one light: the
+    normal's interpolation and the unprojection once, the illumination per light."""
+    return 0.45 + 0.55 * lights
+
+
+def split_pays(tried_pixels: np.ndarray, total: int, lights: int) -> bool:
+    """Whether shading the fragments by their methods, ``tried_pixels`` (3,) of ``total``
+    taking flat, Gouraud and Phong by their bounds (the others Phong), costs less than
+    Phong on all of them (``PIXEL_COST``, ``SPLIT_COST``)."""
+    phong = phong_pixel_cost(lights)
+    counts = dict(zip(LADDER, tried_pixels, strict=True))
+    counts["phong"] += total - tried_pixels.sum()
+    cost = PIXEL_COST["flat"] * total if counts["flat"] else 0.0
+    for name, per_pixel in (("gouraud", PIXEL_COST["gouraud"]), ("phong", phong)):
+        if counts[name]:
+            cost += (per_pixel + (SPLIT_COST if counts[name] < total else 0.0)) * counts[name]
+    return cost < phong * total
 
 
 def bounded_methods(faces: np.ndarray, sides: np.ndarray, mesh: PreparedMesh, camera: Camera,
