@@ -322,3 +322,18 @@ def test_auto_with_several_objects_and_materials_stays_within_tolerance(tmp_path
               for s in ("auto", "phong")}
     assert largest_difference_levels(images["auto"], images["phong"]) <= 1.0
     assert images["auto"].shading_reports["auto"]["pixels.gouraud"] > 0
+
+
+def test_the_split_pays_only_where_cheaper_methods_take_enough_pixels():
+    """All flat, or most Gouraud: the split pays; a few Gouraud pixels among Phong's do
+    not repay gathering and scattering the rest; Phong's cost grows with the lights."""
+    assert auto.split_pays(np.array([1000, 0, 0]), 1000, 1)
+    assert auto.split_pays(np.array([0, 900, 0]), 1000, 1)
+    assert not auto.split_pays(np.array([0, 10, 500]), 1000, 1)
+    shares = np.linspace(0.0, 1.0, 101)
+    pays = [[auto.split_pays(np.array([0, round(1000 * c), 0]), 1000, lights) for c in shares]
+            for lights in (1, 4)]
+    first = [row.index(True) for row in pays]
+    # one threshold each
+    assert all(row[k:] == [True] * (101 - k) for row, k in zip(pays, first, strict=True))
+    assert 0 < first[1] < first[0] < 100  # lower with more lights: Phong costs more
