@@ -89,12 +89,15 @@ def write_mesh(folder: Path, kind: str, detail: int, noise: float, colors: bool,
     return path
 
 
+# light colours mostly ordinary, sometimes bright (float32 rounding noise then shows)
+color_st = st.one_of(st.tuples(*[st.floats(0.2, 1.2)] * 3),
+                     st.tuples(*[st.floats(0.2, 1.2)] * 2, st.floats(10, 1e4)))
 lights_st = st.lists(st.one_of(
     st.builds(lambda d, c: Light("directional", d, c),
               st.tuples(*[st.floats(-1, 1)] * 3).filter(lambda d: np.linalg.norm(d) > 0.1),
-              st.tuples(*[st.floats(0.2, 1.2)] * 3)),
+              color_st),
     st.builds(lambda p, c, a: Light("point", p, c, a),
-              st.tuples(*[st.floats(-6, 6)] * 3), st.tuples(*[st.floats(0.2, 1.2)] * 3),
+              st.tuples(*[st.floats(-6, 6)] * 3), color_st,
               st.sampled_from([(1.0, 0.0, 0.0), (0.6, 0.05, 0.01), (0.2, 0.5, 0.3)]))),
     min_size=1, max_size=2)
 
@@ -105,7 +108,8 @@ lights_st = st.lists(st.one_of(
        detail=st.integers(0, 2), noise=st.sampled_from([0.0, 1e-3, 0.05, 0.3]),
        colors=st.booleans(), seed=st.integers(0, 2**16), lights=lights_st,
        ka=st.floats(0, 1), kd=st.floats(0, 1), ks=st.sampled_from([0.0, 0.3, 1.0]),
-       ns=st.floats(1, 500), tolerance=st.floats(0.1, 8),
+       ns=st.one_of(st.floats(1, 500), st.floats(0.05, 1), st.floats(500, 1e5)),
+       tolerance=st.floats(0.1, 8),
        orthographic=st.booleans(), azimuth=st.floats(0, 360), elevation=st.floats(-70, 70),
        zoom=st.sampled_from([1.0, 2.5]), perspective_correct=st.booleans(),
        specular_model=st.sampled_from(["blinn", "phong"]),
@@ -114,8 +118,9 @@ def test_auto_is_within_its_tolerance_of_phong_at_every_pixel(
         tmp_path, kind, detail, noise, colors, seed, lights, ka, kd, ks, ns, tolerance,
         orthographic, azimuth, elevation, zoom, perspective_correct, specular_model, crease):
     """Coarse and fine, curved and near-planar meshes, vertex colours, orthographic and
-    perspective cameras, directional and attenuated point lights, ns from 1 to 500, both
-    specular models and interpolations: |auto - phong| <= L levels at every pixel."""
+    perspective cameras, directional and attenuated point lights (some bright), ns from
+    0.05 to 10^5, both specular models and interpolations: |auto - phong| <= L levels at
+    every pixel."""
     mesh = write_mesh(tmp_path, kind, detail, noise, colors, seed)
     material = Material(color=(0.9, 0.7, 0.5), ka=ka, kd=kd, ks=ks, ns=ns)
     camera = CameraSettings(orthographic=orthographic, azimuth=azimuth, elevation=elevation,

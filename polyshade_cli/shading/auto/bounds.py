@@ -119,7 +119,8 @@ def curvature(g: Jet, spread: Spread) -> Array:
     (inf where ``g`` jumps)."""
     z = spread.z
     half = 0.5 * sum(c * z[j] * z[k] for c, (j, k) in zip(g.d2, PAIRS, strict=True))
-    return np.where(np.asarray(g.jump) > 0.0, np.inf, half)
+    # NaN: an infinite coefficient (a kink) times a zero spread, void as the kink is
+    return np.where((np.asarray(g.jump) > 0.0) | np.isnan(half), np.inf, half)
 
 
 def unit_direction(first: Array, variable: int) -> Jet:
@@ -135,12 +136,14 @@ def unit_direction(first: Array, variable: int) -> Jet:
 
 def halfway(to_light: Jet, to_viewer: Jet, shortest: Array) -> Jet:
     """The bounds of ``H = S / |S|``, ``S = L + V``, with ``|S| >= shortest``:
-    ``|H'| <= |S'| / |S|`` and ``|H''| <= 2 |S''| / |S| + 3 |S'|^2 / |S|^2``."""
+    ``|H'| <= |S'| / |S|`` and ``|H''| <= |S''| / |S| + UNIT_CURVE |S'|^2 / |S|^2`` (of
+    ``H'' = (S'' - H (H.S''))/|S| - 2 H' (H.S')/|S| - H (H'.S')/|S|``, the last term
+    along H and the others across it)."""
     d1 = tuple(x + y for x, y in zip(to_light.d1, to_viewer.d1, strict=True))
     d2 = tuple(x + y for x, y in zip(to_light.d2, to_viewer.d2, strict=True))
-    inverse = 1.0 / shortest
-    return Jet(top=1.0, d1=tuple(c * inverse for c in d1),
-               d2=tuple(2.0 * c * inverse + 3.0 * s * inverse * inverse
+    scale = 1.0 / shortest
+    return Jet(top=1.0, d1=tuple(c * scale for c in d1),
+               d2=tuple(c * scale + UNIT_CURVE * s * scale * scale
                         for c, s in zip(d2, square(d1), strict=True)))
 
 
@@ -256,12 +259,13 @@ def distances(point: np.ndarray, patches: Patches) -> tuple[np.ndarray, np.ndarr
     """The distances (n,) from a world ``point`` (3,) to each triangle's centroid, and
     bounds on the nearest and farthest of its points: the larger of the distance to its
     plane and the centroid's less the reach, and the farthest corner."""
-    offset = np.asarray(point, dtype=np.float64)[:, None] - patches.centroid
+    offset = np.asarray(point, dtype=np.float64)[:, None] - patches.centroid  # (3, n)
     distance = np.sqrt(dot3(offset, offset))
     nearest = np.maximum(np.abs(dot3(patches.plane, offset)),
                          distance - patches.spread.point)
-    farthest = np.sqrt(np.max([dot3(point[:, None] - p, point[:, None] - p)
-                               for p in patches.corners], axis=0))
+    column = np.asarray(point, dtype=np.float64)[:, None]
+    farthest = np.sqrt(np.max([dot3(column - p, column - p) for p in patches.corners],
+                              axis=0))
     return distance, nearest, farthest
 
 
@@ -338,13 +342,26 @@ def term_jets(patches: Patches, to_viewer: np.ndarray, eye: np.ndarray | None,
     return terms
 
 
-def rounding_margin(lighting: Lighting, material: Material) -> float:
-    """What float32 arithmetic may add to the difference of two methods' colours (full
-    intensity 1): a few units in the last place, and the specular power's ``ns`` roundings
-    of its base."""
-    specular = material.ks * float(np.max(material.specular_color)) * sum(
-        float(np.max(light.color)) for light in lighting.lights)
-    return 2e-5 + 2.4e-7 * material.ns * specular
+FLOAT32_UNIT = 2.0 ** -24
+"""float32's unit roundoff."""
+
+
+def rounding_margin(lighting: Lighting, material: Material, color_top: float) -> float:
+    """What float32 arithmetic may add to the difference between two methods' colours (full
+    intensity 1): each term's rounding relative to its largest value, 32 units for the
+    ambient and diffuse terms (the cosine's dot products, the normalisations, the products
+    by the weights) and ``8 (1 + ns)`` for the specular term, whose power multiplies its
+    base's relative error by ``ns`` (measured: about ``5 ns`` units at ns = 1000), over the
+    sum of the terms' largest values: a bright light makes rounding noise visible.
+    ``color_top`` is the largest diffuse colour component."""
+    ambient = material.ka * float(np.max(lighting.ambient)) * color_top
+    diffuse = sum(material.kd * float(np.max(light.color)) * color_top
+                  for light in lighting.lights)
+    specular = sum(material.ks * float(np.max(np.asarray(material.specular_color)
+                                              * np.asarray(light.color)))
+                   for light in lighting.lights)
+    return FLOAT32_UNIT * (32.0 * (ambient + diffuse) + 8.0 * (1.0 + material.ns) * specular
+                           + 16.0)
 
 
 def phong_variation(terms: list[Jet], spread: Spread) -> Array:
@@ -374,8 +391,7 @@ def gouraud_bound(terms: list[Jet], spread: Spread, centre: np.ndarray,
     deviations = [deviation(t, spread) for t in terms]
     reach = sum(deviations)
     with np.errstate(invalid="ignore"):
-        second = sum(np.minimum(2.0 * d, curvature(t, spread)
-                                + (t.d1[1] * shift + np.where(shift > 0.0, t.jump, 0.0)))
+        second = sum(np.minimum(2.0 * d, curvature(t, spread) + t.d1[1] * shift)
                      for t, d in zip(terms, deviations, strict=True))
     unclamped = centre.max(axis=0) + reach < 1.0
     return not_a_number_as_inf(np.where(unclamped, second, 2.0 * reach))

@@ -213,7 +213,7 @@ def bounded_methods(faces: np.ndarray, sides: np.ndarray, mesh: PreparedMesh, ca
     to_viewer = camera.to_viewer(patches.centroid)
     centre = illuminate(patches.centroid, patches.normal.astype(np.float32), to_viewer,
                         patches.colors, material, lighting)
-    margin = rounding_margin(lighting, material)
+    margin = rounding_margin(lighting, material, float(np.max(patches.color_top)))
     usable = patches.shortest_normal > 0.0
     flat = np.zeros((3, len(faces)), dtype=np.float32)
     # the bounds are infinite where they do not hold, and 0 x inf (NaN) is read as inf
@@ -238,7 +238,7 @@ def bounded_methods(faces: np.ndarray, sides: np.ndarray, mesh: PreparedMesh, ca
         gouraud_ok = (usable & ~flat_ok
                       & (gouraud_bound(terms, patches.spread, centre, shift) + margin
                          <= tolerance))
-    method = np.full(len(faces), LADDER.index("phong"), dtype=np.int64)
+    method = np.full(len(faces), LADDER.index("phong"), dtype=np.int8)
     method[gouraud_ok] = LADDER.index("gouraud")
     method[flat_ok] = LADDER.index("flat")
     reason = np.where(usable, method, REASONS.index("phong_vanishing_normal"))
