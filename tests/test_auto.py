@@ -342,3 +342,40 @@ def test_the_split_pays_only_where_cheaper_methods_take_enough_pixels():
     # one threshold each
     assert all(row[k:] == [True] * (101 - k) for row, k in zip(pays, first, strict=True))
     assert 0 < first[1] < first[0] < 100  # lower with more lights: Phong costs more
+
+
+def exactly_grazing_cases(folder: Path):
+    """Faces lit exactly at the terminator or at a zero specular cosine in float64, where
+    the kernels' float32 cosines are noise of either sign (from an adversarial battery):
+    a rotated cube lit along its rotated +Y normal (the side faces' N.L = 0; Blinn, ns 5),
+    and a rotated plane whose R.V = 0 under the Phong model with ns = 0.1 ((1e-7)^0.1 is
+    0.2)."""
+    from polyshade_cli.pipeline.transform import object_transform
+
+    turn = object_transform((0, 0, 0), (10, 20, 30), (1, 1, 1))[:3, :3]
+    v, f = shapes.cube()
+    cube = write_obj(folder / "cube.obj", v, f)
+    yield (SceneObject(mesh=cube, rotate=(10, 20, 30), material=Material(ks=0.5, ns=5)),
+           CameraSettings(orthographic=True, azimuth=30, elevation=20),
+           Light("directional", tuple(turn @ [0.0, 1.0, 0.0])), "blinn")
+    a = np.radians(30)
+    view, light = turn @ [np.sin(a), 0, np.cos(a)], turn @ [np.cos(a), 0, np.sin(a)]
+    square = np.array([[-1, -1, 0], [1, -1, 0], [1, 1, 0], [-1, 1, 0.0]]) @ turn.T
+    plane = write_obj(folder / "plane.obj", square, [[0, 1, 2], [0, 2, 3]])
+    yield (SceneObject(mesh=plane, material=Material(kd=0.5, ks=1.0, ns=0.1)),
+           CameraSettings(orthographic=True, position=tuple(5 * view), focal_point=(0, 0, 0),
+                          view_up=tuple(turn @ [0.0, 1.0, 0.0])),
+           Light("directional", tuple(light)), "phong")
+
+
+def test_faces_lit_exactly_at_grazing_are_not_taken_for_one_side(tmp_path):
+    """The cosines' ranges are widened by the kernels' float32 noise before the gate, the
+    ramp and the power's kink decide: auto stays within a level of Phong there (it was 9.8
+    and 55 levels off when the bounds decided them in float64)."""
+    for obj, camera, light, model in exactly_grazing_cases(tmp_path):
+        images = {s: render_scene(Scene(objects=(obj,), camera=camera, lights=(light,),
+                                        render=RenderSettings(width=128, height=128,
+                                                              shading=s,
+                                                              specular_model=model)))
+                  for s in ("auto", "phong")}
+        assert largest_difference_levels(images["auto"], images["phong"]) <= 1.0

@@ -42,6 +42,13 @@ UNIT_CURVE = 2.0 / np.sqrt(3.0)
 """``|u''| <= UNIT_CURVE |w'|^2 / |w|^2`` for ``u = w / |w|`` with ``w`` affine: the
 normalized normal and the directions to a light or the eye along a straight path."""
 
+COSINE_SLACK = 8e-6
+"""How far a cosine the kernels compute in float32 (an interpolated, renormalised normal
+dotted with L, H or R) may lie from its exact value: the ranges that decide the
+terminator's gate, the diffuse ramp and the power's kink are widened by it, so that a face
+lit exactly at grazing (N.L = 0 in float64, noise of either sign at the pixels) is not
+taken for one side of it."""
+
 PAIRS = ((0, 0), (1, 1), (2, 2), (0, 1), (0, 2), (1, 2))
 """The index pairs of ``Jet.d2``'s coefficients: ``z_j z_k`` for each (j, k)."""
 
@@ -147,9 +154,11 @@ def halfway(to_light: Jet, to_viewer: Jet, shortest: Array) -> Jet:
                         for c, s in zip(d2, square(d1), strict=True)))
 
 
-def value_range(g: Jet, value: np.ndarray, spread: Spread) -> tuple[np.ndarray, np.ndarray]:
-    """The range (lo, hi) of ``g`` over the triangle from its ``value`` at the centroid."""
-    reach = deviation(g, spread)
+def value_range(cosine: Jet, value: np.ndarray, spread: Spread
+                ) -> tuple[np.ndarray, np.ndarray]:
+    """The range (lo, hi) a cosine may take over the triangle, from its ``value`` at the
+    centroid, widened by ``COSINE_SLACK``."""
+    reach = deviation(cosine, spread) + COSINE_SLACK
     return value - reach, value + reach
 
 
@@ -195,8 +204,10 @@ def powered(cosine: Jet, lo: np.ndarray, hi: np.ndarray, ns: float, spread: Spre
                           for c, s in zip(cosine.d2, square(cosine.d1), strict=True)))
     out = where((lo <= 0.0) & (ns < 2.0), kinked(smooth), smooth)
     if ns < 1.0:
+        # both ends computed in float32: each may be off by the slack
         hoelder = Jet(top=top, d2=(np.inf,) * 6,
-                      jump=np.minimum(deviation(cosine, spread) ** ns, top))
+                      jump=np.minimum((deviation(cosine, spread) + 2.0 * COSINE_SLACK) ** ns,
+                                      top))
         out = where(base <= 0.0, hoelder, out)
     return where(hi <= 0.0, Jet(top=0.0), out)
 
