@@ -29,11 +29,23 @@ def interpolate_over_faces(values: np.ndarray, faces: np.ndarray, face: np.ndarr
                            bary: np.ndarray) -> np.ndarray:
     """Per-vertex ``values`` (C, V), component-major, interpolated over pixels: (C, P)
     float32, from the pixels' faces ``face`` (P,) (rows of ``faces`` (F, 3)) and barycentrics
-    (3, P), through a (3 C, F) table of each face's corner values: one gather per row by the
-    pixels' faces, instead of gathering the corners' vertex indices first."""
+    (3, P), through a (3 C, F) table of each face's corner values (``corner_table``): one
+    gather per row by the pixels' faces, instead of gathering the corners' vertex indices
+    first."""
+    return interpolate_table(corner_table(values, faces), face, bary)
+
+
+def corner_table(values: np.ndarray, faces: np.ndarray) -> np.ndarray:
+    """(3 C, F) float32 table of per-vertex ``values`` (C, V) at the corners of ``faces``
+    (F, 3): row ``k C + c`` holds component c at corner k."""
     table = np.take(np.ascontiguousarray(values, dtype=np.float32), faces.T, axis=1)
-    table = table.transpose(1, 0, 2).reshape(-1, len(faces))  # row k C + c: corner k
-    c = len(values)
+    return table.transpose(1, 0, 2).reshape(-1, len(faces))
+
+
+def interpolate_table(table: np.ndarray, face: np.ndarray, bary: np.ndarray) -> np.ndarray:
+    """A ``corner_table`` (3 C, F) interpolated over pixels of faces ``face`` (P,) with
+    barycentrics (3, P): (C, P) float32."""
+    c = len(table) // 3
     out = np.take(table[:c], face, axis=1)
     out *= bary[0]
     for k in (1, 2):  # in place: one (C, P) temporary at a time on whole-image arrays
@@ -136,15 +148,14 @@ def shade_gouraud(frags: Fragments, mesh: PreparedMesh, camera: Camera, lighting
     od = od if od.ndim == 1 else od[used].T
     local_faces = np.take(lookup, corners)
     face = np.take(face_lookup, frags.face)
-    front = illuminate(points, normals, to_viewer, od, material, lighting)
-    if frags.front.all():  # the usual case: no back face visible
-        return interpolate_over_faces(front, local_faces, face, frags.bary), {}
-    back = illuminate(points, -normals, to_viewer, od, material, lighting)
-    out = np.empty((3, len(frags.face)), dtype=np.float32)
-    for side, intensity in ((frags.front, front), (~frags.front, back)):
-        out[:, side] = interpolate_over_faces(intensity, local_faces, face[side],
-                                              frags.bary[:, side])
-    return out, {}
+    table = corner_table(illuminate(points, normals, to_viewer, od, material, lighting),
+                         local_faces)
+    if not frags.front.all():  # back faces take the intensities of the turned normals
+        back = face_sides(frags, face_lookup, len(faces)) < 0
+        back_table = corner_table(illuminate(points, -normals, to_viewer, od, material,
+                                             lighting), local_faces)
+        table[:, back] = back_table[:, back]
+    return interpolate_table(table, face, frags.bary), {}
 
 
 def shade_phong(frags: Fragments, mesh: PreparedMesh, camera: Camera, lighting: Lighting,
