@@ -50,6 +50,18 @@ def every_triangle_bounded():
         auto.MIN_PIXELS, auto.MIN_SHARE, auto.split_pays = saved
 
 
+@contextmanager
+def splits_always_pay():
+    """Keep every cheaper method the bounds allow, whether or not splitting the fragments
+    would pay (``split_pays``): the choice itself under test."""
+    saved = auto.split_pays
+    auto.split_pays = lambda *_: True
+    try:
+        yield
+    finally:
+        auto.split_pays = saved
+
+
 def render(mesh: Path, shading: str, material: Material, lights, camera: CameraSettings,
            size: int = 96, **settings):
     """The render of one mesh with ``shading``."""
@@ -181,36 +193,35 @@ def test_a_coarse_sphere_keeps_phong_around_a_tight_highlight(tmp_path, sphere_m
 
 
 def test_a_fine_diffuse_sphere_takes_gouraud_almost_everywhere(sphere_meshes):
-    """5120 triangles, no specular term, 512x512: the lit side is Gouraud's, the unlit side
-    (ambient only, constant) flat's; Phong keeps the silhouette's small triangles."""
-    report = render(sphere_meshes["fine"], "auto", Material(ks=0.0),
-                    [Light("directional", (0.3, 0.8, 0.5))], CameraSettings(),
-                    size=512).shading_reports["auto"]
+    """5120 triangles, no specular term, 512x512: the bounds give the lit side to Gouraud,
+    the unlit side (ambient only, constant) to flat; Phong keeps the silhouette's small
+    triangles. (With Phong at a tenth of the pixels the split would not pay in NumPy, and
+    ``split_pays`` gives them all to Phong.)"""
+    with splits_always_pay():
+        report = render(sphere_meshes["fine"], "auto", Material(ks=0.0),
+                        [Light("directional", (0.3, 0.8, 0.5))], CameraSettings(),
+                        size=512).shading_reports["auto"]
     pixels = {name: report[f"pixels.{name}"] for name in auto.LADDER}
     assert pixels["gouraud"] > 0.7 * sum(pixels.values())
     assert pixels["gouraud"] + pixels["flat"] > 0.85 * sum(pixels.values())
 
 
-def test_each_pixel_is_the_method_its_channel_names_bit_for_bit(tmp_path, sphere_meshes):
-    """The EXR's ``method`` channel names, at each pixel, the method whose own image auto's
+def test_each_pixel_is_the_method_its_channel_names_bit_for_bit(sphere_meshes):
+    """The ``method`` data channel names, at each pixel, the method whose own image auto's
     equals there: flat, Gouraud and Phong run on their pixels only, unchanged."""
-    images = {}
-    for shading in ("auto", "flat", "gouraud", "phong"):
-        out = tmp_path / f"{shading}.exr"
-        proc = run_cli("render", str(sphere_meshes["fine"]), "-o", str(out), "--shading",
-                       shading, "--resolution", "256,256", "--aov", "method", "--tolerance"
-                       if shading == "auto" else "--quiet", *(["2"] if shading == "auto"
-                                                              else []), "--quiet")
-        assert (proc.returncode, proc.stderr) == (0, "")
-        buf = oiio.ImageBuf(str(out))
-        images[shading] = (buf.get_pixels(oiio.FLOAT), list(buf.spec().channelnames))
-    pixels, names = images["auto"]
-    method = pixels[..., names.index("method")]
+    def shaded(shading: str):
+        return render(sphere_meshes["fine"], shading, Material(), [], CameraSettings(),
+                      size=256, tolerance=2.0, aov=("method",))
+
+    with splits_always_pay():
+        chosen = shaded("auto")
+    method = dict(chosen.channels)["method"]
     used = set()
     for name in ("flat", "gouraud", "phong"):
         mine = method == METHOD_CODES[name]
-        used.add(name) if mine.any() else None
-        assert (pixels[mine][:, :3] == images[name][0][mine][:, :3]).all(), name
+        if mine.any():
+            used.add(name)
+        assert (chosen.image[mine][:, :3] == shaded(name).image[mine][:, :3]).all(), name
     assert used == {"flat", "gouraud", "phong"}
 
 
@@ -316,32 +327,39 @@ def test_auto_pays_on_a_cad_mesh(tmp_path):
 def test_auto_with_several_objects_and_materials_stays_within_tolerance(tmp_path):
     """The still-life scene (four objects, a point light with attenuation, a directional
     fill) with every object auto, 2 x 2 samples a pixel: within a level of every object
-    Phong, the sphere partly Gouraud's."""
+    Phong, as it is, and with the sphere partly Gouraud's where the split is made to
+    pay."""
     scene_file = Path(__file__).resolve().parents[1] / "scenes" / "still-life.toml"
     from polyshade_cli.cli.commands import read_input
 
     scene = read_input(scene_file)
     scene = replace(scene, render=replace(scene.render, samples=2),
                     objects=tuple(replace(o, shading=None) for o in scene.objects))
-    images = {s: render_scene(replace(scene, render=replace(scene.render, shading=s)))
-              for s in ("auto", "phong")}
-    assert largest_difference_levels(images["auto"], images["phong"]) <= 1.0
-    assert images["auto"].shading_reports["auto"]["pixels.gouraud"] > 0
+    def shaded(shading: str):
+        return render_scene(replace(scene, render=replace(scene.render, shading=shading)))
+
+    exact = shaded("phong")
+    assert largest_difference_levels(shaded("auto"), exact) <= 1.0
+    with splits_always_pay():
+        chosen = shaded("auto")
+    assert largest_difference_levels(chosen, exact) <= 1.0
+    assert chosen.shading_reports["auto"]["pixels.gouraud"] > 0
 
 
-def test_the_split_pays_only_where_cheaper_methods_take_enough_pixels():
-    """All flat, or most Gouraud: the split pays; a few Gouraud pixels among Phong's do
-    not repay gathering and scattering the rest; Phong's cost grows with the lights."""
+def test_the_split_pays_where_cheaper_methods_take_enough_pixels():
+    """Flat everywhere, or flat with a little Phong, pays; Gouraud everywhere pays (no
+    fragment to gather); with one light no mix of Gouraud and Phong repays gathering and
+    scattering the fragments (as measured in NumPy); with four lights Phong costs more, and
+    a Gouraud majority pays, from one threshold on."""
     assert auto.split_pays(np.array([1000, 0, 0]), 1000, 1)
-    assert auto.split_pays(np.array([0, 900, 0]), 1000, 1)
-    assert not auto.split_pays(np.array([0, 10, 500]), 1000, 1)
-    shares = np.linspace(0.0, 1.0, 101)
-    pays = [[auto.split_pays(np.array([0, round(1000 * c), 0]), 1000, lights) for c in shares]
-            for lights in (1, 4)]
-    first = [row.index(True) for row in pays]
-    # one threshold each
-    assert all(row[k:] == [True] * (101 - k) for row, k in zip(pays, first, strict=True))
-    assert 0 < first[1] < first[0] < 100  # lower with more lights: Phong costs more
+    assert auto.split_pays(np.array([800, 0, 0]), 1000, 1)
+    assert auto.split_pays(np.array([0, 1000, 0]), 1000, 1)
+    assert not auto.split_pays(np.array([0, 0, 1000]), 1000, 1)
+    shares = [round(1000 * c) for c in np.linspace(0.0, 0.99, 100)]
+    assert not any(auto.split_pays(np.array([0, g, 1000 - g]), 1000, 1) for g in shares)
+    pays = [auto.split_pays(np.array([0, g, 1000 - g]), 1000, 4) for g in shares]
+    first = pays.index(True)
+    assert 0 < first < 60 and all(pays[first:])
 
 
 def exactly_grazing_cases(folder: Path):

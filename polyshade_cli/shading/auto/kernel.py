@@ -50,14 +50,34 @@ the triangle covers too few pixels for a bound to pay (``MIN_PIXELS``, ``MIN_SHA
 cheaper method's bound held, but splitting the fragments between the methods would cost
 more than it saves (``split_pays``). No bound is tried in the third and fourth cases."""
 
-PIXEL_COST = {"flat": 0.03, "gouraud": 0.3}
-"""The cost of a pixel of flat shading (its face's colour gathered) and of Gouraud's
-kernel, in units of a pixel of Phong's with one light (``phong_pixel_cost``); measured by
-benchmarks/bench.py's section "auto"."""
+GOURAUD_COST = 0.55
+"""The cost of a pixel of Gouraud's kernel, in units of a pixel of Phong's with one light
+(``phong_pixel_cost``): measured 0.46-0.53 on bunny.ply and the 80k icosphere with 4 x 4
+samples (shade_gouraud's seconds per sample against Phong's, ``python
+benchmarks/bench.py --only auto`` and a profile of it)."""
 
-SPLIT_COST = 0.12
+FILL_COST = 0.1
+"""The cost of a pixel of a split: each fragment's method gathered, and the flat colours
+of its face (all fragments at once: flat shading costs nothing more), in the same units."""
+
+SPLIT_COST = 0.4
 """The cost of a pixel of a method that shades part of the fragments: its fragments
-gathered (``Fragments.select``) and its colours scattered back, in the same units."""
+gathered (``Fragments.select``, 0.27 measured), its colours scattered back (0.1), in the
+same units; Phong on a subset also pays its per-call table of every face."""
+
+PAY_MARGIN = 0.1
+"""The least share of Phong's cost a split must save: the bounds have cost something
+already, and the costs vary by more than a tenth from run to run."""
+
+PREVIEW_FACES = 4096
+"""Above this many faces to bound, a strided sample of ``PREVIEW_SAMPLE`` of them is
+bounded first, and the split given up if that sample says it would not pay
+(``choose_methods``); below it the bounds' cost is mostly their fixed cost per call, which
+a sample would pay again."""
+
+PREVIEW_SAMPLE = 512
+"""The faces of the preview's sample: about the fewest whose bounds cost their fixed cost
+only."""
 
 MIN_PIXELS = 32
 """The fewest pixels (samples) of a triangle for its bounds to be computed: below it they
@@ -156,7 +176,10 @@ def choose_methods(frags: Fragments, mesh: PreparedMesh, camera: Camera, lightin
     """The cheapest method of ``LADDER`` for each face drawn in ``frags`` whose bound on
     the error against Phong is within ``tolerance`` (full intensity 1); Phong where none
     is, and where no bound is tried: faces with fewer than ``MIN_PIXELS`` fragments, and
-    all faces when those with more hold under ``MIN_SHARE`` of the fragments."""
+    all faces when those with more hold under ``MIN_SHARE`` of the fragments. Phong shades
+    every fragment where the cheaper methods' share would not repay the split
+    (``split_pays``), judged from a strided sample of the faces first when there are more
+    than ``PREVIEW_FACES``."""
     pixels = np.bincount(frags.face, minlength=len(mesh.faces))
     method = np.full(len(pixels), LADDER.index("phong"), dtype=np.int8)
     reason = np.full(len(pixels), REASONS.index("phong_small_triangle"), dtype=np.int8)
@@ -165,12 +188,24 @@ def choose_methods(frags: Fragments, mesh: PreparedMesh, camera: Camera, lightin
         return Choice(method=method, reason=reason, flat=None, pixels=pixels)
     back = np.zeros(len(pixels), dtype=bool)
     back[frags.face[~frags.front]] = True
-    sides = np.where(back[tried], -1.0, 1.0)
-    tried_method, reason[tried], colors = bounded_methods(
-        tried, sides, mesh, camera, frags.perspective_correct, lighting, material, tolerance)
+
+    def bounded(faces: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        return bounded_methods(faces, np.where(back[faces], -1.0, 1.0), mesh, camera,
+                               frags.perspective_correct, lighting, material, tolerance)
+
+    def pays(faces: np.ndarray, methods: np.ndarray) -> bool:
+        shares = np.bincount(methods, weights=pixels[faces], minlength=len(LADDER))
+        scale = pixels[tried].sum() / max(pixels[faces].sum(), 1)
+        return split_pays(shares * scale, len(frags.face), len(lighting.lights))
+
+    if len(tried) > PREVIEW_FACES:  # a strided sample first: is the split worth bounding?
+        sample = tried[::len(tried) // PREVIEW_SAMPLE]
+        if not pays(sample, bounded(sample)[0]):
+            reason[tried] = REASONS.index("phong_split_would_not_pay")
+            return Choice(method=method, reason=reason, flat=None, pixels=pixels)
+    tried_method, reason[tried], colors = bounded(tried)
     method[tried] = tried_method
-    if not split_pays(np.bincount(tried_method, weights=pixels[tried],
-                                  minlength=len(LADDER)), len(frags.face), len(lighting.lights)):
+    if not pays(tried, tried_method):
         cheaper = tried[tried_method != LADDER.index("phong")]
         method[cheaper] = LADDER.index("phong")
         reason[cheaper] = REASONS.index("phong_split_would_not_pay")
@@ -192,15 +227,18 @@ def phong_pixel_cost(lights: int) -> float:
 def split_pays(tried_pixels: np.ndarray, total: int, lights: int) -> bool:
     """Whether shading the fragments by their methods, ``tried_pixels`` (3,) of ``total``
     taking flat, Gouraud and Phong by their bounds (the others Phong), costs less than
-    Phong on all of them (``PIXEL_COST``, ``SPLIT_COST``)."""
+    Phong on all of them by ``PAY_MARGIN`` at least (``GOURAUD_COST``, ``FILL_COST``,
+    ``SPLIT_COST``)."""
     phong = phong_pixel_cost(lights)
     counts = dict(zip(LADDER, tried_pixels, strict=True))
     counts["phong"] += total - tried_pixels.sum()
-    cost = PIXEL_COST["flat"] * total if counts["flat"] else 0.0
-    for name, per_pixel in (("gouraud", PIXEL_COST["gouraud"]), ("phong", phong)):
+    if counts["phong"] >= total:
+        return False
+    cost = FILL_COST * total
+    for name, per_pixel in (("gouraud", GOURAUD_COST), ("phong", phong)):
         if counts[name]:
             cost += (per_pixel + (SPLIT_COST if counts[name] < total else 0.0)) * counts[name]
-    return cost < phong * total
+    return cost < (1.0 - PAY_MARGIN) * phong * total
 
 
 def bounded_methods(faces: np.ndarray, sides: np.ndarray, mesh: PreparedMesh, camera: Camera,
@@ -249,10 +287,10 @@ def triangle_patches(faces: np.ndarray, sides: np.ndarray, mesh: PreparedMesh,
                      camera: Camera, material: Material) -> tuple[Patches, np.ndarray]:
     """What the bounds need of the faces ``faces`` (n,) seen from ``sides`` (n,)
     (``bounds.Patches``), and their corners' view depths (3, n)."""
-    corners = np.take(np.ascontiguousarray(mesh.faces.T), faces, axis=1)  # (3, n)
-    world = np.take(np.ascontiguousarray(mesh.vertices.T), corners, axis=1).swapaxes(0, 1)
-    normals = (np.take(np.ascontiguousarray(mesh.vertex_normals.T), corners,
-                       axis=1).swapaxes(0, 1) * sides)  # (corner, component, n)
+    # rows gathered first: no pass over the whole mesh (this runs once per band of samples)
+    corners = np.take(mesh.faces, faces, axis=0).T  # (3, n)
+    world = np.take(mesh.vertices, corners, axis=0).transpose(0, 2, 1)  # (corner, comp, n)
+    normals = np.take(mesh.vertex_normals, corners, axis=0).transpose(0, 2, 1) * sides
     mean = normals.mean(axis=0)
     length = np.sqrt(dot3(mean, mean))
     normal_spread = np.sqrt(np.max([dot3(m - mean, m - mean) for m in normals], axis=0))
@@ -266,7 +304,7 @@ def triangle_patches(faces: np.ndarray, sides: np.ndarray, mesh: PreparedMesh,
     if od.ndim == 1:
         colors, color_spread, color_top = od, 0.0, float(od.max())
     else:
-        corner_od = np.take(np.ascontiguousarray(od.T), corners, axis=1).swapaxes(0, 1)
+        corner_od = np.take(od, corners, axis=0).transpose(0, 2, 1)
         colors = corner_od.mean(axis=0)
         color_spread = np.sqrt(np.max([dot3(c - colors, c - colors) for c in corner_od],
                                       axis=0))
