@@ -11,13 +11,7 @@ import numpy as np
 import OpenImageIO as oiio
 import pytest
 
-from polyshade_cli.study.sweep import (
-    BY_LABEL,
-    COLUMNS,
-    STUDY_METHODS,
-    StudySettings,
-    read_csv,
-)
+from polyshade_cli.study.sweep import COLUMNS, StudySettings, read_csv, study_methods
 
 
 @pytest.mark.slow
@@ -46,10 +40,11 @@ def test_quick_study_writes_consistent_results(tmp_path):
     rows = read_csv(out / "results.csv")
     assert list(rows[0]) == list(COLUMNS)
     settings = StudySettings.quick()
-    assert len(rows) == len(settings.scenes) * len(settings.runs()) * len(STUDY_METHODS)
+    methods = study_methods()
+    assert len(rows) == len(settings.scenes) * len(settings.runs()) * len(methods)
     # auto at L is within L levels of Phong's image of the same tessellation, everywhere
     for row in rows:
-        method = BY_LABEL[row["method"]]
+        method = methods[row["method"]]
         if method.method == "auto":
             assert row["max_diff_phong_levels"] <= method.tolerance, row
         elif method.method == "phong":

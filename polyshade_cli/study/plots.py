@@ -16,11 +16,10 @@ from polyshade_cli.io.color import srgb_encode
 from polyshade_cli.shading import METHODS
 from polyshade_cli.study.sweep import (
     AUTO_TOLERANCES,
-    BY_LABEL,
     SCENES,
-    STUDY_METHODS,
     StudySettings,
     measure,
+    study_methods,
 )
 
 
@@ -41,8 +40,8 @@ def by_method(rows: list[dict], scene: str, size: tuple[float, float] | None = N
     rows = [r for r in rows if r["scene"] == scene]
     size = size or (rows[0]["width"], rows[0]["height"])
     rows = [r for r in rows if (r["width"], r["height"]) == size]
-    return {m.label: sorted((r for r in rows if r["method"] == m.label),
-                            key=lambda r: r["triangles"]) for m in STUDY_METHODS}
+    return {label: sorted((r for r in rows if r["method"] == label),
+                          key=lambda r: r["triangles"]) for label in study_methods()}
 
 
 def style(label: str) -> str:
@@ -59,7 +58,7 @@ def speed_vs_accuracy(rows: list[dict], out: Path) -> None:
         for method, series in by_method(rows, scene).items():
             t = [r["time_s"] for r in series]
             e = [max(r["rms_error_levels"], 1e-3) for r in series]
-            ax.plot(t, e, style(method), color=BY_LABEL[method].color, label=method)
+            ax.plot(t, e, style(method), color=study_methods()[method].color, label=method)
             for r, x, y in zip(series, t, e, strict=True):
                 if method == "phong":
                     ax.annotate(f"{int(r['triangles'])}", (x, y), fontsize=7,
@@ -140,12 +139,12 @@ def sweep_panels(mach_ax, highlight_ax, rows: list[dict]) -> None:
     for ax, key, methods, ylabel, title in (
             (mach_ax, "mach_band", ("gouraud", "phong", "fast-phong"),
              "Mach-band strength (levels)", f"Mach bands against tessellation ({scene})"),
-            (highlight_ax, "highlight_error", tuple(BY_LABEL), "peak error (levels)",
+            (highlight_ax, "highlight_error", tuple(study_methods()), "peak error (levels)",
              "missed highlights: brightest pixel against the exact one")):
         for method in methods:
             ax.plot([r["triangles"] for r in sweep[method]],
                     positive([r[key] for r in sweep[method]]), style(method),
-                    color=BY_LABEL[method].color, label=method)
+                    color=study_methods()[method].color, label=method)
         ax.set(xscale="log", yscale="log", xlabel="triangles", ylabel=ylabel, title=title)
         ax.legend(fontsize=8)
 
@@ -168,9 +167,10 @@ def contact_sheet(out: Path, settings: StudySettings, level: int = 3) -> None:
     plt = pyplot()
     scene = settings.scenes[0] if settings.scenes else SCENES[0]
     size = settings.size
-    fig, axes = plt.subplots(2, len(STUDY_METHODS), figsize=(3.2 * len(STUDY_METHODS), 6.6))
+    labels = list(study_methods())
+    fig, axes = plt.subplots(2, len(labels), figsize=(3.2 * len(labels), 6.6))
     exact = None
-    for k, method in enumerate(BY_LABEL):
+    for k, method in enumerate(labels):
         row, image, exact = measure(scene, level, method, size, 1, exact)
         reference = exact[0]
         axes[0, k].imshow(srgb_encode(image))

@@ -59,12 +59,13 @@ class StudyMethod:
 AUTO_TOLERANCES = (1.0, 0.25)
 """The tolerances (levels) ``auto`` is swept at: its rows are ``auto@1`` and ``auto@0.25``."""
 
-STUDY_METHODS = (tuple(StudyMethod(name, name) for name in METHODS if name != "auto")
-                 + tuple(StudyMethod(f"auto@{t:g}", "auto", t) for t in AUTO_TOLERANCES))
-"""The sweep's methods: every registered method, ``auto`` at each of ``AUTO_TOLERANCES``;
-Phong first is not needed (``run_study`` renders it first for ``max_diff_phong_levels``)."""
-
-BY_LABEL = {m.label: m for m in STUDY_METHODS}
+def study_methods() -> dict[str, StudyMethod]:
+    """The sweep's methods by label: every registered method (``METHODS``, as it is when
+    called), ``auto`` at each of ``AUTO_TOLERANCES`` (``auto@1``, ``auto@0.25``)."""
+    methods = [StudyMethod(name, name) for name in METHODS if name != "auto"]
+    if "auto" in METHODS:
+        methods += [StudyMethod(f"auto@{t:g}", "auto", t) for t in AUTO_TOLERANCES]
+    return {m.label: m for m in methods}
 
 
 @dataclass(frozen=True)
@@ -149,8 +150,8 @@ def measure(study: StudyScene, level: int, method: StudyMethod | str, size: tupl
     its coverage (``analytic.reference_image``; pass them back in ``exact`` for the same scene
     and size, the camera being fixed). ``phong`` is Phong's image (H, W, 3) of the same
     tessellation and size, for ``max_diff_phong_levels`` (NaN without it); ``method`` a
-    ``StudyMethod`` or a label of ``STUDY_METHODS``."""
-    method = BY_LABEL[method] if isinstance(method, str) else method
+    ``StudyMethod`` or a label of ``study_methods``."""
+    method = study_methods()[method] if isinstance(method, str) else method
     mesh = tessellation(study.surface, level)
     scene = scene_for(study, mesh.path, method, size)
     runs = [render_scene(scene, {mesh.path: mesh}) for _ in range(repeats)]
@@ -204,7 +205,7 @@ def run_study(settings: StudySettings, progress: Callable[[str], None] = lambda 
             if size != exact_size:
                 exact, exact_size = None, size
             _, phong, exact = measure(study, level, "phong", size, 1, exact)
-            for method in STUDY_METHODS:
+            for method in study_methods().values():
                 row, _, exact = measure(study, level, method, size, settings.repeats, exact,
                                         phong)
                 rows.append(row)
