@@ -209,7 +209,7 @@ def run_study(settings: StudySettings, progress: Callable[[str], None] = lambda 
                 row, _, exact = measure(study, level, method, size, settings.repeats, exact,
                                         phong)
                 rows.append(row)
-                progress(f"{study.name} {row['triangles']} {method} {size[0]}x{size[1]}: "
+                progress(f"{study.name} {row['triangles']} {row['method']} {size[0]}x{size[1]}: "
                          f"rms {row['rms_error_levels']:.2f} levels, {row['time_s']:.3f} s")
     return rows
 

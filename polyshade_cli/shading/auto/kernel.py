@@ -178,8 +178,8 @@ def choose_methods(frags: Fragments, mesh: PreparedMesh, camera: Camera, lightin
     is, and where no bound is tried: faces with fewer than ``MIN_PIXELS`` fragments, and
     all faces when those with more hold under ``MIN_SHARE`` of the fragments. Phong shades
     every fragment where the cheaper methods' share would not repay the split
-    (``split_pays``), judged from a strided sample of the faces first when there are more
-    than ``PREVIEW_FACES``."""
+    (``split_pays``), judged first from a hopeful guess (``hopeful_methods``), then from the
+    bounds of a strided sample of the faces when there are more than ``PREVIEW_FACES``."""
     pixels = np.bincount(frags.face, minlength=len(mesh.faces))
     method = np.full(len(pixels), LADDER.index("phong"), dtype=np.int8)
     reason = np.full(len(pixels), REASONS.index("phong_small_triangle"), dtype=np.int8)
@@ -198,6 +198,10 @@ def choose_methods(frags: Fragments, mesh: PreparedMesh, camera: Camera, lightin
         scale = pixels[tried].sum() / max(pixels[faces].sum(), 1)
         return split_pays(shares * scale, len(frags.face), len(lighting.lights))
 
+    sides = np.where(back[tried], -1.0, 1.0)
+    if not pays(tried, hopeful_methods(tried, sides, mesh, lighting, material, tolerance)):
+        reason[tried] = REASONS.index("phong_split_would_not_pay")
+        return Choice(method=method, reason=reason, flat=None, pixels=pixels)
     if len(tried) > PREVIEW_FACES:  # a strided sample first: is the split worth bounding?
         sample = tried[::len(tried) // PREVIEW_SAMPLE]
         if not pays(sample, bounded(sample)[0]):
@@ -216,6 +220,32 @@ def choose_methods(frags: Fragments, mesh: PreparedMesh, camera: Camera, lightin
         flat = np.zeros((3, len(pixels)), dtype=np.float32)
         flat[:, tried[is_flat]] = colors[:, is_flat]
     return Choice(method=method, reason=reason, flat=flat, pixels=pixels)
+
+
+def hopeful_methods(faces: np.ndarray, sides: np.ndarray, mesh: PreparedMesh,
+                    lighting: Lighting, material: Material, tolerance: float) -> np.ndarray:
+    """A hopeful guess (n,) at the methods of the faces ``faces`` (n,) seen from ``sides``,
+    a few operations a face, to skip the bounds where even it says the split would not
+    pay: flat where the corner normals' spread times the weight of the lights that may
+    reach the face is within the tolerance (planar faces; the unlit side, ambient only),
+    Gouraud everywhere else. It only ever costs savings, never accuracy: the methods
+    themselves come from the bounds."""
+    normals = np.take(mesh.vertex_normals, np.take(mesh.faces, faces, axis=0).T, axis=0)
+    normals = normals.transpose(0, 2, 1) * sides  # (corner, component, n)
+    mean = normals.mean(axis=0)
+    spread = np.sqrt(np.max([dot3(m - mean, m - mean) for m in normals], axis=0))
+    color = float(np.max(diffuse_colors(mesh, material)))
+    weight = np.zeros(len(faces))
+    for light in lighting.lights:
+        strength = float(np.max(light.color))
+        terms = (material.kd * color
+                 + material.ks * float(np.max(material.specular_color)) * (1.0 + material.ns))
+        reach = np.ones(len(faces), dtype=bool)
+        if light.type == "directional":  # a point light may reach any face
+            reach = dot3(mean, np.asarray(light.vector, dtype=np.float64)) + 2.0 * spread > 0
+        weight += np.where(reach, strength * terms, 0.0)
+    flat = spread * weight <= tolerance
+    return np.where(flat, LADDER.index("flat"), LADDER.index("gouraud")).astype(np.int8)
 
 
 def phong_pixel_cost(lights: int) -> float:
