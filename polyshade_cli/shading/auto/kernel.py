@@ -120,10 +120,11 @@ class Choice:
         """The counts of ``shade_auto``'s report: triangles (drawn) and pixels by method
         under ``triangles.NAME`` and ``pixels.NAME``, triangles by reason under
         ``reasons.REASON``."""
-        drawn = self.pixels > 0
-        triangles = np.bincount(self.method[drawn], minlength=len(LADDER))
-        pixels = np.bincount(self.method, weights=self.pixels, minlength=len(LADDER))
-        reasons = np.bincount(self.reason[drawn], minlength=len(REASONS))
+        drawn = np.flatnonzero(self.pixels > 0)  # the drawn faces only: F may be >> P
+        methods, counts = np.take(self.method, drawn), np.take(self.pixels, drawn)
+        triangles = np.bincount(methods, minlength=len(LADDER))
+        pixels = [counts[methods == k].sum() for k in range(len(LADDER))]
+        reasons = np.bincount(np.take(self.reason, drawn), minlength=len(REASONS))
         return {
             **{f"triangles.{n}": int(c) for n, c in zip(LADDER, triangles, strict=True)},
             **{f"pixels.{n}": int(c) for n, c in zip(LADDER, pixels, strict=True)},
