@@ -39,7 +39,6 @@ from pathlib import Path
 import numpy as np
 
 from polyshade_cli import shapes
-from polyshade_cli.cli.commands import read_input
 from polyshade_cli.pipeline.camera import build_camera
 from polyshade_cli.pipeline.raster.coverage import TILE
 from polyshade_cli.pipeline.render import (
@@ -54,7 +53,6 @@ from polyshade_cli.pipeline.render import (
 )
 from polyshade_cli.scene.model import RenderSettings, Scene, SceneObject
 from polyshade_cli.shading import METHODS
-from polyshade_cli.shading.auto import kernel as auto_kernel
 
 ROOT = Path(__file__).resolve().parents[1]
 SHARED = ROOT.parent / "shared" / "meshes"
@@ -667,6 +665,8 @@ def auto_scenes(tmp: Path) -> list[tuple[str, Scene]]:
     """The scenes of the auto section at 1024 x 1024: bunny.ply and fandisk.obj (with
     ../shared), the 80k icosphere, and the still-life scene with every object's shading
     left to ``--shading``."""
+    from polyshade_cli.cli.commands import read_input  # not at the top: the A/B section
+    # runs this file against older trees (``--one``), which must import what it imports
     meshes = [icosphere_file(tmp, 6)]
     meshes += [(name, SHARED / name) for name in ("bunny.ply", "fandisk.obj")
                if (SHARED / name).is_file()]
@@ -726,6 +726,8 @@ def auto_section(tmp: Path, repeats: int) -> str:
     interleaved run by run, at 1024 x 1024 with one sample and 4 x 4 samples a pixel; the
     pixels each method took, the largest difference from Phong's image, and what share an
     oracle could have given to flat or Gouraud."""
+    from polyshade_cli.shading.auto import kernel as auto_kernel
+
     rows = []
     for name, scene in auto_scenes(tmp):
         oracle = oracle_share(scene, 1.0)
