@@ -46,9 +46,10 @@ REASONS = ("flat_within_tolerance", "gouraud_within_tolerance", "phong_no_bound_
            "phong_vanishing_normal", "phong_small_triangle", "phong_split_would_not_pay")
 """Why a triangle took its method (the report's ``reasons``): flat's or Gouraud's bound is
 within the tolerance; neither is; the interpolated normal may vanish over the triangle;
-the triangle covers too few pixels for a bound to pay (``MIN_PIXELS``, ``MIN_SHARE``); a
-cheaper method's bound held, but splitting the fragments between the methods would cost
-more than it saves (``split_pays``). No bound is tried in the third and fourth cases."""
+the triangle covers too few pixels for a bound to pay (``MIN_PIXELS``, ``MIN_SHARE``);
+splitting the fragments between the methods would cost more than it saves
+(``split_pays``: judged from a hopeful guess, a sample's bounds or every bound). The
+vanishing normal and the small triangle have no bound computed."""
 
 GOURAUD_COST = 0.55
 """The cost of a pixel of Gouraud's kernel, in units of a pixel of Phong's with one light
@@ -81,8 +82,8 @@ only."""
 
 MIN_PIXELS = 32
 """The fewest pixels (samples) of a triangle for its bounds to be computed: below it they
-cost more than a cheaper method could save (about 1 us a triangle against 0.03-0.06 us a
-pixel saved; benchmarks/bench.py's section "auto")."""
+cost more than a cheaper method could save (0.4-2.5 us a triangle, measured on bunny.ply
+and the 80k icosphere, against at most one Phong pixel, about 0.06 us, a pixel saved)."""
 
 MIN_SHARE = 0.25
 """The least share of the fragments in faces of ``MIN_PIXELS`` or more for any bound to be
@@ -200,7 +201,8 @@ def choose_methods(frags: Fragments, mesh: PreparedMesh, camera: Camera, lightin
         return split_pays(shares * scale, len(frags.face), len(lighting.lights))
 
     sides = np.where(back[tried], -1.0, 1.0)
-    if not pays(tried, hopeful_methods(tried, sides, mesh, lighting, material, tolerance)):
+    if not pays(tried, hopeful_methods(tried, sides, mesh, camera, lighting, material,
+                                       tolerance)):
         reason[tried] = REASONS.index("phong_split_would_not_pay")
         return Choice(method=method, reason=reason, flat=None, pixels=pixels)
     if len(tried) > PREVIEW_FACES:  # a strided sample first: is the split worth bounding?
@@ -224,29 +226,56 @@ def choose_methods(frags: Fragments, mesh: PreparedMesh, camera: Camera, lightin
 
 
 def hopeful_methods(faces: np.ndarray, sides: np.ndarray, mesh: PreparedMesh,
-                    lighting: Lighting, material: Material, tolerance: float) -> np.ndarray:
+                    camera: Camera, lighting: Lighting, material: Material, tolerance: float
+                    ) -> np.ndarray:
     """A hopeful guess (n,) at the methods of the faces ``faces`` (n,) seen from ``sides``,
     a few operations a face, to skip the bounds where even it says the split would not
-    pay: flat where the corner normals' spread times the weight of the lights that may
-    reach the face is within the tolerance (planar faces; the unlit side, ambient only),
-    Gouraud everywhere else. It only ever costs savings, never accuracy: the methods
-    themselves come from the bounds."""
-    normals = np.take(mesh.vertex_normals, np.take(mesh.faces, faces, axis=0).T, axis=0)
-    normals = normals.transpose(0, 2, 1) * sides  # (corner, component, n)
-    mean = normals.mean(axis=0)
+    pay. Each light's terms turn with the normals' spread plus the angle the triangle
+    subtends from a point light (and, for the highlight, from the eye): flat where that
+    angle times the terms' weights is within the tolerance (planar faces under directional
+    light; the unlit side, ambient only), Gouraud where half its square is, Phong elsewhere.
+    It only ever costs savings, never accuracy: the methods come from the bounds."""
+    corners = np.take(mesh.faces, faces, axis=0).T  # (3, n)
+    normals = np.take(mesh.vertex_normals, corners, axis=0).transpose(0, 2, 1) * sides
+    world = np.take(mesh.vertices, corners, axis=0).transpose(0, 2, 1)
+    mean, centroid = normals.mean(axis=0), world.mean(axis=0)
     spread = np.sqrt(np.max([dot3(m - mean, m - mean) for m in normals], axis=0))
+    reach = np.sqrt(np.max([dot3(p - centroid, p - centroid) for p in world], axis=0))
+
+    def subtended(point: np.ndarray) -> np.ndarray:
+        offset = np.asarray(point, dtype=np.float64)[:, None] - centroid
+        return reach / np.maximum(np.sqrt(dot3(offset, offset)), 1e-300)
+
+    view = 0.0 if camera.orthographic else subtended(camera.position)
+    to_viewer = np.asarray(camera.to_viewer(centroid), dtype=np.float64).reshape(3, -1)
+    unit = mean / np.maximum(np.sqrt(dot3(mean, mean)), 1e-300)
     color = float(np.max(diffuse_colors(mesh, material)))
-    weight = np.zeros(len(faces))
+    specular = material.ks * float(np.max(material.specular_color))
+    ns = material.ns
+    first = second = 0.0
     for light in lighting.lights:
         strength = float(np.max(light.color))
-        terms = (material.kd * color
-                 + material.ks * float(np.max(material.specular_color)) * (1.0 + material.ns))
-        reach = np.ones(len(faces), dtype=bool)
-        if light.type == "directional":  # a point light may reach any face
-            reach = dot3(mean, np.asarray(light.vector, dtype=np.float64)) + 2.0 * spread > 0
-        weight += np.where(reach, strength * terms, 0.0)
-    flat = spread * weight <= tolerance
-    return np.where(flat, LADDER.index("flat"), LADDER.index("gouraud")).astype(np.int8)
+        if light.type == "directional":
+            to_light = np.asarray(light.vector, dtype=np.float64)[:, None]
+            turn = spread
+        else:
+            offset = np.asarray(light.vector, dtype=np.float64)[:, None] - centroid
+            to_light = offset / np.maximum(np.sqrt(dot3(offset, offset)), 1e-300)
+            turn = spread + subtended(light.vector)
+        lit = dot3(unit, to_light) + 2.0 * turn > 0
+        half = to_light + to_viewer
+        cosine = np.clip(dot3(unit, half) / np.maximum(np.sqrt(dot3(half, half)), 1e-300),
+                         1e-6, 1.0)  # the power's slope and bend at the centroid
+        slope = ns * cosine ** (ns - 1.0) if ns >= 1.0 else 1.0 + ns
+        bend = slope + ns * abs(ns - 1.0) * cosine ** (ns - 2.0) if ns >= 2.0 else slope
+        diffuse = np.where(lit, strength * material.kd * color, 0.0)
+        highlight = np.where(lit, strength * specular, 0.0)
+        first = first + diffuse * turn + highlight * slope * (turn + view)
+        second = second + 0.5 * (diffuse * turn ** 2 + highlight * bend * (turn + view) ** 2)
+    guess = np.full(len(faces), LADDER.index("phong"), dtype=np.int8)
+    guess[second <= tolerance] = LADDER.index("gouraud")
+    guess[first <= tolerance] = LADDER.index("flat")
+    return guess
 
 
 def phong_pixel_cost(lights: int) -> float:
