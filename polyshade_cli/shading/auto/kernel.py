@@ -5,9 +5,10 @@ tolerance.
 The ladder is flat, then Gouraud, then Phong, cheapest first: a triangle takes flat
 shading where ``bounds.flat_bound`` is within the tolerance, else Gouraud where
 ``bounds.gouraud_bound`` is, else Phong. Fast Phong is not on it: in this NumPy
-implementation its kernel costs as much per pixel as Phong's, or more, besides its
-per-triangle set-up (docs/performance.md, "Shading kernels alone"), so it is never the
-cheapest. Each kernel then runs once, on the pixels of the triangles chosen for it.
+implementation its kernel, set-up included, is at best a little cheaper than Phong's
+(docs/performance.md, "Shading kernels alone"), less than a split of the fragments costs
+(``SPLIT_COST``). Each kernel then runs once, on the pixels of the triangles chosen for
+it, where the split pays (``split_pays``); Phong shades all of them where it does not.
 """
 
 from __future__ import annotations
