@@ -678,13 +678,16 @@ def auto_scenes(tmp: Path) -> list[tuple[str, Scene]]:
 
 
 def with_shading(scene: Scene, shading: str, samples: int) -> Scene:
+    """``scene`` shaded by ``shading`` with ``samples`` x ``samples`` samples a pixel."""
     return replace(scene, render=replace(scene.render, shading=shading, samples=samples))
 
 
-def shade_runs(scene: Scene, repeats: int) -> dict[str, list]:
-    """Phong's and auto's shade-stage seconds of one view, interleaved ``repeats`` times
-    (with samples: shading and box-filtering every band), and each one's last image
-    (colours of the fragments, or the filtered image) and report."""
+def shade_runs(scene: Scene, repeats: int
+               ) -> dict[str, tuple[list[float], np.ndarray, dict[str, dict[str, int]]]]:
+    """For Phong and auto, by name: the shade-stage seconds of one view, interleaved
+    ``repeats`` times (with samples: shading and box-filtering every band), the last run's
+    image (the fragments' colours (3, P), or the filtered image (H, W, 4)) and its
+    reports."""
     objects = prepare_objects(scene, load_meshes(scene))
     view = rasterize_view(scene, objects) if scene.render.samples == 1 else None
     out: dict[str, list] = {"phong": [], "auto": []}
@@ -701,7 +704,7 @@ def shade_runs(scene: Scene, repeats: int) -> dict[str, list]:
                 colors, reports, seconds = image.image, image.shading_reports, image.shade_s
             out[shading].append(seconds)
             last[shading] = (colors, reports)
-    return {k: [v[1:], *last[k]] for k, v in out.items()}
+    return {k: (v[1:], *last[k]) for k, v in out.items()}
 
 
 def oracle_share(scene: Scene, tolerance: float) -> float:

@@ -335,6 +335,7 @@ def test_auto_with_several_objects_and_materials_stays_within_tolerance(tmp_path
     scene = read_input(scene_file)
     scene = replace(scene, render=replace(scene.render, samples=2),
                     objects=tuple(replace(o, shading=None) for o in scene.objects))
+
     def shaded(shading: str):
         return render_scene(replace(scene, render=replace(scene.render, shading=shading)))
 
@@ -397,3 +398,41 @@ def test_faces_lit_exactly_at_grazing_are_not_taken_for_one_side(tmp_path):
                                                               specular_model=model)))
                   for s in ("auto", "phong")}
         assert largest_difference_levels(images["auto"], images["phong"]) <= 1.0
+
+
+def test_a_scene_files_tolerance_yields_to_the_command_lines_and_warns_where_unused(
+        tmp_path, sphere_meshes):
+    """``--fps-tolerance`` on the command line overrides a scene file's ``tolerance`` (the
+    command line overrides the file, whichever name it uses); a file's ``tolerance`` with
+    Phong only is one warning line, and the render goes on."""
+    mesh = sphere_meshes["fine"].as_posix()
+    loose = tmp_path / "loose.toml"
+    loose.write_text(f'[render]\nshading = "fast-phong"\ntolerance = 200\n'
+                     f'resolution = [128, 128]\n[[object]]\nmesh = "{mesh}"\n')
+    reports = {}
+    for name, extra in (("file", []), ("command line", ["--fps-tolerance", "1e-6"])):
+        proc = run_cli("render", str(loose), "-o", str(tmp_path / "f.png"), "--json",
+                       "--quiet", *extra)
+        assert (proc.returncode, proc.stderr) == (0, "")
+        reports[name] = json.loads(proc.stdout)["fast_phong"]["error_sampled"]
+    assert reports["file"] == 0 < reports["command line"]
+    unused = tmp_path / "unused.toml"
+    unused.write_text(f'[render]\nshading = "phong"\ntolerance = 0.5\n'
+                      f'resolution = [32, 32]\n[[object]]\nmesh = "{mesh}"\n')
+    proc = run_cli("render", str(unused), "-o", str(tmp_path / "u.png"))
+    assert proc.returncode == 0 and (tmp_path / "u.png").exists()
+    warnings = [line for line in proc.stderr.splitlines() if "warning" in line]
+    assert len(warnings) == 1 and "[render] tolerance: ignored" in warnings[0]
+
+
+def test_a_method_map_that_would_overwrite_another_image_is_refused(tmp_path):
+    """x.obj's map out/x.methods.png is x.methods.obj's image: exit 2, one line saying so,
+    nothing written."""
+    v, f = shapes.cube()
+    for name in ("x", "x.methods"):
+        write_obj(tmp_path / f"{name}.obj", v, f)
+    proc = run_cli("render", str(tmp_path / "x.obj"), str(tmp_path / "x.methods.obj"), "-o",
+                   str(tmp_path / "out" / "{model}.png"), "--debug-methods")
+    assert proc.returncode == 2 and proc.stderr.count("\n") == 1
+    assert "--debug-methods map" in proc.stderr
+    assert not (tmp_path / "out").exists()

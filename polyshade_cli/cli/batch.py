@@ -25,6 +25,7 @@ from polyshade_cli.pipeline.render import (
     RenderResult,
     channel_header,
     method_map,
+    pixel_method_codes,
     prepare_objects,
     rasterize_view,
     render_sampled_view,
@@ -112,11 +113,15 @@ def _render_view(images: list[PlannedImage], objects: list[PreparedMesh],
         colors, reports = shade_view(view, objects, image.scene)
         settings = image.scene.render
         channels = []
+        codes = None  # the method codes, once for the channel and the map
+        if image.method_map is not None:
+            codes = pixel_method_codes(image.scene, objects, frags, view.face_offsets,
+                                       view.camera)
         if Path(image.output).suffix.lower() == ".exr":
             pixels = color_image(frags, colors, settings.background, settings.transparent)
             depth = depth_image(frags) if depth is None else depth
             channels = view_channels(image.scene, objects, frags, view.face_offsets,
-                                     view.camera, frags.pixel)
+                                     view.camera, frags.pixel, codes)
         else:  # only the covered pixels are encoded; the writer compresses
             pixels = png_image(frags.pixel, (frags.height, frags.width), colors,
                                settings.background, settings.transparent,
@@ -126,7 +131,7 @@ def _render_view(images: list[PlannedImage], objects: list[PreparedMesh],
                    "shade": time.perf_counter() - start}
         shared = {}
         methods = None if image.method_map is None else method_map(
-            image.scene, objects, frags, view.face_offsets, view.camera)
+            image.scene, objects, frags, view.face_offsets, view.camera, codes)
         submit(image, RenderResult(image=pixels, depth=depth, camera=view.camera,
                                    triangles=view.triangles, timings_s=timings,
                                    shading_reports=reports, channels=channels,
@@ -142,7 +147,7 @@ def _render_sampled_view(images: list[PlannedImage], objects: list[PreparedMesh]
     exr = any(Path(image.output).suffix.lower() == ".exr" for image in images)
     maps = any(image.method_map is not None for image in images)
     view = render_sampled_view([image.scene for image in images], objects,
-                               data_channels=exr or maps)
+                               data_channels=exr or maps, method_codes=maps)
     depth = depth_image(view.representative) if exr else None
     raster_s = time.perf_counter() - start - sum(s.shade_s for s in view.images)
     shared = {**shared, "raster": raster_s}
@@ -164,19 +169,26 @@ def _render_sampled_view(images: list[PlannedImage], objects: list[PreparedMesh]
 
 def _write_job(result: RenderResult, image: PlannedImage, encoding: ImageEncoding
                ) -> Callable[[threading.Event], float | None]:
-    """The writer's job for one image: write its method map (if any), then the image;
-    return the seconds it took (None if it was cancelled)."""
+    """The writer's job for one image: write its method map (if any), then the image, the
+    map removed again if the image is not written (cancelled, or failed): the two exist
+    together or not at all. Returns the seconds it took (None if it was cancelled)."""
     def job(cancelled: threading.Event) -> float | None:
         start = time.perf_counter()
-        if image.method_map is not None and not write_image(
-                Path(image.method_map), result.method_map, None, None, cancelled=cancelled,
-                compression=encoding.compression):
+        maps = [] if image.method_map is None else [Path(image.method_map)]
+        if maps and not write_image(maps[0], result.method_map, None, None,
+                                    cancelled=cancelled, compression=encoding.compression):
             return None
-        written = write_image(Path(image.output), result.image, result.depth, result.camera,
-                              channels=result.channels,
-                              header=channel_header() if result.channels else None,
-                              bit_depth=encoding.bit_depth,
-                              alpha=image.scene.render.transparent, cancelled=cancelled,
-                              compression=encoding.compression, quality=encoding.quality)
+        written = False
+        try:
+            written = write_image(Path(image.output), result.image, result.depth,
+                                  result.camera, channels=result.channels,
+                                  header=channel_header() if result.channels else None,
+                                  bit_depth=encoding.bit_depth,
+                                  alpha=image.scene.render.transparent, cancelled=cancelled,
+                                  compression=encoding.compression, quality=encoding.quality)
+        finally:
+            if not written:
+                for path in maps:
+                    path.unlink(missing_ok=True)
         return time.perf_counter() - start if written else None
     return job

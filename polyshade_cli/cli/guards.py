@@ -181,9 +181,16 @@ def unused_method_options(given: Mapping[str, Any], scenes: list[Scene],
 def ignored_method_options(given: Mapping[str, Any], scenes: list[Scene],
                            methods: Mapping[str, Any]) -> list[str]:
     """Warnings (one line each) for the options given that no method in use takes, e.g.
-    ``--fps-eval`` without fast-phong: they change nothing. Raises ``InputError`` for those
-    of ``REFUSED_UNLESS_USED``: ``--tolerance`` with flat, Gouraud or Phong alone."""
+    ``--fps-eval`` without fast-phong: they change nothing; so is a scene file's
+    ``tolerance`` there. Raises ``InputError`` for the options of ``REFUSED_UNLESS_USED``:
+    ``--tolerance`` with flat, Gouraud or Phong alone."""
     warnings = []
+    used = {obj.shading or scene.render.shading for scene in scenes for obj in scene.objects}
+    owners = [key for key, m in methods.items() if "tolerance" in m.options]
+    if ("tolerance" not in given and not used & set(owners)
+            and any(scene.render.tolerance is not None for scene in scenes)):
+        warnings.append("[render] tolerance: ignored, it applies to "
+                        + " or ".join(f"--shading {key}" for key in owners) + " only")
     for name, owners in unused_method_options(given, scenes, methods):
         shown = " or ".join(f"--shading {key}" for key in owners)
         if name in REFUSED_UNLESS_USED:

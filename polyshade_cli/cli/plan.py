@@ -197,12 +197,16 @@ def plan_images(sources: Sequence[str], scenes: Sequence[Scene], given: Mapping[
 def check_distinct_outputs(plan: Sequence[PlannedImage], template: OutputTemplate) -> None:
     """Refuse a plan in which two images would write the same file, naming what tells
     them apart and the field the output name needs for it."""
-    first: dict[str, PlannedImage] = {}
+    first: dict[str, tuple[PlannedImage, str]] = {}
     for image, path in ((i, path) for i in plan for path in i.files):
         key = os.path.normcase(os.path.abspath(path))
-        other = first.setdefault(key, image)
+        other, other_path = first.setdefault(key, (image, path))
         if other is image:
             continue
+        if other_path == other.method_map or path == image.method_map:
+            raise InputError(f"{template.text}: {other.source} and {image.source} would both "
+                             f"write {path} (one of them as the --debug-methods map "
+                             "NAME.methods.png beside an image NAME)")
         if other.input_index != image.input_index:
             what, field = f"inputs {other.source} and {image.source}", "model"
         elif other.shading != image.shading:

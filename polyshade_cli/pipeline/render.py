@@ -368,11 +368,14 @@ class SampledView:
 
 
 def render_sampled_view(scenes: list[Scene], objects: list[PreparedMesh],
-                        data_channels: bool = True) -> SampledView:
+                        data_channels: bool = True, method_codes: bool = False
+                        ) -> SampledView:
     """Render one view with ``samples`` x ``samples`` samples a pixel (``[render]
     samples`` > 1 of the scenes), in each of ``scenes``: the first is the one the view is
     rasterized for, the others differ from it in shading methods, materials and lights only
-    (as for ``shade_view``). ``data_channels``: keep each pixel's representative sample.
+    (as for ``shade_view``). ``data_channels``: keep each pixel's representative sample;
+    and its method's code (``SampledImage.method_codes``) for the scenes whose ``aov`` has
+    ``method``, or for all with ``method_codes`` (a ``--debug-methods`` map).
 
     The scene is rasterized at ``samples`` times the resolution, with the same camera (its
     framing depends on the image's aspect alone), and every shading of a band of rows is
@@ -401,8 +404,9 @@ def render_sampled_view(scenes: list[Scene], objects: list[PreparedMesh],
             representatives.append(picked)
             sample_pixels.append(at)
             for k, scene in enumerate(scenes):
-                codes[k].append(pixel_method_codes(scene, objects, frags, face_offsets,
-                                                   sampled)[chosen])
+                if method_codes or "method" in scene.render.aov:
+                    codes[k].append(pixel_method_codes(scene, objects, frags, face_offsets,
+                                                       sampled)[chosen])
         for k, scene in enumerate(scenes):
             start = time.perf_counter()
             colors, band_reports = shade_objects(frags, face_offsets, objects, scene, sampled,
@@ -416,7 +420,7 @@ def render_sampled_view(scenes: list[Scene], objects: list[PreparedMesh],
             shade_s[k] += time.perf_counter() - start
         del frags
     images = [SampledImage(image=p.T.reshape(height, width, 4), shading_reports=r, shade_s=t,
-                           method_codes=np.concatenate(c) if data_channels else None)
+                           method_codes=np.concatenate(c) if c else None)
               for p, r, t, c in zip(planes, reports, shade_s, codes, strict=True)]
     representative = sample_pixel = None
     if data_channels:

@@ -316,7 +316,8 @@ SETTINGS: tuple[Setting, ...] = (
             Number(0.0, cli_inf=True),
             "fast-phong: shade a triangle with exact Phong where its estimated error exceeds "
             "this fraction of full intensity; inf shows the raw method.",
-            toml="fps_tolerance", flag="--fps-tolerance", shown_default="1/255"),
+            toml="fps_tolerance", flag="--fps-tolerance", shown_default="1/255",
+            implies=(("tolerance", None),)),
     Setting("tolerance", "render", "tolerance", Number(0.0, 255.0),
             "auto: the largest difference from the --shading phong image allowed at any "
             "pixel, in 8-bit levels (linear values times 255); fast-phong: its fallback "

@@ -59,6 +59,7 @@ class StudyMethod:
 AUTO_TOLERANCES = (1.0, 0.25)
 """The tolerances (levels) ``auto`` is swept at: its rows are ``auto@1`` and ``auto@0.25``."""
 
+
 def study_methods() -> dict[str, StudyMethod]:
     """The sweep's methods by label: every registered method (``METHODS``, as it is when
     called), ``auto`` at each of ``AUTO_TOLERANCES`` (``auto@1``, ``auto@0.25``)."""

@@ -52,6 +52,10 @@ splitting the fragments between the methods would cost more than it saves
 (``split_pays``: judged from a hopeful guess, a sample's bounds or every bound). The
 vanishing normal and the small triangle have no bound computed."""
 
+REASON_OF_METHOD = np.array([REASONS.index(r) for r in (
+    "flat_within_tolerance", "gouraud_within_tolerance", "phong_no_bound_held")])
+"""The reason of a bounded face by its method (an index in ``LADDER``)."""
+
 GOURAUD_COST = 0.55
 """The cost of a pixel of Gouraud's kernel, in units of a pixel of Phong's with one light
 (``phong_pixel_cost``): measured 0.46-0.53 on bunny.ply and the 80k icosphere with 4 x 4
@@ -340,7 +344,8 @@ def bounded_methods(faces: np.ndarray, sides: np.ndarray, mesh: PreparedMesh, ca
     method = np.full(len(faces), LADDER.index("phong"), dtype=np.int8)
     method[gouraud_ok] = LADDER.index("gouraud")
     method[flat_ok] = LADDER.index("flat")
-    reason = np.where(usable, method, REASONS.index("phong_vanishing_normal"))
+    reason = np.where(usable, REASON_OF_METHOD[method],
+                      REASONS.index("phong_vanishing_normal"))
     return method, reason, flat
 
 
