@@ -131,8 +131,8 @@ def test_auto_is_within_its_tolerance_of_phong_at_every_pixel(
         orthographic, azimuth, elevation, zoom, perspective_correct, specular_model, crease):
     """Coarse and fine, curved and near-planar meshes, vertex colours, orthographic and
     perspective cameras, directional and attenuated point lights (some bright), ns from
-    0.05 to 10^5, both specular models and interpolations: |auto - phong| <= L levels at
-    every pixel."""
+    0.05 to 10^5, both specular models and interpolations: auto within L levels of Phong
+    at every pixel."""
     mesh = write_mesh(tmp_path, kind, detail, noise, colors, seed)
     material = Material(color=(0.9, 0.7, 0.5), ka=ka, kd=kd, ks=ks, ns=ns)
     camera = CameraSettings(orthographic=orthographic, azimuth=azimuth, elevation=elevation,
