@@ -6,7 +6,8 @@ PYTHON ?= python3
 VENV := .venv
 BIN := $(VENV)/bin
 SOURCES := pyproject.toml $(shell find polyshade_cli -name "*.py")
-SCENES := $(wildcard scenes/*.toml)
+# scenes/batch.toml is a manifest for polyshade batch, not a scene
+SCENES := $(filter-out scenes/batch.toml,$(wildcard scenes/*.toml))
 RENDERS := $(patsubst scenes/%.toml,out/%.png,$(SCENES))
 
 .PHONY: render test test-fast bench study reliability lint clean docs

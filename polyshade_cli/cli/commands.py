@@ -31,6 +31,7 @@ from polyshade_cli.cli.guards import (
     winding_warning,
 )
 from polyshade_cli.cli.info import mesh_report, report_lines
+from polyshade_cli.cli.manifest import Job, read_manifest
 from polyshade_cli.cli.params import schema_options
 from polyshade_cli.cli.plan import PlannedImage, parse_template, plan_images
 from polyshade_cli.cli.progress import Progress
@@ -140,6 +141,115 @@ def render(ctx: click.Context, inputs: tuple[str, ...], output: tuple[str, ...],
         write_depfile(depfile, [f for image in plan for f in image.files], inputs, found)
     if opts["as_json"]:
         click.echo(json.dumps(run_report(records, time.perf_counter() - start)))
+
+
+@cli.command(short_help="Render the jobs of a TOML manifest, skipping up-to-date images.")
+@click.argument("manifest", type=click.Path(path_type=Path))
+@click.option("--force", is_flag=True, help="Render every image, up to date or not.")
+@click.option("--root", type=click.Path(path_type=Path), default=None,
+              help="The folder the manifest's inputs and outputs must lie in [its own].")
+@click.option("--allow-outside", is_flag=True,
+              help="Allow absolute paths, '..' and symlinks leading out of the root.")
+@click.option("--json", "as_json", is_flag=True, help="Print a JSON report on stdout.")
+@click.option("--quiet", "-q", is_flag=True, help="Print nothing but errors.")
+def batch(manifest: Path, force: bool, root: Path | None, allow_outside: bool,
+          as_json: bool, quiet: bool) -> None:
+    """Render the jobs of MANIFEST (a TOML file: docs/batch.md): each job's inputs x
+    shadings x views, as `polyshade render` would, skipping the images whose output is
+    newer than every file they read (--force renders all). A job that fails is reported
+    on one line and the others go on; the exit status is then 1."""
+    start = time.perf_counter()
+    jobs = read_manifest(manifest, METHODS, root, allow_outside)
+    plans = [plan_job(job) for job in jobs]
+    check_jobs_distinct(manifest, jobs, plans)
+    base = Path(os.path.realpath(root if root is not None else Path(manifest).parent))
+    for job, plan in zip(jobs, plans, strict=True):
+        check_outputs_inside(manifest, job, plan, base, allow_outside)
+    todo = [plan if force else [i for i in plan if not up_to_date(i)] for plan in plans]
+    skipped = sum(len(p) for p in plans) - sum(len(p) for p in todo)
+    records: list[dict] = []
+    failed: list[str] = []
+    with Progress(sum(len(p) for p in todo), sys.stderr, enabled=not quiet) as progress:
+        for job, plan in zip(jobs, todo, strict=True):
+            try:
+                run_job(plan, records, progress, quiet)
+            except InputError as error:
+                failed.append(one_line(f"{manifest}: {job.label}: {error}"))
+                click.echo(f"polyshade: error: {failed[-1]}", err=True)
+    if as_json:
+        click.echo(json.dumps({"images": len(records),
+                               "outputs": [o for r in records for o in r["outputs"]],
+                               "skipped": skipped, "failed": failed,
+                               "wall_s": round(time.perf_counter() - start, 6),
+                               "renders": records}))
+    elif not quiet and skipped:
+        click.echo(f"polyshade: {skipped} images up to date", err=True)
+    if failed:
+        raise click.exceptions.Exit(1)
+
+
+def plan_job(job: Job) -> list[PlannedImage]:
+    """The images of one manifest job, checked as ``render`` checks its plan."""
+    given = dict(job.given)
+    scenes = [read_input(Path(src)) for src in job.inputs]
+    scenes = [replace(s, render=replace(s.render, threads=1)) for s in scenes]
+    plan = plan_images(job.inputs, scenes, given, list(job.shadings),
+                       parse_template(job.output))
+    check_plan(plan, given, schema.BY_NAME["max_pixels"].default, None)
+    return plan
+
+
+def check_jobs_distinct(manifest: Path, jobs: list[Job], plans: list[list[PlannedImage]]
+                        ) -> None:
+    """Refuse two jobs of the manifest that would write one file."""
+    first: dict[str, str] = {}
+    for job, plan in zip(jobs, plans, strict=True):
+        for image in plan:
+            key = os.path.normcase(os.path.abspath(image.output))
+            other = first.setdefault(key, job.label)
+            if other != job.label:
+                raise InputError(f"{manifest}: {other} and {job.label} would both write "
+                                 f"{image.output}")
+
+
+def check_outputs_inside(manifest: Path, job: Job, plan: list[PlannedImage], root: Path,
+                         allow_outside: bool) -> None:
+    """Refuse an output of the job that leads outside ``root`` (its template's fields may
+    hold a model name), unless ``allow_outside``."""
+    for image in plan:
+        if not allow_outside and not Path(os.path.realpath(image.output)).is_relative_to(root):
+            raise InputError(f"{manifest}: {job.label}.output: {image.output!r} leads "
+                             f"outside {str(root)!r} (--allow-outside allows it)")
+
+
+def up_to_date(image: PlannedImage) -> bool:
+    """Whether the image's output is newer than every file it reads, as make decides:
+    its input and the meshes of its scene (a mesh's MTL and textures are not looked at)."""
+    try:
+        made = os.stat(image.output).st_mtime_ns
+        read = [os.stat(image.source).st_mtime_ns,
+                *(os.stat(obj.mesh).st_mtime_ns for obj in image.scene.objects)]
+    except OSError:
+        return False
+    return made > max(read)
+
+
+def run_job(plan: list[PlannedImage], records: list[dict], progress: Progress,
+            quiet: bool) -> None:
+    """Load, render and write the images ``plan`` of one job (inputs renumbered to those
+    left), adding each image's report to ``records``."""
+    if not plan:
+        return
+    used = {index: k for k, index in enumerate(sorted({i.input_index for i in plan}))}
+    plan = [replace(image, input_index=used[image.input_index]) for image in plan]
+    meshes, load_s = load_plan(plan, len(used))
+    make_folders(plan, None)
+
+    def on_written(written: WrittenImage) -> None:
+        records.append(image_report(written, meshes))
+        progress.advance(None if quiet else one_line(wrote_line(records[-1], True)))
+
+    render_planned(plan, meshes, load_s, ImageEncoding(), on_written)
 
 
 def check_plan(plan: list[PlannedImage], given: dict, max_pixels: int,

@@ -50,10 +50,10 @@ _MAX_SHOWN_CHARS = 60
 
 Reader = Callable[[object, str], Any]
 """A field reader: takes the raw TOML value and its label, returns the converted value or
-raises ``_Invalid``."""
+raises ``Invalid``."""
 
 
-class _Invalid(Exception):
+class Invalid(Exception):
     """A problem in the scene's contents; the message lacks only the file name."""
 
 
@@ -139,7 +139,7 @@ def _describe(value: object) -> str:
     return f"a date/time {value}"
 
 
-def _child(where: str, key: str) -> str:
+def child_label(where: str, key: str) -> str:
     """The label of ``key`` inside the table labelled ``where``.
 
     ``"[render]"`` and ``"resolution"`` give ``"[render] resolution"``; ``"object[2]"`` and
@@ -156,7 +156,7 @@ def _child(where: str, key: str) -> str:
 
 def _fail(label: str, expected: str, value: object) -> NoReturn:
     """Raise the standard "expected ..., got ..." problem for ``label``."""
-    raise _Invalid(f"{label}: expected {expected}, got {_describe(value)}")
+    raise Invalid(f"{label}: expected {expected}, got {_describe(value)}")
 
 
 # --- field readers -----------------------------------------------------------------------------
@@ -319,7 +319,7 @@ def reject_unknown(table: Mapping[str, object], where: str, known: Sequence[str]
         if key not in known:
             close = difflib.get_close_matches(key, known, n=1)
             hint = f" (did you mean {close[0]}?)" if close else ""
-            raise _Invalid(f"unknown key {_child(where, key)}{hint}")
+            raise Invalid(f"unknown key {child_label(where, key)}{hint}")
 
 
 def read_fields(value: object, where: str, fields: Mapping[str, Reader]) -> dict[str, Any]:
@@ -341,7 +341,7 @@ def read_fields(value: object, where: str, fields: Mapping[str, Reader]) -> dict
     """
     table = read_table(value, where)
     reject_unknown(table, where, tuple(fields))
-    return {key: fields[key](item, _child(where, key)) for key, item in table.items()}
+    return {key: fields[key](item, child_label(where, key)) for key, item in table.items()}
 
 
 def _read_array(value: object, label: str, read_item: Reader) -> tuple[Any, ...]:
@@ -361,7 +361,7 @@ def _read_render(value: object, where: str, methods: Collection[str]) -> RenderS
     settings = schema.in_file("render")
     got = read_fields(value, where, section_fields("render", methods))
     if "tolerance" in got and "fps_tolerance" in got:
-        raise _Invalid(f"{_child(where, 'tolerance')}: cannot be combined with fps_tolerance "
+        raise Invalid(f"{child_label(where, 'tolerance')}: cannot be combined with fps_tolerance "
                        "(tolerance is fast-phong's fallback tolerance in levels)")
     fields = {settings[key].field: v for key, v in got.items()}
     if "resolution" in fields:
@@ -369,7 +369,7 @@ def _read_render(value: object, where: str, methods: Collection[str]) -> RenderS
     return RenderSettings(**fields)
 
 
-def _read_camera(value: object, where: str, methods: Collection[str],
+def read_camera(value: object, where: str, methods: Collection[str],
                  base: CameraSettings | None = None) -> CameraSettings:
     """Read ``[camera]`` into ``CameraSettings`` (the keys given replacing those of ``base``,
     if given), checking position, focal point and view up against each other."""
@@ -383,15 +383,15 @@ def _read_camera(value: object, where: str, methods: Collection[str],
     sight = unit_vector([f / 2 - p / 2 for f, p in zip(camera.focal_point, camera.position,
                                                        strict=True)])
     if sight is None:
-        raise _Invalid(f"{_child(where, 'position')}: must differ from focal_point")
+        raise Invalid(f"{child_label(where, 'position')}: must differ from focal_point")
     up = None if camera.view_up is None else unit_vector(camera.view_up)
     if up is not None:
         sx, sy, sz = sight
         ux, uy, uz = up
         sine = math.hypot(sy * uz - sz * uy, sz * ux - sx * uz, sx * uy - sy * ux)
         if sine <= _PARALLEL_TOLERANCE:
-            raise _Invalid(
-                f"{_child(where, 'view_up')}: must not be parallel to focal_point - position"
+            raise Invalid(
+                f"{child_label(where, 'view_up')}: must not be parallel to focal_point - position"
             )
     return camera
 
@@ -402,12 +402,12 @@ def _read_view(value: object, where: str, camera: CameraSettings, methods: Colle
     ``camera``."""
     table = dict(read_table(value, where))
     if "name" not in table:
-        raise _Invalid(f"{_child(where, 'name')}: missing, every [[view]] needs a name")
+        raise Invalid(f"{child_label(where, 'name')}: missing, every [[view]] needs a name")
     name = table.pop("name")
     if not isinstance(name, str) or not re.fullmatch(VIEW_NAME, name):
-        _fail(_child(where, "name"), "a name of letters, digits, '_', '.' and '-' (at most "
+        _fail(child_label(where, "name"), "a name of letters, digits, '_', '.' and '-' (at most "
               "64, not starting with '.' or '-')", name)
-    return View(name=name, camera=_read_camera(table, where, methods, base=camera))
+    return View(name=name, camera=read_camera(table, where, methods, base=camera))
 
 
 def _read_views(value: object, camera: CameraSettings, methods: Collection[str]
@@ -417,13 +417,13 @@ def _read_views(value: object, camera: CameraSettings, methods: Collection[str]
     seen: dict[str, int] = {}
     for i, view in enumerate(views, 1):
         if view.name in seen:
-            raise _Invalid(f"view[{i}].name: {_quote(view.name)} is already the name of "
+            raise Invalid(f"view[{i}].name: {_quote(view.name)} is already the name of "
                            f"view[{seen[view.name]}]")
         seen[view.name] = i
     return views
 
 
-def _read_ambient(value: object, where: str, methods: Collection[str]) -> Vec3 | None:
+def read_ambient(value: object, where: str, methods: Collection[str]) -> Vec3 | None:
     """Read ``[ambient]``: its colour, or None (the default) if it gives none."""
     return read_fields(value, where, section_fields("ambient", methods)).get("color")
 
@@ -437,22 +437,22 @@ _LIGHT_FIELDS: dict[str, Reader] = {
 }
 
 
-def _read_light(value: object, where: str) -> Light:
+def read_light(value: object, where: str) -> Light:
     """Read one ``[[light]]`` into a ``Light``."""
     table = read_table(value, where)
     reject_unknown(table, where, tuple(_LIGHT_FIELDS))
     if "type" not in table:
         types = " or ".join(_quote(kind) for kind in LIGHT_TYPES)
-        raise _Invalid(f"{_child(where, 'type')}: missing, expected {types}")
-    kind = read_choice(table["type"], _child(where, "type"), LIGHT_TYPES)
+        raise Invalid(f"{child_label(where, 'type')}: missing, expected {types}")
+    kind = read_choice(table["type"], child_label(where, "type"), LIGHT_TYPES)
     allowed = _LIGHT_KEYS_BY_TYPE[kind]
     for key in table:
         if key not in allowed:
-            raise _Invalid(f"{_child(where, key)}: not allowed for a {kind} light")
+            raise Invalid(f"{child_label(where, key)}: not allowed for a {kind} light")
     got = read_fields(table, where, _LIGHT_FIELDS)
     vector_key = _LIGHT_VECTOR_KEY[kind]
     if vector_key not in got:
-        raise _Invalid(f"{_child(where, vector_key)}: missing, required for a {kind} light")
+        raise Invalid(f"{child_label(where, vector_key)}: missing, required for a {kind} light")
     got["vector"] = got.pop(vector_key)
     return Light(**got)
 
@@ -501,13 +501,13 @@ def resolve_mesh(mesh: str, folder: Path, label: str) -> Path:
     path = (folder / mesh).absolute()
     status = file_status(path)
     if status.kind is FileKind.MISSING:
-        raise _Invalid(f"{label}: mesh file not found: {_show_path(path)}")
+        raise Invalid(f"{label}: mesh file not found: {_show_path(path)}")
     if status.kind is FileKind.INACCESSIBLE:
-        raise _Invalid(f"{label}: cannot access mesh file {_show_path(path)}: {status.reason}")
+        raise Invalid(f"{label}: cannot access mesh file {_show_path(path)}: {status.reason}")
     if status.kind is FileKind.INVALID:
-        raise _Invalid(f"{label}: invalid mesh path {_quote(mesh)}: {status.reason}")
+        raise Invalid(f"{label}: invalid mesh path {_quote(mesh)}: {status.reason}")
     if not status.regular:
-        raise _Invalid(f"{label}: mesh is not a regular file: {_show_path(path)}")
+        raise Invalid(f"{label}: mesh is not a regular file: {_show_path(path)}")
     return path
 
 
@@ -516,8 +516,8 @@ def _read_object(value: object, where: str, folder: Path, methods: Collection[st
     """Read one ``[[object]]`` into a ``SceneObject``, resolving its mesh against ``folder``."""
     got = read_fields(value, where, _object_fields(methods))
     if "mesh" not in got:
-        raise _Invalid(f"{_child(where, 'mesh')}: missing, every [[object]] needs a mesh file")
-    got["mesh"] = resolve_mesh(got["mesh"], folder, _child(where, "mesh"))
+        raise Invalid(f"{child_label(where, 'mesh')}: missing, every [[object]] needs a mesh file")
+    got["mesh"] = resolve_mesh(got["mesh"], folder, child_label(where, "mesh"))
     if "material" in got:  # read_fields checked it is a table of known keys
         keys = schema.in_file("material")
         got["material_given"] = frozenset(keys[key].field for key in value["material"])
@@ -528,14 +528,14 @@ def _read_scene(data: dict[str, object], source: Path, methods: Collection[str])
     """Turn the parsed TOML document of ``source`` into a ``Scene``."""
     reject_unknown(data, "", _TOP_LEVEL_KEYS)
     render = _read_render(data.get("render", {}), "[render]", methods)
-    camera = _read_camera(data.get("camera", {}), "[camera]", methods)
+    camera = read_camera(data.get("camera", {}), "[camera]", methods)
     views = _read_views(data.get("view"), camera, methods)
-    ambient = _read_ambient(data.get("ambient", {}), "[ambient]", methods)
-    lights = _read_array(data.get("light"), "light", _read_light)
+    ambient = read_ambient(data.get("ambient", {}), "[ambient]", methods)
+    lights = _read_array(data.get("light"), "light", read_light)
     read_object = partial(_read_object, folder=source.parent, methods=methods)
     objects = _read_array(data.get("object"), "object", read_object)
     if not objects:
-        raise _Invalid("no [[object]]: a scene needs at least one [[object]] with a mesh")
+        raise Invalid("no [[object]]: a scene needs at least one [[object]] with a mesh")
     return Scene(
         objects=objects,
         render=render,
@@ -550,18 +550,18 @@ def _read_scene(data: dict[str, object], source: Path, methods: Collection[str])
 # --- file --------------------------------------------------------------------------------------
 
 
-def _read_text(path: Path) -> str:
-    """Read the scene file as UTF-8 text, refusing anything but a regular file."""
+def read_text_file(path: Path, what: str = "scene file") -> str:
+    """Read the TOML file ``what`` as UTF-8 text, refusing anything but a regular file."""
     status = file_status(path)
     problem = {FileKind.MISSING: "no such file"}.get(status.kind, status.reason)
     if not status.regular:
-        raise InputError(f"{path}: cannot read scene file: {problem or 'not a regular file'}")
+        raise InputError(f"{path}: cannot read {what}: {problem or 'not a regular file'}")
     try:
         with open(path, "rb") as stream:
             data = stream.read(MAX_SCENE_BYTES + 1)  # no more, even if the file grows
     except OSError as error:  # removed or made unreadable since
         reason = error.strerror or type(error).__name__
-        raise InputError(f"{path}: cannot read scene file: {reason}") from None
+        raise InputError(f"{path}: cannot read {what}: {reason}") from None
     if len(data) > MAX_SCENE_BYTES:
         raise InputError(f"{path}: invalid TOML: larger than {MAX_SCENE_BYTES >> 20} MiB")
     try:
@@ -676,9 +676,19 @@ def load_scene(path: Path, methods: Collection[str]) -> Scene:
         For any problem with the file or its contents, with a one-line message that names
         the file (``str(path)``) and the key.
     """
-    import tomllib  # only here: most runs read no scene file
+    data = parse_toml(path)
+    try:
+        return _read_scene(data, Path(path), methods)
+    except Invalid as problem:
+        raise InputError(f"{path}: {problem}") from None
 
-    text = _read_text(path)
+
+def parse_toml(path: Path, what: str = "scene file") -> dict[str, object]:
+    """The TOML document of the file ``what`` at ``path``, or ``InputError`` naming it and
+    the problem (not a regular file, too large or deep, not UTF-8, invalid TOML)."""
+    import tomllib  # only here: most runs read no TOML file
+
+    text = read_text_file(path, what)
     if toml_depth(text, MAX_SCENE_DEPTH) > MAX_SCENE_DEPTH:
         raise InputError(f"{path}: invalid TOML: nested deeper than {MAX_SCENE_DEPTH} levels")
     try:
@@ -689,7 +699,4 @@ def load_scene(path: Path, methods: Collection[str]) -> Scene:
         raise InputError(f"{path}: invalid TOML: an integer has too many digits") from None
     except RecursionError:
         raise InputError(f"{path}: invalid TOML: arrays or tables nested too deeply") from None
-    try:
-        return _read_scene(data, Path(path), methods)
-    except _Invalid as problem:
-        raise InputError(f"{path}: {problem}") from None
+    return data

@@ -1,0 +1,186 @@
+"""``polyshade batch MANIFEST`` without a cluster: the manifest's jobs rendered as
+``polyshade render`` renders them, up-to-date images skipped, manifest errors and paths
+leading out of the manifest's folder refused before anything renders, a failing job
+reported while the others go on."""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+from pathlib import Path
+
+import pytest
+from conftest import write_obj
+from inprocess import run_cli
+
+from polyshade_cli import shapes
+
+ROOT = Path(__file__).resolve().parents[1]
+
+MANIFEST = """
+[defaults]
+resolution = [48, 36]
+
+[[job]]
+input = ["ball.obj", "box.obj"]
+output = "out/{model}-{shading}-{view}.png"
+shading = ["flat", "phong"]
+turntable = 2
+
+[[job]]
+input = "box.obj"
+output = "out/box.exr"
+camera = { azimuth = 30, elevation = 20 }
+light = [{ type = "directional", direction = [0.3, 0.8, 0.5] }]
+"""
+
+
+@pytest.fixture
+def folder(tmp_path):
+    """A folder with two meshes and the manifest ``m.toml``."""
+    v, f, n = shapes.icosphere(2)
+    write_obj(tmp_path / "ball.obj", v, f, n)
+    v, f = shapes.cube()
+    write_obj(tmp_path / "box.obj", v, f)
+    (tmp_path / "m.toml").write_text(MANIFEST)
+    return tmp_path
+
+
+def batch(folder: Path, *args: str, manifest: str = "m.toml"):
+    return run_cli("batch", str(folder / manifest), *args)
+
+
+def test_the_images_are_the_bytes_of_polyshade_render(folder):
+    """9 images: job 1's inputs x shadings x views, job 2's EXR; each file equals
+    ``polyshade render`` of the same settings byte for byte."""
+    proc = batch(folder, "--json", "--quiet")
+    assert (proc.returncode, proc.stderr) == (0, "")
+    report = json.loads(proc.stdout)
+    assert report["images"] == 9 and report["skipped"] == 0 and report["failed"] == []
+    assert len(report["renders"]) == 9
+    for model in ("ball", "box"):
+        out = folder / "ref" / "{shading}-{view}.png"
+        proc = run_cli("render", str(folder / f"{model}.obj"), "-o", str(out), "--shading",
+                       "flat,phong", "--turntable", "2", "--resolution", "48,36", "--quiet")
+        assert proc.returncode == 0
+        for shading in ("flat", "phong"):
+            for view in (0, 1):
+                made = (folder / "out" / f"{model}-{shading}-{view}.png").read_bytes()
+                assert made == (folder / "ref" / f"{shading}-{view}.png").read_bytes()
+    proc = run_cli("render", str(folder / "box.obj"), "-o", str(folder / "ref" / "box.exr"),
+                   "--resolution", "48,36", "--camera-azimuth-angle", "30",
+                   "--camera-elevation-angle", "20", "--light", "directional:0.3,0.8,0.5",
+                   "--quiet")
+    assert proc.returncode == 0
+    assert (folder / "out" / "box.exr").read_bytes() == (folder / "ref" / "box.exr").read_bytes()
+
+
+def test_a_second_run_renders_nothing_and_a_touched_mesh_only_its_images(folder):
+    """As make does: an output newer than every file it reads is skipped; ``--force``
+    renders all."""
+    assert batch(folder, "--quiet").returncode == 0
+    second = json.loads(batch(folder, "--json", "--quiet").stdout)
+    assert (second["images"], second["skipped"]) == (0, 9)
+    ball = folder / "ball.obj"
+    later = max(os.stat(p).st_mtime_ns for p in (folder / "out").iterdir()) + 10**9
+    os.utime(ball, ns=(later, later))
+    third = json.loads(batch(folder, "--json", "--quiet").stdout)
+    assert sorted(Path(o).name for o in third["outputs"]) == [
+        "ball-flat-0.png", "ball-flat-1.png", "ball-phong-0.png", "ball-phong-1.png"]
+    assert third["skipped"] == 5
+    forced = json.loads(batch(folder, "--json", "--quiet", "--force").stdout)
+    assert (forced["images"], forced["skipped"]) == (9, 0)
+
+
+@pytest.mark.parametrize("text, message", [
+    ('[[job]]\ninput = "ball.obj"\noutput = "o/a.png"\nresolutoin = [8, 8]\n',
+     "unknown key job[1].resolutoin (did you mean resolution?)"),
+    ('[[job]]\ninput = "ball.obj"\noutput = "o/a.png"\nsamples = 99\n',
+     "job[1].samples: expected an integer in [1, 16], got 99"),
+    ('[[job]]\ninput = "nope.obj"\noutput = "o/a.png"\n', "job[1].input: 'nope.obj': no such"),
+    ('[[job]]\ninput = "*.stl"\noutput = "o/a.png"\n', "job[1].input: '*.stl' matches no"),
+    ('[[job]]\ninput = "ball.obj"\noutput = "o/a.png"\n[[job]]\ninput = "box.obj"\n'
+     'output = "o/a.png"\n', "job[1] and job[2] would both write"),
+    ('[[job]]\ninput = "ball.obj"\noutput = "o/{model}.png"\nshading = ["phong", "toon"]\n',
+     'job[1].shading[2]: expected one of'),
+    ('[[job]]\ninput = "ball.obj"\noutput = "o/a.png"\ncamera = { azimut = 3 }\n',
+     "unknown key job[1].camera.azimut (did you mean azimuth?)"),
+    ('[defaults]\ninput = "ball.obj"\n[[job]]\ninput = "ball.obj"\noutput = "o/a.png"\n',
+     "unknown key [defaults] input"),
+    ('[[job]]\ninput = "ball.obj"\n', "job[1].output: missing"),
+    ('[defaults]\nresolution = [8, 8]\n', "no [[job]]"),
+])
+def test_manifest_errors_are_refused_before_anything_renders(folder, text, message):
+    """Exit 2, one line naming the manifest, the job and the key; nothing written."""
+    (folder / "e.toml").write_text(text)
+    proc = batch(folder, manifest="e.toml")
+    assert proc.returncode == 2 and proc.stderr.count("\n") == 1
+    assert f"e.toml: {message}" in proc.stderr
+    assert not (folder / "o").exists()
+
+
+@pytest.mark.parametrize("key, path, message", [
+    ("input", "ABSOLUTE", "is an absolute path"),
+    ("input", "../elsewhere/ball.obj", "goes up out of"),
+    ("input", "link.obj", "leads outside"),
+    ("output", "../o/a.png", "goes up out of"),
+])
+def test_paths_leading_out_of_the_manifests_folder_are_refused(tmp_path, key, path, message):
+    """An absolute path, a '..' or a symlink leading out of the manifest's folder is
+    refused (exit 2, one line, nothing written) unless --allow-outside."""
+    outside, inside = tmp_path / "elsewhere", tmp_path / "jobs"
+    outside.mkdir()
+    inside.mkdir()
+    v, f = shapes.cube()
+    write_obj(outside / "ball.obj", v, f)
+    write_obj(inside / "ball.obj", v, f)
+    (inside / "link.obj").symlink_to(outside / "ball.obj")
+    path = str(outside / "ball.obj") if path == "ABSOLUTE" else path
+    paths = {"input": "ball.obj", "output": "o/a.png", key: path}
+    (inside / "m.toml").write_text(f'[[job]]\ninput = {json.dumps(paths["input"])}\n'
+                                   f'output = {json.dumps(paths["output"])}\n'
+                                   'resolution = [8, 8]\n')
+    proc = batch(inside)
+    assert proc.returncode == 2 and proc.stderr.count("\n") == 1
+    assert f"job[1].{key}" in proc.stderr and message in proc.stderr
+    assert not (inside / "o").exists() and not (tmp_path / "o").exists()
+    assert batch(inside, "--allow-outside", "--quiet").returncode == 0
+
+
+def test_a_root_lets_paths_go_up_inside_it(folder):
+    """With --root the folder above, '../' paths inside the root are accepted."""
+    jobs = folder / "jobs"
+    jobs.mkdir()
+    (jobs / "m.toml").write_text('[[job]]\ninput = "../ball.obj"\noutput = "../o/a.png"\n'
+                                 'resolution = [8, 8]\n')
+    assert batch(jobs, "--quiet").returncode == 2
+    assert batch(jobs, "--quiet", "--root", str(folder)).returncode == 0
+    assert (folder / "o" / "a.png").exists()
+
+
+def test_a_failing_job_is_reported_and_the_others_go_on(folder):
+    """A mesh found broken when its job loads it: one error line naming the manifest and the
+    job, the other jobs' images written, exit 1."""
+    (folder / "broken.obj").write_text("v 0 0 0\nv 1 0 0\nf 1 2 9\n")
+    (folder / "f.toml").write_text('[defaults]\nresolution = [8, 8]\n'
+                                   '[[job]]\ninput = "broken.obj"\noutput = "o/b.png"\n'
+                                   '[[job]]\ninput = "ball.obj"\noutput = "o/a.png"\n')
+    proc = batch(folder, "--json", manifest="f.toml")
+    assert proc.returncode == 1
+    errors = [line for line in proc.stderr.splitlines() if "error" in line]
+    assert len(errors) == 1 and "f.toml: job[1]: " in errors[0]
+    report = json.loads(proc.stdout)
+    assert len(report["failed"]) == 1 and [Path(o).name for o in report["outputs"]] == ["a.png"]
+    assert (folder / "o" / "a.png").exists() and not (folder / "o" / "b.png").exists()
+
+
+def test_the_bundled_example_manifest_renders(tmp_path):
+    """scenes/batch.toml, in a copy of scenes/: every image, then nothing left to do."""
+    scenes = shutil.copytree(ROOT / "scenes", tmp_path / "scenes")
+    report = json.loads(run_cli("batch", str(scenes / "batch.toml"), "--json",
+                                "--quiet").stdout)
+    assert report["images"] == 13 and report["failed"] == []
+    again = json.loads(run_cli("batch", str(scenes / "batch.toml"), "--json",
+                               "--quiet").stdout)
+    assert (again["images"], again["skipped"]) == (0, 13)
