@@ -184,3 +184,77 @@ def test_the_bundled_example_manifest_renders(tmp_path):
     again = json.loads(run_cli("batch", str(scenes / "batch.toml"), "--json",
                                "--quiet").stdout)
     assert (again["images"], again["skipped"]) == (0, 13)
+
+
+def test_a_local_cluster_of_two_workers_writes_the_same_bytes(folder):
+    """--workers 2: a LocalCluster of two worker processes renders the manifest; every file
+    equals the cluster-free run's byte for byte; each record names its worker."""
+    proc = batch(folder, "--workers", "2", "--json", "--quiet")
+    assert (proc.returncode, proc.stderr) == (0, "")
+    report = json.loads(proc.stdout)
+    assert report["images"] == 9 and all(r["worker"].startswith("tcp://")
+                                          for r in report["renders"])
+    made = {p.name: p.read_bytes() for p in (folder / "out").iterdir()}
+    shutil.rmtree(folder / "out")
+    assert batch(folder, "--quiet").returncode == 0
+    assert {p.name: p.read_bytes() for p in (folder / "out").iterdir()} == made
+
+
+def test_a_failing_task_on_a_worker_is_one_line_and_exit_1(folder):
+    """A mesh found broken on a worker: one error line naming the manifest, the job and the
+    view (no worker log), the other images written."""
+    (folder / "broken.obj").write_text("v 0 0 0\nv 1 0 0\nf 1 2 9\n")
+    (folder / "f.toml").write_text('[defaults]\nresolution = [8, 8]\n'
+                                   '[[job]]\ninput = "broken.obj"\noutput = "o/b.png"\n'
+                                   '[[job]]\ninput = "ball.obj"\noutput = "o/a.png"\n')
+    proc = batch(folder, "--workers", "2", manifest="f.toml")
+    assert proc.returncode == 1
+    errors = [line for line in proc.stderr.splitlines() if "error" in line.lower()]
+    assert len(errors) == 1 and "f.toml: job[1], view 0: " in errors[0]
+    assert (folder / "o" / "a.png").exists() and not (folder / "o" / "b.png").exists()
+
+
+def test_cluster_options_exclude_each_other(folder):
+    proc = batch(folder, "--workers", "2", "--scheduler", "tcp://127.0.0.1:1")
+    assert proc.returncode == 2 and proc.stderr.count("\n") == 1
+    assert "--workers: cannot be combined with --scheduler" in proc.stderr
+    assert not (folder / "out").exists()
+
+
+@pytest.mark.slow
+def test_a_worker_killed_in_a_task_loses_nothing(folder):
+    """A worker process killed (SIGKILL) while the batch runs: Dask runs its task again,
+    every image is written, none partial, and the files equal a cluster-free run's."""
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    (folder / "k.toml").write_text('[defaults]\nresolution = [640, 640]\nsamples = 4\n'
+                                   '[[job]]\ninput = ["ball.obj", "box.obj"]\n'
+                                   'output = "k/{model}-{view}.png"\nturntable = 4\n')
+    batch_process = subprocess.Popen(
+        [sys.executable, "-m", "polyshade_cli", "batch", str(folder / "k.toml"),
+         "--workers", "2", "--quiet"], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+        text=True)
+    deadline = time.monotonic() + 60
+    killed = None
+    while killed is None and time.monotonic() < deadline and batch_process.poll() is None:
+        listing = subprocess.run(["ps", "-ww", "-o", "pid=,args=", "--ppid",
+                                  str(batch_process.pid)],
+                                 capture_output=True, text=True).stdout.splitlines()
+        workers = [int(line.split()[0]) for line in listing if "spawn_main" in line]
+        # once the first image is written, the other tasks are in flight
+        if len(workers) >= 2 and (folder / "k").is_dir() and any((folder / "k").iterdir()):
+            killed = workers[0]  # a worker process (not multiprocessing's resource tracker)
+            os.kill(killed, signal.SIGKILL)
+        time.sleep(0.05)
+    out, err = batch_process.communicate(timeout=120)
+    assert killed is not None, "the batch ended before a worker could be killed"
+    assert batch_process.returncode == 0, err
+    made = {p.name: p.read_bytes() for p in (folder / "k").iterdir()}
+    expected = sorted(f"{model}-{view}.png" for model in ("ball", "box") for view in range(4))
+    assert sorted(made) == expected  # and no hidden temporary of the killed worker
+    shutil.rmtree(folder / "k")
+    assert batch(folder, "--quiet", manifest="k.toml").returncode == 0
+    assert {p.name: p.read_bytes() for p in (folder / "k").iterdir()} == made

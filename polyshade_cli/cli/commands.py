@@ -13,7 +13,9 @@ import os
 import sys
 import time
 import traceback
+from collections.abc import Callable
 from dataclasses import replace
+from itertools import groupby
 from pathlib import Path
 
 import click
@@ -50,6 +52,7 @@ from polyshade_cli.io.image import (
     check_output_path,
     check_writable_file,
     make_folder,
+    stale_temporaries,
     write_image,
 )
 from polyshade_cli.io.mesh import load_mesh
@@ -150,15 +153,28 @@ def render(ctx: click.Context, inputs: tuple[str, ...], output: tuple[str, ...],
               help="The folder the manifest's inputs and outputs must lie in [its own].")
 @click.option("--allow-outside", is_flag=True,
               help="Allow absolute paths, '..' and symlinks leading out of the root.")
+@click.option("--workers", type=click.IntRange(1, 256), default=None,
+              help="Render on a local Dask cluster of N worker processes [one process, no "
+                   "cluster].")
+@click.option("--scheduler", metavar="ADDRESS", default=None,
+              help="Render on the Dask cluster of this scheduler (tcp://HOST:PORT).")
+@click.option("--scheduler-file", type=click.Path(path_type=Path), default=None,
+              help="Render on the Dask cluster whose scheduler wrote this file.")
 @click.option("--json", "as_json", is_flag=True, help="Print a JSON report on stdout.")
 @click.option("--quiet", "-q", is_flag=True, help="Print nothing but errors.")
 def batch(manifest: Path, force: bool, root: Path | None, allow_outside: bool,
+          workers: int | None, scheduler: str | None, scheduler_file: Path | None,
           as_json: bool, quiet: bool) -> None:
     """Render the jobs of MANIFEST (a TOML file: docs/batch.md): each job's inputs x
     shadings x views, as `polyshade render` would, skipping the images whose output is
-    newer than every file they read (--force renders all). A job that fails is reported
-    on one line and the others go on; the exit status is then 1."""
+    newer than every file they read (--force renders all), in this process or on a Dask
+    cluster. A job that fails is reported on one line and the others go on; the exit
+    status is then 1."""
     start = time.perf_counter()
+    clusters = [o for o, v in (("--workers", workers), ("--scheduler", scheduler),
+                               ("--scheduler-file", scheduler_file)) if v is not None]
+    if len(clusters) > 1:
+        raise InputError(f"{clusters[0]}: cannot be combined with {clusters[1]}")
     jobs = read_manifest(manifest, METHODS, root, allow_outside)
     plans = [plan_job(job) for job in jobs]
     check_jobs_distinct(manifest, jobs, plans)
@@ -169,13 +185,20 @@ def batch(manifest: Path, force: bool, root: Path | None, allow_outside: bool,
     skipped = sum(len(p) for p in plans) - sum(len(p) for p in todo)
     records: list[dict] = []
     failed: list[str] = []
+    def fail(label: str, error: BaseException) -> None:
+        failed.append(one_line(f"{manifest}: {label}: {error}"))
+        click.echo(f"polyshade: error: {failed[-1]}", err=True)
+
     with Progress(sum(len(p) for p in todo), sys.stderr, enabled=not quiet) as progress:
-        for job, plan in zip(jobs, todo, strict=True):
-            try:
-                run_job(plan, records, progress, quiet)
-            except InputError as error:
-                failed.append(one_line(f"{manifest}: {job.label}: {error}"))
-                click.echo(f"polyshade: error: {failed[-1]}", err=True)
+        if clusters:
+            run_on_cluster(jobs, todo, (workers, scheduler, scheduler_file), records,
+                           progress, quiet, fail)
+        else:
+            for job, plan in zip(jobs, todo, strict=True):
+                try:
+                    run_job(plan, records, progress, quiet)
+                except InputError as error:
+                    fail(job.label, error)
     if as_json:
         click.echo(json.dumps({"images": len(records),
                                "outputs": [o for r in records for o in r["outputs"]],
@@ -186,6 +209,36 @@ def batch(manifest: Path, force: bool, root: Path | None, allow_outside: bool,
         click.echo(f"polyshade: {skipped} images up to date", err=True)
     if failed:
         raise click.exceptions.Exit(1)
+
+
+def run_on_cluster(jobs: list[Job], todo: list[list[PlannedImage]], where: tuple,
+                   records: list[dict], progress: Progress, quiet: bool,
+                   fail: Callable[[str, BaseException], None]) -> None:
+    """Render the images ``todo`` of each job on a Dask cluster (``where``: workers,
+    scheduler, scheduler file), one task for each input and view with its shadings, two
+    in flight for each worker thread."""
+    from polyshade_cli.cli.distributed import connected, run_tasks
+
+    tasks = []
+    for job, plan in zip(jobs, todo, strict=True):
+        if plan:
+            make_folders(plan, None)
+        for _, images in groupby(plan, key=lambda i: (i.input_index, i.view_index)):
+            images = list(images)
+            tasks.append((f"{job.label}, view {images[0].view}", images))
+
+    def on_records(done: list[dict]) -> None:
+        for record in done:
+            records.append(record)
+            progress.advance(None if quiet else one_line(wrote_line(record, True)))
+
+    with connected(*where) as client:
+        in_flight = 2 * max(sum(client.nthreads().values()), 1)
+        run_tasks(client, tasks, in_flight, on_records, fail)
+    # a worker killed while it wrote left its hidden temporary; the task ran again elsewhere
+    for path in (Path(f) for plan in todo for image in plan for f in image.files):
+        for stale in stale_temporaries(path):
+            stale.unlink(missing_ok=True)
 
 
 def plan_job(job: Job) -> list[PlannedImage]:

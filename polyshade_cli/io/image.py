@@ -9,6 +9,7 @@ byte-identical files.
 
 from __future__ import annotations
 
+import glob
 import json
 import os
 import threading
@@ -137,6 +138,14 @@ def temporary_path(path: Path) -> Path:
     tag = f".{os.getpid()}.{os.urandom(4).hex()}.tmp{path.suffix}"
     stem = os.fsencode(path.name)[:255 - 1 - len(tag)].decode(errors="ignore")
     return path.parent / f".{stem}{tag}"
+
+
+def stale_temporaries(path: Path) -> list[Path]:
+    """The hidden files ``temporary_path`` made beside ``path`` that are still there: those
+    of a writer killed (a Dask worker) before it could remove its own. Names of up to 200
+    bytes, which ``temporary_path`` keeps whole."""
+    pattern = f".{glob.escape(path.name)}.*.tmp{glob.escape(path.suffix)}"
+    return sorted(path.parent.glob(pattern))
 
 
 BAND_PIXELS = 1 << 20
