@@ -258,3 +258,35 @@ def test_a_worker_killed_in_a_task_loses_nothing(folder):
     shutil.rmtree(folder / "k")
     assert batch(folder, "--quiet", manifest="k.toml").returncode == 0
     assert {p.name: p.read_bytes() for p in (folder / "k").iterdir()} == made
+
+
+@pytest.mark.slow
+def test_a_terminated_batch_keeps_its_finished_images_and_a_rerun_finishes(folder):
+    """SIGTERM to the client while the workers render: exit 143 with one line, the finished
+    images kept, no partial or hidden file, no worker left; the same command again renders
+    the rest."""
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    (folder / "k.toml").write_text('[defaults]\nresolution = [640, 640]\nsamples = 4\n'
+                                   '[[job]]\ninput = ["ball.obj", "box.obj"]\n'
+                                   'output = "k/{model}-{view}.png"\nturntable = 4\n')
+    process = subprocess.Popen(
+        [sys.executable, "-m", "polyshade_cli", "batch", str(folder / "k.toml"),
+         "--workers", "2", "--quiet"], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+        text=True)
+    deadline = time.monotonic() + 60
+    while time.monotonic() < deadline and process.poll() is None:
+        if (folder / "k").is_dir() and any((folder / "k").iterdir()):
+            process.send_signal(signal.SIGTERM)
+            break
+        time.sleep(0.05)
+    _, err = process.communicate(timeout=120)
+    assert process.returncode == 143 and err.splitlines() == ["polyshade: terminated"]
+    kept = sorted(p.name for p in (folder / "k").iterdir())
+    assert kept and all(not name.startswith(".") for name in kept) and len(kept) < 8
+    again = json.loads(batch(folder, "--workers", "2", "--json", "--quiet",
+                             manifest="k.toml").stdout)
+    assert again["skipped"] == len(kept) and again["images"] == 8 - len(kept)

@@ -232,13 +232,15 @@ def run_on_cluster(jobs: list[Job], todo: list[list[PlannedImage]], where: tuple
             records.append(record)
             progress.advance(None if quiet else one_line(wrote_line(record, True)))
 
-    with connected(*where) as client:
-        in_flight = 2 * max(sum(client.nthreads().values()), 1)
-        run_tasks(client, tasks, in_flight, on_records, fail)
-    # a worker killed while it wrote left its hidden temporary; the task ran again elsewhere
-    for path in (Path(f) for plan in todo for image in plan for f in image.files):
-        for stale in stale_temporaries(path):
-            stale.unlink(missing_ok=True)
+    try:
+        with connected(*where) as client:
+            in_flight = 2 * max(sum(client.nthreads().values()), 1)
+            run_tasks(client, tasks, in_flight, on_records, fail)
+    finally:  # the cluster closed: no writer of ours left
+        # a worker killed while it wrote (or interrupted with us) left its temporary
+        for path in (Path(f) for plan in todo for image in plan for f in image.files):
+            for stale in stale_temporaries(path):
+                stale.unlink(missing_ok=True)
 
 
 def plan_job(job: Job) -> list[PlannedImage]:

@@ -22,7 +22,7 @@ from typing import Any
 from polyshade_cli.cli.batch import WrittenImage, render_planned
 from polyshade_cli.cli.plan import PlannedImage
 from polyshade_cli.cli.reports import image_report
-from polyshade_cli.errors import InputError
+from polyshade_cli.errors import InputError, Interrupted, Terminated
 from polyshade_cli.io.image import ImageEncoding
 from polyshade_cli.io.meshdata import MeshData
 from polyshade_cli.pipeline.render import check_camera, load_meshes
@@ -141,6 +141,8 @@ def run_tasks(client, tasks: Iterable[tuple[str, list[PlannedImage]]], in_flight
             label = labels.pop(future)
             try:
                 on_records(future.result())
+            except (Interrupted, Terminated):  # a signal to this process, not the task's
+                raise
             except Exception as error:  # noqa: BLE001 - a task's failure, reported
                 on_failure(label, error)
             submit_next()
