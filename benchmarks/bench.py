@@ -761,6 +761,83 @@ def auto_section(tmp: Path, repeats: int) -> str:
                      "max diff from Phong (levels)", "oracle flat or Gouraud %"], rows))
 
 
+DASK_OVERHEAD = """
+import sys, time
+from distributed import Client, LocalCluster
+if __name__ == "__main__":
+    n = int(sys.argv[1])
+    with LocalCluster(n_workers=2, threads_per_worker=1, dashboard_address=None) as cluster:
+        with Client(cluster) as client:
+            client.gather(client.map(int, range(100), pure=False))  # warm-up
+            start = time.perf_counter()
+            client.gather(client.map(int, range(n), pure=False))
+            print((time.perf_counter() - start) / n)
+"""
+"""Dask's cost per task: ``n`` trivial tasks on a local cluster of two workers."""
+
+
+def manifest_file(folder: Path, inputs: list[Path], shadings: list[str], views: int,
+                  size: tuple[int, int]) -> Path:
+    """A one-job manifest rendering ``inputs`` x ``shadings`` x ``views`` into
+    ``folder/out`` (absolute inputs: run it with ``--allow-outside``)."""
+    folder.mkdir(parents=True, exist_ok=True)
+    path = folder / "m.toml"
+    path.write_text(f"[[job]]\ninput = {json.dumps([str(p) for p in inputs])}\n"
+                    'output = "out/{model}-{shading}-{view}.png"\n'
+                    f"shading = {json.dumps(shadings)}\nturntable = {views}\n"
+                    f"resolution = [{size[0]}, {size[1]}]\n")
+    return path
+
+
+def distributed_section(tmp: Path, repeats: int) -> str:
+    """``polyshade batch`` on a local Dask cluster: 48 images (bunny.ply, armadillo.obj and
+    the 80k icosphere x 4 shadings x 4 views at 1024 x 1024) with 1 and 2 workers,
+    interleaved, against one ``polyshade render`` process per image; Dask's cost per task;
+    a batch of 1,000 small images with the client's peak memory."""
+    exe = str(Path(sys.executable).with_name("polyshade"))
+    inputs = [icosphere_file(tmp, 6)[1], *(SHARED / n for n in ("bunny.ply", "armadillo.obj")
+                                            if (SHARED / n).is_file())]
+    shadings = ["flat", "gouraud", "phong", "fast-phong"]
+    manifest = manifest_file(tmp / "dist", inputs, shadings, 4, (1024, 1024))
+    images = len(inputs) * len(shadings) * 4
+    walls: dict[int, list[float]] = {1: [], 2: []}
+    for _ in range(max(2, repeats // 2)):
+        for workers in walls:
+            walls[workers].append(measured([exe, "batch", str(manifest), "--workers",
+                                            str(workers), "--force", "--allow-outside",
+                                            "--quiet"])[0])
+    singles = [measured([exe, "render", str(mesh), "-o", str(tmp / "single.png"),
+                         "--shading", "phong", "--resolution", "1024,1024", "--quiet"])[0]
+               for mesh in inputs]
+    one, two = (statistics.median(walls[w]) for w in (1, 2))
+    single = statistics.median(singles)
+    per_task = float(subprocess.run([sys.executable, "-c", DASK_OVERHEAD, "1000"],
+                                    capture_output=True, text=True, check=True).stdout)
+    small = [write_ply(tmp / f"small{k}.ply", *shapes.icosphere(1 + k % 2)[:2])
+             for k in range(10)]
+    large = manifest_file(tmp / "large", small, shadings, 25, (64, 64))
+    wall, _, out = measured([exe, "batch", str(large), "--workers", "2", "--force",
+                             "--allow-outside", "--json", "--quiet"])
+    report = json.loads(out)
+    rows = [["one `polyshade render` process per image", "", images * single,
+             f"{1 / single:.2f}", ""],
+            ["`batch --workers 1`", 1, one, f"{images / one:.2f}", "1.00"],
+            ["`batch --workers 2`", 2, two, f"{images / two:.2f}", f"{one / two:.2f}"]]
+    return (f"## Batch manifests on Dask (`polyshade batch MANIFEST --workers N`)\n\n"
+            f"{images} images: {', '.join(p.name for p in inputs)} x {len(shadings)} "
+            "shadings x 4 views at 1024 x 1024, one task per input and view (its shadings "
+            "share a rasterization); wall time of whole processes, start-up and the "
+            f"cluster's included, medians of {len(walls[1])} interleaved runs. One process "
+            f"per image: the median of {len(singles)} single Phong renders, times the "
+            "images.\n\n"
+            + table(["run", "workers", "wall (s)", "images/s", "speed-up over 1 worker"],
+                    rows)
+            + f"\n\nDask's own cost per task (1,000 trivial tasks on a local cluster of 2 "
+            f"workers): {per_task * 1e3:.2f} ms. A batch of {report['images']} images "
+            "(10 small icospheres x 4 shadings x 25 views at 64 x 64, `--workers 2`): "
+            f"{wall:.1f} s wall, client peak RSS {report['client_peak_rss_mb']:.0f} MB.")
+
+
 def ab_section(tmp: Path, repeats: int, base: str) -> str:
     """Issue 14's targets, this working tree against commit ``base``, interleaved run by
     run (base, then new, ``repeats`` times): in-process prepare and render (raster + shade,

@@ -204,6 +204,7 @@ def batch(manifest: Path, force: bool, root: Path | None, allow_outside: bool,
                                "outputs": [o for r in records for o in r["outputs"]],
                                "skipped": skipped, "failed": failed,
                                "wall_s": round(time.perf_counter() - start, 6),
+                               "client_peak_rss_mb": round(peak_rss_mb(), 1),
                                "renders": records}))
     elif not quiet and skipped:
         click.echo(f"polyshade: {skipped} images up to date", err=True)
@@ -241,6 +242,13 @@ def run_on_cluster(jobs: list[Job], todo: list[list[PlannedImage]], where: tuple
         for path in (Path(f) for plan in todo for image in plan for f in image.files):
             for stale in stale_temporaries(path):
                 stale.unlink(missing_ok=True)
+
+
+def peak_rss_mb() -> float:
+    """This process's peak resident memory (MB; Linux's ru_maxrss is in kB)."""
+    import resource
+
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
 
 
 def plan_job(job: Job) -> list[PlannedImage]:
