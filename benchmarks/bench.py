@@ -10,6 +10,8 @@ Sections (each a markdown table, medians of ``--repeats`` runs):
   what an oracle could have given to flat or Gouraud;
 - fast-phong against Phong by pixels per triangle;
 - batches: shadings x turntable views in one process against one process per image;
+- distributed: ``polyshade batch`` on 1 and 2 local Dask workers, Dask's cost per task and
+  a batch of 1,000 images;
 - whole process: ``polyshade render MESH -o out.png`` from a cold shell, with start-up
   (imports), load and write separately;
 - threads: the raster stage at 1 and 2 threads;
@@ -997,8 +999,9 @@ def main() -> None:
             print("# ab_section", file=sys.stderr)
             sections.append(ab_section(Path(tmp), max(args.repeats, 7), args.base))
             print(sections[-1] + "\n", flush=True)
-        for make in (batch_section, renders_section, whole_process_section, png_section,
-                     samples_section, auto_section, checks_section, large_image_section,
+        for make in (batch_section, distributed_section, renders_section,
+                     whole_process_section, png_section, samples_section, auto_section,
+                     checks_section, large_image_section,
                      adversarial_section, methods_section, fast_phong_section, threads_section,
                      scaling_section, stages_section):
             print(f"# {make.__name__}", file=sys.stderr)
