@@ -290,3 +290,49 @@ def test_a_terminated_batch_keeps_its_finished_images_and_a_rerun_finishes(folde
     again = json.loads(batch(folder, "--workers", "2", "--json", "--quiet",
                              manifest="k.toml").stdout)
     assert again["skipped"] == len(kept) and again["images"] == 8 - len(kept)
+
+
+def test_a_scene_files_meshes_and_aliased_outputs_are_checked_too(folder):
+    """A scene-file input whose mesh lies outside the manifest's folder is refused; two jobs
+    writing one file through a symlinked folder are refused; planning problems name the
+    manifest and the job."""
+    outside = folder.parent / f"{folder.name}-outside"
+    outside.mkdir()
+    (outside / "ball.obj").write_bytes((folder / "ball.obj").read_bytes())
+    (folder / "s.toml").write_text(f'[[object]]\nmesh = "{(outside / "ball.obj").as_posix()}"\n')
+    (folder / "e.toml").write_text('[[job]]\ninput = "s.toml"\noutput = "o/a.png"\n')
+    proc = batch(folder, manifest="e.toml")
+    assert proc.returncode == 2 and proc.stderr.count("\n") == 1
+    assert "e.toml: job[1]: " in proc.stderr and "lies outside" in proc.stderr
+    (folder / "o").mkdir()
+    (folder / "alias").symlink_to(folder / "o")
+    (folder / "e.toml").write_text('[[job]]\ninput = "ball.obj"\noutput = "o/a.png"\n'
+                                   '[[job]]\ninput = "box.obj"\noutput = "alias/a.png"\n')
+    proc = batch(folder, manifest="e.toml")
+    assert proc.returncode == 2 and "job[1] and job[2] would both write" in proc.stderr
+    (folder / "e.toml").write_text('[[job]]\ninput = "ball.obj"\noutput = "o/{nope}.png"\n')
+    proc = batch(folder, manifest="e.toml")
+    assert proc.returncode == 2 and "e.toml: job[1]: " in proc.stderr
+    assert list((folder / "o").iterdir()) == []
+
+
+def test_a_scene_of_many_meshes_renders_on_a_worker(folder):
+    """A scene of five objects (more than a worker caches) renders on a cluster as in one
+    process."""
+    objects = "".join(f'[[object]]\nmesh = "{"ball" if k % 2 else "box"}.obj"\n'
+                      f"translate = [{2 * k}, 0, 0]\n" for k in range(5))
+    (folder / "five.toml").write_text(objects)
+    (folder / "f.toml").write_text('[[job]]\ninput = "five.toml"\noutput = "o/five.png"\n'
+                                   'resolution = [32, 24]\n')
+    assert batch(folder, "--workers", "1", "--quiet", manifest="f.toml").returncode == 0
+    made = (folder / "o" / "five.png").read_bytes()
+    assert batch(folder, "--force", "--quiet", manifest="f.toml").returncode == 0
+    assert (folder / "o" / "five.png").read_bytes() == made
+
+
+@pytest.mark.parametrize("option", [["--scheduler-file", "missing.json"],
+                                    ["--scheduler", "notaurl"]])
+def test_an_unreachable_cluster_is_one_line_and_writes_nothing(folder, option):
+    proc = batch(folder, *option)
+    assert proc.returncode == 2 and proc.stderr.count("\n") == 1
+    assert not (folder / "out").exists()

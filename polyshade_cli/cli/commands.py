@@ -176,15 +176,14 @@ def batch(manifest: Path, force: bool, root: Path | None, allow_outside: bool,
     if len(clusters) > 1:
         raise InputError(f"{clusters[0]}: cannot be combined with {clusters[1]}")
     jobs = read_manifest(manifest, METHODS, root, allow_outside)
-    plans = [plan_job(job) for job in jobs]
-    check_jobs_distinct(manifest, jobs, plans)
     base = Path(os.path.realpath(root if root is not None else Path(manifest).parent))
-    for job, plan in zip(jobs, plans, strict=True):
-        check_outputs_inside(manifest, job, plan, base, allow_outside)
+    plans = [plan_job(manifest, job, base, allow_outside) for job in jobs]
+    check_jobs_distinct(manifest, jobs, plans)
     todo = [plan if force else [i for i in plan if not up_to_date(i)] for plan in plans]
     skipped = sum(len(p) for p in plans) - sum(len(p) for p in todo)
     records: list[dict] = []
     failed: list[str] = []
+
     def fail(label: str, error: BaseException) -> None:
         failed.append(one_line(f"{manifest}: {label}: {error}"))
         click.echo(f"polyshade: error: {failed[-1]}", err=True)
@@ -193,12 +192,13 @@ def batch(manifest: Path, force: bool, root: Path | None, allow_outside: bool,
         if clusters:
             run_on_cluster(jobs, todo, (workers, scheduler, scheduler_file), records,
                            progress, quiet, fail)
-        else:
+        else:  # input by input: a broken mesh fails its own images only, as on a cluster
             for job, plan in zip(jobs, todo, strict=True):
-                try:
-                    run_job(plan, records, progress, quiet)
-                except InputError as error:
-                    fail(job.label, error)
+                for _, images in groupby(plan, key=lambda i: i.input_index):
+                    try:
+                        run_job(list(images), records, progress, quiet)
+                    except InputError as error:
+                        fail(job.label, error)
     if as_json:
         click.echo(json.dumps({"images": len(records),
                                "outputs": [o for r in records for o in r["outputs"]],
@@ -209,21 +209,24 @@ def batch(manifest: Path, force: bool, root: Path | None, allow_outside: bool,
     elif not quiet and skipped:
         click.echo(f"polyshade: {skipped} images up to date", err=True)
     if failed:
+        click.echo(f"polyshade: {len(failed)} failed, {len(records)} images written",
+                   err=True)
         raise click.exceptions.Exit(1)
 
 
-def run_on_cluster(jobs: list[Job], todo: list[list[PlannedImage]], where: tuple,
-                   records: list[dict], progress: Progress, quiet: bool,
+def run_on_cluster(jobs: list[Job], todo: list[list[PlannedImage]],
+                   where: tuple[int | None, str | None, Path | None], records: list[dict],
+                   progress: Progress, quiet: bool,
                    fail: Callable[[str, BaseException], None]) -> None:
     """Render the images ``todo`` of each job on a Dask cluster (``where``: workers,
     scheduler, scheduler file), one task for each input and view with its shadings, two
-    in flight for each worker thread."""
+    in flight for each worker thread. The hidden temporaries of writers killed in a task
+    are removed afterwards: always with a local cluster (shut down by then), after a
+    complete run with another one (an interrupted one may still be writing)."""
     from polyshade_cli.cli.distributed import connected, run_tasks
 
     tasks = []
     for job, plan in zip(jobs, todo, strict=True):
-        if plan:
-            make_folders(plan, None)
         for _, images in groupby(plan, key=lambda i: (i.input_index, i.view_index)):
             images = list(images)
             tasks.append((f"{job.label}, view {images[0].view}", images))
@@ -233,15 +236,20 @@ def run_on_cluster(jobs: list[Job], todo: list[list[PlannedImage]], where: tuple
             records.append(record)
             progress.advance(None if quiet else one_line(wrote_line(record, True)))
 
+    complete = False
     try:
         with connected(*where) as client:
+            for plan in todo:
+                if plan:
+                    make_folders(plan, None)
             in_flight = 2 * max(sum(client.nthreads().values()), 1)
             run_tasks(client, tasks, in_flight, on_records, fail)
-    finally:  # the cluster closed: no writer of ours left
-        # a worker killed while it wrote (or interrupted with us) left its temporary
-        for path in (Path(f) for plan in todo for image in plan for f in image.files):
-            for stale in stale_temporaries(path):
-                stale.unlink(missing_ok=True)
+            complete = True
+    finally:  # an interrupted external cluster may still be writing: leave it be
+        if complete or where[0] is not None:
+            for path in (Path(f) for plan in todo for image in plan for f in image.files):
+                for stale in stale_temporaries(path):
+                    stale.unlink(missing_ok=True)
 
 
 def peak_rss_mb() -> float:
@@ -251,14 +259,31 @@ def peak_rss_mb() -> float:
     return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
 
 
-def plan_job(job: Job) -> list[PlannedImage]:
-    """The images of one manifest job, checked as ``render`` checks its plan."""
-    given = dict(job.given)
-    scenes = [read_input(Path(src)) for src in job.inputs]
-    scenes = [replace(s, render=replace(s.render, threads=1)) for s in scenes]
-    plan = plan_images(job.inputs, scenes, given, list(job.shadings),
-                       parse_template(job.output))
-    check_plan(plan, given, schema.BY_NAME["max_pixels"].default, None)
+def plan_job(manifest: Path, job: Job, root: Path, allow_outside: bool
+             ) -> list[PlannedImage]:
+    """The images of one manifest job, checked as ``render`` checks its plan, with its
+    scene files' meshes and its outputs inside ``root`` (unless ``allow_outside``); an
+    ``InputError`` names the manifest and the job. (The files an OBJ names, its MTL
+    libraries and textures, are not checked.)"""
+    try:
+        scenes = [read_input(Path(src)) for src in job.inputs]
+        scenes = [replace(s, render=replace(s.render, threads=1)) for s in scenes]
+        for src, scene in zip(job.inputs, scenes, strict=True):
+            for obj in scene.objects:
+                if not allow_outside and not Path(os.path.realpath(obj.mesh)).is_relative_to(
+                        root):
+                    raise InputError(f"{src}: its mesh {str(obj.mesh)!r} lies outside "
+                                     f"{str(root)!r} (--allow-outside allows it)")
+        plan = plan_images(job.inputs, scenes, dict(job.given), list(job.shadings),
+                           parse_template(job.output))
+        for image in plan:
+            if not allow_outside and not Path(os.path.realpath(image.output)).is_relative_to(
+                    root):
+                raise InputError(f"output {image.output!r} leads outside {str(root)!r} "
+                                 "(--allow-outside allows it)")
+        check_plan(plan, dict(job.given), schema.BY_NAME["max_pixels"].default, None)
+    except InputError as error:
+        raise InputError(f"{manifest}: {job.label}: {error}") from None
     return plan
 
 
@@ -268,21 +293,11 @@ def check_jobs_distinct(manifest: Path, jobs: list[Job], plans: list[list[Planne
     first: dict[str, str] = {}
     for job, plan in zip(jobs, plans, strict=True):
         for image in plan:
-            key = os.path.normcase(os.path.abspath(image.output))
+            key = os.path.normcase(os.path.realpath(image.output))  # symlinks too
             other = first.setdefault(key, job.label)
             if other != job.label:
                 raise InputError(f"{manifest}: {other} and {job.label} would both write "
                                  f"{image.output}")
-
-
-def check_outputs_inside(manifest: Path, job: Job, plan: list[PlannedImage], root: Path,
-                         allow_outside: bool) -> None:
-    """Refuse an output of the job that leads outside ``root`` (its template's fields may
-    hold a model name), unless ``allow_outside``."""
-    for image in plan:
-        if not allow_outside and not Path(os.path.realpath(image.output)).is_relative_to(root):
-            raise InputError(f"{manifest}: {job.label}.output: {image.output!r} leads "
-                             f"outside {str(root)!r} (--allow-outside allows it)")
 
 
 def up_to_date(image: PlannedImage) -> bool:

@@ -16,6 +16,7 @@ import logging
 from collections import OrderedDict
 from collections.abc import Callable, Iterable, Iterator
 from contextlib import contextmanager
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
@@ -59,16 +60,16 @@ def cached_mesh(path: Path, scene: Any) -> MeshData:
     changed since it was loaded."""
     status = path.stat()
     key = (path, status.st_size, status.st_mtime_ns)
-    if key not in _meshes:
+    mesh = _meshes.get(key)
+    if mesh is None:
         loaded: dict[Path, MeshData] = {}
-        load_meshes(scene, loaded)
-        for other, mesh in loaded.items():
-            other_status = other.stat()
-            _meshes[(other, other_status.st_size, other_status.st_mtime_ns)] = mesh
-        while len(_meshes) > CACHED_MESHES:
-            _meshes.popitem(last=False)
+        load_meshes(replace(scene, objects=tuple(o for o in scene.objects
+                                                 if o.mesh == path)), loaded)
+        mesh = _meshes[key] = loaded[path]
     _meshes.move_to_end(key)
-    return _meshes[key]
+    while len(_meshes) > CACHED_MESHES:
+        _meshes.popitem(last=False)
+    return mesh
 
 
 def worker_address() -> str:
@@ -93,6 +94,9 @@ def connected(workers: int | None, scheduler: str | None, scheduler_file: Path |
     except ImportError:
         raise InputError("--workers and --scheduler need Dask: pip install "
                          "'polyshade[distributed]'") from None
+    if scheduler_file is not None and not scheduler_file.is_file():
+        raise InputError(f"--scheduler-file {scheduler_file}: no such file (a scheduler "
+                         "writes it: dask scheduler --scheduler-file FILE)")
     cluster = None
     try:
         if workers is not None:
@@ -104,9 +108,10 @@ def connected(workers: int | None, scheduler: str | None, scheduler_file: Path |
             client = Client(scheduler_file=str(scheduler_file), timeout="10s")
         else:
             client = Client(scheduler, timeout="10s")
-    except (OSError, TimeoutError) as error:
+    except Exception as error:  # noqa: BLE001 - Dask's many ways of not connecting
         where = scheduler_file or scheduler
-        raise InputError(f"cannot reach the Dask scheduler {where}: {error}") from None
+        raise InputError(f"cannot reach the Dask scheduler {where}: "
+                         f"{type(error).__name__}: {error}") from None
     try:
         yield client
     finally:
