@@ -336,3 +336,11 @@ def test_an_unreachable_cluster_is_one_line_and_writes_nothing(folder, option):
     proc = batch(folder, *option)
     assert proc.returncode == 2 and proc.stderr.count("\n") == 1
     assert not (folder / "out").exists()
+
+
+def test_the_batch_progress_bar_counts_failures_skips_and_rate():
+    from polyshade_cli.cli.progress import bar_line
+
+    line = bar_line(6, 12, 3.0, (1, 4))
+    assert line == ("polyshade [############............] 6/12 images  1 failed  4 skipped  "
+                    "2.0/s  3.0 s  ~3.0 s left")

@@ -186,9 +186,10 @@ def batch(manifest: Path, force: bool, root: Path | None, allow_outside: bool,
 
     def fail(label: str, error: BaseException) -> None:
         failed.append(one_line(f"{manifest}: {label}: {error}"))
-        click.echo(f"polyshade: error: {failed[-1]}", err=True)
+        progress.fail(f"polyshade: error: {failed[-1]}")
 
-    with Progress(sum(len(p) for p in todo), sys.stderr, enabled=not quiet) as progress:
+    with Progress(sum(len(p) for p in todo), sys.stderr, enabled=not quiet,
+                  skipped=skipped) as progress:
         if clusters:
             run_on_cluster(jobs, todo, (workers, scheduler, scheduler_file), records,
                            progress, quiet, fail)
@@ -324,7 +325,7 @@ def run_job(plan: list[PlannedImage], records: list[dict], progress: Progress,
     make_folders(plan, None)
 
     def on_written(written: WrittenImage) -> None:
-        records.append(image_report(written, meshes))
+        records.append({**image_report(written, meshes), "worker": "local"})
         progress.advance(None if quiet else one_line(wrote_line(records[-1], True)))
 
     render_planned(plan, meshes, load_s, ImageEncoding(), on_written)
