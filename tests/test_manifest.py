@@ -344,3 +344,22 @@ def test_the_batch_progress_bar_counts_failures_skips_and_rate():
     line = bar_line(6, 12, 3.0, (1, 4))
     assert line == ("polyshade [############............] 6/12 images  1 failed  4 skipped  "
                     "2.0/s  3.0 s  ~3.0 s left")
+
+
+@pytest.mark.parametrize("workers", [[], ["--workers", "1"]])
+def test_an_mtl_library_outside_the_root_fails_its_input(folder, workers):
+    """An OBJ whose ``mtllib`` leads out of the manifest's folder: its input fails with one
+    line when it is loaded (exit 1), nothing of it written; --allow-outside allows it."""
+    outside = folder.parent / f"{folder.name}-mtl"
+    outside.mkdir()
+    (outside / "m.mtl").write_text("newmtl red\nKd 1 0 0\n")
+    (folder / "red.obj").write_text(f"mtllib {(outside / 'm.mtl').as_posix()}\nusemtl red\n"
+                                    + (folder / "box.obj").read_text())
+    (folder / "r.toml").write_text('[[job]]\ninput = ["red.obj", "ball.obj"]\n'
+                                   'output = "o/{model}.png"\nresolution = [16, 16]\n')
+    proc = batch(folder, *workers, manifest="r.toml")
+    assert proc.returncode == 1 and "outside" in proc.stderr
+    assert sorted(p.name for p in (folder / "o").iterdir()) == ["ball.png"]
+    assert batch(folder, *workers, "--allow-outside", "--quiet",
+                 manifest="r.toml").returncode == 0
+    assert (folder / "o" / "red.png").exists()

@@ -33,7 +33,7 @@ from polyshade_cli.cli.guards import (
     winding_warning,
 )
 from polyshade_cli.cli.info import mesh_report, report_lines
-from polyshade_cli.cli.manifest import Job, read_manifest
+from polyshade_cli.cli.manifest import Job, check_read_inside, read_manifest
 from polyshade_cli.cli.params import schema_options
 from polyshade_cli.cli.plan import PlannedImage, parse_template, plan_images
 from polyshade_cli.cli.progress import Progress
@@ -191,13 +191,14 @@ def batch(manifest: Path, force: bool, root: Path | None, allow_outside: bool,
     with Progress(sum(len(p) for p in todo), sys.stderr, enabled=not quiet,
                   skipped=skipped) as progress:
         if clusters:
-            run_on_cluster(jobs, todo, (workers, scheduler, scheduler_file), records,
-                           progress, quiet, fail)
+            run_on_cluster(jobs, todo, (workers, scheduler, scheduler_file),
+                           None if allow_outside else base, records, progress, quiet, fail)
         else:  # input by input: a broken mesh fails its own images only, as on a cluster
             for job, plan in zip(jobs, todo, strict=True):
                 for _, images in groupby(plan, key=lambda i: i.input_index):
                     try:
-                        run_job(list(images), records, progress, quiet)
+                        run_job(list(images), None if allow_outside else base, records,
+                                progress, quiet)
                     except InputError as error:
                         fail(job.label, error)
     if as_json:
@@ -216,12 +217,13 @@ def batch(manifest: Path, force: bool, root: Path | None, allow_outside: bool,
 
 
 def run_on_cluster(jobs: list[Job], todo: list[list[PlannedImage]],
-                   where: tuple[int | None, str | None, Path | None], records: list[dict],
-                   progress: Progress, quiet: bool,
+                   where: tuple[int | None, str | None, Path | None], root: Path | None,
+                   records: list[dict], progress: Progress, quiet: bool,
                    fail: Callable[[str, BaseException], None]) -> None:
     """Render the images ``todo`` of each job on a Dask cluster (``where``: workers,
     scheduler, scheduler file), one task for each input and view with its shadings, two
-    in flight for each worker thread. The hidden temporaries of writers killed in a task
+    in flight for each worker thread; ``root``: where the files its meshes read must lie
+    (None: anywhere). The hidden temporaries of writers killed in a task
     are removed afterwards: always with a local cluster (shut down by then), after a
     complete run with another one (an interrupted one may still be writing)."""
     from polyshade_cli.cli.distributed import connected, run_tasks
@@ -230,7 +232,7 @@ def run_on_cluster(jobs: list[Job], todo: list[list[PlannedImage]],
     for job, plan in zip(jobs, todo, strict=True):
         for _, images in groupby(plan, key=lambda i: (i.input_index, i.view_index)):
             images = list(images)
-            tasks.append((f"{job.label}, view {images[0].view}", images))
+            tasks.append((f"{job.label}, view {images[0].view}", images, root))
 
     def on_records(done: list[dict]) -> None:
         for record in done:
@@ -264,8 +266,8 @@ def plan_job(manifest: Path, job: Job, root: Path, allow_outside: bool
              ) -> list[PlannedImage]:
     """The images of one manifest job, checked as ``render`` checks its plan, with its
     scene files' meshes and its outputs inside ``root`` (unless ``allow_outside``); an
-    ``InputError`` names the manifest and the job. (The files an OBJ names, its MTL
-    libraries and textures, are not checked.)"""
+    ``InputError`` names the manifest and the job. (An OBJ's MTL libraries are checked when
+    it is loaded: ``check_read_inside``.)"""
     try:
         scenes = [read_input(Path(src)) for src in job.inputs]
         scenes = [replace(s, render=replace(s.render, threads=1)) for s in scenes]
@@ -313,15 +315,17 @@ def up_to_date(image: PlannedImage) -> bool:
     return made > max(read)
 
 
-def run_job(plan: list[PlannedImage], records: list[dict], progress: Progress,
-            quiet: bool) -> None:
+def run_job(plan: list[PlannedImage], root: Path | None, records: list[dict],
+            progress: Progress, quiet: bool) -> None:
     """Load, render and write the images ``plan`` of one job (inputs renumbered to those
-    left), adding each image's report to ``records``."""
+    left), adding each image's report to ``records``; the files the meshes read must lie
+    inside ``root`` (None: anywhere)."""
     if not plan:
         return
     used = {index: k for k, index in enumerate(sorted({i.input_index for i in plan}))}
     plan = [replace(image, input_index=used[image.input_index]) for image in plan]
     meshes, load_s = load_plan(plan, len(used))
+    check_read_inside(meshes, root)
     make_folders(plan, None)
 
     def on_written(written: WrittenImage) -> None:

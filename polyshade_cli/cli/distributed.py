@@ -21,6 +21,7 @@ from pathlib import Path
 from typing import Any
 
 from polyshade_cli.cli.batch import WrittenImage, render_planned
+from polyshade_cli.cli.manifest import check_read_inside
 from polyshade_cli.cli.plan import PlannedImage
 from polyshade_cli.cli.reports import image_report
 from polyshade_cli.errors import InputError, Interrupted, Terminated
@@ -36,11 +37,13 @@ _meshes: OrderedDict[tuple[Path, int, int], MeshData] = OrderedDict()
 worker that needs it, and again if the file changes."""
 
 
-def render_task(images: list[PlannedImage]) -> list[dict]:
+def render_task(images: list[PlannedImage], root: Path | None) -> list[dict]:
     """Render and write the images of one input and view (run on a worker): their JSON
-    records (``image_report``) with the worker's address under ``worker``."""
+    records (``image_report``) with the worker's address under ``worker``. The files the
+    meshes read must lie inside ``root`` (None: anywhere)."""
     scene = images[0].scene
     meshes = {obj.mesh: cached_mesh(obj.mesh, scene) for obj in scene.objects}
+    check_read_inside(meshes, root)
     check_camera(scene, meshes)
     images = [PlannedImage(source=i.source, input_index=0, view_index=0, scene=i.scene,
                            shading=i.shading, view=i.view, output=i.output,
@@ -120,12 +123,14 @@ def connected(workers: int | None, scheduler: str | None, scheduler_file: Path |
             cluster.close()
 
 
-def run_tasks(client, tasks: Iterable[tuple[str, list[PlannedImage]]], in_flight: int,
+def run_tasks(client: Any, tasks: Iterable[tuple[str, list[PlannedImage], Path | None]],
+              in_flight: int,
               on_records: Callable[[list[dict]], None],
               on_failure: Callable[[str, BaseException], None]) -> None:
-    """Submit ``tasks`` (label, images) to ``client``, at most ``in_flight`` at a time,
-    handing each finished task's records to ``on_records`` and each failed task's label
-    and error to ``on_failure``; on an interruption, cancel the tasks in flight."""
+    """Submit ``tasks`` (label, then ``render_task``'s images and root) to ``client``, at
+    most ``in_flight`` at a time, handing each finished task's records to ``on_records``
+    and each failed task's label and error to ``on_failure``; on an interruption, cancel
+    the tasks in flight."""
     from distributed import as_completed
 
     pending = iter(tasks)
@@ -133,8 +138,8 @@ def run_tasks(client, tasks: Iterable[tuple[str, list[PlannedImage]]], in_flight
     done = as_completed()
 
     def submit_next() -> None:
-        for label, images in pending:
-            future = client.submit(render_task, images, pure=False)
+        for label, images, root in pending:
+            future = client.submit(render_task, images, root, pure=False)
             labels[future] = label
             done.add(future)
             return

@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import glob
 import os
-from collections.abc import Collection
+from collections.abc import Collection, Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -188,6 +188,18 @@ def resolve_inputs(pattern: str, label: str, folder: Path, root: Path,
             raise Invalid(f"{label}: {path!r} leads outside {str(root)!r} (a symlink?; "
                           "--allow-outside allows it)")
     return found
+
+
+def check_read_inside(meshes: Mapping[Path, Any], root: Path | None) -> None:
+    """Refuse meshes (loaded, by path) that read a file outside ``root`` (an OBJ's MTL
+    library), unless ``root`` is None (outside paths allowed): an ``InputError``."""
+    if root is None:
+        return
+    for path, mesh in meshes.items():
+        for source in mesh.sources:
+            if not Path(os.path.realpath(source)).is_relative_to(root):
+                raise InputError(f"{path}: it reads {str(source)!r}, outside {str(root)!r} "
+                                 "(--allow-outside allows it)")
 
 
 def check_inside(text: str, label: str, folder: Path, root: Path, allow_outside: bool) -> None:
