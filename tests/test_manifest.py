@@ -8,6 +8,10 @@ from __future__ import annotations
 import json
 import os
 import shutil
+import signal
+import subprocess
+import sys
+import time
 from pathlib import Path
 
 import pytest
@@ -221,22 +225,22 @@ def test_cluster_options_exclude_each_other(folder):
     assert not (folder / "out").exists()
 
 
+def start_two_worker_batch(folder: Path) -> subprocess.Popen:
+    """A CLI process batch-rendering ``folder/k.toml`` (8 images at 640 x 640 with 4 x 4
+    samples, slow enough to be caught in the middle) on 2 local workers."""
+    (folder / "k.toml").write_text('[defaults]\nresolution = [640, 640]\nsamples = 4\n'
+                                   '[[job]]\ninput = ["ball.obj", "box.obj"]\n'
+                                   'output = "k/{model}-{view}.png"\nturntable = 4\n')
+    return subprocess.Popen([sys.executable, "-m", "polyshade_cli", "batch",
+                             str(folder / "k.toml"), "--workers", "2", "--quiet"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+
+
 @pytest.mark.slow
 def test_a_worker_killed_in_a_task_loses_nothing(folder):
     """A worker process killed (SIGKILL) while the batch runs: Dask runs its task again,
     every image is written, none partial, and the files equal a cluster-free run's."""
-    import signal
-    import subprocess
-    import sys
-    import time
-
-    (folder / "k.toml").write_text('[defaults]\nresolution = [640, 640]\nsamples = 4\n'
-                                   '[[job]]\ninput = ["ball.obj", "box.obj"]\n'
-                                   'output = "k/{model}-{view}.png"\nturntable = 4\n')
-    batch_process = subprocess.Popen(
-        [sys.executable, "-m", "polyshade_cli", "batch", str(folder / "k.toml"),
-         "--workers", "2", "--quiet"], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-        text=True)
+    batch_process = start_two_worker_batch(folder)
     deadline = time.monotonic() + 60
     killed = None
     while killed is None and time.monotonic() < deadline and batch_process.poll() is None:
@@ -265,18 +269,7 @@ def test_a_terminated_batch_keeps_its_finished_images_and_a_rerun_finishes(folde
     """SIGTERM to the client while the workers render: exit 143 with one line, the finished
     images kept, no partial or hidden file, no worker left; the same command again renders
     the rest."""
-    import signal
-    import subprocess
-    import sys
-    import time
-
-    (folder / "k.toml").write_text('[defaults]\nresolution = [640, 640]\nsamples = 4\n'
-                                   '[[job]]\ninput = ["ball.obj", "box.obj"]\n'
-                                   'output = "k/{model}-{view}.png"\nturntable = 4\n')
-    process = subprocess.Popen(
-        [sys.executable, "-m", "polyshade_cli", "batch", str(folder / "k.toml"),
-         "--workers", "2", "--quiet"], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-        text=True)
+    process = start_two_worker_batch(folder)
     deadline = time.monotonic() + 60
     while time.monotonic() < deadline and process.poll() is None:
         if (folder / "k").is_dir() and any((folder / "k").iterdir()):
