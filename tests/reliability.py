@@ -35,8 +35,8 @@ PLY_HEADER = ("ply\nformat {fmt} 1.0\nelement vertex {nv}\nproperty float x\npro
 @dataclass(frozen=True)
 class Case:
     """One input class: ``build(folder)`` writes the files and returns the arguments after
-    ``polyshade render`` (the output is appended); the run must exit with ``status``, and
-    its stderr contain ``needle`` (on its one line when the status is 2)."""
+    ``polyshade COMMAND`` (for ``render``, the output is appended); the run must exit with
+    ``status``, and its stderr contain ``needle`` (on its one line when the status is 2)."""
 
     group: str
     name: str
@@ -44,6 +44,7 @@ class Case:
     status: int
     needle: str = ""
     shared: bool = False  # uses ../shared/meshes
+    command: str = "render"  # or batch, compare, info: their arguments are build's alone
 
 
 def text_file(name: str, text: str, *extra: str) -> Callable[[Path], list[str]]:
@@ -456,9 +457,10 @@ def run_case(case: Case, folder: Path) -> Outcome:
     stderr with the warnings a fresh interpreter would print)."""
     args = case.build(folder)
     out = Path(args[args.index("-o") + 1]) if "-o" in args else folder / "out.png"
-    argv = ["render", *args]
-    argv += [] if "-o" in args else ["-o", str(out)]  # the case may name its own
-    argv += [] if "--resolution" in args else ["--resolution", "32,24"]
+    argv = [case.command, *args]
+    if case.command == "render":
+        argv += [] if "-o" in args else ["-o", str(out)]  # the case may name its own
+        argv += [] if "--resolution" in args else ["--resolution", "32,24"]
     proc = run_cli(*argv)
     status = proc.returncode
     lines = [line.replace(str(folder), "DIR") for line in proc.stderr.splitlines()
@@ -491,7 +493,7 @@ def report() -> str:
     rows = ["# Reliability", "",
             "Made by `make reliability` (`tests/reliability.py`) from the catalogue that "
             "`tests/test_reliability.py` asserts. Each case is one run of `polyshade render "
-            "INPUT -o out.png`; `DIR` stands for the folder of the case's files. Exit status 2 "
+            "INPUT -o out.png`, or of the command its name begins with; `DIR` stands for the folder of the case's files. Exit status 2 "
             "means one line on stderr naming the file and the problem, no traceback, and no "
             "output written (an existing one is left untouched).", ""]
     group = None
@@ -507,7 +509,8 @@ def report() -> str:
             outcome = run_case(case, Path(tmp))
         text = "<br>".join(f"`{line}`".replace("|", "\\|") for line in outcome.lines)
         text = text.replace(str(SHARED_MESHES), "../shared/meshes") or "(nothing)"
-        rows.append(f"| {case.name} | {outcome.status} | {'yes' if outcome.wrote else 'no'} | "
+        name = case.name if case.command == "render" else f"{case.command}: {case.name}"
+        rows.append(f"| {name} | {outcome.status} | {'yes' if outcome.wrote else 'no'} | "
                     f"{text} |")
     rows += ["", "## Property, fuzz and fault tests", "",
              "Generated inputs, run by `make test` with the number of examples given (hypothesis "

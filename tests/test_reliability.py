@@ -23,7 +23,7 @@ def test_case_outcome(tmp_path: Path, case) -> None:
         assert len(outcome.lines) == 1 and outcome.lines[0].startswith("polyshade: error: ")
         assert case.needle in outcome.lines[0]
         assert not outcome.wrote and not out.exists()
-    else:
+    elif case.command == "render":
         assert outcome.wrote
         assert case.needle in "\n".join(outcome.lines)
 
@@ -31,5 +31,6 @@ def test_case_outcome(tmp_path: Path, case) -> None:
 def test_the_document_lists_every_case() -> None:
     """docs/reliability.md is regenerated (make reliability) when the catalogue changes."""
     text = (REPO / "docs" / "reliability.md").read_text()
-    missing = [c.name for c in CASES if f"| {c.name} |" not in text]
+    shown = [c.name if c.command == "render" else f"{c.command}: {c.name}" for c in CASES]
+    missing = [name for name in shown if f"| {name} |" not in text]
     assert not missing, f"rerun make reliability: {missing}"
