@@ -493,7 +493,8 @@ def report() -> str:
     rows = ["# Reliability", "",
             "Made by `make reliability` (`tests/reliability.py`) from the catalogue that "
             "`tests/test_reliability.py` asserts. Each case is one run of `polyshade render "
-            "INPUT -o out.png`, or of the command its name begins with; `DIR` stands for the folder of the case's files. Exit status 2 "
+            "INPUT -o out.png`, or of the command its name begins with; `DIR` stands for "
+            "the folder of the case's files. Exit status 2 "
             "means one line on stderr naming the file and the problem, no traceback, and no "
             "output written (an existing one is left untouched).", ""]
     group = None
