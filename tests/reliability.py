@@ -16,6 +16,7 @@ import json
 import os
 import re
 import struct
+import subprocess
 import sys
 import tempfile
 from collections.abc import Callable
@@ -23,6 +24,8 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from inprocess import run_cli
+
+from polyshade_cli.io.temporaries import Writer, host_id, process_start, temporary_path
 
 REPO = Path(__file__).resolve().parents[1]
 SHARED_MESHES = REPO.parent / "shared" / "meshes"
@@ -60,6 +63,21 @@ def output_named(name: str) -> Callable[[Path], list[str]]:
     def build(folder: Path) -> list[str]:
         (folder / "t.obj").write_text(TRIANGLE)
         return [str(folder / "t.obj"), "--resolution", "8,8", "-o", str(folder / name)]
+    return build
+
+
+def beside_a_killed_writers_temporary(option: str, name: str) -> Callable[[Path], list[str]]:
+    """A triangle rendered with ``option`` (``-o`` or ``--depfile``) naming ``name`` in the
+    case's folder, where a writer of that file killed before (an exited process of this
+    host) left its temporary: the run must remove it."""
+    def build(folder: Path) -> list[str]:
+        killed = subprocess.Popen(["sleep", "30"])
+        start, _ = process_start(killed.pid)
+        killed.kill()
+        killed.wait()
+        temporary_path(folder / name, Writer(host_id(), killed.pid, start)).touch()
+        (folder / "t.obj").write_text(TRIANGLE)
+        return [str(folder / "t.obj"), "--resolution", "8,8", option, str(folder / name)]
     return build
 
 
@@ -161,6 +179,8 @@ NORMAL_PLY = PLY_HEADER.format(fmt="ascii", nv=3, nf=1).replace(
     "property float z\n", "property float z\nproperty float nx\nproperty float ny\n"
     "property float nz\n")
 OFF_TRIANGLE = "0 0 0\n1 0 0\n0 1 0\n"
+TEMPORARIES = "temporaries of killed writers"
+LONG_NAME, LONG_UTF8, LONG_DEPFILE = "a" * 246 + ".png", "é" * 125 + "x.png", "d" * 248 + ".d"
 
 CASES = [
     Case(BAD, "empty PLY", bytes_file("e.ply", b""), 2, "e.ply: empty file"),
@@ -439,6 +459,12 @@ CASES = [
          "is already the name of view[1]"),
     Case(BATCH, "--depfile naming the input's material library", depfile_on_material, 2,
          "is also a file the run reads"),
+    Case(TEMPORARIES, "an output name of 250 bytes, a killed writer's temporary beside it",
+         beside_a_killed_writers_temporary("-o", LONG_NAME), 0),
+    Case(TEMPORARIES, "an output name of 255 bytes of 2-byte characters, a killed writer's "
+         "temporary beside it", beside_a_killed_writers_temporary("-o", LONG_UTF8), 0),
+    Case(TEMPORARIES, "a --depfile name of 250 bytes, a killed writer's temporary beside it",
+         beside_a_killed_writers_temporary("--depfile", LONG_DEPFILE), 0),
 ]
 
 

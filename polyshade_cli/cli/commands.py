@@ -52,11 +52,11 @@ from polyshade_cli.io.image import (
     check_output_path,
     check_writable_file,
     make_folder,
-    stale_temporaries,
     write_image,
 )
 from polyshade_cli.io.mesh import load_mesh
 from polyshade_cli.io.meshdata import MeshData
+from polyshade_cli.io.temporaries import remove_dead_temporaries
 from polyshade_cli.pipeline.render import check_camera, load_meshes, validate_scene
 from polyshade_cli.scene import schema
 from polyshade_cli.scene.model import Scene, SceneObject
@@ -223,9 +223,9 @@ def run_on_cluster(jobs: list[Job], todo: list[list[PlannedImage]],
     """Render the images ``todo`` of each job on a Dask cluster (``where``: workers,
     scheduler, scheduler file), one task for each input and view with its shadings, two
     in flight for each worker thread; ``root``: where the files its meshes read must lie
-    (None: anywhere). The hidden temporaries of writers killed in a task
-    are removed afterwards: always with a local cluster (shut down by then), after a
-    complete run with another one (an interrupted one may still be writing)."""
+    (None: anywhere). The hidden temporaries of writers killed in a task are removed
+    afterwards, those of this host's processes that are gone (``remove_dead_temporaries``:
+    a worker still writing, here or on another machine, keeps its own)."""
     from polyshade_cli.cli.distributed import connected, run_tasks
 
     tasks = []
@@ -239,7 +239,6 @@ def run_on_cluster(jobs: list[Job], todo: list[list[PlannedImage]],
             records.append(record)
             progress.advance(None if quiet else one_line(wrote_line(record, True)))
 
-    complete = False
     try:
         with connected(*where) as client:
             for plan in todo:
@@ -247,12 +246,9 @@ def run_on_cluster(jobs: list[Job], todo: list[list[PlannedImage]],
                     make_folders(plan, None)
             in_flight = 2 * max(sum(client.nthreads().values()), 1)
             run_tasks(client, tasks, in_flight, on_records, fail)
-            complete = True
-    finally:  # an interrupted external cluster may still be writing: leave it be
-        if complete or where[0] is not None:
-            for path in (Path(f) for plan in todo for image in plan for f in image.files):
-                for stale in stale_temporaries(path):
-                    stale.unlink(missing_ok=True)
+    finally:
+        for path in (Path(f) for plan in todo for image in plan for f in image.files):
+            remove_dead_temporaries(path)
 
 
 def peak_rss_mb() -> float:

@@ -15,8 +15,9 @@ from collections.abc import Iterable, Sequence
 from pathlib import Path
 
 from polyshade_cli.errors import InputError
-from polyshade_cli.io.image import check_writable_file, make_folder, temporary_path
+from polyshade_cli.io.image import check_writable_file, make_folder
 from polyshade_cli.io.meshdata import MeshData
+from polyshade_cli.io.temporaries import remove_dead_temporaries, temporary_path
 from polyshade_cli.scene.model import Scene
 
 
@@ -72,9 +73,10 @@ def depfile_text(targets: Sequence[str], inputs: Sequence[str], found: Sequence[
 def write_depfile(path: Path, targets: Sequence[str], inputs: Sequence[str],
                   found: Sequence[str]) -> None:
     """Write the dependency file (``depfile_text``) atomically: a temporary file renamed
-    over ``path``."""
+    over ``path`` (the temporaries of writers now gone removed first)."""
     check_writable_file(path, "dependency file")
     make_folder(path, "dependency file")
+    remove_dead_temporaries(path)
     tmp = temporary_path(path)
     try:
         tmp.write_text(depfile_text(targets, inputs, found), encoding="utf-8")

@@ -3,13 +3,13 @@ float linear EXR.
 
 Files are written atomically: into a temporary file in the destination folder, renamed over
 the destination only once complete, so an interrupted or failed run never leaves a partial
-file that Make would take as up to date. Outputs carry no time stamps, so the same inputs give
-byte-identical files.
+file that Make would take as up to date (``io.temporaries``: the temporary a killed writer
+leaves is removed by the output's next writer on its host). Outputs carry no time stamps, so
+the same inputs give byte-identical files.
 """
 
 from __future__ import annotations
 
-import glob
 import json
 import os
 import threading
@@ -23,6 +23,7 @@ from polyshade_cli import __version__
 from polyshade_cli.errors import InputError
 from polyshade_cli.files import check_regular_file
 from polyshade_cli.io.color import srgb8, srgb_encode
+from polyshade_cli.io.temporaries import remove_dead_temporaries, temporary_path
 from polyshade_cli.scene.schema import JPEG_QUALITY, PNG_COMPRESSION
 
 if TYPE_CHECKING:
@@ -129,23 +130,6 @@ def _shown(path: Path) -> str:
     long."""
     name = path.name
     return str(path if len(name) <= 80 else path.parent / f"{name[:40]}...{name[-20:]}")
-
-
-def temporary_path(path: Path) -> Path:
-    """A new hidden file name beside ``path`` to write it into: the output's name (cut so
-    that the whole stays within any file system's 255 bytes), the process and a random
-    tag."""
-    tag = f".{os.getpid()}.{os.urandom(4).hex()}.tmp{path.suffix}"
-    stem = os.fsencode(path.name)[:255 - 1 - len(tag)].decode(errors="ignore")
-    return path.parent / f".{stem}{tag}"
-
-
-def stale_temporaries(path: Path) -> list[Path]:
-    """The hidden files ``temporary_path`` made beside ``path`` that are still there: those
-    of a writer killed (a Dask worker) before it could remove its own. Names of up to 200
-    bytes, which ``temporary_path`` keeps whole."""
-    pattern = f".{glob.escape(path.name)}.*.tmp{glob.escape(path.suffix)}"
-    return sorted(path.parent.glob(pattern))
 
 
 BAND_PIXELS = 1 << 20
@@ -408,9 +392,11 @@ def _write_atomically(path: Path, spec: oiio.ImageSpec,
     """Write the image ``spec`` describes, ``band(top, bottom)`` giving its rows (h, W, C),
     into a temporary file next to ``path``, then rename it over ``path`` unless
     ``cancelled`` is set by then (checked between bands too; returns whether it was
-    renamed); the temporary file never outlives the call."""
+    renamed); the temporary file never outlives the call. The temporaries of ``path`` that
+    writers now gone left are removed first."""
     import OpenImageIO as oiio
 
+    remove_dead_temporaries(path)
     tmp = temporary_path(path)
     rows = max(16, BAND_PIXELS // max(spec.width, 1) // 16 * 16)
     try:
