@@ -68,8 +68,8 @@ def test_every_name_length_round_trips_through_the_pattern(tmp_path, char, suffi
         assert len(os.fsencode(tmp.name)) <= NAME_MAX and tmp.parent == tmp_path
         assert temporary_writer(path, tmp.name) == writer
         tmp.touch()
-        assert dead_temporaries(path) == [tmp]
-        remove_dead_temporaries(path)
+        assert dead_temporaries([path]) == [tmp]
+        remove_dead_temporaries([path])
         assert not tmp.exists()
     assert list(tmp_path.iterdir()) == []
 
@@ -106,6 +106,22 @@ def test_names_that_are_not_temporaries_are_not_taken(tmp_path):
     assert temporary_writer(tmp_path / "a.png.b.png", tmp.name) is None
 
 
+def test_the_temporaries_of_many_outputs_are_found_in_one_listing(tmp_path):
+    """Outputs of several folders and suffixes at once (the client after a cluster run):
+    each dead writer's temporary found, a live one's and an unrelated hidden file not."""
+    dead, me = a_dead_writer(), this_writer()
+    outputs = [tmp_path / "a.png", tmp_path / "b.exr", tmp_path / "sub" / "a.png",
+               tmp_path / ("c" * 250 + ".tif")]
+    (tmp_path / "sub").mkdir()
+    left = [temporary_path(path, dead) for path in outputs]
+    for path in [*left, temporary_path(outputs[0], me), tmp_path / ".hidden"]:
+        path.touch()
+    assert dead_temporaries(outputs) == sorted(left)
+    assert dead_temporaries(outputs[1:2]) == [left[1]]
+    remove_dead_temporaries(iter(outputs))
+    assert not any(path.exists() for path in left)
+
+
 def test_a_live_writers_temporary_is_kept_and_a_dead_ones_removed(tmp_path):
     """A child process alive: its temporary kept; once it is a zombie (killed, not yet
     reaped) and once reaped: removed. This process's own are kept too."""
@@ -116,7 +132,7 @@ def test_a_live_writers_temporary_is_kept_and_a_dead_ones_removed(tmp_path):
         theirs, mine = temporary_path(path, writer), temporary_path(path)
         theirs.touch()
         mine.touch()
-        remove_dead_temporaries(path)
+        remove_dead_temporaries([path])
         assert theirs.exists() and mine.exists()
         child.kill()
         deadline = time.monotonic() + 10
@@ -126,8 +142,8 @@ def test_a_live_writers_temporary_is_kept_and_a_dead_ones_removed(tmp_path):
     finally:
         child.kill()
         child.wait()
-    assert writer_gone(writer) and dead_temporaries(path) == [theirs]
-    remove_dead_temporaries(path)
+    assert writer_gone(writer) and dead_temporaries([path]) == [theirs]
+    remove_dead_temporaries([path])
     assert sorted(tmp_path.iterdir()) == [mine]
 
 
@@ -144,12 +160,12 @@ def test_a_real_writer_killed_leaves_a_temporary_the_next_run_removes(tmp_path):
     try:
         tmp = Path(child.stdout.readline().strip())
         assert temporary_writer(path, tmp.name).pid == child.pid
-        assert dead_temporaries(path) == []  # alive
+        assert dead_temporaries([path]) == []  # alive
     finally:
         child.kill()
         child.wait()
         child.stdout.close()
-    assert dead_temporaries(path) == [tmp]
+    assert dead_temporaries([path]) == [tmp]
 
 
 def test_a_writer_whose_main_thread_ended_is_alive_while_another_thread_runs(tmp_path):
@@ -169,12 +185,12 @@ def test_a_writer_whose_main_thread_ended_is_alive_while_another_thread_runs(tmp
         while (Path(f"/proc/{child.pid}/stat").read_text().rsplit(")", 1)[1].split()[0] != "Z"
                and time.monotonic() < deadline):
             time.sleep(0.01)
-        assert not process_start(child.pid)[1] and dead_temporaries(path) == []
+        assert not process_start(child.pid)[1] and dead_temporaries([path]) == []
     finally:
         child.kill()
         child.wait()
         child.stdout.close()
-    assert dead_temporaries(path) == [tmp]
+    assert dead_temporaries([path]) == [tmp]
 
 
 def test_other_hosts_and_unknown_processes_are_taken_to_be_alive():

@@ -247,8 +247,7 @@ def run_on_cluster(jobs: list[Job], todo: list[list[PlannedImage]],
             in_flight = 2 * max(sum(client.nthreads().values()), 1)
             run_tasks(client, tasks, in_flight, on_records, fail)
     finally:
-        for path in (Path(f) for plan in todo for image in plan for f in image.files):
-            remove_dead_temporaries(path)
+        remove_dead_temporaries(Path(f) for plan in todo for image in plan for f in image.files)
 
 
 def peak_rss_mb() -> float:

@@ -76,7 +76,7 @@ def write_depfile(path: Path, targets: Sequence[str], inputs: Sequence[str],
     over ``path`` (the temporaries of writers now gone removed first)."""
     check_writable_file(path, "dependency file")
     make_folder(path, "dependency file")
-    remove_dead_temporaries(path)
+    remove_dead_temporaries([path])
     tmp = temporary_path(path)
     try:
         tmp.write_text(depfile_text(targets, inputs, found), encoding="utf-8")

@@ -396,7 +396,7 @@ def _write_atomically(path: Path, spec: oiio.ImageSpec,
     writers now gone left are removed first."""
     import OpenImageIO as oiio
 
-    remove_dead_temporaries(path)
+    remove_dead_temporaries([path])
     tmp = temporary_path(path)
     rows = max(16, BAND_PIXELS // max(spec.width, 1) // 16 * 16)
     try:

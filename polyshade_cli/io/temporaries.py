@@ -26,6 +26,8 @@ import hashlib
 import os
 import re
 import socket
+from collections.abc import Iterable
+from itertools import product
 from pathlib import Path
 from typing import NamedTuple
 
@@ -144,26 +146,32 @@ def writer_gone(writer: Writer) -> bool:
     return exited or (writer.start != 0 and start != writer.start)
 
 
-def dead_temporaries(path: Path) -> list[Path]:
-    """The temporaries beside ``path`` whose writers are gone (``writer_gone``), sorted."""
-    head, tail = _ends(path)
-    try:
-        with os.scandir(path.parent) as entries:
-            names = [entry.name for entry in entries if entry.name.startswith(head)]
-    except OSError:  # no folder yet, or one that cannot be listed: nothing to remove
-        return []
+def dead_temporaries(paths: Iterable[Path]) -> list[Path]:
+    """The temporaries beside the files ``paths`` whose writers are gone (``writer_gone``),
+    sorted; each folder is listed once."""
+    ends: dict[Path, dict[str, set[str]]] = {}  # folder -> tail -> heads (``_ends``)
+    for path in paths:
+        head, tail = _ends(path)
+        ends.setdefault(path.parent, {}).setdefault(tail, set()).add(head)
     found = []
-    for name in names:
-        writer = _recorded_writer(name, head, tail)
-        if writer is not None and writer_gone(writer):
-            found.append(path.parent / name)
+    for folder, heads in ends.items():
+        try:
+            names = [name for name in os.listdir(folder) if name.startswith(".")]
+        except OSError:  # no folder yet, or one that cannot be listed: nothing to remove
+            continue
+        for name, (tail, starts) in product(names, heads.items()):
+            head = name[:max(len(name) - len(tail) - FIELDS_LENGTH, 0)]
+            writer = _recorded_writer(name, head, tail) if head in starts else None
+            if writer is not None and writer_gone(writer):
+                found.append(folder / name)
     return sorted(found)
 
 
-def remove_dead_temporaries(path: Path) -> None:
-    """Remove the temporaries of ``path``'s writers that are gone (``dead_temporaries``);
-    one that cannot be removed (another user's, in a sticky folder) is left."""
-    for dead in dead_temporaries(path):
+def remove_dead_temporaries(paths: Iterable[Path]) -> None:
+    """Remove the temporaries beside the files ``paths`` whose writers are gone
+    (``dead_temporaries``); one that cannot be removed (another user's, in a sticky
+    folder) is left."""
+    for dead in dead_temporaries(paths):
         try:
             dead.unlink(missing_ok=True)
         except OSError:
