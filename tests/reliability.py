@@ -149,6 +149,16 @@ def depfile_on_material(folder: Path) -> list[str]:
     return [str(folder / "t.obj"), "--depfile", str(folder / "m.mtl")]
 
 
+def depfile_naming(mesh: str, output: str = "out.png") -> Callable[[Path], list[str]]:
+    """A triangle OBJ named ``mesh`` rendered to ``output`` with ``--depfile``, both names
+    in the case's folder."""
+    def build(folder: Path) -> list[str]:
+        (folder / mesh).write_text(TRIANGLE)
+        return [str(folder / mesh), "-o", str(folder / output), "--depfile",
+                str(folder / "out.d")]
+    return build
+
+
 def fifo(folder: Path) -> Path:
     os.mkfifo(folder / "pipe.ply")
     return folder / "pipe.ply"
@@ -170,6 +180,7 @@ QUIET, OBJ_INDICES, OFF_ROWS = ("library warnings and log lines while loading",
                                 "OBJ texture-coordinate indices and number spelling",
                                 "OFF rows against the counts line")
 BATCH = "batches: templates, views, depfiles"
+DEPFILE_NAMES = "depfiles: names GNU make reads"
 XYZ_ROWS = "0 0 0\n1 0 0\n0 1 0\n"
 NOT_INTEGERS = "values of face index are not int integers"  # read_ply checks them first
 COLOUR_PLY = PLY_HEADER.format(fmt="ascii", nv=4, nf=1).replace(
@@ -465,6 +476,12 @@ CASES = [
          "temporary beside it", beside_a_killed_writers_temporary("-o", LONG_UTF8), 0),
     Case(TEMPORARIES, "a --depfile name of 250 bytes, a killed writer's temporary beside it",
          beside_a_killed_writers_temporary("--depfile", LONG_DEPFILE), 0),
+    Case(DEPFILE_NAMES, "a ';' in an input's name with --depfile",
+         depfile_naming("ico.obj;touch${IFS}PWNED;x.obj"), 2, "';' would start a recipe"),
+    Case(DEPFILE_NAMES, "'=' in an input's name with --depfile", depfile_naming("a=b.obj"), 2,
+         "'=' would make a variable assignment"),
+    Case(DEPFILE_NAMES, "a tab in the output's name with --depfile",
+         depfile_naming("t.obj", "a\tb.png"), 2, "'\\t': a control character"),
 ]
 
 

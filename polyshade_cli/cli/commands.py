@@ -124,8 +124,9 @@ def render(ctx: click.Context, inputs: tuple[str, ...], output: tuple[str, ...],
     found = [f for src, scene in zip(inputs, scenes, strict=True)
              for f in files_found(src, scene, meshes)]
     check_nothing_read_is_written(plan, depfile, found)
+    written = [f for image in plan for f in image.files]
     if depfile is not None:
-        check_depfile_paths(depfile, [*(image.output for image in plan), *inputs, *found])
+        check_depfile_paths(depfile, written, inputs, found)
     make_folders(plan, depfile)
     quiet = opts["quiet"]
     if not quiet:
@@ -141,7 +142,7 @@ def render(ctx: click.Context, inputs: tuple[str, ...], output: tuple[str, ...],
                                  opts["quality"])
         render_planned(plan, meshes, load_s, encoding, on_written)
     if depfile is not None:
-        write_depfile(depfile, [f for image in plan for f in image.files], inputs, found)
+        write_depfile(depfile, written, inputs, found)
     if opts["as_json"]:
         click.echo(json.dumps(run_report(records, time.perf_counter() - start)))
 

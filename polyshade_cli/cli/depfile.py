@@ -6,12 +6,33 @@ and an empty rule for each of the files found through the inputs, so that Make d
 when one is deleted or renamed (as ``-MP`` adds for every header but the main file). Paths
 are written as given on the command line; files found through a scene file given as a
 relative path are written relative to the working folder.
+
+What GNU Make 4.3 reads back as the same file (measured for every ASCII punctuation
+character, space, tab, control characters and non-ASCII ones, at the start, middle and end
+of a name, as a target, a prerequisite and in an ``-MP`` rule: tests/test_depfile_make.py):
+
+- written as they are: letters, digits, non-ASCII characters (UTF-8; bytes that are not
+  UTF-8 as the file system gave them), ``! " ' ( ) + , - . / < > @ ] ^ _ ` { } ~ &`` (but
+  see the refusals), ``%`` in a prerequisite and ``|`` in a target;
+- escaped: ``$`` doubled; a space, ``#`` and ``:`` behind a backslash, and ``%`` in a
+  target (else a pattern rule), ``|`` in a prerequisite (else an order-only one).
+
+Refused, as no escaping reads back the same file and nothing but that file
+(``make_problem``): ``;`` (a recipe); ``=`` (a variable assignment, as ``:=``, ``+=``,
+``?=``, ``!=``); ``\\``; the wildcards ``* ? [`` (escaped, they match the file itself, but
+make's implicit rules still match other files with them: ``a*`` beside ``ab.c`` runs
+``cc ab.c -o a*``, and once the file is deleted make keeps the backslash); control
+characters (tab, line breaks, which separate names); a space at the end (make drops it and
+joins the name to the next); ``~`` at the start (a home folder); a name ending in ``)``
+with a ``(`` (an archive member); and in a target (an output, a file found through the
+inputs) ``&`` at the end (``&:`` groups targets) and a name in the working folder starting
+with ``.`` (a special target such as ``.PHONY`` or ``.SECONDEXPANSION``, or a suffix rule).
 """
 
 from __future__ import annotations
 
 import os
-from collections.abc import Iterable, Sequence
+from collections.abc import Sequence
 from pathlib import Path
 
 from polyshade_cli.errors import InputError
@@ -20,23 +41,65 @@ from polyshade_cli.io.meshdata import MeshData
 from polyshade_cli.io.temporaries import remove_dead_temporaries, temporary_path
 from polyshade_cli.scene.model import Scene
 
+# behind a backslash wherever they are; ``%`` in a target, ``|`` in a prerequisite too
+ESCAPED = " #:"
+REFUSED = {";": "would start a recipe", "=": "would make a variable assignment",
+           "\\": "would escape the character after it",
+           **dict.fromkeys("*?[", "is a wildcard: make would match other files with it")}
+
+
+def make_name(path: str) -> str:
+    """The name Make gives ``path``: without its leading ``./`` (as Make removes them)."""
+    while path.startswith("./"):
+        path = path[2:].lstrip("/")
+    return path
+
+
+def make_problem(path: str, target: bool) -> str | None:
+    """Why GNU Make cannot read ``path`` back as the same file in a rule (as a ``target``
+    or as a prerequisite), naming the character; None if it can (``make_escaped``)."""
+    name = make_name(path)
+    for char in path:
+        if char in REFUSED:
+            return f"{char!r} {REFUSED[char]}"
+        if char < " ":
+            return f"{char!r}: a control character would separate names"
+    if path.endswith(" "):
+        return "' ' at the end would be dropped"
+    if name.startswith("~"):
+        return "'~' at the start would name a home folder"
+    if path.endswith(")") and "(" in path:
+        return "'(' with ')' at the end would name an archive member"
+    if target and path.endswith("&"):
+        return "'&' at the end would group the targets"
+    if target and name.startswith(".") and "/" not in name:
+        return "'.' at the start would make a special target or a suffix rule"
+    return None
+
 
 def make_escaped(path: str, target: bool) -> str:
-    """A path as GNU Make reads it in a rule: ``$`` doubled; spaces, tabs, ``#`` and ``:``
-    behind a backslash; in a ``target``, ``%`` too (which would make it a pattern rule;
-    a prerequisite's ``%`` is literal, and Make would not unescape it there)."""
+    """A path as GNU Make reads it back in a rule (as a ``target`` or a prerequisite):
+    ``$`` doubled; ``ESCAPED`` behind a backslash, ``%`` too in a target (else a pattern
+    rule) and ``|`` in a prerequisite (else order-only). Raises ``InputError`` for a path
+    that Make cannot read back (``make_problem``)."""
+    problem = make_problem(path, target)
+    if problem is not None:
+        raise InputError(f"make cannot read {path!r} back from a rule: {problem}")
     out = path.replace("$", "$$")
-    for special in (" ", "\t", "#", ":", *(("%",) if target else ())):
+    for special in (*ESCAPED, "%" if target else "|"):
         out = out.replace(special, "\\" + special)
     return out
 
 
-def check_depfile_paths(depfile: Path, paths: Iterable[str]) -> None:
-    """Refuse paths that a depfile cannot hold: line breaks, and a backslash before a
-    character that Make would then read as escaped."""
-    for p in paths:
-        if "\n" in p or "\r" in p or "\\" in p:
-            raise InputError(f"{depfile}: cannot write {p!r} in a Make dependency file")
+def check_depfile_paths(depfile: Path, targets: Sequence[str], inputs: Sequence[str],
+                        found: Sequence[str]) -> None:
+    """Refuse, before anything is written, the paths of a depfile that Make would not read
+    back as the same files (``make_problem``): naming the depfile, the path and the
+    character."""
+    try:
+        depfile_text(targets, inputs, found)
+    except InputError as error:
+        raise InputError(f"--depfile {depfile}: {error}") from None
 
 
 def shown_path(path: Path, source: str) -> str:
@@ -62,7 +125,8 @@ def files_found(source: str, scene: Scene, meshes: dict[Path, MeshData]) -> list
 
 def depfile_text(targets: Sequence[str], inputs: Sequence[str], found: Sequence[str]) -> str:
     """The text of a dependency file: ``targets: inputs found`` (continued over lines), then
-    ``file:`` for each of the ``found`` files."""
+    ``file:`` for each of the ``found`` files. Raises ``InputError`` for a path that Make
+    would not read back (``make_escaped``)."""
     head = " ".join(make_escaped(t, target=True) for t in targets) + ":"
     files = list(dict.fromkeys([*inputs, *found]))
     rule = " \\\n  ".join([head, *(make_escaped(p, target=False) for p in files)])
@@ -79,7 +143,8 @@ def write_depfile(path: Path, targets: Sequence[str], inputs: Sequence[str],
     remove_dead_temporaries([path])
     tmp = temporary_path(path)
     try:
-        tmp.write_text(depfile_text(targets, inputs, found), encoding="utf-8")
+        tmp.write_text(depfile_text(targets, inputs, found), encoding="utf-8",
+                       errors="surrogateescape")  # the file system's bytes
         os.replace(tmp, path)
     except OSError as error:
         raise InputError(f"{path}: cannot write dependency file: {error.strerror}") from None
