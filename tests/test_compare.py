@@ -165,3 +165,175 @@ def test_the_readme_regression_check_passes_on_the_same_image_and_fails_on_anoth
     reference("--shading", "flat")
     assert check() != 0
     assert (tmp_path / "out" / "bunny-diff.png").is_file()
+
+
+def reference_difference(a_path, b_path, threshold):
+    """What compare reported before it read in bands: the old whole-image computation in
+    float64, on the pixels OpenImageIO's ImageBuf gives (max, RMS, over, per-pixel)."""
+    def levels(path):
+        buf = oiio.ImageBuf(str(path))
+        spec = buf.spec()
+        stored = spec.format.basetype in (oiio.UINT8, oiio.UINT16)
+        pixels = buf.get_pixels(spec.format if stored else oiio.FLOAT)
+        out = pixels.astype(np.float64)
+        return out / 257.0 if pixels.dtype == np.uint16 else out if stored else out * 255.0
+
+    a, b = levels(a_path), levels(b_path)
+    with np.errstate(invalid="ignore"):
+        diff = np.abs(a - b)
+    diff[a == b] = 0.0
+    diff[np.isnan(diff)] = np.inf
+    per_pixel = diff.max(axis=2)
+    with np.errstate(over="ignore", invalid="ignore"):
+        rms = float(np.sqrt(np.mean(diff * diff)))
+    return float(per_pixel.max()), rms, int((per_pixel > threshold).sum()), per_pixel
+
+
+def write_tiled(path, pixels: np.ndarray, tile: int):
+    """Write ``pixels`` (H, W, C) as a tiled image of ``tile`` x ``tile`` tiles."""
+    fmt = {np.uint8: oiio.UINT8, np.uint16: oiio.UINT16}.get(pixels.dtype.type, oiio.FLOAT)
+    spec = oiio.ImageSpec(pixels.shape[1], pixels.shape[0], pixels.shape[2], fmt)
+    spec.tile_width = spec.tile_height = tile
+    out = oiio.ImageOutput.create(str(path))
+    assert out.open(str(path), spec), oiio.geterror()
+    out.write_image(pixels)
+    out.close()
+    return path
+
+
+@pytest.mark.parametrize("kind", ["png8", "png16 against png8", "tiled tiff", "exr",
+                                  "tiled exr"])
+def test_banded_comparison_reports_what_the_whole_image_one_did(tmp_path, monkeypatch, kind):
+    """Bands of 5 rows (so that bands straddle the tiles of 16 rows, and the last is short):
+    the maximum, the count over the threshold and the heat map are those of the whole-image
+    computation exactly, the RMS to rounding; non-finite EXR values included."""
+    import polyshade_cli.cli.compare as compare
+
+    monkeypatch.setattr(compare, "BAND_PIXELS", 5 * 19)
+    rng = np.random.default_rng(7)
+    base = rng.integers(0, 256, (27, 19, 3)).astype(np.uint8)
+    other = np.clip(base + rng.integers(-4, 5, base.shape), 0, 255).astype(np.uint8)
+    if kind == "png8":
+        a, b = write_png(tmp_path / "a.png", base), write_png(tmp_path / "b.png", other)
+    elif kind == "png16 against png8":
+        a = write_png(tmp_path / "a.png", base.astype(np.uint16) * 257 + 100)
+        b = write_png(tmp_path / "b.png", other)
+    elif kind == "tiled tiff":
+        a, b = write_tiled(tmp_path / "a.tif", base, 16), write_png(tmp_path / "b.png", other)
+    else:
+        linear = np.concatenate([base / 255.0, np.ones((27, 19, 1))], axis=2)
+        changed = np.concatenate([other / 255.0, np.ones((27, 19, 1))], axis=2)
+        linear[3, 4, 0] = changed[3, 4, 0] = np.inf  # the same infinity: no difference
+        changed[20, 1, 2] = np.nan
+        linear = linear.astype(np.float32)
+        a = (write_tiled(tmp_path / "a.exr", linear, 16) if kind == "tiled exr"
+             else write_exr(tmp_path / "a.exr", linear))
+        b = write_exr(tmp_path / "b.exr", changed)
+    heat = tmp_path / "heat.png"
+    proc = run_cli("compare", str(a), str(b), "--threshold", "2", "--json", "-o", str(heat))
+    assert proc.stderr == ""
+    report = json.loads(proc.stdout)
+    largest, rms, over, per_pixel = reference_difference(a, b, 2.0)
+    assert report["max_levels"] == (largest if np.isfinite(largest) else "inf")
+    assert report["over"] == over > 0
+    if np.isfinite(rms):
+        assert report["rms_levels"] == pytest.approx(rms, rel=1e-12)
+    else:
+        assert report["rms_levels"] == "inf"
+    from polyshade_cli.cli.compare import heat_map
+
+    np.testing.assert_array_equal(oiio.ImageBuf(str(heat)).get_pixels(oiio.UINT8),
+                                  heat_map(per_pixel, 2.0))
+
+
+@pytest.mark.parametrize("value, needle", [
+    ("nan", "nan is not in the range x>=0.0"),
+    ("inf", "expected a finite number >= 0, got inf"),
+    ("1e999", "expected a finite number >= 0, got inf"),
+    ("-0.5", "-0.5 is not in the range x>=0.0"),
+])
+def test_a_threshold_that_is_not_a_finite_number_at_least_0_is_refused(tmp_path, value,
+                                                                        needle):
+    a = write_png(tmp_path / "a.png", gradient())
+    b = write_png(tmp_path / "b.png", 255 - gradient())
+    heat = tmp_path / "heat.png"
+    proc = run_cli("compare", str(a), str(b), "--threshold", value, "-o", str(heat))
+    assert proc.returncode == 2 and proc.stdout == ""
+    assert len(proc.stderr.splitlines()) == 1 and "--threshold" in proc.stderr
+    assert needle in proc.stderr
+    assert not heat.exists()
+
+
+@pytest.mark.parametrize("spelling", ["same", "other spelling", "symlink", "hard link"])
+def test_a_heat_map_over_an_image_compared_is_refused_before_reading(tmp_path, spelling):
+    a = write_png(tmp_path / "a.png", gradient())
+    b = write_png(tmp_path / "b.png", 255 - gradient())
+    before = b.read_bytes()
+    heat = {"same": lambda: b, "other spelling": lambda: tmp_path / "sub" / ".." / "b.png",
+            "symlink": lambda: (tmp_path / "l.png").symlink_to(b) or tmp_path / "l.png",
+            "hard link": lambda: (tmp_path / "h.png").hardlink_to(b) or tmp_path / "h.png",
+            }[spelling]()
+    (tmp_path / "sub").mkdir()
+    proc = run_cli("compare", str(a), str(b), "-o", str(heat))
+    assert proc.returncode == 2 and proc.stdout == ""
+    assert len(proc.stderr.splitlines()) == 1
+    assert "the heat map would overwrite the image compared" in proc.stderr
+    assert b.read_bytes() == before
+
+
+@pytest.mark.parametrize("cut", [20, 60, 200])
+def test_a_truncated_png_is_one_line_with_nothing_from_libpng(tmp_path, capfd, cut):
+    """libpng prints its errors on file descriptor 2 besides reporting them to OpenImageIO
+    (in the header at 20 and 60 bytes, in the pixels at 200): the file descriptor's output
+    holds nothing, polyshade's line says what libpng said."""
+    a = write_png(tmp_path / "a.png", np.random.default_rng(1).integers(
+        0, 256, (12, 16, 3)).astype(np.uint8))
+    cut_file = tmp_path / "cut.png"
+    cut_file.write_bytes(a.read_bytes()[:cut])
+    proc = run_cli("compare", str(a), str(cut_file))
+    assert capfd.readouterr().err == ""
+    assert proc.returncode == 2
+    assert proc.stderr.splitlines() == [proc.stderr.strip()]
+    assert f"{cut_file}: cannot read image: " in proc.stderr
+    assert "Read error: hit end of file" in proc.stderr
+
+
+def png_header(path, width, height, interlaced=False):
+    """A PNG of 8-bit RGB declaring ``width`` x ``height`` whose pixels stop short: its
+    header opens, a read of its rows fails."""
+    import struct
+    import zlib
+
+    def chunk(kind: bytes, data: bytes) -> bytes:
+        return (struct.pack(">I", len(data)) + kind + data
+                + struct.pack(">I", zlib.crc32(kind + data)))
+
+    path.write_bytes(b"\x89PNG\r\n\x1a\n"
+                     + chunk(b"IHDR", struct.pack(">IIBBBBB", width, height, 8, 2, 0, 0,
+                                                  int(interlaced)))
+                     + chunk(b"IDAT", zlib.compress(bytes(width * 3 + 1) * 4))
+                     + chunk(b"IEND", b""))
+    return path
+
+
+@pytest.mark.parametrize("interlaced, heat, refused", [
+    (False, False, False), (False, True, True), (True, False, True)])
+def test_compare_is_refused_before_reading_when_it_would_not_fit(tmp_path, monkeypatch,
+                                                                 interlaced, heat, refused):
+    """With 10 MB left beyond a band's needs, two 2000x2000 images compare in bands (their
+    rows fail to read: the header only is whole), while a heat map (12 MB) and two
+    interlaced PNGs' whole-image buffers (12 MB each) are refused from the headers."""
+    import polyshade_cli.cli.commands as commands
+    from polyshade_cli.cli.compare import BAND_BYTES
+
+    monkeypatch.setattr(commands, "memory_available", lambda: BAND_BYTES + 10**7)
+    a = png_header(tmp_path / "a.png", 2000, 2000, interlaced)
+    b = png_header(tmp_path / "b.png", 2000, 2000, interlaced)
+    out = tmp_path / "heat.png"
+    proc = run_cli("compare", str(a), str(b), *(["-o", str(out)] if heat else []))
+    assert proc.returncode == 2 and len(proc.stderr.splitlines()) == 1
+    if refused:
+        assert "2000x2000 pixels" in proc.stderr and "GiB of memory" in proc.stderr
+    else:
+        assert "cannot read image" in proc.stderr
+    assert not out.exists()

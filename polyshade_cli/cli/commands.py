@@ -23,7 +23,7 @@ from click.core import ParameterSource
 
 from polyshade_cli import __version__
 from polyshade_cli.cli.batch import WrittenImage, render_planned
-from polyshade_cli.cli.compare import compare_images, heat_map
+from polyshade_cli.cli.compare import check_heat_map, compare_images, finite_threshold
 from polyshade_cli.cli.depfile import check_depfile_paths, files_found, write_depfile
 from polyshade_cli.cli.guards import (
     check_memory,
@@ -34,7 +34,7 @@ from polyshade_cli.cli.guards import (
 )
 from polyshade_cli.cli.info import mesh_report, report_lines
 from polyshade_cli.cli.manifest import Job, check_read_inside, read_manifest
-from polyshade_cli.cli.params import schema_options
+from polyshade_cli.cli.params import FloatRange, schema_options
 from polyshade_cli.cli.plan import PlannedImage, parse_template, plan_images
 from polyshade_cli.cli.progress import Progress
 from polyshade_cli.cli.reports import image_report, one_line, run_report
@@ -471,12 +471,13 @@ def info(inputs: tuple[Path, ...], as_json: bool, drop_invalid: bool) -> None:
 @cli.command(short_help="Compare two images: the largest and RMS difference in levels.")
 @click.argument("first", metavar="A", type=click.Path(path_type=Path, dir_okay=True))
 @click.argument("second", metavar="B", type=click.Path(path_type=Path, dir_okay=True))
-@click.option("--threshold", type=click.FloatRange(min=0.0), default=1.0, show_default=True,
-              metavar="LEVELS", help="Exit 1 when some channel of some pixel differs by more "
-                                     "than this many 8-bit levels.")
+@click.option("--threshold", type=FloatRange(min=0.0), callback=finite_threshold, default=1.0,
+              show_default=True, metavar="LEVELS",
+              help="Exit 1 when some channel of some pixel differs by more than this many "
+                   "8-bit levels (a finite number >= 0).")
 @click.option("-o", "--output", "heat", type=click.Path(path_type=Path, dir_okay=True),
-              help="Write a heat map of the difference (.png): red up to the threshold, "
-                   "yellow beyond.")
+              help="Write a heat map of the difference (.png, not A or B): red up to the "
+                   "threshold, yellow beyond.")
 @click.option("--json", "as_json", is_flag=True, help="Print a JSON report on stdout.")
 def compare(first: Path, second: Path, threshold: float, heat: Path | None,
             as_json: bool) -> int:
@@ -485,12 +486,11 @@ def compare(first: Path, second: Path, threshold: float, heat: Path | None,
     EXR's linear values times 255) and how many pixels differ by more than the threshold.
     Exit 0 when none does, 1 when some do, 2 on an error."""
     if heat is not None:
-        if heat.suffix.lower() != ".png":
-            raise InputError(f"{heat}: the heat map is a .png")
-        check_output_path(heat)
-    difference = compare_images(first, second, threshold)
+        check_heat_map(heat, (first, second))
+    difference = compare_images(first, second, threshold, heat is not None,
+                                memory_available())
     if heat is not None:
-        write_image(heat, heat_map(difference.per_pixel, threshold), None, None)
+        write_image(heat, difference.heat, None, None)
     if as_json:
         click.echo(json.dumps(difference.report()))
     else:

@@ -1,18 +1,36 @@
 """``polyshade compare A B``: how far apart two images are, in 8-bit levels.
 
 For a Makefile's regression check: the largest and the RMS difference of the colour channels
-(those of R, G, B and A that both images hold, ``io.image.read_levels``), how many pixels
-differ by more than a threshold, and a heat map of the difference."""
+(those of R, G, B and A that both images hold, ``io.image.open_levels``), how many pixels
+differ by more than a threshold, and a heat map of the difference. The images are read and
+compared in bands of rows: only the heat map grows with their size."""
 
 from __future__ import annotations
 
+import math
+import os
 from dataclasses import dataclass
 from pathlib import Path
 
+import click
 import numpy as np
 
+from polyshade_cli.cli.guards import check_fits
 from polyshade_cli.errors import InputError
-from polyshade_cli.io.image import read_levels
+from polyshade_cli.io.image import LevelsImage, check_output_path, open_levels
+
+BAND_PIXELS = 1 << 18
+"""Pixels compared at a time, in bands of whole rows: the float64 temporaries of a band
+(both images' levels, their difference and its square) stay near 40 MB whatever the
+images' size."""
+
+BAND_BYTES = 200 * BAND_PIXELS
+"""Peak memory of a band, with a margin: measured, two 4000x4000 RGB PNGs compared take
+29 MB more than two 16x12 ones (/usr/bin/time's maximum resident size)."""
+
+BYTES_PER_HEAT_PIXEL = 3
+"""The heat map (8-bit RGB), held whole until written; with the decoders' whole-image
+buffers (``LevelsImage.decoder_bytes``) the only memory that grows with the images."""
 
 
 @dataclass(frozen=True)
@@ -28,7 +46,7 @@ class Difference:
     pixels : how many pixels the images have.
     threshold : the threshold, in 8-bit levels.
     channels : the channels compared.
-    per_pixel : (H, W) float64 the largest difference of each pixel's channels.
+    heat : (H, W, 3) uint8 the heat map (``heat_map``), or None when not asked for.
     """
 
     max_levels: float
@@ -37,10 +55,10 @@ class Difference:
     pixels: int
     threshold: float
     channels: tuple[str, ...]
-    per_pixel: np.ndarray
+    heat: np.ndarray | None
 
     def report(self) -> dict:
-        """The JSON report (``per_pixel`` left out; inf as the string "inf")."""
+        """The JSON report (``heat`` left out; inf as the string "inf")."""
         def number(x: float) -> float | str:
             return x if np.isfinite(x) else "inf"
 
@@ -54,40 +72,72 @@ class Difference:
                 f"of {self.pixels:,} pixels over {self.threshold:g}")
 
 
-def compare_images(first: Path, second: Path, threshold: float) -> Difference:
+def compare_images(first: Path, second: Path, threshold: float, heat: bool = False,
+                   available: int | None = None) -> Difference:
     """Compare two images of sRGB levels (PNG, TIFF, JPEG) or two EXRs, of one size
-    (``Difference``).
+    (``Difference``; its heat map with ``heat``), band by band of rows.
 
     Raises
     ------
     InputError
         A file that cannot be read, images of different sizes, an EXR against another
         format (their levels measure different things: linear against sRGB-encoded
-        values), or no colour channel in common.
+        values), no colour channel in common, or (read from the headers, before any pixel)
+        a comparison that needs more memory than ``available`` bytes (None: unknown).
     """
     if (first.suffix.lower() == ".exr") != (second.suffix.lower() == ".exr"):
         raise InputError(f"{first}, {second}: an EXR (linear values) against sRGB levels: "
                          "compare an EXR with an EXR")
-    a, channels_a = read_levels(first)
-    b, channels_b = read_levels(second)
-    if a.shape[:2] != b.shape[:2]:
-        raise InputError(f"{first}, {second}: sizes differ ({a.shape[1]}x{a.shape[0]} and "
-                         f"{b.shape[1]}x{b.shape[0]})")
-    channels = tuple(c for c in channels_a if c in channels_b)
-    if not channels:
-        raise InputError(f"{first}, {second}: no colour channel in common")
-    a = a[..., [channels_a.index(c) for c in channels]]
-    b = b[..., [channels_b.index(c) for c in channels]]
+    with open_levels(first) as a, open_levels(second) as b:
+        if (a.width, a.height) != (b.width, b.height):
+            raise InputError(f"{first}, {second}: sizes differ ({a.width}x{a.height} and "
+                             f"{b.width}x{b.height})")
+        channels = tuple(c for c in a.channels if c in b.channels)
+        if not channels:
+            raise InputError(f"{first}, {second}: no colour channel in common")
+        size = f"{a.width}x{a.height} pixels"
+        check_fits(f"{first}, {second}", BAND_BYTES + a.decoder_bytes + b.decoder_bytes
+                   + heat * BYTES_PER_HEAT_PIXEL * a.width * a.height,
+                   f"{size} with a heat map" if heat else f"{size} in bands", available)
+        return _compared(a, b, channels, threshold, heat)
+
+
+def _compared(a: LevelsImage, b: LevelsImage, channels: tuple[str, ...], threshold: float,
+              heat: bool) -> Difference:
+    """``compare_images`` of the open images ``a`` and ``b`` of one size."""
+    take_a = [a.channels.index(c) for c in channels]
+    take_b = [b.channels.index(c) for c in channels]
+    out = np.zeros((a.height, a.width, 3), dtype=np.uint8) if heat else None
+    largest, squares, over = 0.0, 0.0, 0
+    rows = max(1, BAND_PIXELS // max(a.width, 1))
+    for top in range(0, a.height, rows):
+        bottom = min(top + rows, a.height)
+        per_pixel, band_squares = _band_difference(a.levels(top, bottom)[..., take_a],
+                                                   b.levels(top, bottom)[..., take_b])
+        largest = max(largest, float(per_pixel.max(initial=0.0)))
+        squares += band_squares
+        over += int((per_pixel > threshold).sum())
+        if out is not None:
+            out[top:bottom] = heat_map(per_pixel, threshold)
+    values = a.width * a.height * len(channels)
+    with np.errstate(over="ignore", invalid="ignore"):
+        rms = float(np.sqrt(squares / values)) if values else 0.0
+    return Difference(max_levels=largest, rms_levels=rms, over=over,
+                      pixels=a.width * a.height, threshold=threshold, channels=channels,
+                      heat=out)
+
+
+def _band_difference(a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, float]:
+    """The largest difference of each pixel's channels (h, W) of two bands of levels
+    (h, W, C), and the sum of the squares of all the differences: 0 where both hold the
+    same infinity, inf where one holds a non-finite value the other does not."""
     with np.errstate(invalid="ignore"):
         diff = np.abs(a - b)
     diff[a == b] = 0.0  # the same infinity in both
     diff[np.isnan(diff)] = np.inf
-    per_pixel = diff.max(axis=2)
     with np.errstate(over="ignore", invalid="ignore"):
-        rms = float(np.sqrt(np.mean(diff * diff))) if diff.size else 0.0
-    return Difference(max_levels=float(per_pixel.max(initial=0.0)), rms_levels=rms,
-                      over=int((per_pixel > threshold).sum()), pixels=int(per_pixel.size),
-                      threshold=threshold, channels=channels, per_pixel=per_pixel)
+        squares = float(np.sum(diff * diff))
+    return diff.max(axis=2), squares
 
 
 def heat_map(per_pixel: np.ndarray, threshold: float) -> np.ndarray:
@@ -100,3 +150,33 @@ def heat_map(per_pixel: np.ndarray, threshold: float) -> np.ndarray:
     out[..., 0] = np.rint(np.clip(ratio, 0.0, 1.0) * 255)
     out[..., 1] = np.rint(np.clip(ratio - 1.0, 0.0, 1.0) * 255)
     return out
+
+
+def check_heat_map(heat: Path, images: tuple[Path, ...]) -> None:
+    """Refuse a heat map path that is not a .png, that names one of the ``images`` compared
+    (the same file through a link, or the same absolute path), or that cannot be written
+    (``check_output_path``): before anything is read."""
+    if heat.suffix.lower() != ".png":
+        raise InputError(f"{heat}: the heat map is a .png")
+    for image in images:
+        if _same_file(heat, image):
+            raise InputError(f"{heat}: the heat map would overwrite the image compared, "
+                             f"{image}")
+    check_output_path(heat)
+
+
+def _same_file(path: Path, other: Path) -> bool:
+    """Whether ``path`` and ``other`` name one file (or, when either is missing, one
+    absolute path)."""
+    try:
+        return os.path.samefile(path, other)
+    except (OSError, ValueError):
+        return os.path.abspath(path) == os.path.abspath(other)
+
+
+def finite_threshold(ctx: click.Context, param: click.Parameter, value: float) -> float:
+    """``--threshold``'s value, refused unless finite (its ``FloatRange`` refuses NaN and
+    negative numbers): every difference would be within ``inf``."""
+    if not math.isfinite(value):
+        raise click.BadParameter(f"expected a finite number >= 0, got {value}", ctx, param)
+    return value

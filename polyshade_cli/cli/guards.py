@@ -138,10 +138,15 @@ def check_memory(scene: Scene, available: int | None,
     """Refuse, before the OS would kill it, a render that cannot fit in ``available`` bytes
     (nothing is checked when that is unknown)."""
     need, basis = estimated_memory(scene, meshes)
+    check_fits(str(scene.source or scene.objects[0].mesh), need, basis, available)
+
+
+def check_fits(what: str, need: int, basis: str, available: int | None) -> None:
+    """Refuse work on ``what`` (for the message) that needs ``need`` bytes, for the reason
+    ``basis``, beyond ``available`` (nothing is checked when that is unknown)."""
     if available is not None and need > available:
-        raise InputError(f"{scene.source or scene.objects[0].mesh}: {basis} need about "
-                         f"{need / 2**30:.1f} GiB of memory, {available / 2**30:.1f} GiB "
-                         "available")
+        raise InputError(f"{what}: {basis} need about {need / 2**30:.1f} GiB of memory, "
+                         f"{available / 2**30:.1f} GiB available")
 
 
 def winding_warning(mesh: MeshData) -> str | None:

@@ -10,10 +10,13 @@ the same inputs give byte-identical files.
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
+import sys
+import tempfile
 import threading
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, NamedTuple, Protocol
 
@@ -204,20 +207,114 @@ def alpha_levels(alpha: np.ndarray, bit_depth: int) -> np.ndarray:
 COMPARED_CHANNELS = ("R", "G", "B", "A")
 
 
-def read_levels(path: Path) -> tuple[np.ndarray, tuple[str, ...]]:
-    """The colour channels of an image in 8-bit level units, for comparing images.
+class LevelsImage:
+    """An image open for reading its colour channels in bands of rows, in 8-bit level
+    units (``open_levels``): only the header is read until ``levels`` is called.
 
-    Returns
-    -------
-    levels : (H, W, C) float64
-        A PNG's, TIFF's or JPEG's stored levels scaled to 0-255 (16-bit ones divided by
-        257); an EXR's linear values times 255 (as the shading tolerance counts levels).
-    channels : the names of the C channels: those of R, G, B and A the file holds.
+    Attributes
+    ----------
+    path : the file.
+    width, height : its size in pixels (its data window's).
+    channels : the names of the channels read: those of R, G, B and A the file holds.
+    decoder_bytes : what the decoder may hold beyond a band: an interlaced PNG's whole
+        image, a JPEG's coefficients (a progressive one's, 2 bytes a sample, are held
+        whole), a tiled image's row of tiles.
+    """
+
+    def __init__(self, path: Path, inp: oiio.ImageInput) -> None:
+        import OpenImageIO as oiio
+
+        spec = inp.spec()
+        names = tuple(spec.channelnames)
+        self._keep = [names.index(c) for c in COMPARED_CHANNELS if c in names]
+        if not self._keep:
+            raise InputError(f"{path}: no R, G, B or A channel")
+        self.path, self._inp, self._spec = path, inp, spec
+        self.width, self.height = spec.width, spec.height
+        self.channels = tuple(names[k] for k in self._keep)
+        self._format = {oiio.UINT8: oiio.UINT8, oiio.UINT16: oiio.UINT16}.get(
+            spec.format.basetype, oiio.FLOAT)
+        self._rows: tuple[int, np.ndarray] | None = None  # a tiled image's last tile rows
+        sample = {oiio.UINT8: 1, oiio.UINT16: 2}.get(self._format, 4)
+        row = spec.width * spec.nchannels * sample
+        suffix = path.suffix.lower()
+        self.decoder_bytes = (row * spec.height if suffix == ".png" and _interlaced_png(path)
+                              else 2 * spec.width * spec.height * spec.nchannels
+                              if suffix in JPEG_SUFFIXES else row * spec.tile_height)
+
+    def levels(self, top: int, bottom: int) -> np.ndarray:
+        """Rows ``top`` to ``bottom`` (h, W, C) float64: a PNG's, TIFF's or JPEG's stored
+        levels scaled to 0-255 (16-bit ones divided by 257); an EXR's linear values times
+        255 (as the shading tolerance counts levels). Read in order from the top, as the
+        decoders read. An ``InputError`` if the file cannot be read."""
+        pixels = self._stored(top, bottom)
+        first = self._keep[0]
+        levels = pixels[..., [k - first for k in self._keep]].astype(np.float64)
+        if pixels.dtype == np.uint16:
+            levels /= 257.0
+        elif pixels.dtype != np.uint8:
+            levels *= 255.0
+        return levels
+
+    def _stored(self, top: int, bottom: int) -> np.ndarray:
+        """Rows ``top`` to ``bottom`` of the channels from the first to the last kept, as
+        stored (uint8, uint16) or float32. A tiled image's are cut from whole rows of
+        tiles, the last of which are kept for the next band (each tile is read once)."""
+        spec = self._spec
+        if not spec.tile_height:
+            return self._read_rows(self._inp.read_scanlines, top, bottom)
+        step = spec.tile_height
+        start, end = top // step * step, min(-(-bottom // step) * step, spec.height)
+        held_top, held = self._rows or (0, np.empty(0))
+        if not held_top <= start < held_top + len(held):
+            held_top, held = start, held[:0]
+        if held_top + len(held) < end:
+            more = self._read_rows(self._read_tiles, held_top + len(held), end)
+            held = np.concatenate([held[start - held_top:], more]) if len(held) else more
+            held_top = start
+        self._rows = (held_top, held)
+        return held[top - held_top:bottom - held_top]
+
+    def _read_tiles(self, subimage: int, miplevel: int, ybegin: int, yend: int, z: int,
+                    chbegin: int, chend: int, fmt: oiio.TypeDesc) -> np.ndarray | None:
+        """``read_scanlines`` for a tiled image: the whole rows of tiles ``ybegin`` to
+        ``yend`` (on tile boundaries, or the image's end)."""
+        spec = self._spec
+        return self._inp.read_tiles(subimage, miplevel, spec.x, spec.x + spec.width, ybegin,
+                                    yend, z, z + 1, chbegin, chend, fmt)
+
+    def _read_rows(self, read: Callable[..., np.ndarray | None], top: int, bottom: int
+                   ) -> np.ndarray:
+        """Rows ``top`` to ``bottom`` (h, W, C) of the channels from the first to the last
+        kept, read by ``read`` (``read_scanlines``' arguments), or an ``InputError`` saying
+        why they could not be (without libpng's own line on stderr)."""
+        spec, first, last = self._spec, self._keep[0], self._keep[-1] + 1
+        with captured_stderr() as said:
+            pixels = read(0, 0, spec.y + top, spec.y + bottom, spec.z, first, last,
+                          self._format)
+        if pixels is None or pixels.ndim != 3:
+            raise InputError(f"{self.path}: cannot read image: "
+                             f"{_read_error(self._inp.geterror(), said) or 'no pixels'}")
+        return pixels
+
+
+def _interlaced_png(path: Path) -> bool:
+    """Whether the PNG at ``path`` is interlaced (Adam7), which its decoder reads whole:
+    the interlace byte of its IHDR chunk, which a PNG starts with."""
+    with open(path, "rb") as file:
+        head = file.read(29)
+    return len(head) == 29 and head[12:16] == b"IHDR" and head[28] == 1
+
+
+@contextlib.contextmanager
+def open_levels(path: Path) -> Iterator[LevelsImage]:
+    """The image at ``path`` open for reading in 8-bit level units (``LevelsImage``),
+    closed on leaving.
 
     Raises
     ------
     InputError
-        An unsupported suffix, or a file OpenImageIO cannot read.
+        An unsupported suffix, not a regular file, or a file OpenImageIO cannot open.
     """
     import OpenImageIO as oiio
 
@@ -227,29 +324,51 @@ def read_levels(path: Path) -> tuple[np.ndarray, tuple[str, ...]]:
     check_regular_file(path)
     config = oiio.ImageSpec()
     config.attribute("oiio:UnassociatedAlpha", 1)  # a PNG's bytes as stored
-    inp = oiio.ImageInput.open(str(path), config)
+    with captured_stderr() as said:
+        inp = oiio.ImageInput.open(str(path), config)
     if inp is None:
-        raise InputError(f"{path}: cannot read image: {_one_line(oiio.geterror())}")
+        raise InputError(f"{path}: cannot read image: {_read_error(oiio.geterror(), said)}")
     try:
-        spec = inp.spec()
-        stored = spec.format.basetype in (oiio.UINT8, oiio.UINT16)
-        pixels = inp.read_image(0, 0, 0, spec.nchannels, spec.format if stored
-                                else oiio.FLOAT)
-        error = inp.geterror()
+        yield LevelsImage(path, inp)
     finally:
         inp.close()
-    if pixels is None or pixels.ndim != 3:
-        raise InputError(f"{path}: cannot read image: {_one_line(error) or 'no pixels'}")
-    names = tuple(spec.channelnames)
-    keep = [names.index(c) for c in COMPARED_CHANNELS if c in names]
-    if not keep:
-        raise InputError(f"{path}: no R, G, B or A channel")
-    levels = pixels[..., keep].astype(np.float64)
-    if pixels.dtype == np.uint16:
-        levels /= 257.0
-    elif pixels.dtype != np.uint8:
-        levels *= 255.0
-    return levels, tuple(names[k] for k in keep)
+
+
+def read_levels(path: Path) -> tuple[np.ndarray, tuple[str, ...]]:
+    """The whole image at ``path`` in 8-bit level units (``LevelsImage.levels``), (H, W, C)
+    float64, and its channels' names."""
+    with open_levels(path) as image:
+        return image.levels(0, image.height), image.channels
+
+
+@contextlib.contextmanager
+def captured_stderr() -> Iterator[list[str]]:
+    """Collect, into the list given, the lines C libraries write on file descriptor 2 while
+    the block runs (libpng prints its errors there, besides reporting them to OpenImageIO),
+    so that polyshade's one line is the only one. The descriptor is the process's: only
+    for a single thread's reads (``polyshade compare``). Nothing is collected where
+    descriptor 2 is closed."""
+    said: list[str] = []
+    try:
+        saved = os.dup(2)
+    except OSError:
+        yield said
+        return
+    sys.stderr.flush()
+    with tempfile.TemporaryFile() as capture:
+        os.dup2(capture.fileno(), 2)
+        try:
+            yield said
+        finally:
+            os.dup2(saved, 2)
+            os.close(saved)
+            capture.seek(0)
+            said.extend(capture.read().decode(errors="replace").splitlines())
+
+
+def _read_error(error: str, said: list[str]) -> str:
+    """One line of what OpenImageIO reported, or else of what the C library printed."""
+    return _one_line(error) or _one_line(" ".join(said))
 
 
 def _one_line(message: str) -> str:
