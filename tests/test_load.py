@@ -182,8 +182,11 @@ OFF_PYRAMID_ROWS = ("0 0 0\n1 0 0\n1 1 0\n0 1 0\n0.5 0.5 1\n4 0 1 2 3\n3 0 1 4\n
     "# a comment\nOFF\n\n# another\n5 4 10\n\n" + OFF_PYRAMID_ROWS + "\n\n# the end\n",
     ("OFF\r\n5 4 0\r\n" + OFF_PYRAMID_ROWS).replace("\n", "\r\n").replace("\r\r", "\r"),
     "OFF\n5\t4\n" + OFF_PYRAMID_ROWS.replace(" ", "  \t"),  # no edge count, tabs
-    "COFF\n5 4 0\n" + OFF_PYRAMID_ROWS.replace("\n4", " 255 0 0 255\n4", 1),
-    "NOFF\n5 4 0\n" + OFF_PYRAMID_ROWS.replace("\n4", " 0 0 1\n4", 1),
+    # a colour (RGBA or RGB) on every vertex row, a normal on every one
+    "COFF\n5 4 0\n" + OFF_PYRAMID_ROWS.replace("0\n", "0 255 0 0 255\n", 4).replace(
+        "0.5 0.5 1\n", "0.5 0.5 1 9 9 9\n"),
+    "NOFF\n5 4 0\n" + OFF_PYRAMID_ROWS.replace("0\n", "0 0 0 1\n", 4).replace(
+        "0.5 0.5 1\n", "0.5 0.5 1 0 0 1\n"),
     # face colours: RGB, RGBA (integers or floats), a colour map index
     "OFF\n5 4 0\n" + OFF_PYRAMID_ROWS.replace("3 0 1 4", "3 0 1 4 255 0 0").replace(
         "3 1 2 4", "3 1 2 4 0.5 0.5 0.5 1").replace("3 2 3 4", "3 2 3 4 7"),
@@ -746,3 +749,45 @@ def test_stl_welding_matches_numpys_unique_rows():
         got_rows, got_inverse = unique_rows(rows)
         np.testing.assert_array_equal(got_rows, expected_rows)
         np.testing.assert_array_equal(got_inverse, expected_inverse.reshape(-1))
+
+
+@pytest.mark.parametrize("text, message", [
+    ("OFF\n3 1 0\n0 0 0 7\n1 0 0\n0 1 0\n3 0 1 2\n",
+     "line 3: vertex row of 4 numbers, expected 3 (OFF: x y z)"),
+    ("OFF\n3 1 0\n0 0 0\n1 0\n0 1 0\n3 0 1 2\n",
+     "line 4: vertex row of 2 numbers, expected 3 (OFF: x y z)"),
+    ("COFF\n3 1 0\n0 0 0 1 0 0 1\n1 0 0 1 0 0\n0 1 0\n3 0 1 2\n",
+     "line 5: vertex row of 3 numbers, expected 6 or 7 (COFF: x y z, a colour of 3 or 4)"),
+    ("NOFF 3 1 0\n0 0 0 0 0 1\n1 0 0 0 0 1 1\n0 1 0 0 0 1\n3 0 1 2\n",
+     "line 3: vertex row of 7 numbers, expected 6 (NOFF: x y z, a normal)"),
+    ("STCNOFF\n3 1 0\n" + "0 0 0 0 0 1 1 1 1 0.5 0.5\n" * 2 + "0 1 0\n3 0 1 2\n",
+     "line 5: vertex row of 3 numbers, expected 11 or 12 (STCNOFF: x y z, a normal, a "
+     "colour of 3 or 4, s t)"),
+    ("4OFF\n3 1 0\n0 0 0 1\n1 0 0 1\n0 1 0 1\n3 0 1 2\n",
+     "'4OFF': only OFF files of 3 dimensions are read (OFF, with prefixes ST, C and N)"),
+])
+def test_off_vertex_rows_must_hold_the_numbers_their_keyword_gives(tmp_path: Path, text: str,
+                                                                   message: str) -> None:
+    """trimesh reads the first three numbers of a vertex row: a row of more or fewer than
+    its keyword gives (a coordinate too many, a colour or a normal missing) is refused, as
+    a 4-dimensional file trimesh would cut to 3."""
+    path = tmp_path / "bad.off"
+    path.write_text(text)
+    with pytest.raises(InputError) as caught:
+        load_mesh(path)
+    assert str(caught.value) == f"{path}: {message}"
+
+
+def test_off_vertex_rows_of_every_kind_load(tmp_path: Path) -> None:
+    """Vertex rows as their keyword gives them, after a byte-order mark: the coordinates
+    are the first three numbers of each."""
+    rows = ["0 0 0", "1 0 0", "0 1 0"]
+    for keyword, extra in [("OFF", ""), ("COFF", " 1 0 0"), ("COFF", " 255 0 0 255"),
+                           ("NOFF", " 0 0 1"), ("STOFF", " 0.5 0.5"),
+                           ("CNOFF", " 0 0 1 1 1 1 1")]:
+        path = tmp_path / f"{keyword}.off"
+        path.write_bytes(b"\xef\xbb\xbf" + f"{keyword}\n3 1 0\n".encode()
+                         + "".join(f"{row}{extra}\n" for row in rows).encode() + b"3 0 1 2\n")
+        mesh = load_mesh(path)
+        np.testing.assert_array_equal(mesh.vertices[mesh.faces[0]],
+                                      [[float(x) for x in row.split()] for row in rows])

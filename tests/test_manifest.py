@@ -356,3 +356,66 @@ def test_an_mtl_library_outside_the_root_fails_its_input(folder, workers):
     assert batch(folder, *workers, "--allow-outside", "--quiet",
                  manifest="r.toml").returncode == 0
     assert (folder / "o" / "red.png").exists()
+
+
+@pytest.mark.parametrize("job, label, shown", [
+    ('input = "ball.obj"\noutput = "o\\u0000.png"', "job[1].output", r"'o\x00.png'"),
+    ('input = "ball\\u0000.obj"\noutput = "o.png"', "job[1].input", r"'ball\x00.obj'"),
+    ('input = ["box.obj", "b\\u0000.obj"]\noutput = "o/{model}.png"', "job[1].input[2]",
+     r"'b\x00.obj'"),
+    ('input = "*\\u0000.obj"\noutput = "o.png"', "job[1].input", r"'*\x00.obj'"),
+    ('input = "ball.obj"\noutput = "o/\\u001b[31m.png"', "job[1].output", r"'o/\x1b[31m.png'"),
+    ('input = "ball.obj"\noutput = "o/a\\u0085.png"', "job[1].output", r"'o/a\x85.png'"),
+    ('input = "ball.obj"\noutput = "o/{view}.png"\nview = "a\\u0000b"', "job[1].view",
+     r"'a\x00b'"),
+    ('input = "ball.obj"\noutput = "o/{view}.png"\nview = ["front", "a b"]',
+     "job[1].view[2]", "'a b'"),
+    ('input = "ball.obj"\noutput = "o/{view}.png"\nview = ".hidden"', "job[1].view",
+     "'.hidden'"),
+])
+def test_control_characters_and_bad_view_names_are_one_line(folder, job, label, shown):
+    """A NUL (which no system call takes) or another control character in a path, a list
+    item or a glob, and a view name ``--view`` would refuse: one line naming the key, the
+    string shown escaped, exit 2, nothing written."""
+    (folder / "n.toml").write_text(f"[[job]]\n{job}\n")
+    proc = batch(folder, manifest="n.toml")
+    assert proc.returncode == 2 and proc.stdout == ""
+    assert proc.stderr.splitlines() == [proc.stderr.rstrip("\n")]
+    assert f"n.toml: {label}: " in proc.stderr and shown in proc.stderr
+    assert proc.stderr.rstrip("\n").isprintable()
+    assert not (folder / "o").exists()
+
+
+def test_a_glob_leaves_folders_out_and_refuses_a_pattern_of_folders_only(folder):
+    """``sub/**`` renders the meshes below ``sub`` (the folders it also matches are not
+    inputs); a pattern that matches folders only is refused before anything renders."""
+    (folder / "sub" / "deeper" / "empty").mkdir(parents=True)
+    shutil.copy(folder / "ball.obj", folder / "sub" / "deeper" / "b.obj")
+    shutil.copy(folder / "box.obj", folder / "sub" / "c.obj")
+    (folder / "g.toml").write_text('[[job]]\ninput = "sub/**"\noutput = "o/{model}.png"\n'
+                                   'resolution = [16, 16]\n')
+    proc = batch(folder, "--json", "--quiet", manifest="g.toml")
+    assert proc.returncode == 0, proc.stderr
+    assert sorted(p.name for p in (folder / "o").iterdir()) == ["b.png", "c.png"]
+    (folder / "g.toml").write_text('[[job]]\ninput = "sub/*/"\noutput = "p/{model}.png"\n')
+    proc = batch(folder, manifest="g.toml")
+    assert proc.returncode == 2 and proc.stderr.count("\n") == 1
+    assert "job[1].input: 'sub/*/' matches no file (only 1 folders)" in proc.stderr
+    assert not (folder / "p").exists()
+
+
+def test_a_texture_outside_the_root_is_not_a_file_the_render_reads(folder):
+    """An MTL inside the root whose ``map_Kd`` names a file outside it: textures are never
+    read (only found to exist), so the job renders; the library itself outside still
+    fails (``test_an_mtl_library_outside_the_root_fails_its_input``)."""
+    outside = folder.parent / f"{folder.name}-texture"
+    outside.mkdir()
+    (outside / "t.png").write_bytes(b"not read")
+    (folder / "m.mtl").write_text(f"newmtl red\nKd 1 0 0\nmap_Kd {outside / 't.png'}\n")
+    (folder / "red.obj").write_text("mtllib m.mtl\nusemtl red\n"
+                                    + (folder / "box.obj").read_text())
+    (folder / "t.toml").write_text('[[job]]\ninput = "red.obj"\noutput = "o/red.png"\n'
+                                   'resolution = [16, 16]\n')
+    proc = batch(folder, "--quiet", manifest="t.toml")
+    assert proc.returncode == 0, proc.stderr
+    assert (folder / "o" / "red.png").is_file()

@@ -368,7 +368,7 @@ BROKEN_SCENES = [
     ),
     ("[camera]\nview_up = [0, 0, 0]\n" + OBJECT, "[camera] view_up"),
     ('[camera]\nup = "W"\n' + OBJECT, "[camera] up"),
-    ('[camera]\nup = "+y"\n' + OBJECT, "[camera] up"),
+    ('[camera]\nup = "+w"\n' + OBJECT, "[camera] up"),
     ("[camera]\nazimuth = nan\n" + OBJECT, "[camera] azimuth"),
     ("[camera]\nelevation = -inf\n" + OBJECT, "[camera] elevation"),
     ("[camera]\nelevation = 1e400\n" + OBJECT, "[camera] elevation"),
@@ -736,3 +736,30 @@ def test_the_bundled_scenes_and_the_documented_example_are_within_the_limits() -
     for text in texts:
         assert reader.toml_depth(text, reader.MAX_SCENE_DEPTH) <= 5
         assert len(text.encode()) < reader.MAX_SCENE_BYTES // 100
+
+
+@pytest.mark.parametrize(("written", "stored"),
+                         [("z", "+Z"), ("+z", "+Z"), ("-y", "-Y"), ("x", "+X"), ("Z", "+Z")])
+def test_up_axis_letter_is_in_either_case_as_on_the_command_line(tmp_path: Path, written: str,
+                                                                 stored: str) -> None:
+    """``[camera] up = "z"`` is the axis ``--up z`` names (the command line's choices are
+    case-insensitive); other strings of the scene file stay case-sensitive."""
+    from polyshade_cli.cli.params import Choice
+    from polyshade_cli.scene import schema
+
+    touch(tmp_path / "m.ply")
+    text = f'[camera]\nup = "{written}"\n[[object]]\nmesh = "m.ply"\n'
+    assert load_scene(write(tmp_path / "a.toml", text)).camera.up == stored
+    assert Choice(schema.BY_NAME["up"].kind).convert(written, None, None) == stored
+    phong = '[render]\nshading = "Phong"\n[[object]]\nmesh = "m.ply"\n'
+    with pytest.raises(InputError, match=r'\[render\] shading: expected one of'):
+        load_scene(write(tmp_path / "b.toml", phong))
+
+
+@pytest.mark.parametrize("written", ["w", "zz", "+", "-", "+-z", "ｚ"])
+def test_an_up_axis_that_is_no_axis_is_refused_in_any_case(tmp_path: Path, written: str
+                                                           ) -> None:
+    touch(tmp_path / "m.ply")
+    text = f'[camera]\nup = "{written}"\n[[object]]\nmesh = "m.ply"\n'
+    with pytest.raises(InputError, match=r'\[camera\] up: expected one of "\+X"'):
+        load_scene(write(tmp_path / "a.toml", text))

@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import glob
 import os
+import re
 from collections.abc import Collection, Mapping
 from dataclasses import dataclass
 from pathlib import Path
@@ -24,8 +25,10 @@ from typing import Any
 
 from polyshade_cli.errors import InputError
 from polyshade_cli.scene import schema
+from polyshade_cli.scene.model import VIEW_NAME
 from polyshade_cli.scene.reader import (
     Invalid,
+    Reader,
     child_label,
     parse_toml,
     read_ambient,
@@ -44,6 +47,11 @@ BATCH_KEYS = ("shading", "turntable", "view", "camera", "light", "ambient")
 
 JOB_KEYS = ("input", "output")
 """The keys only a job has."""
+
+CONTROL_CHARACTER = re.compile(r"[\x00-\x1f\x7f-\x9f]")
+"""What no path, pattern or name of a manifest holds: C0 and C1 control characters and DEL
+(a NUL cannot reach a system call; the others make file names that no message shows
+plainly)."""
 
 
 @dataclass(frozen=True)
@@ -112,7 +120,7 @@ def read_settings(value: object, where: str, methods: Collection[str],
         settings["turntable"] = reader_of(kind, methods)(table["turntable"],
                                                          child_label(where, "turntable"))
     if "view" in table:
-        settings["view"] = read_names(table["view"], child_label(where, "view"), None)
+        settings["view"] = read_names(table["view"], child_label(where, "view"), read_view)
     if "camera" in table:
         camera_keys = schema.in_file("camera")
         got = read_fields(table["camera"], child_label(where, "camera"),
@@ -132,16 +140,37 @@ def read_settings(value: object, where: str, methods: Collection[str],
     return settings
 
 
-def read_names(value: object, label: str, options: tuple[str, ...] | None
+def read_names(value: object, label: str, options: tuple[str, ...] | Reader
                ) -> tuple[str, ...]:
-    """One name or an array of them (each one of ``options`` unless None), in order."""
+    """One name or an array of them (each one of ``options``, or as ``options`` reads it),
+    in order."""
     items = value if isinstance(value, list) else [value]
     if not items:
         raise Invalid(f"{label}: expected a name or a non-empty array of names")
-    read = (read_string if options is None
+    read = (options if callable(options)
             else lambda item, where: read_choice(item, where, options))
     return tuple(dict.fromkeys(read(item, f"{label}[{i}]" if isinstance(value, list)
                                     else label) for i, item in enumerate(items, 1)))
+
+
+def read_path(value: object, label: str) -> str:
+    """A path or a glob pattern of the manifest: a non-empty string without control
+    characters (``CONTROL_CHARACTER``), the first one shown escaped."""
+    text = read_string(value, label)
+    found = CONTROL_CHARACTER.search(text)
+    if found:
+        raise Invalid(f"{label}: {text!r}: a control character (U+{ord(found.group()):04X}) "
+                      "in a path")
+    return text
+
+
+def read_view(value: object, label: str) -> str:
+    """A view's name, as ``--view`` takes it (``model.VIEW_NAME``)."""
+    if not isinstance(value, str) or not re.fullmatch(VIEW_NAME, value):
+        shown = repr(value) if isinstance(value, str) else f"a {type(value).__name__}"
+        raise Invalid(f"{label}: expected a view name (letters, digits, '_', '.', '-'; at "
+                      f"most 64, not starting with '.' or '-'), got {shown}")
+    return value
 
 
 def read_job(value: object, where: str, defaults: dict[str, Any],
@@ -159,12 +188,12 @@ def read_job(value: object, where: str, defaults: dict[str, Any],
     settings.pop("camera", None)
     settings.update(camera)
     shadings = settings.pop("shading", ())
-    patterns = read_names(table["input"], child_label(where, "input"), None)
+    patterns = read_names(table["input"], child_label(where, "input"), read_path)
     inputs = tuple(path for k, pattern in enumerate(patterns, 1)
                    for path in resolve_inputs(pattern, child_label(where, "input")
                                               + (f"[{k}]" if len(patterns) > 1 else ""),
                                               folder, root, allow_outside))
-    output = read_string(table["output"], child_label(where, "output"))
+    output = read_path(table["output"], child_label(where, "output"))
     check_inside(output, child_label(where, "output"), folder, root, allow_outside)
     return Job(label=where, inputs=inputs, output=str(folder / output), given=settings,
                shadings=shadings)
@@ -173,12 +202,17 @@ def read_job(value: object, where: str, defaults: dict[str, Any],
 def resolve_inputs(pattern: str, label: str, folder: Path, root: Path,
                    allow_outside: bool) -> list[str]:
     """The files an ``input`` names, relative to ``folder``: itself, or a glob pattern's
-    matches in sorted order; each must exist and lie inside ``root``."""
+    matches in sorted order, folders left out (``meshes/**`` is the files below
+    ``meshes``); each must exist and lie inside ``root``. A pattern that matches folders
+    only is refused."""
     check_inside(pattern, label, folder, root, allow_outside)
     if glob.has_magic(pattern):
-        found = sorted(glob.glob(str(folder / pattern), recursive=True))
+        # joined as text: a Path would drop the trailing / of a folders-only pattern
+        matches = sorted(glob.glob(os.path.join(folder, pattern), recursive=True))
+        found = [path for path in matches if not os.path.isdir(path)]
         if not found:
-            raise Invalid(f"{label}: {pattern!r} matches no file")
+            only = f" (only {len(matches):,} folders)" if matches else ""
+            raise Invalid(f"{label}: {pattern!r} matches no file{only}")
     else:
         found = [str(folder / pattern)]
         if not os.path.isfile(found[0]):
@@ -192,11 +226,12 @@ def resolve_inputs(pattern: str, label: str, folder: Path, root: Path,
 
 def check_read_inside(meshes: Mapping[Path, Any], root: Path | None) -> None:
     """Refuse meshes (loaded, by path) that read a file outside ``root`` (an OBJ's MTL
-    library), unless ``root`` is None (outside paths allowed): an ``InputError``."""
+    library: ``MeshData.libraries``; the texture files an MTL names are never read), unless
+    ``root`` is None (outside paths allowed): an ``InputError``."""
     if root is None:
         return
     for path, mesh in meshes.items():
-        for source in mesh.sources:
+        for source in mesh.libraries:
             if not Path(os.path.realpath(source)).is_relative_to(root):
                 raise InputError(f"{path}: it reads {str(source)!r}, outside {str(root)!r} "
                                  "(--allow-outside allows it)")

@@ -62,6 +62,10 @@ class MeshData:
         The other files the reading depended on: an OBJ's material libraries that were read
         and the existing texture files their used materials reference (paths beside
         ``path``'s, in the order met), for ``--depfile``.
+    libraries : tuple of Path
+        The material libraries of ``sources``: the files besides ``path`` whose contents
+        the reading used (a texture file is only found to exist; it is never read), which
+        a batch keeps inside its root (``manifest.check_read_inside``).
     """
 
     path: Path
@@ -74,3 +78,4 @@ class MeshData:
     materials: tuple[FileMaterial, ...] = ()
     warnings: tuple[str, ...] = ()
     sources: tuple[Path, ...] = ()
+    libraries: tuple[Path, ...] = ()

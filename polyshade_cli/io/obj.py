@@ -107,7 +107,7 @@ def read_obj(path: Path, raw: bytes) -> MeshData:
                                           (at[V], at[VT], at[VN]))
     warnings: list[str] = []
     sources: list[Path] = []
-    kd, terms = _material_terms(path, libraries, materials, warnings, sources)
+    kd, terms, read = _material_terms(path, libraries, materials, warnings, sources)
     use_colors = any(name in kd for name in materials)
     has_normals = bool((corner_vn >= 0).any())
     corner_mtl = (_corner_materials(switches, corner_line) if use_colors or terms
@@ -132,7 +132,8 @@ def read_obj(path: Path, raw: bytes) -> MeshData:
         colors=colors,
         polygons=polygon_of_triangles(sizes), face_materials=face_materials,
         materials=file_materials,
-        warnings=tuple(warnings), sources=tuple(dict.fromkeys(sources)))
+        warnings=tuple(warnings), sources=tuple(dict.fromkeys(sources)),
+        libraries=tuple(dict.fromkeys(read)))
 
 
 def _decoded(path: Path, raw: bytes) -> str:
@@ -464,25 +465,26 @@ def _distinct_triples(a: np.ndarray, b: np.ndarray, c: np.ndarray
 
 def _material_terms(path: Path, libraries: list[str], used: dict[str, int],
                     warnings: list[str], sources: list[Path]
-                    ) -> tuple[dict[str, tuple[float, float, float]], dict[str, dict]]:
+                    ) -> tuple[dict[str, tuple[float, float, float]], dict[str, dict],
+                               list[Path]]:
     """``Kd`` of the ``used`` materials in the OBJ's ``libraries`` (resolved against its
-    folder), by name, and the ``Material`` fields their ``Ka``, ``Ks`` and ``Ns`` give
-    (``_material_fields``), by name. A library that is missing or not a regular file,
-    texture maps, bad values (one line per library and problem, naming the materials),
-    materials defined twice and used materials no library defines become ``warnings``
-    (appended to); the libraries read and the existing texture files they reference are
+    folder), by name, the ``Material`` fields their ``Ka``, ``Ks`` and ``Ns`` give
+    (``_material_fields``), by name, and the libraries read. A library that is missing or
+    not a regular file, texture maps, bad values (one line per library and problem, naming
+    the materials), materials defined twice and used materials no library defines become
+    ``warnings`` (appended to); the libraries read and the existing texture files they reference are
     appended to ``sources``."""
     kd: dict[str, tuple[float, float, float]] = {}
     terms: dict[str, dict] = {}
     textures: set[str] = set()
     defined: set[str] = set()
     problems: dict[tuple[Path, str], dict[str, None]] = {}
-    read_any = False
+    read: list[Path] = []
     for name in libraries:
         library = path.parent / name
         text = _library_text(path, name, library, warnings)
         if text is not None:
-            read_any = True
+            read.append(library)
             sources.append(library)
             textures |= _read_library(library, text, used, kd, terms, defined, problems,
                                       sources)
@@ -491,13 +493,13 @@ def _material_terms(path: Path, libraries: list[str], used: dict[str, int],
     if textures:
         warnings.append(f"{path}: texture maps are not applied ({', '.join(sorted(textures))})")
     undefined = [m for m in used if m not in defined]
-    if read_any and undefined:
+    if read and undefined:
         warnings.append(f"{path}: no material library defines "
                         f"{_listed(undefined, 'material')}; the scene's material is used")
     missing = [m for m in used if m in defined and m not in kd]
     if kd and missing:
         warnings.append(f"{path}: materials without a Kd colour: {', '.join(missing)}")
-    return kd, terms
+    return kd, terms, read
 
 
 def _listed(names: list[str], noun: str, shown: int = 5) -> str:

@@ -8,8 +8,12 @@ before (and refuses what it cannot read).
 
 The text is split as trimesh splits it: ``#`` starts a comment, blank lines are skipped,
 the rows start after the first ``OFF`` (so ``COFF``, ``NOFF`` and the like are read too, and
-the counts may follow the keyword on its line). A face row is its vertex count ``n`` >= 3,
-``n`` indices and an optional colour of 1 (a colour map index), 3 or 4 numbers.
+the counts may follow the keyword on its line). A vertex row is the numbers its keyword's
+prefix gives (Geomview's ``[ST][C][N]OFF``): x y z, then a normal (``N``: 3), a colour
+(``C``: RGB or RGBA, 3 or 4) and texture coordinates (``ST``: 2); trimesh reads the first
+three, and a 4-dimensional (``4OFF``) or ``nOFF`` file, which it would misread, is refused.
+A face row is its vertex count ``n`` >= 3, ``n`` indices and an optional colour of 1 (a
+colour map index), 3 or 4 numbers.
 """
 
 from __future__ import annotations
@@ -22,6 +26,8 @@ from polyshade_cli.errors import InputError
 KEYWORD = re.compile("(COFF|OFF)")  # trimesh's split, the first occurrence in the text
 INTEGER = re.compile(r"[+-]?[0-9]{1,18}")  # within int64 (and int()'s digit limit)
 COLOUR_WORDS = (0, 1, 3, 4)  # after a face's indices: none, a colour map index, RGB, RGBA
+PREFIX = re.compile("(ST)?(C)?(N)?")  # the keyword's prefixes whose vertex rows are read
+PREFIX_LETTERS = re.compile("[A-Za-z0-9]*$")  # a prefix is what the keyword's word begins with
 
 
 def check_off(path: Path, raw: bytes) -> None:
@@ -44,10 +50,10 @@ def check_off(path: Path, raw: bytes) -> None:
     """
     if b"\0" in raw:
         raise InputError(f"{path}: binary data (NUL bytes), not a text OFF file")
-    rows = _rows(raw.decode("latin-1"))
-    if rows is None or not rows:
+    found = _rows(raw.decode("latin-1"))
+    if found is None or not found[1]:
         return
-    (line, words), body = rows[0], rows[1:]
+    keyword, ((line, words), *body) = found
     counts = _counts(path, line, words)
     if counts is None:
         return
@@ -55,6 +61,11 @@ def check_off(path: Path, raw: bytes) -> None:
     if len(body) < vertices + faces:  # rows are not typed: which ones are missing is unsaid
         raise InputError(f"{path}: header declares {vertices} vertices and {faces} faces "
                          f"({vertices + faces} rows), file has {len(body)} rows")
+    sizes, shown = _vertex_sizes(path, keyword)
+    for line, words in body[:vertices]:
+        if len(words) not in sizes:
+            raise InputError(f"{path}: line {line}: vertex row of {len(words)} numbers, "
+                             f"expected {shown}")
     for row in body[vertices:vertices + faces]:
         _check_face(path, *row)
     if len(body) > vertices + faces:
@@ -62,22 +73,40 @@ def check_off(path: Path, raw: bytes) -> None:
                          f"declares ({vertices} vertices and {faces} faces)")
 
 
-def _rows(text: str) -> list[tuple[int, list[str]]] | None:
-    """The rows after the ``OFF`` keyword of the OFF ``text``: (1-based line number, words)
-    of each line that holds anything but a comment, or None without the keyword."""
+def _rows(text: str) -> tuple[str, list[tuple[int, list[str]]]] | None:
+    """The keyword (``OFF``, ``COFF``, ``NOFF``... with its prefix) of the OFF ``text`` and
+    the rows after it: (1-based line number, words) of each line that holds anything but a
+    comment; None without the keyword."""
     rows: list[tuple[int, list[str]]] = []
-    found = False
+    keyword = None
     for number, line in enumerate(text.splitlines(), start=1):
         content = line.partition("#")[0]
-        if not found:
+        if keyword is None:
             match = KEYWORD.search(content)
             if match is None:
                 continue
-            found, content = True, content[match.end():]
+            prefix = PREFIX_LETTERS.search(content[:match.start()]).group()
+            keyword, content = prefix + match.group(), content[match.end():]
         words = content.split()
         if words:
             rows.append((number, words))
-    return rows if found else None
+    return None if keyword is None else (keyword, rows)
+
+
+def _vertex_sizes(path: Path, keyword: str) -> tuple[tuple[int, ...], str]:
+    """How many numbers a vertex row of a file of ``keyword`` holds, and what they are (for
+    messages); an ``InputError`` for the keywords trimesh would misread (``4OFF``,
+    ``nOFF``)."""
+    prefixes = PREFIX.fullmatch(keyword[:-3])
+    if prefixes is None:
+        raise InputError(f"{path}: {keyword[:40]!r}: only OFF files of 3 dimensions are read "
+                         "(OFF, with prefixes ST, C and N)")
+    texture, colour, normal = (bool(group) for group in prefixes.groups())
+    parts = ["x y z", *["a normal"] * normal, *["a colour of 3 or 4"] * colour,
+             *["s t"] * texture]
+    base = 3 + 3 * normal + 2 * texture
+    sizes = (base + 3, base + 4) if colour else (base,)
+    return sizes, f"{' or '.join(map(str, sizes))} ({keyword}: {', '.join(parts)})"
 
 
 def _counts(path: Path, line: int, words: list[str]) -> tuple[int, int] | None:

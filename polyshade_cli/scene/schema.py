@@ -105,17 +105,19 @@ class Resolution(NamedTuple):
 
 
 class Choice(NamedTuple):
-    """One of ``options``. The command line compares case-insensitively; scene files exactly.
-    ``signs`` lets an axis leave out its ``+`` (``Y`` for ``+Y``)."""
+    """One of ``options``. The command line compares case-insensitively; scene files exactly,
+    except an axis (``signs``): its letter in either case, its ``+`` left out or not (``y``
+    and ``Y`` for ``+Y``), as on the command line."""
 
     options: tuple[str, ...]
     signs: bool = False
 
     def normalize(self, text: str) -> str:
         """``text`` as it is compared with the options."""
-        if self.signs and not text.startswith(("+", "-")):
-            return "+" + text
-        return text
+        if not self.signs:
+            return text
+        text = text.upper()
+        return text if text.startswith(("+", "-")) else "+" + text
 
 
 class Method(NamedTuple):
