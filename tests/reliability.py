@@ -159,6 +159,39 @@ def depfile_naming(mesh: str, output: str = "out.png") -> Callable[[Path], list[
     return build
 
 
+def manifest_job(job: str, *folders: str) -> Callable[[Path], list[str]]:
+    """A manifest ``m.toml`` of one ``[[job]]`` of the lines ``job`` beside a triangle
+    ``t.obj`` and the empty ``folders``."""
+    def build(folder: Path) -> list[str]:
+        (folder / "t.obj").write_text(TRIANGLE)
+        for name in folders:
+            (folder / name).mkdir()
+        (folder / "m.toml").write_text(f"[[job]]\nresolution = [8, 8]\n{job}\n")
+        return [str(folder / "m.toml")]
+    return build
+
+
+def truncated_png(folder: Path) -> list[str]:
+    """A render of a triangle (a PNG) and its first 60 bytes, whose end libpng also
+    reports on file descriptor 2 (not seen here: ``test_compare.py`` checks it)."""
+    (folder / "t.obj").write_text(TRIANGLE)
+    run_cli("render", str(folder / "t.obj"), "-o", str(folder / "a.png"), "--resolution",
+            "8,8", "--quiet")
+    (folder / "cut.png").write_bytes((folder / "a.png").read_bytes()[:60])
+    return [str(folder / "a.png"), str(folder / "cut.png")]
+
+
+def texture_outside(folder: Path) -> list[str]:
+    """A manifest in ``root/`` whose OBJ's MTL names a texture in the folder above."""
+    (folder / "root").mkdir()
+    (folder / "t.png").write_bytes(b"never read")
+    (folder / "root" / "m.mtl").write_text("newmtl red\nKd 1 0 0\nmap_Kd ../t.png\n")
+    (folder / "root" / "t.obj").write_text("mtllib m.mtl\nusemtl red\n" + TRIANGLE)
+    (folder / "root" / "m.toml").write_text('[[job]]\ninput = "t.obj"\noutput = "o.png"\n'
+                                            "resolution = [8, 8]\n")
+    return [str(folder / "root" / "m.toml"), "--quiet"]
+
+
 def fifo(folder: Path) -> Path:
     os.mkfifo(folder / "pipe.ply")
     return folder / "pipe.ply"
@@ -181,6 +214,9 @@ QUIET, OBJ_INDICES, OFF_ROWS = ("library warnings and log lines while loading",
                                 "OFF rows against the counts line")
 BATCH = "batches: templates, views, depfiles"
 DEPFILE_NAMES = "depfiles: names GNU make reads"
+FOREIGN, REFUSED, VALUES = ("internal errors and foreign lines (issue 24)",
+                            "accepted what should be refused (issue 24)",
+                            "one value, one meaning (issue 24)")
 XYZ_ROWS = "0 0 0\n1 0 0\n0 1 0\n"
 NOT_INTEGERS = "values of face index are not int integers"  # read_ply checks them first
 COLOUR_PLY = PLY_HEADER.format(fmt="ascii", nv=4, nf=1).replace(
@@ -482,6 +518,27 @@ CASES = [
          "'=' would make a variable assignment"),
     Case(DEPFILE_NAMES, "a tab in the output's name with --depfile",
          depfile_naming("t.obj", "a\tb.png"), 2, "'\\t': a control character"),
+    Case(FOREIGN, "a NUL in a manifest's output path", manifest_job(
+        'input = "t.obj"\noutput = "o\\u0000.png"'), 2,
+         r"job[1].output: 'o\x00.png': a control character (U+0000) in a path",
+         command="batch"),
+    Case(FOREIGN, "a truncated PNG", truncated_png, 2, "cut.png: cannot read image: ",
+         command="compare"),
+    Case(REFUSED, "--threshold nan", lambda folder: [*truncated_png(folder)[:1] * 2,
+                                                     "--threshold", "nan"], 2,
+         "--threshold", command="compare"),
+    Case(REFUSED, "a glob that matches folders only", manifest_job(
+        'input = "*/"\noutput = "o/{model}.png"', "sub"), 2,
+         "job[1].input: '*/' matches no file, only 1 folder", command="batch"),
+    Case(REFUSED, "a manifest view name --view refuses", manifest_job(
+        'input = "t.obj"\noutput = "o/{view}.png"\nview = "a b"'), 2,
+         "job[1].view: expected a view name", command="batch"),
+    Case(REFUSED, "an MTL's map_Kd outside the manifest's folder (textures are never read)",
+         texture_outside, 0, command="batch"),
+    Case(REFUSED, "OFF vertex row with an extra number",
+         text_file("x.off", "OFF\n3 1 0\n0 0 0 7\n1 0 0\n0 1 0\n3 0 1 2\n"), 2,
+         "line 3: vertex row of 4 numbers, expected 3 (OFF: x y z)"),
+    Case(VALUES, "[camera] up = \"z\" (as --up z)", scene_file('[camera]\nup = "z"'), 0),
 ]
 
 

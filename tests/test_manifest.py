@@ -400,7 +400,7 @@ def test_a_glob_leaves_folders_out_and_refuses_a_pattern_of_folders_only(folder)
     (folder / "g.toml").write_text('[[job]]\ninput = "sub/*/"\noutput = "p/{model}.png"\n')
     proc = batch(folder, manifest="g.toml")
     assert proc.returncode == 2 and proc.stderr.count("\n") == 1
-    assert "job[1].input: 'sub/*/' matches no file (only 1 folders)" in proc.stderr
+    assert "job[1].input: 'sub/*/' matches no file, only 1 folder" in proc.stderr
     assert not (folder / "p").exists()
 
 

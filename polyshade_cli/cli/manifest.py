@@ -211,7 +211,8 @@ def resolve_inputs(pattern: str, label: str, folder: Path, root: Path,
         matches = sorted(glob.glob(os.path.join(folder, pattern), recursive=True))
         found = [path for path in matches if not os.path.isdir(path)]
         if not found:
-            only = f" (only {len(matches):,} folders)" if matches else ""
+            only = (f", only {len(matches):,} folder{'s' * (len(matches) > 1)}" if matches
+                    else "")
             raise Invalid(f"{label}: {pattern!r} matches no file{only}")
     else:
         found = [str(folder / pattern)]
