@@ -300,9 +300,13 @@ class LevelsImage:
 
 def _interlaced_png(path: Path) -> bool:
     """Whether the PNG at ``path`` is interlaced (Adam7), which its decoder reads whole:
-    the interlace byte of its IHDR chunk, which a PNG starts with."""
-    with open(path, "rb") as file:
-        head = file.read(29)
+    the interlace byte of its IHDR chunk, which a PNG starts with (False if it can no
+    longer be read: its pixels will not be either)."""
+    try:
+        with open(path, "rb") as file:
+            head = file.read(29)
+    except OSError:
+        return False
     return len(head) == 29 and head[12:16] == b"IHDR" and head[28] == 1
 
 
