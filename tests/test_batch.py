@@ -549,3 +549,38 @@ def test_the_progress_bar_is_drawn_on_a_terminal_only_and_not_with_quiet(tmp_pat
                            capture_output=True, text=True, timeout=120)
     assert "polyshade [" not in piped.stderr and "\r" not in piped.stderr
     assert piped.stderr.count("wrote ") == 3
+
+
+def test_repeated_warnings_of_one_kind_are_counted_in_one_line(tmp_path, meshes):
+    """An OBJ naming 50 missing material libraries: the first three warnings in full and one
+    line counting the other 47; --json keeps all 50."""
+    names = [f"m{k}.mtl" for k in range(50)]
+    obj = tmp_path / "many.obj"
+    obj.write_text("".join(f"mtllib {name}\n" for name in names) + meshes[1].read_text())
+    proc = run_cli("render", str(obj), "-o", str(tmp_path / "a.png"), *SMALL, "--json")
+    assert proc.returncode == 0
+    lines = [line for line in proc.stderr.splitlines() if line.startswith("polyshade: ")]
+    assert lines == [*(f"polyshade: warning: {obj}: material library {name} not found; "
+                       "using the scene's material" for name in names[:3]),
+                     "polyshade: warning: ... and 47 more: missing material library"]
+    assert len(json.loads(proc.stdout)["warnings"]) == 50
+
+
+def test_warning_lines_count_only_what_one_more_line_would_save():
+    """Four warnings of a kind are printed in full; five give three and a count; kinds are
+    counted apart, each in the order it first appears."""
+    from polyshade_cli.cli.reports import warning_lines
+
+    def missing(k):
+        return f"a{k}.obj: material library m{k}.mtl not found; using the scene's material"
+
+    def wound(k):
+        return f"b{k}.obj: {k + 10:,} edges are wound inconsistently (...)"
+
+    assert len(warning_lines([missing(k) for k in range(4)])) == 4
+    lines = warning_lines([missing(0), wound(0), *(missing(k) for k in range(1, 5)),
+                           *(wound(k) for k in range(1, 1002))])
+    assert lines == [*(f"polyshade: warning: {missing(k)}" for k in range(3)),
+                     "polyshade: warning: ... and 2 more: missing material library",
+                     *(f"polyshade: warning: {wound(k)}" for k in range(3)),
+                     "polyshade: warning: ... and 999 more: inconsistently wound edges"]

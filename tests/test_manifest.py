@@ -419,3 +419,116 @@ def test_a_texture_outside_the_root_is_not_a_file_the_render_reads(folder):
     proc = batch(folder, "--quiet", manifest="t.toml")
     assert proc.returncode == 0, proc.stderr
     assert (folder / "o" / "red.png").is_file()
+
+
+@pytest.mark.parametrize("where", ["job", "defaults"])
+def test_a_tolerance_that_no_method_of_the_job_takes_is_refused(folder, where):
+    """``tolerance`` (its own or from [defaults]) on a job of Phong alone is refused at
+    planning as ``render --tolerance`` is: one line naming the manifest, the job and the
+    key, nothing written; with auto it renders. Other such settings are warnings."""
+    table = {"job": "[[job]]\n", "defaults": "[defaults]\ntolerance = 2\n[[job]]\n"}[where]
+    own = "tolerance = 2\n" if where == "job" else ""
+    (folder / "t.toml").write_text(f'{table}input = "ball.obj"\noutput = "o/a.png"\n'
+                                   f'resolution = [8, 8]\nshading = "phong"\n{own}')
+    proc = batch(folder, manifest="t.toml")
+    assert proc.returncode == 2 and proc.stderr.count("\n") == 1
+    assert "t.toml: job[1]: tolerance: applies to " in proc.stderr
+    assert not (folder / "o").exists()
+    (folder / "t.toml").write_text((folder / "t.toml").read_text().replace('"phong"', '"auto"'))
+    assert batch(folder, "--quiet", manifest="t.toml").returncode == 0
+    (folder / "w.toml").write_text('[[job]]\ninput = "ball.obj"\noutput = "o/b.png"\n'
+                                   'resolution = [8, 8]\nfps_eval = "direct"\n')
+    proc = batch(folder, "--json", manifest="w.toml")
+    warning = (f"{folder / 'w.toml'}: job[1]: fps_eval: ignored, it applies to shading "
+               "fast-phong only")
+    assert proc.returncode == 0 and f"polyshade: warning: {warning}" in proc.stderr
+    assert json.loads(proc.stdout)["warnings"] == [warning]
+
+
+@pytest.mark.parametrize("order", [("a.png", "a.png/b.png"), ("a.png/b.png", "a.png")])
+def test_a_file_that_another_job_needs_as_a_folder_is_refused_at_planning(folder, order):
+    """``new/a.png`` of one job and ``new/a.png/b.png`` of another: one line at planning
+    (exit 2) naming both files and both jobs, nothing made."""
+    (folder / "c.toml").write_text("".join(f'[[job]]\ninput = "ball.obj"\noutput = "new/{o}"\n'
+                                           'resolution = [8, 8]\n' for o in order))
+    proc = batch(folder, manifest="c.toml")
+    assert proc.returncode == 2 and proc.stderr.count("\n") == 1
+    upper, lower = (1, 2) if order[0] == "a.png" else (2, 1)
+    assert (f"{folder / 'new' / 'a.png'} of job[{upper}] would be both a file and the "
+            f"folder of {folder / 'new' / 'a.png' / 'b.png'} of job[{lower}]") in proc.stderr
+    assert not (folder / "new").exists()
+
+
+def test_max_pixels_and_max_samples_bound_a_batch_and_lift_it(folder):
+    """A job over the default --max-samples is refused at planning, naming the option
+    that lifts it, which batch takes as render does."""
+    (folder / "s.toml").write_text('[[job]]\ninput = "ball.obj"\noutput = "o/a.png"\n'
+                                   'resolution = [64, 64]\nsamples = 4\n')
+    proc = batch(folder, "--max-samples", "65535", manifest="s.toml")
+    assert proc.returncode == 2 and "s.toml: job[1]: " in proc.stderr
+    assert "more than --max-samples 65,535" in proc.stderr and not (folder / "o").exists()
+    proc = batch(folder, "--max-pixels", "4095", manifest="s.toml")
+    assert proc.returncode == 2 and "more than --max-pixels 4,095" in proc.stderr
+    assert batch(folder, "--max-samples", "65536", "--quiet", manifest="s.toml"
+                 ).returncode == 0
+
+
+def planning_seconds(folder: Path, name: str, manifest: str) -> float:
+    """The least wall time of three ``batch`` runs of ``manifest`` (which ends in a
+    collision: refused once planned, nothing rendered)."""
+    (folder / name).write_text(manifest)
+    times = []
+    for _ in range(3):
+        start = time.perf_counter()
+        proc = batch(folder, manifest=name)
+        times.append(time.perf_counter() - start)
+        assert proc.returncode == 2 and "would both write" in proc.stderr
+    return min(times)
+
+
+@pytest.mark.parametrize("shape", ["views", "jobs"])
+def test_planning_time_grows_linearly_with_the_images(folder, shape):
+    """Ten times the images (4 inputs x 4 shadings x views, or one-image jobs) take about
+    ten times as long to plan, not a hundred (a realpath or a scan of the plan per image):
+    the ratio is checked against 30, far from both. A collision at the end stops each run
+    once it is planned."""
+    for k in range(4):
+        shutil.copy(folder / "ball.obj", folder / f"m{k}.obj")
+
+    def manifest(n: int) -> str:
+        if shape == "views":
+            return ('[[job]]\ninput = "m*.obj"\noutput = "o/{model}-{shading}-{view}.png"\n'
+                    'shading = ["flat", "gouraud", "phong", "fast-phong"]\n'
+                    f'turntable = {n // 16}\n[[job]]\ninput = "m0.obj"\n'
+                    f'output = "o/m3-fast-phong-{n // 16 - 1}.png"\n')
+        return "".join(f'[[job]]\ninput = "m{k % 4}.obj"\noutput = "o/{k}.png"\n'
+                       for k in [*range(n // 10), n // 10 - 1])
+
+    small = planning_seconds(folder, "small.toml", manifest(2000))
+    large = planning_seconds(folder, "large.toml", manifest(20000))
+    assert large < 30 * small, (small, large)
+
+
+def test_planning_resolves_and_stats_each_folder_not_each_image(folder, monkeypatch):
+    """Planning 4 inputs x 4 shadings x 125 views (2,000 images in one folder, refused by a
+    collision at the end) calls realpath and stat a few times per input and folder: not
+    per image (a realpath costs 0.3 ms, which made 360,000 images take 109 s)."""
+    for k in range(4):
+        shutil.copy(folder / "ball.obj", folder / f"m{k}.obj")
+    (folder / "v.toml").write_text(
+        '[[job]]\ninput = "m*.obj"\noutput = "o/{model}-{shading}-{view}.png"\n'
+        'shading = ["flat", "gouraud", "phong", "fast-phong"]\nturntable = 125\n'
+        '[[job]]\ninput = "m0.obj"\noutput = "o/m3-fast-phong-124.png"\n')
+    calls = {"realpath": 0, "stat": 0}
+
+    def counted(name, function):
+        def call(*args, **kwargs):
+            calls[name] += 1
+            return function(*args, **kwargs)
+        return call
+
+    monkeypatch.setattr(os.path, "realpath", counted("realpath", os.path.realpath))
+    monkeypatch.setattr(os, "stat", counted("stat", os.stat))
+    proc = batch(folder, manifest="v.toml")
+    assert proc.returncode == 2 and "would both write" in proc.stderr
+    assert calls["realpath"] < 100 and calls["stat"] < 100, calls

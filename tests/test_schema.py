@@ -294,3 +294,38 @@ def test_background_on_the_command_line_overrides_a_transparent_scene(tmp_path, 
                      "--quiet"])[0] == 0
     pixels = read_pixels(out)
     assert pixels.shape == (12, 16, 3) and tuple(pixels[0, 0]) == (255, 0, 0)
+
+
+@pytest.mark.parametrize("source", ["flags", "scene"])
+def test_max_samples_bounds_a_renders_work_from_the_flags_or_a_scene_file(tmp_path, sphere,
+                                                                          source):
+    """Pixels x N x N samples over --max-samples is refused up front (exit 2, one line naming
+    the option, nothing written), whether --samples and --resolution come from the command
+    line or a scene file; the bound is inclusive, and raising it renders."""
+    if source == "flags":
+        args = [str(sphere), "--samples", "4", "--resolution", "64,64"]
+    else:
+        scene = tmp_path / "s.toml"
+        scene.write_text(f'[render]\nsamples = 4\nresolution = [64, 64]\n'
+                         f'[[object]]\nmesh = "{sphere.as_posix()}"\n')
+        args = [str(scene)]
+    out = tmp_path / "a.png"
+    samples = 64 * 64 * 4 * 4
+    code, err, _ = run_main(["render", *args, "-o", str(out), "--max-samples",
+                             str(samples - 1)])
+    assert code == 2 and err.count("\n") == 1 and not out.exists()
+    assert f"64x64 pixels of 4x4 samples is {samples:,} samples, more than --max-samples" in err
+    code, err, _ = run_main(["render", *args, "-o", str(out), "--max-samples", str(samples),
+                             "--quiet"])
+    assert code == 0 and out.exists()
+
+
+def test_the_default_max_samples_refuses_16x16_samples_at_4096x4096(tmp_path, sphere):
+    """The fuzz campaign's render (4.3 G samples, minutes of work) is refused at once by
+    default; the largest image --max-pixels allows at 2 x 2 samples is not."""
+    bound = schema.BY_NAME["max_samples"].default
+    assert bound == schema.BY_NAME["max_pixels"].default * 2 * 2
+    code, err, _ = run_main(["render", str(sphere), "-o", str(tmp_path / "a.png"),
+                             "--samples", "16", "--resolution", "4096,4096"])
+    assert code == 2 and f"--max-samples {bound:,}" in err
+    assert not (tmp_path / "a.png").exists()

@@ -13,7 +13,7 @@ import os
 import sys
 import time
 import traceback
-from collections.abc import Callable
+from collections.abc import Callable, Collection
 from dataclasses import replace
 from itertools import groupby
 from pathlib import Path
@@ -26,6 +26,7 @@ from polyshade_cli.cli.batch import WrittenImage, render_planned
 from polyshade_cli.cli.compare import check_heat_map, compare_images, finite_threshold
 from polyshade_cli.cli.depfile import check_depfile_paths, files_found, write_depfile
 from polyshade_cli.cli.guards import (
+    Limits,
     check_memory,
     check_pixels,
     ignored_method_options,
@@ -35,9 +36,9 @@ from polyshade_cli.cli.guards import (
 from polyshade_cli.cli.info import mesh_report, report_lines
 from polyshade_cli.cli.manifest import Job, check_read_inside, read_manifest
 from polyshade_cli.cli.params import FloatRange, schema_options
-from polyshade_cli.cli.plan import PlannedImage, parse_template, plan_images
+from polyshade_cli.cli.plan import PlannedImage, parse_template, plan_images, resolved
 from polyshade_cli.cli.progress import Progress
-from polyshade_cli.cli.reports import image_report, one_line, run_report
+from polyshade_cli.cli.reports import image_report, one_line, run_report, warning_lines
 from polyshade_cli.errors import (
     InputError,
     Interrupted,
@@ -49,7 +50,7 @@ from polyshade_cli.io.image import (
     JPEG_SUFFIXES,
     ImageEncoding,
     check_folder_takes_files,
-    check_output_path,
+    check_output_paths,
     check_writable_file,
     make_folder,
     write_image,
@@ -113,8 +114,9 @@ def render(ctx: click.Context, inputs: tuple[str, ...], output: tuple[str, ...],
     scenes = [replace(s, render=replace(s.render, threads=opts["threads"])) for s in scenes]
     plan = plan_images(inputs, scenes, given, shadings, template, opts["debug_methods"])
     depfile = opts["depfile"]
-    check_plan(plan, given, opts["max_pixels"], depfile)
-    ignored = ignored_method_options(given, [image.scene for image in plan], METHODS)
+    check_plan(plan, given, Limits(opts["max_pixels"], opts["max_samples"],
+                                   memory_available()), depfile)
+    ignored = ignored_method_options(given, distinct_settings(plan), METHODS)
     if given.get("turntable"):
         ignored += [f"--turntable: {src}: its [[view]] tables are not used (the turntable "
                     "turns its [camera])" for src, scene in zip(inputs, scenes, strict=True)
@@ -130,8 +132,9 @@ def render(ctx: click.Context, inputs: tuple[str, ...], output: tuple[str, ...],
     make_folders(plan, depfile)
     quiet = opts["quiet"]
     if not quiet:
-        for warning in [*ignored, *(w for mesh in meshes.values() for w in mesh.warnings)]:
-            click.echo(one_line(f"polyshade: warning: {warning}"), err=True)
+        for line in warning_lines([*ignored, *(w for mesh in meshes.values()
+                                               for w in mesh.warnings)]):
+            click.echo(line, err=True)
     records = []
     show_view = any(image.view != 0 for image in plan)
     with Progress(len(plan), sys.stderr, enabled=not quiet) as progress:
@@ -161,11 +164,12 @@ def render(ctx: click.Context, inputs: tuple[str, ...], output: tuple[str, ...],
               help="Render on the Dask cluster of this scheduler (tcp://HOST:PORT).")
 @click.option("--scheduler-file", type=click.Path(path_type=Path), default=None,
               help="Render on the Dask cluster whose scheduler wrote this file.")
+@schema_options(METHODS, ("max_pixels", "max_samples"))
 @click.option("--json", "as_json", is_flag=True, help="Print a JSON report on stdout.")
 @click.option("--quiet", "-q", is_flag=True, help="Print nothing but errors.")
 def batch(manifest: Path, force: bool, root: Path | None, allow_outside: bool,
           workers: int | None, scheduler: str | None, scheduler_file: Path | None,
-          as_json: bool, quiet: bool) -> None:
+          max_pixels: int, max_samples: int, as_json: bool, quiet: bool) -> None:
     """Render the jobs of MANIFEST (a TOML file: docs/batch.md): each job's inputs x
     shadings x views, as `polyshade render` would, skipping the images whose output is
     newer than every file they read (--force renders all), in this process or on a Dask
@@ -178,9 +182,17 @@ def batch(manifest: Path, force: bool, root: Path | None, allow_outside: bool,
         raise InputError(f"{clusters[0]}: cannot be combined with {clusters[1]}")
     jobs = read_manifest(manifest, METHODS, root, allow_outside)
     base = Path(os.path.realpath(root if root is not None else Path(manifest).parent))
-    plans = [plan_job(manifest, job, base, allow_outside) for job in jobs]
+    limits = Limits(max_pixels, max_samples, memory_available())
+    planned = [plan_job(manifest, job, base, allow_outside, limits) for job in jobs]
+    plans = [plan for plan, _ in planned]
     check_jobs_distinct(manifest, jobs, plans)
-    todo = [plan if force else [i for i in plan if not up_to_date(i)] for plan in plans]
+    ignored = [warning for _, warnings in planned for warning in warnings]
+    if not quiet:
+        for line in warning_lines(ignored):
+            click.echo(line, err=True)
+    mtimes: dict[str | Path, int] = {}
+    todo = [plan if force else [i for i in plan if not up_to_date(i, mtimes)]
+            for plan in plans]
     skipped = sum(len(p) for p in plans) - sum(len(p) for p in todo)
     records: list[dict] = []
     failed: list[str] = []
@@ -202,10 +214,15 @@ def batch(manifest: Path, force: bool, root: Path | None, allow_outside: bool,
                                 progress, quiet)
                     except InputError as error:
                         fail(job.label, error)
+    loaded = list(dict.fromkeys(w for r in records for w in r["warnings"]))
+    if not quiet:
+        for line in warning_lines(loaded):
+            click.echo(line, err=True)
     if as_json:
         click.echo(json.dumps({"images": len(records),
                                "outputs": [o for r in records for o in r["outputs"]],
                                "skipped": skipped, "failed": failed,
+                               "warnings": [*ignored, *loaded],
                                "wall_s": round(time.perf_counter() - start, 6),
                                "client_peak_rss_mb": round(peak_rss_mb(), 1),
                                "renders": records}))
@@ -258,12 +275,14 @@ def peak_rss_mb() -> float:
     return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
 
 
-def plan_job(manifest: Path, job: Job, root: Path, allow_outside: bool
-             ) -> list[PlannedImage]:
-    """The images of one manifest job, checked as ``render`` checks its plan, with its
-    scene files' meshes and its outputs inside ``root`` (unless ``allow_outside``); an
-    ``InputError`` names the manifest and the job. (An OBJ's MTL libraries are checked when
-    it is loaded: ``check_read_inside``.)"""
+def plan_job(manifest: Path, job: Job, root: Path, allow_outside: bool, limits: Limits
+             ) -> tuple[list[PlannedImage], list[str]]:
+    """The images of one manifest job, checked as ``render`` checks its plan (against
+    ``limits``), with its scene files' meshes and its outputs inside ``root`` (unless
+    ``allow_outside``), and the warnings of its settings that none of its methods takes
+    (``tolerance`` so is refused, as ``render --tolerance`` is); an ``InputError`` names the
+    manifest and the job. (An OBJ's MTL libraries are checked when it is loaded:
+    ``check_read_inside``.)"""
     try:
         scenes = [read_input(Path(src)) for src in job.inputs]
         scenes = [replace(s, render=replace(s.render, threads=1)) for s in scenes]
@@ -275,40 +294,71 @@ def plan_job(manifest: Path, job: Job, root: Path, allow_outside: bool
                                      f"{str(root)!r} (--allow-outside allows it)")
         plan = plan_images(job.inputs, scenes, dict(job.given), list(job.shadings),
                            parse_template(job.output))
-        for image in plan:
-            if not allow_outside and not Path(os.path.realpath(image.output)).is_relative_to(
-                    root):
-                raise InputError(f"output {image.output!r} leads outside {str(root)!r} "
-                                 "(--allow-outside allows it)")
-        check_plan(plan, dict(job.given), schema.BY_NAME["max_pixels"].default, None)
+        if not allow_outside:
+            check_outputs_inside(plan, root)
+        check_plan(plan, dict(job.given), limits, None)
+        ignored = ignored_method_options(job.given, distinct_settings(plan), METHODS,
+                                         manifest_key)
     except InputError as error:
         raise InputError(f"{manifest}: {job.label}: {error}") from None
-    return plan
+    return plan, [f"{manifest}: {job.label}: {warning}" for warning in ignored]
+
+
+def manifest_key(name: str) -> str:
+    """How a manifest names a setting: its scene-file key (``tolerance``, ``shading``)."""
+    return schema.BY_NAME[name].toml or name
+
+
+def check_outputs_inside(plan: list[PlannedImage], root: Path) -> None:
+    """Refuse an output whose folder, symlinks followed, lies outside ``root``."""
+    top = os.path.normcase(str(root))
+    folders: dict[str, str] = {}
+    for image in plan:
+        real = resolved(image.output, folders, os.path.realpath)
+        if real != top and not real.startswith(top.rstrip(os.sep) + os.sep):
+            raise InputError(f"output {image.output!r} leads outside {str(root)!r} "
+                             "(--allow-outside allows it)")
 
 
 def check_jobs_distinct(manifest: Path, jobs: list[Job], plans: list[list[PlannedImage]]
                         ) -> None:
-    """Refuse two jobs of the manifest that would write one file."""
-    first: dict[str, str] = {}
+    """Refuse two jobs of the manifest that would write one file (through a symlinked
+    folder too), or of which one would write a file where the other's images need a
+    folder."""
+    writers: dict[str, tuple[str, str]] = {}  # real path: (job, output)
+    folders: dict[str, str] = {}
     for job, plan in zip(jobs, plans, strict=True):
         for image in plan:
-            key = os.path.normcase(os.path.realpath(image.output))  # symlinks too
-            other = first.setdefault(key, job.label)
+            key = resolved(image.output, folders, os.path.realpath)
+            other, _ = writers.setdefault(key, (job.label, image.output))
             if other != job.label:
                 raise InputError(f"{manifest}: {other} and {job.label} would both write "
                                  f"{image.output}")
+    clash = file_above_a_file(writers)
+    if clash is not None:
+        (above, file), (below, other_file) = writers[clash[0]], writers[clash[1]]
+        raise InputError(f"{manifest}: {file} of {above} would be both a file and the "
+                         f"folder of {other_file} of {below}")
 
 
-def up_to_date(image: PlannedImage) -> bool:
+def up_to_date(image: PlannedImage, mtimes: dict[str | Path, int]) -> bool:
     """Whether the image's output is newer than every file it reads, as make decides:
-    its input and the meshes of its scene (a mesh's MTL and textures are not looked at)."""
+    its input and the meshes of its scene (a mesh's MTL and textures are not looked at);
+    ``mtimes`` keeps the times of the files read, which many images share."""
     try:
         made = os.stat(image.output).st_mtime_ns
-        read = [os.stat(image.source).st_mtime_ns,
-                *(os.stat(obj.mesh).st_mtime_ns for obj in image.scene.objects)]
+        read = [modified(image.source, mtimes),
+                *(modified(obj.mesh, mtimes) for obj in image.scene.objects)]
     except OSError:
         return False
     return made > max(read)
+
+
+def modified(path: str | Path, mtimes: dict[str | Path, int]) -> int:
+    """The file's modification time (ns), kept in ``mtimes``."""
+    if path not in mtimes:
+        mtimes[path] = os.stat(path).st_mtime_ns
+    return mtimes[path]
 
 
 def run_job(plan: list[PlannedImage], root: Path | None, records: list[dict],
@@ -331,26 +381,44 @@ def run_job(plan: list[PlannedImage], root: Path | None, records: list[dict],
     render_planned(plan, meshes, load_s, ImageEncoding(), on_written)
 
 
-def check_plan(plan: list[PlannedImage], given: dict, max_pixels: int,
+def check_plan(plan: list[PlannedImage], given: dict, limits: Limits,
                depfile: Path | None) -> None:
     """Refuse, before any mesh is loaded, a plan whose outputs cannot be written, whose
     options do not apply to them, whose methods cannot render their objects, or whose
-    images are too large for ``--max-pixels`` or the memory available."""
+    images are too large for the ``limits`` (``--max-pixels``, ``--max-samples``, the
+    memory available). What a folder, an output format or a scene's settings decide is checked once
+    for all the images that share it: planning stays linear and cheap."""
+    check_output_paths(path for image in plan for path in image.files)
+    formats: set[tuple[str, bool]] = set()
     for image in plan:
-        for path in image.files:
-            check_output_path(Path(path))
-        schema.check_output(given, Path(image.output).suffix)
-        if Path(image.output).suffix.lower() in JPEG_SUFFIXES and image.scene.render.transparent:
+        # the text after the last dot gives the suffix of an output checked above
+        key = (image.output.rpartition(".")[2], image.scene.render.transparent)
+        if key in formats:
+            continue
+        formats.add(key)
+        suffix = Path(image.output).suffix
+        schema.check_output(given, suffix)
+        if suffix.lower() in JPEG_SUFFIXES and image.scene.render.transparent:
             raise InputError(f"{image.output}: a JPEG has no alpha channel for a transparent "
                              "background (write a PNG, or give a background)")
     if depfile is not None:
         check_depfile(depfile, plan)
     check_no_file_is_a_folder(plan, depfile)
-    available = memory_available()
+    for scene in distinct_settings(plan):
+        validate_scene(scene)
+        check_pixels(scene, limits)
+        check_memory(scene, limits.memory)
+
+
+def distinct_settings(plan: list[PlannedImage]) -> list[Scene]:
+    """The first image's scene of each set of images that share their render settings and
+    objects (``plan_images`` shares them across views), in plan order: what the checks that
+    ignore the camera need to see. (The plan keeps the scenes alive, so their ids are
+    theirs.)"""
+    first: dict[tuple[int, int], Scene] = {}
     for image in plan:
-        validate_scene(image.scene)
-        check_pixels(image.scene, max_pixels)
-        check_memory(image.scene, available)
+        first.setdefault((id(image.scene.render), id(image.scene.objects)), image.scene)
+    return list(first.values())
 
 
 def load_plan(plan: list[PlannedImage], n_inputs: int
@@ -407,11 +475,25 @@ def check_no_file_is_a_folder(plan: list[PlannedImage], depfile: Path | None) ->
     missing folders would make."""
     files = {os.path.abspath(p): p for p in (*(f for i in plan for f in i.files),
                                               *([str(depfile)] if depfile else []))}
-    for path in (f for image in plan for f in image.files):
-        for folder in Path(os.path.abspath(path)).parents:
-            if str(folder) in files:
-                raise InputError(f"{files[str(folder)]}: would be both a file and the folder "
-                                 f"of {path}")
+    clash = file_above_a_file(files)
+    if clash is not None:
+        above, below = clash
+        raise InputError(f"{files[above]}: would be both a file and the folder of "
+                         f"{files[below]}")
+
+
+def file_above_a_file(files: Collection[str]) -> tuple[str, str] | None:
+    """Two of ``files`` (absolute, normalized paths) of which the first is a folder above
+    the second, or None: each file's folders are looked up in a set, each folder once."""
+    known, seen = set(files), set()
+    for path in files:
+        folder = os.path.dirname(path)
+        while folder not in seen:
+            seen.add(folder)
+            if folder in known:
+                return folder, path
+            folder = os.path.dirname(folder)
+    return None
 
 
 def check_depfile(depfile: Path, plan: list[PlannedImage]) -> None:

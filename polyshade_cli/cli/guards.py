@@ -1,12 +1,12 @@
 """Guards that refuse a render before it starts (outputs that would collide, images too
-large for ``--max-pixels`` or for the memory available) and warn of options that change
-nothing."""
+large for ``--max-pixels``, ``--max-samples`` or the memory available) and warn of options
+that change nothing."""
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from pathlib import Path
-from typing import Any
+from typing import Any, NamedTuple
 
 from polyshade_cli.cli.info import inconsistent_edges
 from polyshade_cli.errors import InputError
@@ -25,13 +25,31 @@ BYTES_PER_TRIANGLE = 1000
 BYTES_PER_FILE_BYTE = 20
 
 
-def check_pixels(scene: Scene, max_pixels: int) -> None:
-    """Refuse an image of more than ``max_pixels`` pixels."""
-    pixels = scene.render.width * scene.render.height
-    if pixels > max_pixels:
-        raise InputError(f"{scene.source or scene.objects[0].mesh}: {scene.render.width}x"
-                         f"{scene.render.height} is {pixels:,} pixels, more than --max-pixels "
-                         f"{max_pixels:,} (raise it to render anyway)")
+class Limits(NamedTuple):
+    """What a render may take: ``--max-pixels``, ``--max-samples``, and the bytes of memory
+    available (``memory_available``; None if unknown)."""
+
+    max_pixels: int
+    max_samples: int
+    memory: int | None
+
+
+def check_pixels(scene: Scene, limits: Limits) -> None:
+    """Refuse an image of more than ``--max-pixels`` pixels, or of more than
+    ``--max-samples`` samples in all (``--samples N``: N x N a pixel), the bound on its
+    work: a guard against typos such as ``--samples 16`` at 4096 x 4096."""
+    settings = scene.render
+    pixels = settings.width * settings.height
+    size = f"{scene.source or scene.objects[0].mesh}: {settings.width}x{settings.height}"
+    if pixels > limits.max_pixels:
+        raise InputError(f"{size} is {pixels:,} pixels, more than --max-pixels "
+                         f"{limits.max_pixels:,} (raise it to render anyway)")
+    samples = pixels * settings.samples ** 2
+    if samples > limits.max_samples:
+        n = settings.samples
+        raise InputError(f"{size} pixels of {n}x{n} samples is {samples:,} samples, more "
+                         f"than --max-samples {limits.max_samples:,} (raise it to render "
+                         "anyway)")
 
 
 CGROUP_ROOT = Path("/sys/fs/cgroup")
@@ -184,11 +202,13 @@ def unused_method_options(given: Mapping[str, Any], scenes: list[Scene],
 
 
 def ignored_method_options(given: Mapping[str, Any], scenes: list[Scene],
-                           methods: Mapping[str, Any]) -> list[str]:
+                           methods: Mapping[str, Any],
+                           spell: Callable[[str], str] = schema.spell) -> list[str]:
     """Warnings (one line each) for the options given that no method in use takes, e.g.
     ``--fps-eval`` without fast-phong: they change nothing; so is a scene file's
     ``tolerance`` there. Raises ``InputError`` for the options of ``REFUSED_UNLESS_USED``:
-    ``--tolerance`` with flat, Gouraud or Phong alone."""
+    ``--tolerance`` with flat, Gouraud or Phong alone. ``spell`` names a setting as the
+    user gave it (a flag; a manifest's key)."""
     warnings = []
     used = {obj.shading or scene.render.shading for scene in scenes for obj in scene.objects}
     owners = [key for key, m in methods.items() if "tolerance" in m.options]
@@ -197,9 +217,9 @@ def ignored_method_options(given: Mapping[str, Any], scenes: list[Scene],
         warnings.append("[render] tolerance: ignored, it applies to "
                         + " or ".join(f"--shading {key}" for key in owners) + " only")
     for name, owners in unused_method_options(given, scenes, methods):
-        shown = " or ".join(f"--shading {key}" for key in owners)
+        shown = " or ".join(f"{spell('shading')} {key}" for key in owners)
         if name in REFUSED_UNLESS_USED:
-            raise InputError(f"{schema.spell(name)}: applies to {shown} only (the methods "
+            raise InputError(f"{spell(name)}: applies to {shown} only (the methods "
                              "in use have no tolerance)")
-        warnings.append(f"{schema.spell(name)}: ignored, it applies to {shown} only")
+        warnings.append(f"{spell(name)}: ignored, it applies to {shown} only")
     return warnings

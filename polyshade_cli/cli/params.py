@@ -7,7 +7,7 @@ from __future__ import annotations
 
 import math
 import re
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Collection, Mapping
 from pathlib import Path
 
 import click
@@ -293,11 +293,14 @@ def click_type(kind: schema.Kind, methods: Mapping[str, object] | None = None
     raise TypeError(f"no command-line type for {kind}")
 
 
-def schema_options(methods: Mapping[str, object]) -> Callable:
-    """A decorator adding every schema setting that has a flag to a click command, in the
-    schema's order (flags become ``is_flag`` options; defaults are shown)."""
+def schema_options(methods: Mapping[str, object], only: Collection[str] | None = None
+                   ) -> Callable:
+    """A decorator adding every schema setting that has a flag (or those named in ``only``)
+    to a click command, in the schema's order (flags become ``is_flag`` options; defaults
+    are shown)."""
     def decorate(command: Callable) -> Callable:
-        for setting in reversed([s for s in schema.SETTINGS if s.flag is not None]):
+        for setting in reversed([s for s in schema.SETTINGS if s.flag is not None
+                                 and (only is None or s.name in only)]):
             names = [setting.flag, setting.name]
             if setting.short_flag:
                 names.insert(1, setting.short_flag)

@@ -10,8 +10,9 @@ from __future__ import annotations
 
 import os
 import string
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, replace
+from functools import cached_property
 from pathlib import Path
 from typing import Any
 
@@ -43,10 +44,28 @@ class OutputTemplate:
         """The fields it uses."""
         return frozenset(field for _, field, _ in self.parts if field is not None)
 
+    @cached_property
+    def pattern(self) -> str:
+        """The template as one ``str.format`` pattern (its literal braces doubled again)."""
+        return "".join(literal.replace("{", "{{").replace("}", "}}")
+                       + ("" if field is None else f"{{{field}:{spec}}}")
+                       for literal, field, spec in self.parts)
+
     def expand(self, values: Mapping[str, Any]) -> str:
         """The output name for ``values`` (every field's value, by name); a format spec that
         does not apply to its value (``{view:03d}`` for a view named ``front``) raises
         ``InputError``."""
+        try:
+            name = self.pattern.format_map(values)
+        except (ValueError, TypeError):
+            name = self.expand_field_by_field(values)
+        if "\0" in name:  # {view:c} of view 0
+            raise InputError(f"{self.text}: the output name {name!r} holds a NUL character")
+        return name
+
+    def expand_field_by_field(self, values: Mapping[str, Any]) -> str:
+        """``expand``'s name made one field at a time, to name the field that cannot be
+        formatted (``InputError``)."""
         pieces = []
         for literal, field, spec in self.parts:
             pieces.append(literal)
@@ -57,10 +76,7 @@ class OutputTemplate:
             except (ValueError, TypeError) as error:
                 raise InputError(f"{self.text}: {{{field}:{spec}}} cannot format "
                                  f"{field} {values[field]!r}: {error}") from None
-        name = "".join(pieces)
-        if "\0" in name:  # {view:c} of view 0
-            raise InputError(f"{self.text}: the output name {name!r} holds a NUL character")
-        return name
+        return "".join(pieces)
 
 
 def parse_template(text: str) -> OutputTemplate:
@@ -177,14 +193,17 @@ def plan_images(sources: Sequence[str], scenes: Sequence[Scene], given: Mapping[
     """
     plan = []
     for i, (source, scene) in enumerate(zip(sources, scenes, strict=True)):
+        base = apply_overrides(scene, given)
+        # a view changes the camera alone, a shading the render settings and objects alone
+        variants = ([(name, apply_overrides(base, {"shading": name})) for name in shadings]
+                    or [(base.render.shading, base)])
+        model = Path(source).stem
         for v, (view, view_scene) in enumerate(scene_views(source, scene, given)):
-            variants = ([(name, apply_overrides(view_scene, {"shading": name}))
-                         for name in shadings] or [(view_scene.render.shading, view_scene)])
-            for shading, image_scene in variants:
-                values = {"model": Path(source).stem, "shading": shading, "view": view,
-                          "width": image_scene.render.width,
-                          "height": image_scene.render.height}
-                output = template.expand(values)
+            for shading, shaded in variants:
+                image_scene = replace(shaded, camera=view_scene.camera)
+                output = template.expand({"model": model, "shading": shading, "view": view,
+                                          "width": shaded.render.width,
+                                          "height": shaded.render.height})
                 plan.append(PlannedImage(source=source, input_index=i, view_index=v,
                                          scene=image_scene, shading=shading, view=view,
                                          output=output,
@@ -194,12 +213,29 @@ def plan_images(sources: Sequence[str], scenes: Sequence[Scene], given: Mapping[
     return plan
 
 
+def resolved(path: str, folders: dict[str, str], resolve: Callable[[str], str]) -> str:
+    """``resolve(path)`` (``os.path.abspath`` or ``realpath``) case-normalized, resolving
+    each folder once (``folders`` keeps them): the folder resolved, joined with the name. A
+    plan of 360,000 images has a few folders; a ``realpath`` costs 0.3 ms. The name itself
+    is not followed: an image is written by renaming a new file over it, which replaces a
+    symlink, never writes through it."""
+    folder, sep, name = path.rpartition(os.sep)
+    if name in ("", ".", "..") or (os.altsep is not None and os.altsep in name):
+        return os.path.normcase(resolve(path))  # names that resolving changes
+    known = folders.get(folder)
+    if known is None:  # with a separator at its end, to add names to
+        known = folders[folder] = os.path.join(
+            os.path.normcase(resolve(folder or sep or os.curdir)), "")
+    return known + os.path.normcase(name)
+
+
 def check_distinct_outputs(plan: Sequence[PlannedImage], template: OutputTemplate) -> None:
     """Refuse a plan in which two images would write the same file, naming what tells
     them apart and the field the output name needs for it."""
     first: dict[str, tuple[PlannedImage, str]] = {}
+    folders: dict[str, str] = {}
     for image, path in ((i, path) for i in plan for path in i.files):
-        key = os.path.normcase(os.path.abspath(path))
+        key = resolved(path, folders, os.path.abspath)
         other, other_path = first.setdefault(key, (image, path))
         if other is image:
             continue

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import re
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -14,6 +15,52 @@ def one_line(text: str) -> str:
     """``text`` on one line: line breaks (which file names may hold) written as ``\\n`` and
     ``\\r``."""
     return text.replace("\r", "\\r").replace("\n", "\\n")
+
+
+SHOWN_OF_A_KIND = 3
+"""Warnings of one kind printed in full on stderr; one more line counts the rest."""
+
+WARNING_KINDS = (
+    ("missing material library", re.compile(r": material library .* not found; ")),
+    ("material library not a regular file", re.compile(r": material library .* is not a "
+                                                       r"regular file; ")),
+    ("unreadable material library", re.compile(r": cannot read material library ")),
+    ("texture maps not applied", re.compile(r": texture maps are not applied ")),
+    ("material no library defines", re.compile(r": no material library defines ")),
+    ("materials without a Kd colour", re.compile(r": materials without a Kd colour: ")),
+    ("inconsistently wound edges", re.compile(r" edges are wound inconsistently ")),
+    ("ignored option", re.compile(r": ignored, it applies to ")),
+    ("views not used", re.compile(r": its \[\[view\]\] tables are not used ")),
+)
+"""The kinds of warnings whose text varies with more than their subject and numbers (the
+libraries, materials, options they name), by name: the loaders' (``io.obj``) and
+``guards``'."""
+
+
+def warning_kind(warning: str) -> str:
+    """What a warning says, for counting those of one kind: a ``WARNING_KINDS`` name, else
+    its text after its subject (the file, option or job it begins with), numbers left
+    out."""
+    for kind, pattern in WARNING_KINDS:
+        if pattern.search(warning):
+            return kind
+    return re.sub(r"\d+", "N", warning.split(": ", 1)[-1])
+
+
+def warning_lines(warnings: Sequence[str], shown: int = SHOWN_OF_A_KIND) -> list[str]:
+    """The lines that print ``warnings`` on stderr: kind by kind (``warning_kind``, in the
+    order they first appear), the first ``shown`` of each, then one line counting the rest
+    (``polyshade: warning: ... and 1,999 more: missing material library``)."""
+    by_kind: dict[str, list[str]] = {}
+    for warning in warnings:
+        by_kind.setdefault(warning_kind(warning), []).append(warning)
+    lines = []
+    for kind, some in by_kind.items():
+        more = len(some) - shown if len(some) > shown + 1 else 0
+        lines += [one_line(f"polyshade: warning: {w}") for w in some[:len(some) - more]]
+        if more:
+            lines.append(one_line(f"polyshade: warning: ... and {more:,} more: {kind}"))
+    return lines
 
 
 def image_report(written: WrittenImage, meshes: dict[Path, MeshData],

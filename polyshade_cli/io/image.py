@@ -16,7 +16,7 @@ import os
 import sys
 import tempfile
 import threading
-from collections.abc import Callable, Iterator, Sequence
+from collections.abc import Callable, Iterable, Iterator, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, NamedTuple, Protocol
 
@@ -71,21 +71,54 @@ class ImageCamera(Protocol):
         ...
 
 
-def check_output_path(path: Path) -> None:
+class FolderFacts(NamedTuple):
+    """What ``check_writable_file`` learns of a file's folder, which holds for the other
+    files of that folder: the longest file name it takes (bytes), and whether it exists
+    (else none of its files can be a folder already)."""
+
+    name_max: int
+    exists: bool
+
+
+def check_output_path(path: Path) -> FolderFacts:
     """Raise InputError unless ``path`` can be written as an image: a supported extension,
     not itself a folder, in a folder that exists or can be made (``write_image`` makes the
-    missing ones)."""
+    missing ones); return what was learnt of its folder."""
     suffix = path.suffix.lower()
     if suffix not in SUPPORTED_OUTPUT_SUFFIXES:
         raise InputError(f"{path}: unsupported output format '{path.suffix}' "
                          f"(supported: {', '.join(SUPPORTED_OUTPUT_SUFFIXES)})")
-    check_writable_file(path, "image")
+    return check_writable_file(path, "image")
 
 
-def check_writable_file(path: Path, what: str) -> None:
+def check_output_paths(paths: Iterable[str]) -> None:
+    """``check_output_path`` of many files (a plan's), each folder checked once: the first
+    file of a folder is checked in full, the others by their names (``_plainly_writable``),
+    so that 360,000 images in a few folders cost a few system calls, not a million."""
+    folders: dict[str, FolderFacts] = {}
+    for path in paths:
+        folder, _, name = path.rpartition(os.sep)
+        facts = folders.get(folder)
+        if facts is None or not _plainly_writable(path, name, facts):
+            folders[folder] = check_output_path(Path(path))  # raises what is wrong
+
+
+def _plainly_writable(path: str, name: str, facts: FolderFacts) -> bool:
+    """Whether the file ``name`` (at ``path``) of a folder already checked (``facts``) passes
+    ``check_output_path``'s checks of a file's own: a name with a supported extension and
+    within the folder's limit, not a folder (a stat only where the folder exists)."""
+    dot = name.rfind(".")
+    return (0 < dot < len(name) - 1 and name[dot:].lower() in SUPPORTED_OUTPUT_SUFFIXES
+            and (os.altsep is None or os.altsep not in name)
+            and len(os.fsencode(name)) <= facts.name_max
+            and not (facts.exists and os.path.isdir(path)))
+
+
+def check_writable_file(path: Path, what: str) -> FolderFacts:
     """Raise InputError unless the file ``path`` (``what`` it is, for messages) can be
     written: not a folder, its name within the file system's limit, and its folder an
-    existing one or one that can be made in the nearest existing folder above it."""
+    existing one or one that can be made in the nearest existing folder above it; return
+    what was learnt of its folder."""
     try:
         if path.is_dir():
             raise InputError(f"{path}: cannot write {what}: is a directory")
@@ -102,6 +135,7 @@ def check_writable_file(path: Path, what: str) -> None:
     if len(os.fsencode(path.name)) > name_max:
         raise InputError(f"{_shown(path)}: cannot write {what}: the file name is longer than "
                          f"{name_max} bytes")
+    return FolderFacts(name_max, folder == path.parent)
 
 
 def make_folder(path: Path, what: str) -> None:

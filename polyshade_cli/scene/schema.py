@@ -226,6 +226,14 @@ JPEG_QUALITY = 90
 """The default quality of JPEG outputs (``--quality``)."""
 
 
+MAX_SAMPLES_DEFAULT = 8192 * 8192 * 4
+"""The default ``--max-samples``: the largest image ``--max-pixels`` allows, at 2 x 2 samples.
+At this bound, 4096 x 4096 at ``--samples 4``, the bunny renders in 15 s on a 2-core machine
+(README.md); ``--samples 16`` there (4.3 G samples) would run for minutes. A smaller bound would
+refuse renders that work today; a larger one would let such typos run on, unbounded in
+practice: the banded sampling keeps the memory low, so no memory guard stops them."""
+
+
 SETTINGS: tuple[Setting, ...] = (
     Setting("shading", "render", "shading", Method(),
             "Shading method, or a comma-separated list of methods (all: every method), one "
@@ -336,6 +344,10 @@ SETTINGS: tuple[Setting, ...] = (
     Setting("max_pixels", "run", "max_pixels", Integer(1),
             "Refuse images with more pixels than this (a guard against typos such as "
             "--resolution 10000,10000).", flag="--max-pixels", default=8192 * 8192),
+    Setting("max_samples", "run", "max_samples", Integer(1),
+            "Refuse renders of more samples in all than this: width x height x N x N for "
+            "--samples N (a bound on the work, as --max-pixels is on the image's size).",
+            flag="--max-samples", default=MAX_SAMPLES_DEFAULT),
     Setting("threads", "run", "threads", Integer(1, MAX_THREADS),
             "Threads sharing the rasterization; the image does not depend on it (a second "
             "thread pays on the largest meshes only).", flag="--threads", default=1),
