@@ -12,6 +12,7 @@ Sections (each a markdown table, medians of ``--repeats`` runs):
 - batches: shadings x turntable views in one process against one process per image;
 - distributed: ``polyshade batch`` on 1 and 2 local Dask workers, Dask's cost per task and
   a batch of 1,000 images;
+- planning: ``polyshade batch`` planning 360,000 images, and 5,000 one-image jobs;
 - whole process: ``polyshade render MESH -o out.png`` from a cold shell, with start-up
   (imports), load and write separately;
 - threads: the raster stage at 1 and 2 threads;
@@ -952,6 +953,47 @@ def scaling_section(tmp: Path, repeats: int) -> str:
             + table(["mesh"] + [f"{w}x{h} (s)" for w, h in sizes], rows))
 
 
+def planning_manifests(folder: Path) -> list[tuple[str, int, Path]]:
+    """Two manifests that end in a collision (refused once planned, nothing rendered): one
+    job of 25 inputs x 4 shadings x 3,600 views, and 5,000 one-image jobs; each with its
+    name and its images."""
+    folder.mkdir(parents=True, exist_ok=True)
+    for k in range(25):
+        (folder / f"t{k:02d}.obj").write_text("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n")
+    views = folder / "views.toml"
+    views.write_text('[[job]]\ninput = "t*.obj"\noutput = "out/{model}-{shading}-{view}.png"\n'
+                     'shading = ["flat", "gouraud", "phong", "fast-phong"]\n'
+                     'turntable = 3600\n[[job]]\ninput = "t00.obj"\n'
+                     'output = "out/t24-fast-phong-3599.png"\n')
+    jobs = folder / "jobs.toml"
+    jobs.write_text("".join(f'[[job]]\ninput = "t{k % 25:02d}.obj"\noutput = "out/{k}.png"\n'
+                            for k in [*range(5000), 4999]))
+    return [("1 job: 25 inputs x 4 shadings x 3,600 views", 360_000, views),
+            ("5,000 one-image jobs", 5000, jobs)]
+
+
+def planning_section(tmp: Path, repeats: int) -> str:
+    """``polyshade batch`` planning large manifests up to a collision at their end: wall
+    time of whole processes (start-up included) and per image."""
+    exe = str(Path(sys.executable).with_name("polyshade"))
+    rows = []
+    for name, images, manifest in planning_manifests(tmp / "planning"):
+        walls = []
+        for _ in range(repeats):
+            start = time.perf_counter()
+            proc = subprocess.run([exe, "batch", str(manifest)], capture_output=True,
+                                  text=True)
+            walls.append(time.perf_counter() - start)
+            assert proc.returncode == 2 and "would both write" in proc.stderr, proc.stderr
+        wall = statistics.median(walls)
+        rows.append([name, f"{images:,}", wall, f"{wall / images * 1e6:.1f}"])
+    return ("## Planning a batch (`polyshade batch MANIFEST`)\n\n"
+            "Manifests that end in a collision, refused once every image is planned and "
+            "checked (exit 2, nothing rendered); wall time of whole processes, start-up "
+            "included.\n\n"
+            + table(["manifest", "images", "wall (s)", "µs an image"], rows))
+
+
 def machine() -> str:
     model = "unknown CPU"
     try:
@@ -999,7 +1041,7 @@ def main() -> None:
             print("# ab_section", file=sys.stderr)
             sections.append(ab_section(Path(tmp), max(args.repeats, 7), args.base))
             print(sections[-1] + "\n", flush=True)
-        for make in (batch_section, distributed_section, renders_section,
+        for make in (batch_section, distributed_section, planning_section, renders_section,
                      whole_process_section, png_section, samples_section, auto_section,
                      checks_section, large_image_section,
                      adversarial_section, methods_section, fast_phong_section, threads_section,

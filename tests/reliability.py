@@ -541,6 +541,39 @@ CASES = [
     Case(VALUES, "[camera] up = \"z\" (as --up z)", scene_file('[camera]\nup = "z"'), 0),
 ]
 
+# work bounded up front, planning refusals, repeated warnings (issue 24, classes 6 and 7)
+BOUNDS = "bounds: work, planning and repeated warnings"
+
+
+def manifest_of(jobs: str) -> Callable[[Path], list[str]]:
+    """A manifest ``m.toml`` of ``jobs`` beside the triangle ``t.obj``: ``batch``'s
+    arguments."""
+    def build(folder: Path) -> list[str]:
+        (folder / "t.obj").write_text(TRIANGLE)
+        (folder / "m.toml").write_text(jobs)
+        return [str(folder / "m.toml")]
+    return build
+
+
+CASES += [
+    Case(BOUNDS, "--samples 16 at 4096x4096 (4.3 G samples: minutes of work)",
+         text_file("t.obj", TRIANGLE, "--samples", "16", "--resolution", "4096,4096"), 2,
+         "more than --max-samples"),
+    Case(BOUNDS, "a scene file's samples = 16 at --resolution 4096,4096",
+         lambda folder: [*scene_file("[render]\nsamples = 16\n")(folder), "--resolution",
+                         "4096,4096"], 2, "more than --max-samples"),
+    Case(BOUNDS, "a job's tolerance with Phong alone",
+         manifest_of('[[job]]\ninput = "t.obj"\noutput = "o/a.png"\nshading = "phong"\n'
+                     'tolerance = 2\n'), 2, "job[1]: tolerance: applies to", command="batch"),
+    Case(BOUNDS, "one job's file in the folder another job's file would need",
+         manifest_of('[[job]]\ninput = "t.obj"\noutput = "new/a.png"\n'
+                     '[[job]]\ninput = "t.obj"\noutput = "new/a.png/b.png"\n'), 2,
+         "would be both a file and the folder of", command="batch"),
+    Case(BOUNDS, "2,000 missing mtllib libraries (counted in one line)",
+         text_file("t.obj", "".join(f"mtllib m{k}.mtl\n" for k in range(2000)) + TRIANGLE),
+         0, "... and 1,997 more: missing material library"),
+]
+
 
 @dataclass(frozen=True)
 class Outcome:

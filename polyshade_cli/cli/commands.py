@@ -386,8 +386,8 @@ def check_plan(plan: list[PlannedImage], given: dict, limits: Limits,
     """Refuse, before any mesh is loaded, a plan whose outputs cannot be written, whose
     options do not apply to them, whose methods cannot render their objects, or whose
     images are too large for the ``limits`` (``--max-pixels``, ``--max-samples``, the
-    memory available). What a folder, an output format or a scene's settings decide is checked once
-    for all the images that share it: planning stays linear and cheap."""
+    memory available). What a folder, an output format or a scene's settings decide is
+    checked once for all the images that share it: planning stays linear and cheap."""
     check_output_paths(path for image in plan for path in image.files)
     formats: set[tuple[str, bool]] = set()
     for image in plan:
@@ -431,10 +431,11 @@ def load_plan(plan: list[PlannedImage], n_inputs: int
     smooth = {obj.mesh for image in plan for obj in image.scene.objects
               if (obj.shading or image.scene.render.shading) != "flat"}
     load_s = [load_new_meshes(firsts[i], meshes, smooth) for i in range(n_inputs)]
-    views = {}
     available = memory_available()
+    for scene in distinct_settings(plan):
+        check_memory(scene, available, meshes)
+    views = {}
     for image in plan:
-        check_memory(image.scene, available, meshes)
         views.setdefault((image.input_index, image.view_index), image.scene)
     for scene in views.values():  # the shadings of a view share its camera
         check_camera(scene, meshes)

@@ -216,9 +216,9 @@ def plan_images(sources: Sequence[str], scenes: Sequence[Scene], given: Mapping[
 def resolved(path: str, folders: dict[str, str], resolve: Callable[[str], str]) -> str:
     """``resolve(path)`` (``os.path.abspath`` or ``realpath``) case-normalized, resolving
     each folder once (``folders`` keeps them): the folder resolved, joined with the name. A
-    plan of 360,000 images has a few folders; a ``realpath`` costs 0.3 ms. The name itself
-    is not followed: an image is written by renaming a new file over it, which replaces a
-    symlink, never writes through it."""
+    plan of 360,000 images may have one folder (a ``realpath`` per image made planning them
+    take a minute). The name itself is not followed: an image is written by renaming a new
+    file over it, which replaces a symlink, never writes through it."""
     folder, sep, name = path.rpartition(os.sep)
     if name in ("", ".", "..") or (os.altsep is not None and os.altsep in name):
         return os.path.normcase(resolve(path))  # names that resolving changes
