@@ -423,16 +423,18 @@ def test_a_texture_outside_the_root_is_not_a_file_the_render_reads(folder):
 
 @pytest.mark.parametrize("where", ["job", "defaults"])
 def test_a_tolerance_that_no_method_of_the_job_takes_is_refused(folder, where):
-    """``tolerance`` (its own or from [defaults]) on a job of Phong alone is refused at
-    planning as ``render --tolerance`` is: one line naming the manifest, the job and the
-    key, nothing written; with auto it renders. Other such settings are warnings."""
+    """``tolerance`` (a job's own, or from [defaults] with no job of a method that takes
+    it) on a job of Phong alone is refused at planning as ``render --tolerance`` is: one
+    line naming the manifest, the job or [defaults] and the key, nothing written; with auto
+    it renders. Other such settings are warnings."""
     table = {"job": "[[job]]\n", "defaults": "[defaults]\ntolerance = 2\n[[job]]\n"}[where]
     own = "tolerance = 2\n" if where == "job" else ""
     (folder / "t.toml").write_text(f'{table}input = "ball.obj"\noutput = "o/a.png"\n'
                                    f'resolution = [8, 8]\nshading = "phong"\n{own}')
     proc = batch(folder, manifest="t.toml")
     assert proc.returncode == 2 and proc.stderr.count("\n") == 1
-    assert "t.toml: job[1]: tolerance: applies to " in proc.stderr
+    named = {"job": "job[1]:", "defaults": "[defaults]"}[where]
+    assert f"t.toml: {named} tolerance: applies to " in proc.stderr
     assert not (folder / "o").exists()
     (folder / "t.toml").write_text((folder / "t.toml").read_text().replace('"phong"', '"auto"'))
     assert batch(folder, "--quiet", manifest="t.toml").returncode == 0
@@ -443,6 +445,23 @@ def test_a_tolerance_that_no_method_of_the_job_takes_is_refused(folder, where):
                "fast-phong only")
     assert proc.returncode == 0 and f"polyshade: warning: {warning}" in proc.stderr
     assert json.loads(proc.stdout)["warnings"] == [warning]
+
+
+def test_a_default_tolerance_applies_to_the_jobs_whose_methods_take_it(folder):
+    """``[defaults] tolerance`` with one auto job and one Phong job: both render, the
+    Phong job without a word (defaults apply where they apply); a job's own tolerance with
+    Phong is still refused."""
+    jobs = ('[defaults]\ntolerance = 2\nresolution = [8, 8]\n'
+            '[[job]]\ninput = "ball.obj"\noutput = "o/auto.png"\nshading = "auto"\n'
+            '[[job]]\ninput = "ball.obj"\noutput = "o/phong.png"\nshading = "phong"\n')
+    (folder / "d.toml").write_text(jobs)
+    proc = batch(folder, "--json", manifest="d.toml")
+    assert proc.returncode == 0 and "warning" not in proc.stderr, proc.stderr
+    assert json.loads(proc.stdout)["warnings"] == []
+    assert sorted(p.name for p in (folder / "o").iterdir()) == ["auto.png", "phong.png"]
+    (folder / "d.toml").write_text(jobs + "tolerance = 2\n")
+    proc = batch(folder, manifest="d.toml")
+    assert proc.returncode == 2 and "d.toml: job[2]: tolerance: applies to " in proc.stderr
 
 
 @pytest.mark.parametrize("order", [("a.png", "a.png/b.png"), ("a.png/b.png", "a.png")])

@@ -26,11 +26,13 @@ from polyshade_cli.cli.batch import WrittenImage, render_planned
 from polyshade_cli.cli.compare import check_heat_map, compare_images, finite_threshold
 from polyshade_cli.cli.depfile import check_depfile_paths, files_found, write_depfile
 from polyshade_cli.cli.guards import (
+    REFUSED_UNLESS_USED,
     Limits,
     check_memory,
     check_pixels,
     ignored_method_options,
     memory_available,
+    unused_method_options,
     winding_warning,
 )
 from polyshade_cli.cli.info import mesh_report, report_lines
@@ -186,7 +188,8 @@ def batch(manifest: Path, force: bool, root: Path | None, allow_outside: bool,
     planned = [plan_job(manifest, job, base, allow_outside, limits) for job in jobs]
     plans = [plan for plan, _ in planned]
     check_jobs_distinct(manifest, jobs, plans)
-    ignored = [warning for _, warnings in planned for warning in warnings]
+    ignored = [*(warning for _, warnings in planned for warning in warnings),
+               *unused_defaults(manifest, jobs, plans)]
     if not quiet:
         for line in warning_lines(ignored):
             click.echo(line, err=True)
@@ -280,9 +283,9 @@ def plan_job(manifest: Path, job: Job, root: Path, allow_outside: bool, limits: 
     """The images of one manifest job, checked as ``render`` checks its plan (against
     ``limits``), with its scene files' meshes and its outputs inside ``root`` (unless
     ``allow_outside``), and the warnings of its settings that none of its methods takes
-    (``tolerance`` so is refused, as ``render --tolerance`` is); an ``InputError`` names the
-    manifest and the job. (An OBJ's MTL libraries are checked when it is loaded:
-    ``check_read_inside``.)"""
+    (``tolerance`` so is refused, as ``render --tolerance`` is; those of ``[defaults]``:
+    ``unused_defaults``); an ``InputError`` names the manifest and the job. (An OBJ's MTL
+    libraries are checked when it is loaded: ``check_read_inside``.)"""
     try:
         scenes = [read_input(Path(src)) for src in job.inputs]
         scenes = [replace(s, render=replace(s.render, threads=1)) for s in scenes]
@@ -297,11 +300,30 @@ def plan_job(manifest: Path, job: Job, root: Path, allow_outside: bool, limits: 
         if not allow_outside:
             check_outputs_inside(plan, root)
         check_plan(plan, dict(job.given), limits, None)
-        ignored = ignored_method_options(job.given, distinct_settings(plan), METHODS,
-                                         manifest_key)
+        own = {name: value for name, value in job.given.items() if name in job.own}
+        ignored = ignored_method_options(own, distinct_settings(plan), METHODS, manifest_key,
+                                         checked_elsewhere=job.given.keys() - job.own)
     except InputError as error:
         raise InputError(f"{manifest}: {job.label}: {error}") from None
     return plan, [f"{manifest}: {job.label}: {warning}" for warning in ignored]
+
+
+def unused_defaults(manifest: Path, jobs: list[Job], plans: list[list[PlannedImage]]
+                    ) -> list[str]:
+    """Warnings for the method options of ``[defaults]`` that no job's methods take (a
+    ``tolerance`` so is refused); one that some job takes applies to those jobs only."""
+    given = {name: value for job in jobs for name, value in job.given.items()
+             if name not in job.own}
+    scenes = [scene for plan in plans for scene in distinct_settings(plan)]
+    warnings = []
+    for name, owners in unused_method_options(given, scenes, METHODS):
+        shown = " or ".join(f"shading {key}" for key in owners)
+        if name in REFUSED_UNLESS_USED:
+            raise InputError(f"{manifest}: [defaults] {manifest_key(name)}: applies to "
+                             f"{shown} only (no job's methods have a tolerance)")
+        warnings.append(f"{manifest}: [defaults] {manifest_key(name)}: ignored, it applies "
+                        f"to {shown} only")
+    return warnings
 
 
 def manifest_key(name: str) -> str:

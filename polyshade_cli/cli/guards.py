@@ -4,7 +4,7 @@ that change nothing."""
 
 from __future__ import annotations
 
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Collection, Mapping
 from pathlib import Path
 from typing import Any, NamedTuple
 
@@ -203,16 +203,18 @@ def unused_method_options(given: Mapping[str, Any], scenes: list[Scene],
 
 def ignored_method_options(given: Mapping[str, Any], scenes: list[Scene],
                            methods: Mapping[str, Any],
-                           spell: Callable[[str], str] = schema.spell) -> list[str]:
+                           spell: Callable[[str], str] = schema.spell,
+                           checked_elsewhere: Collection[str] = ()) -> list[str]:
     """Warnings (one line each) for the options given that no method in use takes, e.g.
     ``--fps-eval`` without fast-phong: they change nothing; so is a scene file's
     ``tolerance`` there. Raises ``InputError`` for the options of ``REFUSED_UNLESS_USED``:
     ``--tolerance`` with flat, Gouraud or Phong alone. ``spell`` names a setting as the
-    user gave it (a flag; a manifest's key)."""
+    user gave it (a flag; a manifest's key); ``checked_elsewhere`` names settings given
+    that are not checked here (a manifest's ``[defaults]``: ``commands.unused_defaults``)."""
     warnings = []
     used = {obj.shading or scene.render.shading for scene in scenes for obj in scene.objects}
     owners = [key for key, m in methods.items() if "tolerance" in m.options]
-    if ("tolerance" not in given and not used & set(owners)
+    if ("tolerance" not in (*given, *checked_elsewhere) and not used & set(owners)
             and any(scene.render.tolerance is not None for scene in scenes)):
         warnings.append("[render] tolerance: ignored, it applies to "
                         + " or ".join(f"--shading {key}" for key in owners) + " only")

@@ -66,6 +66,9 @@ class Job:
     given : its settings by schema name, as the command line gives them (``shading``
         apart).
     shadings : its methods (empty: each scene's own).
+    own : the settings of ``given`` that its own table sets (the others come from
+        ``[defaults]``, which apply where they apply: a method option there is checked
+        against every job's methods together).
     """
 
     label: str
@@ -73,6 +76,7 @@ class Job:
     output: str
     given: dict[str, Any]
     shadings: tuple[str, ...]
+    own: frozenset[str] = frozenset()
 
 
 def read_manifest(path: Path, methods: Collection[str], root: Path | None = None,
@@ -196,7 +200,8 @@ def read_job(value: object, where: str, defaults: dict[str, Any],
     output = read_path(table["output"], child_label(where, "output"))
     check_inside(output, child_label(where, "output"), folder, root, allow_outside)
     return Job(label=where, inputs=inputs, output=str(folder / output), given=settings,
-               shadings=shadings)
+               shadings=shadings, own=frozenset(own.keys() - {"camera"}
+                                                | own.get("camera", {}).keys()))
 
 
 def resolve_inputs(pattern: str, label: str, folder: Path, root: Path,
