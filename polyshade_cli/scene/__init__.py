@@ -1,3 +1,3 @@
 """The scene: ``model`` (meshes with transforms and Phong materials, one camera, lights and
-render settings), ``schema`` (every setting declared once) and ``reader`` (TOML scene
-files)."""
+render settings), ``schema`` (every setting declared once), ``values`` (the settings' values
+as the command line spells them) and ``reader`` (TOML scene files)."""

@@ -4,7 +4,9 @@ A ``Setting`` gives a setting's name, its kind of value (type with its range or 
 default, where it lives in a scene file (section and key) and on the command line (flag), its
 help text, and the settings it conflicts with. From this one table
 
-- ``cli.params`` makes the ``polyshade render`` options (click parameter types and ranges),
+- ``scene.values`` reads each kind's values as the command line spells them (``parse_text``),
+- ``cli.params`` makes the ``polyshade render`` options (click parameter types wrapping
+  ``values``, and ranges),
 - ``scene.reader`` reads and validates the scene file's ``[render]``, ``[camera]``,
   ``[ambient]`` and ``material`` tables,
 - ``apply_overrides`` applies the options given on the command line to a scene,
