@@ -12,8 +12,8 @@ from polyshade_cli.errors import Interrupted, Terminated, handle_signals, ignore
 
 def main() -> None:
     """Run the command line (``cli.commands.main``) with the signals handled from here on."""
-    handle_signals()
-    try:
+    try:  # the handlers inside: a signal just after they are in place is one of theirs
+        handle_signals()
         from polyshade_cli.cli.commands import main as run
 
         run()  # which handles the signals itself once it runs

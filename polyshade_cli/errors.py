@@ -1,5 +1,11 @@
 """Error types that the command line turns into exit statuses, and the signal handlers
-that raise them."""
+that raise them.
+
+The first SIGINT or SIGTERM raises ``Interrupted`` or ``Terminated`` in the main thread;
+later ones are ignored, so that nothing cuts the unwinding short (removing temporaries,
+shutting a cluster down) or prints a second traceback. Inside ``signals_held`` the first one
+waits until the block ends.
+"""
 
 import signal
 
@@ -8,8 +14,10 @@ class InputError(Exception):
     """Bad input or usage: the message names the file or option and the problem (exit 2)."""
 
 
-class Terminated(Exception):
-    """SIGTERM arrived: unwind (removing any temporary output) and exit 143."""
+class Terminated(BaseException):
+    """SIGTERM arrived: unwind (removing any temporary output) and exit 143. Not an
+    ``Exception``, which the ``except Exception`` of a parser or a library would take for
+    one of its own failures."""
 
 
 class Interrupted(BaseException):
@@ -17,22 +25,59 @@ class Interrupted(BaseException):
     click would answer with a blank line of its own on stderr."""
 
 
+class _Signals:
+    """What the handlers know: whether a signal came (``received``), the one held back by
+    ``signals_held`` blocks (``held``), and how deep those blocks are (``holding``)."""
+
+    received = False
+    held: type[BaseException] | None = None
+    holding = 0
+
+
+def _on_signal(error: type[BaseException]) -> None:
+    """Raise ``error`` for the first signal (or hold it back); ignore the later ones."""
+    if _Signals.received:
+        return
+    _Signals.received = True
+    if _Signals.holding:
+        _Signals.held = error
+        return
+    raise error
+
+
 def raise_terminated(signum, frame) -> None:
     """The SIGTERM handler: turn the signal into ``Terminated`` wherever the process is."""
-    raise Terminated
+    _on_signal(Terminated)
 
 
 def raise_interrupted(signum, frame) -> None:
     """The SIGINT handler: turn the signal into ``Interrupted`` wherever the process is."""
-    raise Interrupted
+    _on_signal(Interrupted)
 
 
 def handle_signals() -> None:
     """Install the handlers: SIGTERM raises ``Terminated``, SIGINT ``Interrupted`` (unless
     SIGINT is ignored, as in a background job of a non-interactive shell: that stays)."""
+    _Signals.received, _Signals.held, _Signals.holding = False, None, 0
     signal.signal(signal.SIGTERM, raise_terminated)
     if signal.getsignal(signal.SIGINT) is signal.default_int_handler:
         signal.signal(signal.SIGINT, raise_interrupted)
+
+
+class signals_held:  # lower case: used as a function, ``with signals_held():``
+    """Hold back a signal until the block ends, then raise it: for what a signal must not
+    cut in two (closing a file, starting or stopping a cluster). (A class rather than
+    ``contextlib``, which this module, imported first, does not load.)"""
+
+    def __enter__(self) -> None:
+        _Signals.holding += 1
+
+    def __exit__(self, *exc_info: object) -> None:
+        _Signals.holding -= 1
+        error = _Signals.held if not _Signals.holding else None
+        if error is not None:
+            _Signals.held = None
+            raise error
 
 
 def ignore_signals() -> None:

@@ -24,7 +24,8 @@ from polyshade_cli.cli.batch import WrittenImage, render_planned
 from polyshade_cli.cli.manifest import check_read_inside
 from polyshade_cli.cli.plan import PlannedImage
 from polyshade_cli.cli.reports import image_report
-from polyshade_cli.errors import InputError, Interrupted, Terminated
+from polyshade_cli.errors import InputError, Interrupted, Terminated, signals_held
+from polyshade_cli.files import FILE_PROBLEMS, FileKind, file_status
 from polyshade_cli.io.image import ImageEncoding
 from polyshade_cli.io.meshdata import MeshData
 from polyshade_cli.pipeline.render import check_camera, load_meshes
@@ -90,37 +91,91 @@ def connected(workers: int | None, scheduler: str | None, scheduler_file: Path |
               ) -> Iterator[Any]:
     """A Dask client, closed (with its cluster) on leaving: of a local cluster of
     ``workers`` processes (one thread each), or of the scheduler at ``scheduler`` or named
-    in ``scheduler_file``. Raises ``InputError`` where Dask is missing or the scheduler
-    cannot be reached."""
+    in ``scheduler_file``. Raises ``InputError`` where Dask is missing, the scheduler file
+    is not one or the cluster cannot be started or reached; a signal meanwhile is raised
+    once the client is made (and closed)."""
     try:
-        from distributed import Client, LocalCluster
+        from distributed import Client
     except ImportError:
         raise InputError("--workers and --scheduler need Dask: pip install "
                          "'polyshade[distributed]'") from None
-    if scheduler_file is not None and not scheduler_file.is_file():
-        raise InputError(f"--scheduler-file {scheduler_file}: no such file (a scheduler "
-                         "writes it: dask scheduler --scheduler-file FILE)")
-    cluster = None
+    if scheduler_file is not None:
+        check_scheduler_file(scheduler_file)
+    if workers is not None:
+        with local_cluster(workers) as client:
+            yield client
+        return
+    client = None
     try:
-        if workers is not None:
-            # silent: a task's failure is reported by the client, on one line
-            cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                                   dashboard_address=None, silence_logs=logging.CRITICAL)
-            client = Client(cluster)
-        elif scheduler_file is not None:
-            client = Client(scheduler_file=str(scheduler_file), timeout="10s")
-        else:
-            client = Client(scheduler, timeout="10s")
-    except Exception as error:  # noqa: BLE001 - Dask's many ways of not connecting
-        where = scheduler_file or scheduler
-        raise InputError(f"cannot reach the Dask scheduler {where}: "
-                         f"{type(error).__name__}: {error}") from None
-    try:
+        with signals_held():
+            try:
+                client = (Client(scheduler, timeout="10s") if scheduler_file is None
+                          else Client(scheduler_file=str(scheduler_file), timeout="10s"))
+            except Exception as error:  # noqa: BLE001 - Dask's many ways of not connecting
+                raise InputError(f"cannot reach the Dask scheduler "
+                                 f"{scheduler_file or scheduler}: "
+                                 f"{type(error).__name__}: {error}") from None
         yield client
     finally:
-        client.close()
-        if cluster is not None:
-            cluster.close()
+        if client is not None:
+            with signals_held():
+                client.close()
+
+
+def check_scheduler_file(path: Path) -> None:
+    """Raise ``InputError`` unless ``path`` is a regular file with data (Dask would wait
+    on a FIFO and take a folder for a missing file)."""
+    status = file_status(path)
+    if status.kind is FileKind.MISSING:
+        raise InputError(f"--scheduler-file {path}: no such file (a scheduler writes it: "
+                         "dask scheduler --scheduler-file FILE)")
+    if status.kind in (FileKind.INACCESSIBLE, FileKind.INVALID):
+        raise InputError(f"--scheduler-file {path}: cannot access: {status.reason}")
+    if status.kind is not FileKind.REGULAR:
+        raise InputError(f"--scheduler-file {path}: {FILE_PROBLEMS[status.kind]}")
+
+
+@contextmanager
+def local_cluster(workers: int) -> Iterator[Any]:
+    """A client of a new local cluster of ``workers`` processes, shut down on leaving.
+
+    Its processes do not take the terminal's Ctrl-C (SIGINT to the process group), which
+    would have each print its own traceback: the client alone answers it, by shutting them
+    down. They inherit SIGINT blocked from the thread that starts them, which inherits it
+    from the one that makes the cluster (here) -- once multiprocessing's resource tracker
+    runs, whose start unblocks it in the thread that starts it. A signal while the cluster
+    starts or stops is raised once it has. The scheduler's HTTP server (Dask makes one
+    even without a dashboard) takes any free port of 127.0.0.1, not 8787, so that another
+    cluster's does not make Dask warn."""
+    import signal
+    from multiprocessing import resource_tracker
+
+    from distributed import Client, LocalCluster
+
+    resource_tracker.ensure_running()
+    cluster = client = None
+    try:
+        with signals_held():
+            signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
+            try:
+                # silent: a task's failure is reported by the client, on one line
+                cluster = LocalCluster(n_workers=workers, threads_per_worker=1,
+                                       processes=True, dashboard_address=None,
+                                       scheduler_kwargs={"dashboard_address": "127.0.0.1:0"},
+                                       silence_logs=logging.CRITICAL)
+                client = Client(cluster)
+            except Exception as error:  # noqa: BLE001 - Dask's many ways of failing to start
+                raise InputError(f"--workers {workers}: cannot start a local Dask cluster: "
+                                 f"{type(error).__name__}: {error}") from None
+            finally:
+                signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
+        yield client
+    finally:
+        with signals_held():
+            if client is not None:
+                client.close()
+            if cluster is not None:
+                cluster.close()
 
 
 def run_tasks(client: Any, tasks: Iterable[tuple[str, list[PlannedImage], Path | None]],

@@ -23,7 +23,7 @@ from typing import TYPE_CHECKING, NamedTuple, Protocol
 import numpy as np
 
 from polyshade_cli import __version__
-from polyshade_cli.errors import InputError
+from polyshade_cli.errors import InputError, signals_held
 from polyshade_cli.files import check_regular_file
 from polyshade_cli.io.color import srgb8, srgb_encode
 from polyshade_cli.io.temporaries import remove_dead_temporaries, temporary_path
@@ -548,34 +548,55 @@ def _write_atomically(path: Path, spec: oiio.ImageSpec,
                       cancelled: threading.Event | None = None) -> bool:
     """Write the image ``spec`` describes, ``band(top, bottom)`` giving its rows (h, W, C),
     into a temporary file next to ``path``, then rename it over ``path`` unless
-    ``cancelled`` is set by then (checked between bands too; returns whether it was
-    renamed); the temporary file never outlives the call. The temporaries of ``path`` that
-    writers now gone left are removed first."""
+    ``cancelled`` is set by then (checked before the file is made and between bands;
+    returns whether it was renamed); the temporary file never outlives the call, nor
+    does a signal cut its closing in two. The temporaries of ``path`` that writers now
+    gone left are removed first."""
     import OpenImageIO as oiio
 
+    if cancelled is not None and cancelled.is_set():
+        return False
     remove_dead_temporaries([path])
     tmp = temporary_path(path)
     rows = max(16, BAND_PIXELS // max(spec.width, 1) // 16 * 16)
+    out = None
+    written = 0
     try:
         out = oiio.ImageOutput.create(str(tmp))
         if out is None or not out.open(str(tmp), spec):
             raise OSError(oiio.geterror() or "cannot create file")
-        ok = True
-        for top in range(0, spec.height, rows):
-            if cancelled is not None and cancelled.is_set():
-                break
-            bottom = min(top + rows, spec.height)
-            ok = ok and out.write_scanlines(top, bottom, 0,
-                                            np.ascontiguousarray(band(top, bottom)))
-        error = out.geterror()
-        out.close()
-        if cancelled is not None and cancelled.is_set():
-            return False
-        if not ok:
-            raise OSError(error or "write failed")
-        os.replace(tmp, path)
+        while written < spec.height and not (cancelled is not None and cancelled.is_set()):
+            bottom = min(written + rows, spec.height)
+            if not out.write_scanlines(written, bottom, 0,
+                                       np.ascontiguousarray(band(written, bottom))):
+                raise OSError(out.geterror() or "write failed")
+            written = bottom
+        with signals_held():
+            _close(out, spec, written, rows, path)
+            out = None
+            if written < spec.height:  # cancelled
+                return False
+            os.replace(tmp, path)
         return True
     except OSError as exc:
         raise InputError(f"{path}: cannot write image: {exc}") from exc
     finally:
-        tmp.unlink(missing_ok=True)
+        with signals_held():
+            if out is not None:  # left by an error or a signal
+                _close(out, spec, written, rows, path)
+            tmp.unlink(missing_ok=True)
+
+
+def _close(out: oiio.ImageOutput, spec: oiio.ImageSpec, written: int, rows: int,
+           path: Path) -> None:
+    """Close ``out``, of which the first ``written`` rows were written. An incomplete PNG
+    is completed with blank rows first: libpng prints "No IDATs written into file" on
+    stderr when a PNG is closed before any of its compressed rows were flushed (a few
+    thousand bytes' worth, which blank or flat rows may never reach)."""
+    if path.suffix.lower() == ".png":
+        for top in range(written, spec.height, rows):
+            bottom = min(top + rows, spec.height)
+            out.write_scanlines(top, bottom, 0,
+                                np.zeros((bottom - top, spec.width, spec.nchannels), np.uint8))
+    out.close()
+    out.geterror()  # read, so that OpenImageIO does not print it when ``out`` is freed
