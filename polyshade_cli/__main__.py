@@ -7,15 +7,23 @@ process, not only once the command line is loaded.
 
 import sys
 
-from polyshade_cli.errors import Interrupted, Terminated, handle_signals, ignore_signals
+from polyshade_cli.errors import (
+    Interrupted,
+    Terminated,
+    handle_signals,
+    ignore_signals,
+    raise_received,
+)
 
 
 def main() -> None:
     """Run the command line (``cli.commands.main``) with the signals handled from here on."""
     try:  # the handlers inside: a signal just after they are in place is one of theirs
-        handle_signals()
-        from polyshade_cli.cli.commands import main as run
-
+        try:
+            handle_signals()
+            from polyshade_cli.cli.commands import main as run
+        finally:
+            raise_received()  # in place of an error an import made of the signal
         run()  # which handles the signals itself once it runs
     except (KeyboardInterrupt, Interrupted):
         ignore_signals()

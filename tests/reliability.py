@@ -197,6 +197,15 @@ def fifo(folder: Path) -> Path:
     return folder / "pipe.ply"
 
 
+def scheduler_file_fifo(folder: Path) -> list[str]:
+    """A manifest of one triangle into ``out.png``, with ``--scheduler-file`` naming a
+    FIFO (Dask would wait on it)."""
+    (folder / "t.obj").write_text(TRIANGLE)
+    (folder / "m.toml").write_text('[[job]]\ninput = "t.obj"\noutput = "out.png"\n')
+    os.mkfifo(folder / "scheduler.json")
+    return [str(folder / "m.toml"), "--scheduler-file", str(folder / "scheduler.json")]
+
+
 def directory(folder: Path) -> Path:
     (folder / "dir.ply").mkdir()
     return folder / "dir.ply"
@@ -217,6 +226,7 @@ DEPFILE_NAMES = "depfiles: names GNU make reads"
 FOREIGN, REFUSED, VALUES = ("internal errors and foreign lines (issue 24)",
                             "accepted what should be refused (issue 24)",
                             "one value, one meaning (issue 24)")
+CLUSTER_OPTIONS = "batch: cluster options"
 XYZ_ROWS = "0 0 0\n1 0 0\n0 1 0\n"
 NOT_INTEGERS = "values of face index are not int integers"  # read_ply checks them first
 COLOUR_PLY = PLY_HEADER.format(fmt="ascii", nv=4, nf=1).replace(
@@ -572,6 +582,8 @@ CASES += [
     Case(BOUNDS, "2,000 missing mtllib libraries (counted in one line)",
          text_file("t.obj", "".join(f"mtllib m{k}.mtl\n" for k in range(2000)) + TRIANGLE),
          0, "... and 1,997 more: missing material library"),
+    Case(CLUSTER_OPTIONS, "--scheduler-file naming a FIFO", scheduler_file_fifo, 2,
+         "scheduler.json: not a regular file", command="batch"),
 ]
 
 

@@ -47,6 +47,7 @@ from polyshade_cli.errors import (
     Terminated,
     handle_signals,
     ignore_signals,
+    raise_received,
 )
 from polyshade_cli.io.image import (
     JPEG_SUFFIXES,
@@ -659,7 +660,11 @@ def main(argv: list[str] | None = None) -> None:
         sys.exit(code)
 
     try:
-        code = cli.main(args=args, prog_name="polyshade", standalone_mode=False)
+        try:
+            code = cli.main(args=args, prog_name="polyshade", standalone_mode=False)
+        finally:  # the outcome is decided: a signal is ignored from now on (at exit Python
+            ignore_signals()  # would restore the default, ending the process with no line)
+            raise_received()  # and one that came is the outcome, whatever error followed it
     except click.UsageError as exc:
         path = exc.ctx.command_path if exc.ctx else "polyshade"
         message = ("missing command" if isinstance(exc, click.exceptions.NoArgsIsHelpError)
