@@ -21,6 +21,7 @@ from inprocess import run_cli
 
 from polyshade_cli import shapes
 from polyshade_cli.io.temporaries import (
+    FIELDS_LENGTH,
     NAME_MAX,
     Writer,
     dead_temporaries,
@@ -120,6 +121,46 @@ def test_the_temporaries_of_many_outputs_are_found_in_one_listing(tmp_path):
     assert dead_temporaries(outputs[1:2]) == [left[1]]
     remove_dead_temporaries(iter(outputs))
     assert not any(path.exists() for path in left)
+
+
+def test_names_of_other_bytes_have_other_temporaries_in_utf_8(tmp_path):
+    """Names that differ in a byte that is not UTF-8 (``a\\xffb.png``, ``ab.png``, and
+    ``a%FFb.png``, its escape) and names cut inside a character or after such a byte:
+    each temporary's name is UTF-8 (as OpenImageIO takes names), fits in 255 bytes and
+    round-trips through the file system, and one output's clean-up finds its own dead
+    temporaries and none of the others'."""
+    writer = a_dead_writer()
+    names = [b"a\xffb.png", b"ab.png", b"a%FFb.png", b"a%25FFb.png", b"a\xc3.png",
+             *(b"x" * k + "\u00e9\u65e5".encode() * 40 + b".png" for k in range(4)),
+             *(b"x" * k + b"\xff" * 200 + b".png" for k in range(4)),
+             b"\xe6\x97" * 100 + b".png"]  # a character cut in the name itself, repeated
+    paths = [tmp_path / os.fsdecode(name) for name in names]
+    temporaries = [temporary_path(path, writer) for path in paths]
+    for tmp in temporaries:
+        assert len(tmp.name.encode()) <= NAME_MAX  # UTF-8: encode() would raise if not
+        tmp.touch()
+    heads = {tmp.name[:-len(".tmp.png") - FIELDS_LENGTH] for tmp in temporaries}
+    assert len(heads) == len(names)
+    for path, tmp in zip(paths, temporaries, strict=True):
+        assert dead_temporaries([path]) == [tmp]
+    listed = {os.fsencode(name) for name in os.listdir(tmp_path)}
+    assert listed == {os.fsencode(tmp.name) for tmp in temporaries}
+
+
+def test_an_output_name_that_is_not_utf_8_is_written_and_cleans_up_only_its_own(tmp_path):
+    """``polyshade render -o a\\xffb.png`` beside dead writers' temporaries of it and of
+    ``ab.png``: the image is written (OpenImageIO writes its UTF-8 temporary) and only its
+    own dead temporary removed."""
+    (tmp_path / "t.obj").write_text("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n")
+    output, other = tmp_path / os.fsdecode(b"a\xffb.png"), tmp_path / "ab.png"
+    writer = a_dead_writer()
+    mine, theirs = temporary_path(output, writer), temporary_path(other, writer)
+    mine.touch()
+    theirs.touch()
+    proc = run_cli("render", str(tmp_path / "t.obj"), "-o", str(output), "--resolution",
+                   "8,8", "--quiet")
+    assert proc.returncode == 0, proc.stderr
+    assert sorted(tmp_path.iterdir()) == sorted([tmp_path / "t.obj", output, theirs])
 
 
 def test_a_live_writers_temporary_is_kept_and_a_dead_ones_removed(tmp_path):

@@ -6,7 +6,8 @@ An output is written into a temporary file beside it and renamed over it once co
 worker lost) leaves its temporary behind. Several runs, on one machine or on several
 sharing the folder, may write the same output at once, so a temporary may only be removed
 once its writer is known to be gone. The name records who wrote it, in fixed-width fields
-after the output's name (cut, when long, at a length that depends on the name alone)::
+after the output's name (in UTF-8, its bytes that are not UTF-8 escaped as ``%XX`` and
+``%`` as ``%25``; cut, when long, at a length that depends on the name alone)::
 
     .NAME.HOST.PID.START.RANDOM.tmpSUFFIX
 
@@ -92,13 +93,32 @@ def this_writer() -> Writer:
 
 
 def _ends(path: Path) -> tuple[str, str]:
-    """What the names of ``path``'s temporaries begin with (the dot, the output's name, cut
-    to leave room for the rest, and a dot) and end with (``.tmp`` and the suffix)."""
+    """What the names of ``path``'s temporaries begin with (the dot, the output's name
+    spelt in UTF-8 and cut to leave room for the rest: ``_stem``, and a dot) and end with
+    (``.tmp`` and the suffix)."""
     suffix = path.suffix if len(os.fsencode(path.suffix)) <= SUFFIX_MAX else ""
     tail = f".tmp{suffix}"
     room = NAME_MAX - 2 - FIELDS_LENGTH - len(os.fsencode(tail))
-    stem = os.fsencode(path.name)[:room].decode(errors="ignore")  # no cut character left
-    return f".{stem}.", tail
+    return f".{_stem(path.name, room)}.", tail
+
+
+def _stem(name: str, room: int) -> str:
+    """The file name ``name`` (as ``os.fsdecode`` gives it: a byte that is not UTF-8 as a
+    surrogate) as its temporaries' names hold it, in at most ``room`` bytes: each byte that
+    is not UTF-8 as ``%XX`` and ``%`` as ``%25``, so that the stem is UTF-8 (OpenImageIO
+    takes no other file name) and names of other bytes keep other stems; cut after a whole
+    character or escape (a cut character would not be UTF-8)."""
+    pieces, used = [], 0
+    for char in name:
+        if "\udc80" <= char <= "\udcff":
+            piece = f"%{ord(char) - 0xdc00:02X}"
+        else:
+            piece = "%25" if char == "%" else char
+        used += len(piece.encode())
+        if used > room:
+            break
+        pieces.append(piece)
+    return "".join(pieces)
 
 
 def temporary_path(path: Path, writer: Writer | None = None) -> Path:
