@@ -52,6 +52,17 @@ def test_identical_images_exit_0_with_no_difference(tmp_path):
                                        "channels": ["R", "G", "B"], "differ": False}
 
 
+@pytest.mark.parametrize("zero", ["-0", "-0.0", "-0e5"])
+def test_a_threshold_of_minus_zero_is_zero(tmp_path, zero):
+    """``--threshold -0`` is 0 in the line (``over 0``, not ``over -0``) and the report."""
+    a = write_png(tmp_path / "a.png", gradient())
+    line = run_cli("compare", str(a), str(a), "--threshold", zero)
+    assert line.returncode == 0 and line.stdout.rstrip("\n").endswith(" pixels over 0")
+    report = json.loads(run_cli("compare", str(a), str(a), "--threshold", zero,
+                                "--json").stdout)
+    assert report["threshold"] == 0 and str(report["threshold"]) == "0.0"
+
+
 @settings(max_examples=30, deadline=None)
 @given(seed=st.integers(0, 2**31 - 1), changed=st.integers(1, 20),
        threshold=st.sampled_from([0.0, 1.0, 2.5, 7.0]), bits=st.sampled_from([8, 16]))

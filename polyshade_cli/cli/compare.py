@@ -176,7 +176,8 @@ def _same_file(path: Path, other: Path) -> bool:
 
 def finite_threshold(ctx: click.Context, param: click.Parameter, value: float) -> float:
     """``--threshold``'s value, refused unless finite (its ``FloatRange`` refuses NaN and
-    negative numbers): every difference would be within ``inf``."""
+    negative numbers): every difference would be within ``inf``; ``-0`` is 0 (as the
+    reports show it)."""
     if not math.isfinite(value):
         raise click.BadParameter(f"expected a finite number >= 0, got {value}", ctx, param)
-    return value
+    return abs(value)
