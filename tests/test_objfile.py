@@ -226,6 +226,30 @@ def test_usemtl_colours_the_faces_with_kd(tmp_path):
     assert mesh.warnings == (f"{tmp_path / 'm.obj'}: texture maps are not applied (map_Kd)",)
 
 
+@pytest.mark.parametrize(("statement", "name"), [
+    ("map_Kd my tex.png", "my tex.png"),
+    ("map_Kd -s 1 1 1 -clamp on my  tex.png  ", "my  tex.png"),
+    ("map_Kd -o 0.5 -s 2 2 my tex.png", "my tex.png"),
+    ("map_Ks -mm 0 1 -bm 0.5 -boost 2 -texres 512 -imfchan l 1 2.png", "1 2.png"),
+    ("map_d -blendu off -blendv on -cc off -type sphere -t 1 2 3 t.png", "t.png"),
+    ("map_Kd\t-s 2\tmy\ttex.png", "my\ttex.png"),
+    ("map_Kd -clamp on", None),
+])
+def test_a_texture_file_is_the_rest_of_its_statement_after_the_options(tmp_path, statement,
+                                                                       name):
+    """The file a texture map names is what follows its options (each with the values the
+    MTL specification gives it: ``-o``, ``-s`` and ``-t`` one to three numbers), spaces
+    inside kept: it is found (and so in the depfile) while the other words of the
+    statement, which exist as files too, are not."""
+    for decoy in ("tex.png", "my", "2.png", "on", "1", "t.png" if name != "t.png" else "x"):
+        (tmp_path / decoy).write_bytes(b"not read")
+    if name is not None:
+        (tmp_path / name).write_bytes(b"not read")
+    (tmp_path / "m.mtl").write_text(f"newmtl red\nKd 1 0 0\n{statement}\n")
+    mesh = load_mesh(obj(tmp_path, "mtllib m.mtl\nusemtl red\n" + SQUARE + "f 1 2 3\n"))
+    assert mesh.sources == (tmp_path / "m.mtl", *([tmp_path / name] if name else []))
+
+
 def test_missing_or_special_material_library_is_a_warning(tmp_path):
     os.mkfifo(tmp_path / "fifo.mtl")  # must not block the reader
     text = "mtllib gone.mtl fifo.mtl\n" + SQUARE + "usemtl red\nf 1 2 3\n"

@@ -14,6 +14,7 @@ corners, so positions that are not used by a face are dropped.
 
 from __future__ import annotations
 
+import re
 from pathlib import Path
 
 import numpy as np
@@ -31,6 +32,15 @@ NO_INDEX = np.iinfo(np.int64).min  # an empty slot, as in "f 1//3"
 
 V, VN, VT, F, OTHER, SKIP = range(6)
 KINDS = {"v ": V, "vn": VN, "vt": VT, "f ": F}
+
+TEXTURE_OPTIONS = {**dict.fromkeys(("-blendu", "-blendv", "-bm", "-boost", "-cc", "-clamp",
+                                    "-imfchan", "-texres", "-type"), (1, 1)),
+                   "-mm": (2, 2), **dict.fromkeys(("-o", "-s", "-t"), (1, 3))}
+"""The options of an MTL texture map statement (``map_Kd -s 2 2 1 wood.png``) and the
+least and most values each takes (``-o``, ``-s`` and ``-t``: one to three numbers), as the
+MTL specification defines them; the file name is the rest of the statement."""
+
+_WORD = re.compile(r"\S+")
 
 
 def _join_continued_lines(text: str) -> str:
@@ -565,10 +575,27 @@ def _read_library(library: Path, text: str, used: dict[str, int],
                 terms.setdefault(current, {}).update(_material_fields(words[0], value))
         elif words[0].lower().startswith("map_"):
             textures.add(words[0])
-            texture = library.parent / words[-1]  # options such as -s 1 1 1 come first
-            if len(words) > 1 and file_status(texture).regular:
-                sources.append(texture)
+            name = _texture_file(line)
+            if name is not None and file_status(library.parent / name).regular:
+                sources.append(library.parent / name)
     return textures
+
+
+def _texture_file(line: str) -> str | None:
+    """The file name of the MTL texture map statement ``line`` (``map_Kd -clamp on my
+    tex.png`` names ``my tex.png``): the rest of the statement after its keyword and its
+    options (``TEXTURE_OPTIONS``: an option's extra values are taken while they are
+    numbers), the spaces inside it kept; None if nothing is left."""
+    words = list(_WORD.finditer(line))
+    k = 1
+    while k < len(words) and words[k].group() in TEXTURE_OPTIONS:
+        least, most = TEXTURE_OPTIONS[words[k].group()]
+        taken = least
+        while taken < most and k + taken + 1 < len(words) and _is_number(
+                words[k + taken + 1].group()):
+            taken += 1
+        k += 1 + taken
+    return line[words[k].start():].rstrip() if k < len(words) else None
 
 
 def _mtl_value(words: list[str]) -> tuple[object, str | None]:
