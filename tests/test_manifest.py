@@ -386,6 +386,56 @@ def test_control_characters_and_bad_view_names_are_one_line(folder, job, label, 
     assert not (folder / "o").exists()
 
 
+@pytest.mark.parametrize("name", ["a\nb", "a\x7fb", "a\x1b[31mb", "a\x85b"])
+def test_a_glob_matching_a_control_character_is_refused_before_anything_renders(folder,
+                                                                                name):
+    """A glob whose match holds a control character (which the ``{model}`` of an output
+    would carry): one line naming the job, the match shown escaped, exit 2, nothing
+    written; the other matches are not rendered either."""
+    (folder / "g").mkdir()
+    shutil.copy(folder / "box.obj", folder / "g" / f"{name}.obj")
+    shutil.copy(folder / "box.obj", folder / "g" / "plain.obj")
+    (folder / "n.toml").write_text('[[job]]\ninput = "g/*.obj"\noutput = "o/{model}.png"\n'
+                                   'resolution = [16, 16]\n')
+    proc = batch(folder, manifest="n.toml")
+    assert proc.returncode == 2 and proc.stdout == ""
+    assert proc.stderr.splitlines() == [proc.stderr.rstrip("\n")]
+    assert "n.toml: job[1].input: 'g/*.obj' matches " in proc.stderr
+    assert repr(str(folder / "g" / f"{name}.obj")) in proc.stderr
+    assert proc.stderr.rstrip("\n").isprintable() and not (folder / "o").exists()
+
+
+def test_a_scene_s_mesh_holding_a_control_character_is_refused_in_a_batch(folder):
+    """A job's scene file naming ``m\\u0001.obj`` (which exists): one line naming the
+    manifest, the job, the scene and the mesh shown escaped, exit 2, nothing written."""
+    shutil.copy(folder / "box.obj", folder / "m\x01.obj")
+    (folder / "s.toml").write_text('[[object]]\nmesh = "m\\u0001.obj"\n')
+    (folder / "n.toml").write_text('[[job]]\ninput = "s.toml"\noutput = "o/s.png"\n'
+                                   'resolution = [16, 16]\n')
+    proc = batch(folder, manifest="n.toml")
+    mesh = str(folder / "m\x01.obj")
+    assert proc.returncode == 2 and proc.stdout == ""
+    assert proc.stderr.splitlines() == [
+        f"polyshade: error: {folder / 'n.toml'}: job[1]: {folder / 's.toml'}: its mesh "
+        f"{mesh!r}: a control character (U+0001) in a path"]
+    assert not (folder / "o").exists()
+
+
+def test_a_manifest_given_through_a_symlinked_folder_and_dotdot_reads_its_own_folder(
+        folder):
+    """``polyshade batch link/../m.toml``, ``link`` a symlink to a folder below the
+    manifest's: its inputs and outputs lie beside the file the kernel opened (``..`` of
+    the symlink's target), not beside the text ``link/..`` leads to."""
+    (folder / "deep" / "sub").mkdir(parents=True)
+    (folder / "deep" / "m.toml").write_text('[[job]]\ninput = "box.obj"\n'
+                                            'output = "o/box.png"\nresolution = [8, 8]\n')
+    shutil.copy(folder / "box.obj", folder / "deep" / "box.obj")
+    (folder / "link").symlink_to(folder / "deep" / "sub")
+    proc = run_cli("batch", "link/../m.toml", "--quiet", cwd=folder)
+    assert proc.returncode == 0, proc.stderr
+    assert (folder / "deep" / "o" / "box.png").is_file() and not (folder / "o").exists()
+
+
 def test_a_glob_leaves_folders_out_and_refuses_a_pattern_of_folders_only(folder):
     """``sub/**`` renders the meshes below ``sub`` (the folders it also matches are not
     inputs); a pattern that matches folders only is refused before anything renders."""

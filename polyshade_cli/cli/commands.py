@@ -36,7 +36,7 @@ from polyshade_cli.cli.guards import (
     winding_warning,
 )
 from polyshade_cli.cli.info import mesh_report, report_lines
-from polyshade_cli.cli.manifest import Job, check_read_inside, read_manifest
+from polyshade_cli.cli.manifest import Job, check_read_inside, control_character, read_manifest
 from polyshade_cli.cli.params import FloatRange, schema_options
 from polyshade_cli.cli.plan import PlannedImage, parse_template, plan_images, resolved
 from polyshade_cli.cli.progress import Progress
@@ -285,13 +285,18 @@ def plan_job(manifest: Path, job: Job, root: Path, allow_outside: bool, limits: 
     ``limits``), with its scene files' meshes and its outputs inside ``root`` (unless
     ``allow_outside``), and the warnings of its settings that none of its methods takes
     (``tolerance`` so is refused, as ``render --tolerance`` is; those of ``[defaults]``:
-    ``unused_defaults``); an ``InputError`` names the manifest and the job. (An OBJ's MTL
-    libraries are checked when it is loaded: ``check_read_inside``.)"""
+    ``unused_defaults``); an ``InputError`` names the manifest and the job. A scene file's
+    mesh holding a control character is refused, as the manifest's own paths are
+    (``control_character``). (An OBJ's MTL libraries are checked when it is loaded:
+    ``check_read_inside``.)"""
     try:
         scenes = [read_input(Path(src)) for src in job.inputs]
         scenes = [replace(s, render=replace(s.render, threads=1)) for s in scenes]
         for src, scene in zip(job.inputs, scenes, strict=True):
             for obj in scene.objects:
+                problem = control_character(str(obj.mesh), Path(src).parent)
+                if problem is not None:
+                    raise InputError(f"{src}: its mesh {problem}")
                 if not allow_outside and not Path(os.path.realpath(obj.mesh)).is_relative_to(
                         root):
                     raise InputError(f"{src}: its mesh {str(obj.mesh)!r} lies outside "

@@ -91,7 +91,7 @@ def read_manifest(path: Path, methods: Collection[str], root: Path | None = None
         by default) unless ``allow_outside``, no job at all.
     """
     data = parse_toml(path, "manifest")
-    folder = Path(os.path.abspath(path)).parent
+    folder = Path(path).absolute().parent  # not abspath: link/.. is not the folder above
     try:
         reject_unknown(data, "", ("defaults", "job"))
         defaults = read_settings(data.get("defaults", {}), "[defaults]", methods, ())
@@ -168,6 +168,18 @@ def read_path(value: object, label: str) -> str:
     return text
 
 
+def control_character(path: str, folder: str | Path) -> str | None:
+    """The problem of a path a job expands to (a glob pattern's match, a scene file's
+    mesh) that holds a control character (``CONTROL_CHARACTER``) below ``folder`` (the
+    manifest's or the scene file's, whose own name was checked), the path shown escaped;
+    None if it holds none. (Its outputs' ``{model}`` is then free of them too.)"""
+    prefix = os.path.join(folder, "")
+    found = CONTROL_CHARACTER.search(path, len(prefix) if path.startswith(prefix) else 0)
+    if found is None:
+        return None
+    return f"{path!r}: a control character (U+{ord(found.group()):04X}) in a path"
+
+
 def read_view(value: object, label: str) -> str:
     """A view's name, as ``--view`` takes it (``model.VIEW_NAME``)."""
     if not isinstance(value, str) or not re.fullmatch(VIEW_NAME, value):
@@ -224,6 +236,9 @@ def resolve_inputs(pattern: str, label: str, folder: Path, root: Path,
         if not os.path.isfile(found[0]):
             raise Invalid(f"{label}: {pattern!r}: no such file")
     for path in found:
+        problem = control_character(path, folder)
+        if problem is not None:
+            raise Invalid(f"{label}: {pattern!r} matches {problem}")
         if not allow_outside and not Path(os.path.realpath(path)).is_relative_to(root):
             raise Invalid(f"{label}: {path!r} leads outside {str(root)!r} (a symlink?; "
                           "--allow-outside allows it)")
