@@ -317,6 +317,42 @@ def test_nothing_the_run_reads_is_overwritten(tmp_path, args):
     assert not list(tmp_path.glob("*.png"))
 
 
+READ = "is also a file the run reads"
+
+
+@pytest.mark.parametrize(("args", "needle"), [
+    (["--depfile", "../real/m.obj"], READ), (["--depfile", "../real/m.mtl"], READ),
+    (["--depfile", "{work}/link/../m.mtl"], READ), (["--depfile", "hard.mtl"], READ),
+    (["-o", "../real/t.png"], READ), (["-o", "../real/sub/../t.png"], READ),
+    (["-o", "linked.png"], READ), (["--depfile", "../real/sub/scene.toml"], "is also an input"),
+    (["-o", "../real/o.png", "--depfile", "link/../o.png"], "is also an output image")])
+@pytest.mark.parametrize("scene", ["link/scene.toml", "{work}/link/scene.toml"])
+def test_nothing_read_through_a_symlinked_folder_and_dotdot_is_overwritten(tmp_path, args,
+                                                                           needle, scene):
+    """A scene given through ``link`` (a symlink to ``real/sub``) naming ``../m.obj``:
+    a depfile or an image that is that mesh, its MTL, the texture the MTL names, the
+    scene itself or (for the depfile) the image, by another spelling (through ``..`` of
+    the symlink's target, a hard link, a symlink to it), is refused, and the file kept."""
+    real, work = tmp_path / "real", tmp_path / "w"
+    (real / "sub").mkdir(parents=True)
+    work.mkdir()
+    (work / "link").symlink_to(real / "sub")
+    (real / "m.obj").write_text("mtllib m.mtl\nv 0 0 0\nv 1 0 0\nv 0 1 0\nusemtl red\n"
+                                "f 1 2 3\n")
+    (real / "m.mtl").write_text("newmtl red\nKd 1 0 0\nmap_Kd t.png\n")
+    (real / "t.png").write_bytes(b"not read")
+    (real / "sub" / "scene.toml").write_text('[[object]]\nmesh = "../m.obj"\n')
+    os.link(real / "m.mtl", work / "hard.mtl")
+    (work / "linked.png").symlink_to(real / "t.png")
+    before = {p: p.read_bytes() for p in real.rglob("*") if p.is_file()}
+    args = [arg.format(work=work) for arg in args]
+    proc = run_cli("render", scene.format(work=work), *(["-o", "o.png"] if "-o" not in args
+                                                        else []), *args, *SMALL, cwd=work)
+    assert proc.returncode == 2 and needle in proc.stderr, proc.stderr
+    assert {p: p.read_bytes() for p in real.rglob("*") if p.is_file()} == before
+    assert not (work / "o.png").exists()
+
+
 def test_a_depfile_folder_that_takes_no_files_is_refused_before_any_image(tmp_path, meshes):
     if not Path("/proc/self").is_dir():
         pytest.skip("needs /proc")

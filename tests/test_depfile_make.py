@@ -18,6 +18,7 @@ no shell), so a rule that is read wrong shows.
 
 from __future__ import annotations
 
+import json
 import os
 import re
 import shutil
@@ -37,6 +38,8 @@ from inprocess import run_cli
 from polyshade_cli import shapes
 from polyshade_cli.cli.depfile import (
     check_depfile_paths,
+    depfile_text,
+    group_problem,
     make_escaped,
     make_name,
     make_problem,
@@ -93,10 +96,14 @@ class Rule:
 
 
 def refusal(rule: Rule) -> str | None:
-    """The problem make has with one of ``rule``'s paths, or None."""
+    """The problem make has with one of ``rule``'s paths, or with two of them read as an
+    archive group (``group_problem``), or None."""
     problems = [make_problem(p, target) for p, target in
                 [*((t, True) for t in rule.targets), *((i, False) for i in rule.inputs),
                  *((f, True) for f in rule.found)]]
+    groups = [group_problem(rule.targets), group_problem(list(dict.fromkeys(
+        rule.prerequisites)))]
+    problems += [group[1] for group in groups if group is not None]
     return next((p for p in problems if p is not None), None)
 
 
@@ -221,6 +228,60 @@ def test_names_share_rules_with_others_and_continued_lines(tmp_path):
     check_make_reads_back(tmp_path, rules, write_rules(tmp_path, rules))
 
 
+# names that may start or end an archive group, {} a tag that keeps each name its own
+OPENING = ["{}(b", "{}(", "({}", "./({}", "d/({}", "({}(b", "part {} (1).obj", "{}$(b",
+           "{}(b c"]
+CLOSING = ["{})", "{} c)", "({})", "{}(c)", "{}()"]
+
+
+def group_rules() -> list[Rule]:
+    """Rules of two or three names that make may read as an archive group: each of
+    ``OPENING`` with each of ``CLOSING``, before and after it, as targets, as inputs, as
+    an input and a found file and as found files with a plain name between them (the
+    prerequisites on continued lines); every name its own."""
+    shapes_ = [lambda o, c, k: Rule((o, c), inputs=(f"i{k}",)),
+               lambda o, c, k: Rule((c, o), inputs=(f"i{k}",)),
+               lambda o, c, k: Rule((f"t{k}",), inputs=(o, c)),
+               lambda o, c, k: Rule((f"t{k}",), inputs=(c,), found=(o,)),
+               lambda o, c, k: Rule((f"t{k}",), inputs=(o,), found=(c,)),
+               lambda o, c, k: Rule((f"t{k}",), found=(o, f"p{k}", c))]
+    pairs = [(o, c, shape) for o in OPENING for c in CLOSING for shape in shapes_]
+    return [shape(o.format(f"o{k}"), c.format(f"c{k}"), k)
+            for k, (o, c, shape) in enumerate(pairs)]
+
+
+def test_names_make_reads_as_an_archive_group_are_refused_and_others_read_back(tmp_path):
+    """Several names in one rule that make may read as an archive group (``a(b c)`` is
+    ``a(b) a(c)``): a name with a ``(`` after its first character, not ending in ``)``,
+    and a later one of the same list ending in ``)`` are refused, naming the ``(``; every
+    other rule of them is read back by make as its files (``check_make_reads_back``)."""
+    (tmp_path / "d").mkdir()
+    rules = group_rules()
+    kept = [rule for rule in rules if refusal(rule) is None]
+    for rule in rules:
+        if (problem := refusal(rule)) is not None:
+            assert_refused(tmp_path, rule, problem)
+    assert 0 < len(kept) < len(rules)
+    assert all(group_problem(r.targets) is None and group_problem(r.prerequisites) is None
+               for r in kept)
+    check_make_reads_back(tmp_path, kept, write_rules(tmp_path, kept))
+
+
+def test_make_reads_a_refused_group_as_archive_members_however_escaped(tmp_path):
+    """The review's MTL libraries ``a(b.mtl`` and ``c)`` (``mtllib a(b.mtl c)``) in one
+    rule, as they were written, or with their parentheses behind backslashes: make stops,
+    finding no rule for the archive member ``a(b.mtl)`` (or ``a\\(b.mtl)``)."""
+    for name in ("a(b.mtl", "c)", "out"):
+        (tmp_path / name).write_bytes(b"")
+    for written, member in (("a(b.mtl c)", "a(b.mtl)"), ("a\\(b.mtl c\\)", "a\\(b.mtl)")):
+        (tmp_path / "Makefile").write_text(f"out: \\\n  {written}\n")
+        proc = subprocess.run([MAKE, "-r"], cwd=tmp_path, capture_output=True, text=True,
+                              env=MAKE_ENV, timeout=60)
+        assert proc.returncode == 2 and f"No rule to make target '{member}'" in proc.stderr
+    assert group_problem(["a(b.mtl", "c)"]) == ("a(b.mtl", "'(' with 'c)' after it, ending "
+                                               "in ')', would name archive members")
+
+
 def test_the_issue_s_injection_is_refused_and_was_an_injection(tmp_path):
     """The issue's name: the escaping that was written made make run ``touch PWNED``; now
     the name is refused, naming the ``;``."""
@@ -257,6 +318,31 @@ def test_random_names_are_refused_or_read_back_by_make(names):
         event(f"{len(kept)} of {len(rules)} rules read back by make")
         if kept:
             check_make_reads_back(folder, kept, write_rules(folder, kept))
+
+
+# parentheses, with what make reads around them (a space, a leading ./, $, |, %, #)
+GROUP_NAMES = st.tuples(st.sampled_from(["", "./"]), st.text(
+    st.sampled_from("()ab. $|%#"), min_size=1, max_size=5)).map("".join).filter(
+    lambda name: name.removeprefix("./") not in (".", ".."))
+
+
+@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(st.lists(GROUP_NAMES, min_size=2, max_size=4, unique_by=make_name))
+def test_random_names_in_one_rule_are_refused_or_read_back_by_make(names):
+    """Random names of parentheses and what make reads around them, in one rule: as its
+    targets (after an ``o``) and as its input and found files: refused naming a character
+    (alone or with another name as an archive group), or read back by make as the same
+    files."""
+    rule = Rule(tuple(dict.fromkeys(f"o{n.removeprefix('./')}" for n in names)),
+                inputs=tuple(names[:1]), found=tuple(names[1:]))
+    with tempfile.TemporaryDirectory() as folder:
+        folder = Path(folder)
+        problem = refusal(rule)
+        event("refused" if problem else "read back by make")
+        if problem is not None:
+            assert_refused(folder, rule, problem)
+        else:
+            check_make_reads_back(folder, [rule], write_rules(folder, [rule]))
 
 
 # --- the command line ---------------------------------------------------------------------
@@ -309,3 +395,47 @@ def test_the_command_line_refuses_what_make_cannot_read_before_rendering(tmp_pat
     assert proc.stderr.startswith("polyshade: error: --depfile out/a.d: ") and char in (
         proc.stderr)
     assert set(os.listdir(tmp_path)) == before  # no out/, no image, no depfile
+
+
+def test_files_found_through_a_symlinked_folder_and_dotdot_are_the_files_read(tmp_path):
+    """A scene given as ``link/scene.toml`` (``link`` a symlink to ``real/sub``) naming
+    ``../m.obj``: the render reads ``real/m.obj`` (not ``w/m.obj``, which a text-only
+    ``..`` would name, a decoy here), and the depfile names it and its MTL as
+    ``../real/...``, which make reads back (touching them remakes the output)."""
+    real, work = tmp_path / "real", tmp_path / "w"
+    (real / "sub").mkdir(parents=True)
+    work.mkdir()
+    (work / "link").symlink_to(real / "sub")
+    v, f, _ = shapes.icosphere(1)
+    write_obj(work / "m.obj", v, f)  # the decoy
+    (real / "m.obj").write_text("mtllib m.mtl\nv 0 0 0\nv 1 0 0\nv 0 1 0\nusemtl red\n"
+                                "f 1 2 3\n")
+    (real / "m.mtl").write_text("newmtl red\nKd 1 0 0\n")
+    (real / "sub" / "scene.toml").write_text('[[object]]\nmesh = "../m.obj"\n')
+    proc = run_cli("render", "link/scene.toml", "-o", "o.png", "--resolution", "16,16",
+                   "--depfile", "o.d", "--json", cwd=work)
+    assert proc.returncode == 0, proc.stderr
+    assert json.loads(proc.stdout)["triangles"]["input"] == 1  # not the decoy's 80
+    rule = Rule(("o.png",), inputs=("link/scene.toml",), found=("../real/m.obj",
+                                                                "../real/m.mtl"))
+    assert (work / "o.d").read_text() == depfile_text(rule.targets, rule.inputs, rule.found)
+    check_make_reads_back(work, [rule], [work / "o.d"])
+
+
+def test_hidden_files_found_in_the_working_folder_are_named_so_make_reads_them(tmp_path):
+    """A scene's mesh ``.m.obj`` and its MTL ``.m.mtl`` in the working folder (which, as
+    written, make would read as special targets in their empty rules): written as
+    absolute paths, which make reads back as those files; a hidden file in a folder keeps
+    its relative name."""
+    (tmp_path / "sub").mkdir()
+    obj_with_library(tmp_path, ".m.obj", ".m.mtl", "sub/.t.png")
+    (tmp_path / "scene.toml").write_text('[[object]]\nmesh = ".m.obj"\n')
+    proc = run_cli("render", "scene.toml", "-o", "o.png", "--resolution", "16,16",
+                   "--depfile", "o.d", "--quiet", cwd=tmp_path)
+    assert proc.returncode == 0, proc.stderr
+    folder = os.path.realpath(tmp_path)
+    rule = Rule(("o.png",), inputs=("scene.toml",), found=(f"{folder}/.m.obj",
+                                                          f"{folder}/.m.mtl", "sub/.t.png"))
+    assert (tmp_path / "o.d").read_text() == depfile_text(rule.targets, rule.inputs,
+                                                          rule.found)
+    check_make_reads_back(tmp_path, [rule], [tmp_path / "o.d"])

@@ -24,7 +24,12 @@ from click.core import ParameterSource
 from polyshade_cli import __version__
 from polyshade_cli.cli.batch import WrittenImage, render_planned
 from polyshade_cli.cli.compare import check_heat_map, compare_images, finite_threshold
-from polyshade_cli.cli.depfile import check_depfile_paths, files_found, write_depfile
+from polyshade_cli.cli.depfile import (
+    check_depfile_paths,
+    file_identity,
+    files_found,
+    write_depfile,
+)
 from polyshade_cli.cli.guards import (
     REFUSED_UNLESS_USED,
     Limits,
@@ -481,11 +486,12 @@ def wrote_line(record: dict, show_view: bool) -> str:
 def check_nothing_read_is_written(plan: list[PlannedImage], depfile: Path | None,
                                   found: list[str]) -> None:
     """Refuse an output or a depfile that is one of the files the run reads through its
-    inputs (a texture an MTL names, a scene's mesh)."""
-    read = {os.path.abspath(p) for p in found}
+    inputs (a texture an MTL names, a scene's mesh), however either is spelt: the files
+    are compared by identity (``file_identity``), not by their paths' text."""
+    read = {file_identity(p) for p in found}
     for path, what in ([(path, path) for image in plan for path in image.files]
                        + ([(str(depfile), f"--depfile {depfile}")] if depfile else [])):
-        if os.path.abspath(path) in read:
+        if file_identity(path) in read:
             raise InputError(f"{what}: is also a file the run reads")
 
 
@@ -526,15 +532,16 @@ def file_above_a_file(files: Collection[str]) -> tuple[str, str] | None:
 
 
 def check_depfile(depfile: Path, plan: list[PlannedImage]) -> None:
-    """Refuse a ``--depfile`` that is not writable or is one of the images or inputs."""
+    """Refuse a ``--depfile`` that is not writable or is one of the images or inputs
+    (compared by identity: ``file_identity``)."""
     if str(depfile) in ("", "."):
         raise InputError("--depfile: expected a file name, got ''")
     check_writable_file(depfile, "dependency file")
-    same = os.path.abspath(depfile)
+    same = file_identity(depfile)
     for image in plan:
         for path, what in ((image.source, "an input"),
                            *((f, "an output image") for f in image.files)):
-            if os.path.abspath(path) == same:
+            if file_identity(path) == same:
                 raise InputError(f"--depfile {depfile}: is also {what}")
 
 
