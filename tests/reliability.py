@@ -587,6 +587,81 @@ CASES += [
 ]
 
 
+# what the independent review of issue 24's fixes found: files compared by identity, make's
+# archive groups, texture names with spaces, control characters a glob or a scene brings
+REVIEW = "review of issue 24's fixes"
+
+
+def through_a_symlinked_folder(option: str, name: str) -> Callable[[Path], list[str]]:
+    """A scene ``w/link/scene.toml`` (``link`` a symlink to ``real/sub``) naming
+    ``../m.obj``, whose MTL ``m.mtl`` is beside it in ``real``: rendered with ``option``
+    naming ``real/NAME``."""
+    def build(folder: Path) -> list[str]:
+        (folder / "real" / "sub").mkdir(parents=True)
+        (folder / "w").mkdir()
+        (folder / "w" / "link").symlink_to(folder / "real" / "sub")
+        (folder / "real" / "m.mtl").write_text("newmtl red\nKd 1 0 0\n")
+        (folder / "real" / "m.obj").write_text("mtllib m.mtl\nusemtl red\n" + TRIANGLE)
+        (folder / "real" / "sub" / "scene.toml").write_text('[[object]]\nmesh = "../m.obj"\n')
+        return [str(folder / "w" / "link" / "scene.toml"), option, str(folder / "real" / name)]
+    return build
+
+
+def obj_with_mtl(mtllib: str, libraries: list[str], statement: str = ""
+                 ) -> Callable[[Path], list[str]]:
+    """A triangle OBJ ``t.obj`` whose ``mtllib`` statement is ``mtllib``, the material
+    ``libraries`` it names (holding ``statement``) and the files ``statement`` names, with
+    ``--depfile out.d``."""
+    def build(folder: Path) -> list[str]:
+        for library in libraries:
+            (folder / library).write_text(f"newmtl red\nKd 1 0 0\n{statement}\n")
+        (folder / "t.obj").write_text(f"mtllib {mtllib}\nusemtl red\n" + TRIANGLE)
+        return [str(folder / "t.obj"), "--depfile", str(folder / "out.d")]
+    return build
+
+
+def texture_named_with_a_space(folder: Path) -> list[str]:
+    """An MTL's ``map_Kd -s 1 1 1 my tex.png``, and ``--depfile`` naming that texture."""
+    (folder / "my tex.png").write_bytes(b"not read")
+    return [*obj_with_mtl("m.mtl", ["m.mtl"], "map_Kd -s 1 1 1 my tex.png")(folder)[:2],
+            str(folder / "my tex.png")]
+
+
+def scene_mesh_in_a_batch(folder: Path) -> list[str]:
+    """A manifest whose job renders a scene file naming ``m\\u0001.obj`` (which exists)."""
+    (folder / "m\x01.obj").write_text(TRIANGLE)
+    (folder / "s.toml").write_text('[[object]]\nmesh = "m\\u0001.obj"\n')
+    return manifest_of('[[job]]\ninput = "s.toml"\noutput = "o/s.png"\n')(folder)
+
+
+def glob_matching(name: str) -> Callable[[Path], list[str]]:
+    """A manifest whose job's glob ``g/*.obj`` matches ``g/NAME.obj``."""
+    def build(folder: Path) -> list[str]:
+        (folder / "g").mkdir()
+        (folder / "g" / f"{name}.obj").write_text(TRIANGLE)
+        return manifest_of('[[job]]\ninput = "g/*.obj"\noutput = "o/{model}.png"\n')(folder)
+    return build
+
+
+CASES += [
+    Case(REVIEW, "--depfile naming the mesh a scene reads through a symlinked folder and ..",
+         through_a_symlinked_folder("--depfile", "m.obj"), 2, "is also a file the run reads"),
+    Case(REVIEW, "--depfile naming the MTL of that mesh",
+         through_a_symlinked_folder("--depfile", "m.mtl"), 2, "is also a file the run reads"),
+    Case(REVIEW, "mtllib a(b.mtl c) with --depfile (make reads a(b.mtl) a(c))",
+         obj_with_mtl("a(b.mtl c)", ["a(b.mtl", "c)"]), 2, "would name archive members"),
+    Case(REVIEW, "map_Kd -s 1 1 1 my tex.png, --depfile naming my tex.png",
+         texture_named_with_a_space, 2, "is also a file the run reads"),
+    Case(REVIEW, "a manifest's glob matching a name with a line break",
+         glob_matching("a\nb"), 2, "a control character (U+000A) in a path", command="batch"),
+    Case(REVIEW, "a manifest's glob matching a name with DEL",
+         glob_matching("a\x7fb"), 2, "a control character (U+007F) in a path",
+         command="batch"),
+    Case(REVIEW, "a batch job's scene naming the mesh m\\u0001.obj", scene_mesh_in_a_batch, 2,
+         "its mesh 'DIR/m\\x01.obj': a control character (U+0001)", command="batch"),
+]
+
+
 @dataclass(frozen=True)
 class Outcome:
     """What a run did: exit status, stderr lines (the folder's path replaced by ``DIR``),
@@ -679,77 +754,3 @@ if __name__ == "__main__":
     target = REPO / "docs" / "reliability.md"
     target.write_text(report())
     print(f"wrote {target}")
-
-# what the independent review of issue 24's fixes found: files compared by identity, make's
-# archive groups, texture names with spaces, control characters a glob or a scene brings
-REVIEW = "review of issue 24's fixes"
-
-
-def through_a_symlinked_folder(option: str, name: str) -> Callable[[Path], list[str]]:
-    """A scene ``w/link/scene.toml`` (``link`` a symlink to ``real/sub``) naming
-    ``../m.obj``, whose MTL ``m.mtl`` is beside it in ``real``: rendered with ``option``
-    naming ``real/NAME``."""
-    def build(folder: Path) -> list[str]:
-        (folder / "real" / "sub").mkdir(parents=True)
-        (folder / "w").mkdir()
-        (folder / "w" / "link").symlink_to(folder / "real" / "sub")
-        (folder / "real" / "m.mtl").write_text("newmtl red\nKd 1 0 0\n")
-        (folder / "real" / "m.obj").write_text("mtllib m.mtl\nusemtl red\n" + TRIANGLE)
-        (folder / "real" / "sub" / "scene.toml").write_text('[[object]]\nmesh = "../m.obj"\n')
-        return [str(folder / "w" / "link" / "scene.toml"), option, str(folder / "real" / name)]
-    return build
-
-
-def obj_with_mtl(mtllib: str, libraries: list[str], statement: str = ""
-                 ) -> Callable[[Path], list[str]]:
-    """A triangle OBJ ``t.obj`` whose ``mtllib`` statement is ``mtllib``, the material
-    ``libraries`` it names (holding ``statement``) and the files ``statement`` names, with
-    ``--depfile out.d``."""
-    def build(folder: Path) -> list[str]:
-        for library in libraries:
-            (folder / library).write_text(f"newmtl red\nKd 1 0 0\n{statement}\n")
-        (folder / "t.obj").write_text(f"mtllib {mtllib}\nusemtl red\n" + TRIANGLE)
-        return [str(folder / "t.obj"), "--depfile", str(folder / "out.d")]
-    return build
-
-
-def texture_named_with_a_space(folder: Path) -> list[str]:
-    """An MTL's ``map_Kd -s 1 1 1 my tex.png``, and ``--depfile`` naming that texture."""
-    (folder / "my tex.png").write_bytes(b"not read")
-    return [*obj_with_mtl("m.mtl", ["m.mtl"], "map_Kd -s 1 1 1 my tex.png")(folder)[:2],
-            str(folder / "my tex.png")]
-
-
-def scene_mesh_in_a_batch(folder: Path) -> list[str]:
-    """A manifest whose job renders a scene file naming ``m\\u0001.obj`` (which exists)."""
-    (folder / "m\x01.obj").write_text(TRIANGLE)
-    (folder / "s.toml").write_text('[[object]]\nmesh = "m\\u0001.obj"\n')
-    return manifest_of('[[job]]\ninput = "s.toml"\noutput = "o/s.png"\n')(folder)
-
-
-def glob_matching(name: str) -> Callable[[Path], list[str]]:
-    """A manifest whose job's glob ``g/*.obj`` matches ``g/NAME.obj``."""
-    def build(folder: Path) -> list[str]:
-        (folder / "g").mkdir()
-        (folder / "g" / f"{name}.obj").write_text(TRIANGLE)
-        return manifest_of('[[job]]\ninput = "g/*.obj"\noutput = "o/{model}.png"\n')(folder)
-    return build
-
-
-CASES += [
-    Case(REVIEW, "--depfile naming the mesh a scene reads through a symlinked folder and ..",
-         through_a_symlinked_folder("--depfile", "m.obj"), 2, "is also a file the run reads"),
-    Case(REVIEW, "--depfile naming the MTL of that mesh",
-         through_a_symlinked_folder("--depfile", "m.mtl"), 2, "is also a file the run reads"),
-    Case(REVIEW, "mtllib a(b.mtl c) with --depfile (make reads a(b.mtl) a(c))",
-         obj_with_mtl("a(b.mtl c)", ["a(b.mtl", "c)"]), 2, "would name archive members"),
-    Case(REVIEW, "map_Kd -s 1 1 1 my tex.png, --depfile naming my tex.png",
-         texture_named_with_a_space, 2, "is also a file the run reads"),
-    Case(REVIEW, "a manifest's glob matching a name with a line break",
-         glob_matching("a\nb"), 2, "a control character (U+000A) in a path", command="batch"),
-    Case(REVIEW, "a manifest's glob matching a name with DEL",
-         glob_matching("a\x7fb"), 2, "a control character (U+007F) in a path",
-         command="batch"),
-    Case(REVIEW, "a batch job's scene naming the mesh m\\u0001.obj", scene_mesh_in_a_batch, 2,
-         "its mesh 'DIR/m\\x01.obj': a control character (U+0001)", command="batch"),
-]
