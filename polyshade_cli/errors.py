@@ -14,8 +14,9 @@ import signal
 import sys
 
 
-class InputError(Exception):
-    """Bad input or usage: the message names the file or option and the problem (exit 2)."""
+class InputError(ValueError):
+    """Bad input or usage: the message names the file, option or argument and the problem
+    (the command line's exit 2)."""
 
 
 class Terminated(BaseException):

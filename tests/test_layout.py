@@ -30,13 +30,15 @@ STAGES = (
     ("polyshade_cli.shading",),
     ("polyshade_cli.pipeline.composite",),
     ("polyshade_cli.pipeline.render",),
+    ("polyshade_cli.library",),
     ("polyshade_cli.study",),
     ("polyshade_cli.cli", "polyshade_cli.__main__"),
 )
 """The stages in the order the data flows through them: load (``io``) -> prepare -> camera
--> clip -> raster -> shade -> composite, composed by ``pipeline.render``; the study and the
-command line use them all. A module belongs to the stage of its longest matching prefix; it
-may import its own stage's modules and those of earlier stages."""
+-> clip -> raster -> shade -> composite, composed by ``pipeline.render``; the library
+(``render``, ``Renderer``, ``Image``) on them, and the study and the command line last. A
+module belongs to the stage of its longest matching prefix; it may import its own stage's
+modules and those of earlier stages."""
 
 
 def module_name(path: Path) -> str:
@@ -188,10 +190,30 @@ def test_cycles_are_found():
     assert cycles({"a": {"b"}, "b": {"c"}, "c": {"a"}, "d": {"a"}}) == [["a", "b", "c"]]
 
 
-@pytest.mark.parametrize("module", sorted(MODULES))
+@pytest.mark.parametrize("module", sorted(set(MODULES) - {"polyshade_cli"}))
 def test_no_stage_imports_a_later_one(module):
     late = sorted(t for t in GRAPH[module] if stage(t) > stage(module))
     assert not late, f"{module} (stage {stage(module)}) imports later stages: {late}"
+
+
+def test_the_package_imports_the_library_on_first_use_only():
+    """``polyshade_cli/__init__.py`` imports nothing of the package where it runs, and the
+    library inside ``__getattr__`` (PEP 562): its public names resolve on first use."""
+    tree = ast.parse(MODULES["polyshade_cli"].read_text())
+    at_load = {f"{n.module}" for n in tree.body if isinstance(n, ast.ImportFrom)}
+    assert at_load <= {"typing"}, at_load
+    assert GRAPH["polyshade_cli"] == {"polyshade_cli.library"}
+
+
+@pytest.mark.parametrize("module", sorted(m for m in MODULES
+                                          if m.startswith(("polyshade_cli.cli",
+                                                           "polyshade_cli.__main__"))))
+def test_the_command_line_renders_through_the_library(module):
+    """The command line is a client of the library, as f3d of libf3d: it imports no
+    pipeline stage and no shading module itself."""
+    stages = sorted(t for t in GRAPH[module]
+                    if t.startswith(("polyshade_cli.pipeline", "polyshade_cli.shading")))
+    assert not stages, f"{module} imports {stages}: use polyshade_cli.library's names"
 
 
 def test_few_modules_at_the_top_level():

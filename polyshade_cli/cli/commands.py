@@ -31,13 +31,10 @@ from polyshade_cli.cli.depfile import (
     write_depfile,
 )
 from polyshade_cli.cli.guards import (
-    REFUSED_UNLESS_USED,
     Limits,
     check_memory,
     check_pixels,
-    ignored_method_options,
     memory_available,
-    unused_method_options,
     winding_warning,
 )
 from polyshade_cli.cli.info import mesh_report, report_lines
@@ -66,11 +63,18 @@ from polyshade_cli.io.image import (
 from polyshade_cli.io.mesh import load_mesh
 from polyshade_cli.io.meshdata import MeshData
 from polyshade_cli.io.temporaries import remove_dead_temporaries
-from polyshade_cli.pipeline.render import check_camera, load_meshes, validate_scene
+from polyshade_cli.library import (
+    METHODS,
+    REFUSED_UNLESS_USED,
+    check_camera,
+    ignored_method_options,
+    load_meshes,
+    unused_method_options,
+    validate_scene,
+)
 from polyshade_cli.scene import schema
 from polyshade_cli.scene.model import Scene, SceneObject
 from polyshade_cli.scene.reader import load_scene
-from polyshade_cli.shading import METHODS
 
 EXAMPLES = """
 \b

@@ -28,7 +28,7 @@ from polyshade_cli.errors import InputError, Interrupted, Terminated, signals_he
 from polyshade_cli.files import FILE_PROBLEMS, FileKind, file_status
 from polyshade_cli.io.image import ImageEncoding
 from polyshade_cli.io.meshdata import MeshData
-from polyshade_cli.pipeline.render import check_camera, load_meshes
+from polyshade_cli.library import check_camera, load_meshes
 
 CACHED_MESHES = 4
 """How many meshes a worker keeps loaded for its next tasks (most recently used)."""

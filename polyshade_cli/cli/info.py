@@ -15,7 +15,7 @@ from __future__ import annotations
 import numpy as np
 
 from polyshade_cli.io.meshdata import MeshData
-from polyshade_cli.pipeline.normals import coincident_vertices, face_normals
+from polyshade_cli.library import coincident_vertices, face_normals
 
 
 def mesh_report(mesh: MeshData) -> dict:

@@ -8,7 +8,7 @@ from pathlib import Path
 
 from polyshade_cli.cli.batch import WrittenImage
 from polyshade_cli.io.meshdata import MeshData
-from polyshade_cli.shading import METHODS
+from polyshade_cli.library import METHODS
 
 
 def one_line(text: str) -> str:

@@ -80,8 +80,8 @@ def load_mesh(path: Path, drop_invalid: bool = False) -> MeshData:
         if suffix == ".stl":
             data = _weld_stl(data)
         if drop_invalid:
-            data = _drop_invalid(data)
-        _validate(data)
+            data = drop_invalid_faces(data)
+        check_mesh(data)
     return _finite_normals(data)
 
 
@@ -287,10 +287,10 @@ def unique_rows(rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return ordered[new], inverse
 
 
-def _drop_invalid(data: MeshData) -> MeshData:
+def drop_invalid_faces(data: MeshData, option: str = "--drop-invalid") -> MeshData:
     """The mesh without the faces that use vertices with non-finite or huge coordinates or
     that have out-of-range indices, and without the vertices no face uses any more; a warning
-    says how many were dropped."""
+    says how many were dropped (naming the ``option`` that asked for it)."""
     faces, vertex_count = data.faces, len(data.vertices)
     bad_vertex = ~np.isfinite(data.vertices).all(axis=1)
     bad_vertex |= (np.abs(np.nan_to_num(data.vertices)) > MAX_COORDINATE).any(axis=1)
@@ -306,12 +306,12 @@ def _drop_invalid(data: MeshData) -> MeshData:
     kept = faces[keep]
     if len(faces) and not len(kept):
         raise InputError(f"{data.path}: every face uses invalid vertices or indices: nothing "
-                         "is left after --drop-invalid")
+                         f"is left after {option}")
     used = np.unique(kept)
     lookup = np.zeros(vertex_count, dtype=np.int64)
     lookup[used] = np.arange(len(used))
     dropped = _dropped(uses_bad, bad_vertex, out_of_range)
-    warning = f"{data.path}: dropped {dropped} (--drop-invalid)"
+    warning = f"{data.path}: dropped {dropped} ({option})"
     return replace(
         data, vertices=data.vertices[used], faces=lookup[kept],
         normals=None if data.normals is None else data.normals[used],
@@ -331,7 +331,7 @@ def _whole_polygons(polygons: np.ndarray, triangles: np.ndarray) -> np.ndarray:
 
 
 def _dropped(uses_bad: np.ndarray, bad_vertex: np.ndarray, out_of_range: np.ndarray) -> str:
-    """What ``_drop_invalid`` dropped, from its masks of the faces (of the file: triangles or
+    """What ``drop_invalid_faces`` dropped, from its masks of the faces (of the file: triangles or
     polygons) using bad vertices, of the bad vertices (V,) and of the faces with
     out-of-range indices."""
     parts = []
@@ -353,9 +353,9 @@ def _counted(n: int, one: str, many: str | None = None) -> str:
     return f"{n:,} {one if n == 1 else many or one + 's'}"
 
 
-def _validate(data: MeshData) -> None:
+def check_mesh(data: MeshData, option: str = "--drop-invalid") -> None:
     """Reject meshes that cannot be rendered: no faces, bad indices, non-finite or huge
-    positions."""
+    positions (the messages name the ``option`` that would drop such faces)."""
     path, faces = data.path, data.faces
     if len(faces) == 0:
         raise InputError(f"{path}: mesh has no faces")
@@ -364,19 +364,19 @@ def _validate(data: MeshData) -> None:
     if bad_faces:
         raise InputError(
             f"{path}: {_count(bad_faces, 'face', 'faces')} vertex indices out of range "
-            f"(the mesh has {vertex_count} vertices; --drop-invalid drops such faces)"
+            f"(the mesh has {vertex_count} vertices; {option} drops such faces)"
         )
     bad_vertices = int(np.count_nonzero(~np.isfinite(data.vertices).all(axis=1)))
     if bad_vertices:
         raise InputError(
             f"{path}: {_count(bad_vertices, 'vertex', 'vertices')} non-finite coordinates "
-            "(NaN or Inf; --drop-invalid drops the faces that use them)"
+            f"(NaN or Inf; {option} drops the faces that use them)"
         )
     huge = int(np.count_nonzero((np.abs(data.vertices) > MAX_COORDINATE).any(axis=1)))
     if huge:
         raise InputError(
             f"{path}: {_count(huge, 'vertex', 'vertices')} coordinates beyond "
-            f"+-{MAX_COORDINATE:g} (--drop-invalid drops the faces that use them)"
+            f"+-{MAX_COORDINATE:g} ({option} drops the faces that use them)"
         )
 
 

@@ -26,14 +26,16 @@ class FileMaterial:
     kd: tuple[float, float, float] | None = None
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class MeshData:
-    """A triangle mesh as read from a file, in object space.
+    """A triangle mesh as read from a file (or given in memory), in object space. Compared
+    and hashed by identity: a scene object may name its mesh by the ``MeshData`` itself.
 
     Attributes
     ----------
-    path : Path
-        The file it was read from.
+    path : Path or str
+        The file it was read from; for a mesh given in memory, how messages name it
+        (``mesh``, ``objects[2]``).
     vertices : (V, 3) float64
         Positions.
     faces : (F, 3) int64
@@ -68,7 +70,7 @@ class MeshData:
         a batch keeps inside its root (``manifest.check_read_inside``).
     """
 
-    path: Path
+    path: Path | str
     vertices: np.ndarray
     faces: np.ndarray
     normals: np.ndarray | None

@@ -3,16 +3,60 @@ alpha, depth, data channels), and the resolve of several samples a pixel."""
 
 from __future__ import annotations
 
-from dataclasses import replace
+from dataclasses import dataclass, replace
+from functools import cached_property
 
 import numpy as np
 
 from polyshade_cli.errors import InputError
-from polyshade_cli.io.image import alpha_levels, png_levels
+from polyshade_cli.io.image import alpha_levels, png_levels, png_pixels
 from polyshade_cli.pipeline.camera import Camera
 from polyshade_cli.pipeline.prepare import PreparedMesh
 from polyshade_cli.pipeline.raster.fragments import Fragments, present
 from polyshade_cli.shading.basic import interpolate_over_faces, polygon_planes
+
+
+@dataclass(frozen=True, eq=False)
+class ColorImage:
+    """The colour of a render, linear RGBA, held as it was made: the covered pixels'
+    colours over the background (one sample a pixel: ``covered``), or a whole image
+    (several samples a pixel, box-filtered: ``whole``). ``rgba`` builds the image once;
+    ``levels`` encodes the PNG's pixels from the form held, value for value the same.
+
+    Attributes
+    ----------
+    width, height : the size in pixels.
+    background : linear RGB where nothing is drawn; ``transparent``: alpha 0 (and black)
+        there instead.
+    covered : (pixel (P,) int64 flat indices, colours (3, P) float32), or None.
+    whole : (H, W, 4) float32 linear RGBA premultiplied by alpha, or None.
+    """
+
+    width: int
+    height: int
+    background: tuple[float, float, float]
+    transparent: bool
+    covered: tuple[np.ndarray, np.ndarray] | None = None
+    whole: np.ndarray | None = None
+
+    @cached_property
+    def rgba(self) -> np.ndarray:
+        """(H, W, 4) float32 linear RGBA, row 0 at the top (``color_image``)."""
+        if self.whole is not None:
+            return self.whole
+        pixel, colors = self.covered
+        fill = (0.0, 0.0, 0.0, 0.0) if self.transparent else (*self.background, 1.0)
+        return _scattered(pixel, colors, self.width, self.height, fill)
+
+    def levels(self, bit_depth: int, alpha: bool | None = None) -> np.ndarray:
+        """The sRGB-encoded levels (H, W, 3, or 4 with ``alpha``: default ``transparent``)
+        uint8 (``bit_depth`` 8) or uint16 (16) that a PNG of this image stores."""
+        alpha = self.transparent if alpha is None else alpha
+        if self.whole is not None or alpha != self.transparent:
+            return png_pixels(self.rgba, bit_depth, alpha)
+        pixel, colors = self.covered
+        return png_image(pixel, (self.height, self.width), colors, self.background,
+                         self.transparent, bit_depth)
 
 
 def color_image(frags: Fragments, colors: np.ndarray, background: tuple[float, float, float],
@@ -22,11 +66,17 @@ def color_image(frags: Fragments, colors: np.ndarray, background: tuple[float, f
     ``transparent``. Built channel by channel (1-D scatters are fast) and returned as a
     view."""
     fill = (0.0, 0.0, 0.0, 0.0) if transparent else (*background, 1.0)
-    planes = np.empty((4, frags.height * frags.width), dtype=np.float32)
+    return _scattered(frags.pixel, colors, frags.width, frags.height, fill)
+
+
+def _scattered(pixel: np.ndarray, colors: np.ndarray, width: int, height: int,
+               fill: tuple[float, float, float, float]) -> np.ndarray:
+    """``color_image`` of the colours (3, P) at the flat indices ``pixel`` (P,)."""
+    planes = np.empty((4, height * width), dtype=np.float32)
     for c, value in enumerate(fill):
         planes[c].fill(value)
-        np.put(planes[c], frags.pixel, colors[c] if c < 3 else np.float32(1.0))
-    return planes.T.reshape(frags.height, frags.width, 4)
+        np.put(planes[c], pixel, colors[c] if c < 3 else np.float32(1.0))
+    return planes.T.reshape(height, width, 4)
 
 
 def depth_image(frags: Fragments) -> np.ndarray:

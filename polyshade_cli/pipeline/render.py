@@ -7,7 +7,7 @@ object shaded by its registered method (``shading.METHODS``).
 from __future__ import annotations
 
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
@@ -20,9 +20,9 @@ from polyshade_cli.pipeline.camera import Camera, build_camera
 from polyshade_cli.pipeline.clip import clip_triangles
 from polyshade_cli.pipeline.composite import (
     CHANNEL_MEANINGS,
+    ColorImage,
     band_rows,
     box_filtered,
-    color_image,
     data_channels,
     depth_image,
     representative_fragments,
@@ -46,10 +46,10 @@ class RenderResult:
 
     Attributes
     ----------
-    image : (H, W, 4) float32 linear RGBA (a batch's PNG images: their encoded pixels,
-        ``composite.png_image``).
-    depth : (H, W) float32 view depth, +inf where nothing is drawn (None in a batch's
-        images whose outputs do not store it).
+    color : the colour, linear RGBA (``composite.ColorImage``: ``rgba`` the (H, W, 4)
+        float32 image, ``levels`` a PNG's encoded pixels).
+    depth : (H, W) float32 view depth, +inf where nothing is drawn (None where it was not
+        asked for: ``render_view``'s ``depth``).
     camera : the camera used.
     triangles : counts of input faces: ``input``; ``rasterized`` (reached the rasterizer with
         a pixel centre in their box);
@@ -59,7 +59,8 @@ class RenderResult:
         1/256-pixel grid or edge-on), ``skipped_no_pixel`` (no pixel centre in their box) and
         ``culled`` (back faces, with back-face culling).
     timings_s : seconds per stage: ``load``, ``prepare``, ``raster`` (projection, clipping
-        and rasterization), ``shade`` (shading and compositing).
+        and rasterization), ``shade`` (shading and compositing); a stage shared by several
+        images (``render_view``) counts in the first of them.
     shading_reports : the counts each method's kernel reported, by method name, summed over
         the objects it shaded (fast-phong: triangles and fallbacks); methods that reported
         nothing are absent.
@@ -69,7 +70,7 @@ class RenderResult:
         (``method_map``), or None where it was not asked for.
     """
 
-    image: np.ndarray
+    color: ColorImage
     depth: np.ndarray | None
     camera: Camera
     triangles: dict[str, int]
@@ -78,15 +79,22 @@ class RenderResult:
     channels: list[tuple[str, np.ndarray]] = field(default_factory=list)
     method_map: np.ndarray | None = None
 
+    @property
+    def image(self) -> np.ndarray:
+        """(H, W, 4) float32 linear RGBA (``color.rgba``)."""
+        return self.color.rgba
 
-def load_meshes(scene: Scene, meshes: dict[Path, MeshData] | None = None
-                ) -> dict[Path, MeshData]:
-    """Each distinct mesh file of the scene, loaded once: added to ``meshes`` (a cache shared
-    by several scenes, by path) unless already there; returns the cache."""
+
+def load_meshes(scene: Scene, meshes: dict[Path | MeshData, MeshData] | None = None
+                ) -> dict[Path | MeshData, MeshData]:
+    """Each distinct mesh of the scene, a file loaded once (an object's mesh given in memory
+    as it is): added to ``meshes`` (a cache shared by several scenes, by path or by the
+    ``MeshData`` itself) unless already there; returns the cache."""
     meshes = {} if meshes is None else meshes
     for obj in scene.objects:
         if obj.mesh not in meshes:
-            meshes[obj.mesh] = load_mesh(obj.mesh, drop_invalid=scene.render.drop_invalid)
+            meshes[obj.mesh] = (obj.mesh if isinstance(obj.mesh, MeshData) else
+                                load_mesh(obj.mesh, drop_invalid=scene.render.drop_invalid))
     return meshes
 
 
@@ -510,36 +518,95 @@ def check_finite(colors: np.ndarray) -> None:
                            "non-finite colours")
 
 
+def render_view(scenes: Sequence[Scene], objects: list[PreparedMesh], depth: bool = True,
+                method_maps: Sequence[bool] = ()) -> Iterator[RenderResult]:
+    """Render one view of the prepared ``objects`` in each of ``scenes``, yielding each
+    image as soon as it is done: the one composer of the library, the command line and the
+    study.
+
+    Parameters
+    ----------
+    scenes : the images' scenes: the first is the one the view is rasterized for, the others
+        differ from it in shading methods, materials and lights only (the shadings of one
+        view), so that the view is rasterized once (with several samples a pixel, the
+        images are shaded together band by band: ``render_sampled_view``).
+    objects : the scene's objects, prepared (``prepare_objects``).
+    depth : compute each image's depth (``RenderResult.depth``; else None).
+    method_maps : for each scene, whether its image gets a ``--debug-methods`` map
+        (``method_map``); none where shorter.
+
+    Yields
+    ------
+    RenderResult
+        Each image, in the order of ``scenes``; ``timings_s`` holds ``raster`` (in the
+        first image only: the others share it) and ``shade``.
+    """
+    maps = [k < len(method_maps) and method_maps[k] for k in range(len(scenes))]
+    if scenes[0].render.samples > 1:
+        yield from _render_sampled(scenes, objects, depth, maps)
+        return
+    start = time.perf_counter()
+    view = rasterize_view(scenes[0], objects)
+    frags = view.fragments
+    raster_s = time.perf_counter() - start
+    depth_plane = depth_image(frags) if depth else None
+    for scene, wants_map in zip(scenes, maps, strict=True):
+        start = time.perf_counter()
+        colors, reports = shade_view(view, objects, scene)
+        settings = scene.render
+        codes = (pixel_method_codes(scene, objects, frags, view.face_offsets, view.camera)
+                 if wants_map else None)
+        channels = view_channels(scene, objects, frags, view.face_offsets, view.camera,
+                                 frags.pixel, codes)
+        color = ColorImage(frags.width, frags.height, settings.background,
+                           settings.transparent, covered=(frags.pixel, colors))
+        timings = {"raster": raster_s, "shade": time.perf_counter() - start}
+        raster_s = 0.0
+        methods = (method_map(scene, objects, frags, view.face_offsets, view.camera, codes)
+                   if wants_map else None)
+        yield RenderResult(color=color, depth=depth_plane, camera=view.camera,
+                           triangles=view.triangles, timings_s=timings,
+                           shading_reports=reports, channels=channels, method_map=methods)
+
+
+def _render_sampled(scenes: Sequence[Scene], objects: list[PreparedMesh], depth: bool,
+                    maps: list[bool]) -> Iterator[RenderResult]:
+    """``render_view`` with several samples a pixel: the images are shaded together, band
+    by band (``render_sampled_view``), then yielded one by one."""
+    start = time.perf_counter()
+    channels_asked = any(set(scene.render.aov) - {"depth"} for scene in scenes)
+    view = render_sampled_view(list(scenes), objects,
+                               data_channels=depth or channels_asked or any(maps),
+                               method_codes=any(maps))
+    depth_plane = depth_image(view.representative) if depth else None
+    raster_s = time.perf_counter() - start - sum(image.shade_s for image in view.images)
+    for scene, image, wants_map in zip(scenes, view.images, maps, strict=True):
+        settings = scene.render
+        channels = view_channels(scene, objects, view.representative, view.face_offsets,
+                                 view.sampled_camera, view.sample_pixel, image.method_codes
+                                 ) if view.representative is not None else []
+        methods = None if not wants_map else method_map(
+            scene, objects, view.representative, view.face_offsets, view.sampled_camera,
+            image.method_codes)
+        color = ColorImage(settings.width, settings.height, settings.background,
+                           settings.transparent, whole=image.image)
+        yield RenderResult(color=color, depth=depth_plane, camera=view.camera,
+                           triangles=view.triangles,
+                           timings_s={"raster": raster_s, "shade": image.shade_s},
+                           shading_reports=image.shading_reports, channels=channels,
+                           method_map=methods)
+        raster_s = 0.0
+
+
 def render_scene(scene: Scene, meshes: dict[Path, MeshData] | None = None) -> RenderResult:
     """Render a scene into linear RGBA and depth images; ``meshes`` holds its meshes already
     loaded (by path), or None to load them here."""
     validate_scene(scene)
-    clock = time.perf_counter
-    t0 = clock()
+    start = time.perf_counter()
     meshes = load_meshes(scene) if meshes is None else meshes
-    t1 = clock()
+    loaded = time.perf_counter()
     objects = prepare_objects(scene, meshes)
-    t2 = clock()
-    if scene.render.samples > 1:
-        view = render_sampled_view([scene], objects)
-        (sampled,) = view.images
-        image, reports, shade_s = sampled.image, sampled.shading_reports, sampled.shade_s
-        depth = depth_image(view.representative)
-        channels = view_channels(scene, objects, view.representative, view.face_offsets,
-                                 view.sampled_camera, view.sample_pixel, sampled.method_codes)
-        t4 = clock()
-        t3 = t4 - shade_s
-    else:
-        view = rasterize_view(scene, objects)
-        t3 = clock()
-        colors, reports = shade_view(view, objects, scene)
-        image = color_image(view.fragments, colors, scene.render.background,
-                            scene.render.transparent)
-        depth = depth_image(view.fragments)
-        channels = view_channels(scene, objects, view.fragments, view.face_offsets,
-                                 view.camera, view.fragments.pixel)
-        t4 = clock()
-    return RenderResult(image=image, depth=depth, camera=view.camera, triangles=view.triangles,
-                        timings_s=dict(load=t1 - t0, prepare=t2 - t1, raster=t3 - t2,
-                                       shade=t4 - t3),
-                        shading_reports=reports, channels=channels)
+    prepared = time.perf_counter()
+    (result,) = render_view([scene], objects)
+    return replace(result, timings_s={"load": loaded - start, "prepare": prepared - loaded,
+                                      **result.timings_s})

@@ -10,6 +10,10 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from polyshade_cli.io.meshdata import MeshData
 
 Vec3 = tuple[float, float, float]
 
@@ -90,10 +94,10 @@ class View:
 
 @dataclass(frozen=True)
 class SceneObject:
-    """One mesh file placed in the world: scale, then rotate (degrees about X, then Y, then Z,
-    fixed axes), then translate."""
+    """One mesh (a file, or a ``MeshData`` in memory) placed in the world: scale, then
+    rotate (degrees about X, then Y, then Z, fixed axes), then translate."""
 
-    mesh: Path
+    mesh: Path | MeshData  # a file, or a mesh in memory (``io.meshdata``)
     translate: Vec3 = (0.0, 0.0, 0.0)
     rotate: Vec3 = (0.0, 0.0, 0.0)
     scale: Vec3 = (1.0, 1.0, 1.0)

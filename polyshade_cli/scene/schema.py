@@ -439,18 +439,22 @@ OUTPUT_ONLY: dict[str, tuple[tuple[str, ...], Callable[[Any], bool]]] = {
 (``--bit-depth 8`` changes nothing on an EXR, ``--bit-depth 16`` would be ignored)."""
 
 
-def check_combinations(given: Mapping[str, Any]) -> None:
+def check_combinations(given: Mapping[str, Any],
+                       spelled: Callable[[str], str] | None = None) -> None:
     """Refuse command-line options given together that contradict each other
     (``Setting.conflicts``): one ``InputError`` naming both, e.g. ``--background: cannot be
     combined with --no-background``. ``given`` maps setting names to the values given
-    (flags count when true). A scene file may hold both: its settings are defaults, which
-    the command line overrides."""
+    (flags count when true); ``spelled`` names a setting (default ``spell``: its flag). A
+    scene file may hold both: its settings are defaults, which the command line
+    overrides."""
+    spelled = spelled or spell
     for name, value in given.items():
         if value is False:
             continue
         for other in BY_NAME[name].conflicts:
             if given.get(other, False) is not False:
-                raise InputError(f"{spell(name)}: cannot be combined with {spell(other)}")
+                raise InputError(f"{spelled(name)}: cannot be combined with "
+                                 f"{spelled(other)}")
 
 
 def check_output(given: Mapping[str, Any], suffix: str) -> None:

@@ -21,14 +21,15 @@ method with options of its own also declares them: a ``RenderSettings`` field an
 
 from __future__ import annotations
 
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Collection, Mapping
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from polyshade_cli.errors import InputError
-from polyshade_cli.scene.model import Material, RenderSettings
+from polyshade_cli.scene import schema
+from polyshade_cli.scene.model import Material, RenderSettings, Scene
 
 if TYPE_CHECKING:
     from polyshade_cli.pipeline.camera import Camera
@@ -125,3 +126,48 @@ def register(method: ShadingMethod) -> ShadingMethod:
                          "RenderSettings fields")
     METHODS[method.name] = method
     return method
+
+
+REFUSED_UNLESS_USED = frozenset({"tolerance"})
+"""Method options refused, not ignored, where no method in use takes them: a user who asks
+for an error bound must not silently get a method without one."""
+
+
+def unused_method_options(given: Mapping[str, Any], scenes: list[Scene],
+                          methods: Mapping[str, Any]) -> list[tuple[str, list[str]]]:
+    """The options given that are some shading method's own (``ShadingMethod.options``)
+    while no object of ``scenes`` is shaded by such a method, each with those methods."""
+    used = {obj.shading or scene.render.shading for scene in scenes for obj in scene.objects}
+    unused = []
+    for name in given:
+        field = schema.BY_NAME[name].field
+        owners = [key for key, m in methods.items() if field in m.options]
+        if owners and not used & set(owners):
+            unused.append((name, owners))
+    return unused
+
+
+def ignored_method_options(given: Mapping[str, Any], scenes: list[Scene],
+                           methods: Mapping[str, Any],
+                           spell: Callable[[str], str] = schema.spell,
+                           checked_elsewhere: Collection[str] = ()) -> list[str]:
+    """Warnings (one line each) for the options given that no method in use takes, e.g.
+    ``--fps-eval`` without fast-phong: they change nothing; so is a scene file's
+    ``tolerance`` there. Raises ``InputError`` for the options of ``REFUSED_UNLESS_USED``:
+    ``--tolerance`` with flat, Gouraud or Phong alone. ``spell`` names a setting as the
+    user gave it (a flag; a manifest's key); ``checked_elsewhere`` names settings given
+    that are not checked here (a manifest's ``[defaults]``: ``commands.unused_defaults``)."""
+    warnings = []
+    used = {obj.shading or scene.render.shading for scene in scenes for obj in scene.objects}
+    owners = [key for key, m in methods.items() if "tolerance" in m.options]
+    if ("tolerance" not in (*given, *checked_elsewhere) and not used & set(owners)
+            and any(scene.render.tolerance is not None for scene in scenes)):
+        warnings.append("[render] tolerance: ignored, it applies to "
+                        + " or ".join(f"--shading {key}" for key in owners) + " only")
+    for name, owners in unused_method_options(given, scenes, methods):
+        shown = " or ".join(f"{spell('shading')} {key}" for key in owners)
+        if name in REFUSED_UNLESS_USED:
+            raise InputError(f"{spell(name)}: applies to {shown} only (the methods "
+                             "in use have no tolerance)")
+        warnings.append(f"{spell(name)}: ignored, it applies to {shown} only")
+    return warnings

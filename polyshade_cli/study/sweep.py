@@ -131,10 +131,10 @@ def tessellation(surface: Ellipsoid, level: int) -> MeshData:
     """The surface's icosphere tessellation at ``level``, as a mesh in memory (the last two
     kept: every method renders the same one)."""
     v, f, vn = surface.tessellate(level)
-    return MeshData(Path(f"{surface}-{level}"), v, f, vn, None)
+    return MeshData(f"{surface}-{level}", v, f, vn, None)
 
 
-def scene_for(study: StudyScene, mesh: Path, method: StudyMethod,
+def scene_for(study: StudyScene, mesh: MeshData, method: StudyMethod,
               size: tuple[int, int]) -> Scene:
     """The renderer's scene for one tessellation, method and size."""
     return Scene(objects=(SceneObject(mesh=mesh, material=study.material),),
@@ -154,8 +154,8 @@ def measure(study: StudyScene, level: int, method: StudyMethod | str, size: tupl
     ``StudyMethod`` or a label of ``study_methods``."""
     method = study_methods()[method] if isinstance(method, str) else method
     mesh = tessellation(study.surface, level)
-    scene = scene_for(study, mesh.path, method, size)
-    runs = [render_scene(scene, {mesh.path: mesh}) for _ in range(repeats)]
+    scene = scene_for(study, mesh, method, size)
+    runs = [render_scene(scene) for _ in range(repeats)]
     result = runs[0]
     if exact is None:
         lighting = scene_lighting(scene, result.camera)  # the renderer's own unit vectors

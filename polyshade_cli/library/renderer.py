@@ -1,0 +1,143 @@
+"""``render`` and ``Renderer``: the library's renderer, through which the command line, the
+batches and the study render too.
+
+A ``Renderer`` loads and checks its meshes once, prepares them (world space, crease-split
+normals) once for each set of settings that changes them, and rasterizes a view once for
+all the shadings asked of it in a row; ``render`` is one ``Renderer`` rendering one image.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Iterator, Mapping, Sequence
+from dataclasses import replace
+from typing import Any
+
+from polyshade_cli.errors import InputError
+from polyshade_cli.io.meshdata import MeshData
+from polyshade_cli.library.image import Image
+from polyshade_cli.library.keywords import settings_given, spell
+from polyshade_cli.library.meshes import MeshKey, checked_meshes, scene_of
+from polyshade_cli.pipeline.prepare import PreparedMesh
+from polyshade_cli.pipeline.render import (
+    check_camera,
+    prepare_objects,
+    render_view,
+    validate_scene,
+)
+from polyshade_cli.scene.model import Scene, View
+from polyshade_cli.scene.schema import apply_overrides
+from polyshade_cli.shading import METHODS
+from polyshade_cli.shading.registry import ignored_method_options
+
+
+class Renderer:
+    """Renders one scene in many views and shadings, loading and preparing it once.
+
+    Parameters
+    ----------
+    source : a mesh or scene file, a ``trimesh.Trimesh`` or ``trimesh.Scene``,
+        ``(vertices, faces)`` arrays, a ``Scene`` or a list of ``SceneObject``
+        (``library.meshes.scene_of``).
+    normals, colors : per-vertex normals (V, 3) and colours (V, 3 or 4) of a mesh given as
+        arrays or a ``trimesh.Trimesh`` (``library.meshes.mesh_data``).
+    meshes : the scene's meshes already loaded, by path (the command line loads every
+        input before it renders any); the others are loaded here.
+    **settings : the command line's render options by keyword (``library.keywords``),
+        defaults for every ``render``.
+
+    Raises
+    ------
+    InputError
+        A bad source, mesh or setting (before any work).
+    """
+
+    def __init__(self, source: Any, *, normals: Any = None, colors: Any = None,
+                 meshes: Mapping[MeshKey, MeshData] | None = None, **settings: Any) -> None:
+        start = time.perf_counter()
+        given = settings_given(settings)
+        scene = apply_overrides(scene_of(source, normals, colors), given)
+        self.scene: Scene = scene
+        self._given = given
+        self._meshes = dict(meshes or {})
+        missing = replace(scene, objects=tuple(o for o in scene.objects
+                                               if o.mesh not in self._meshes))
+        self._meshes.update(checked_meshes(missing, scene.render.drop_invalid))
+        self._prepared: dict[tuple, list[PreparedMesh]] = {}
+        self._load_s = time.perf_counter() - start
+
+    def turntable(self, n: int) -> list[View]:
+        """``n`` views around the view-up axis through the focal point: view k turned by the
+        azimuth + 360 k / n degrees (``polyshade render --turntable N``'s views)."""
+        if not isinstance(n, int) or not 1 <= n <= 3600:
+            raise InputError(f"turntable: expected an integer in [1, 3600], got {n!r}")
+        camera = self.scene.camera
+        return [View(name=str(k), camera=replace(camera, azimuth=camera.azimuth + 360.0 * k / n))
+                for k in range(n)]
+
+    def render(self, view: View | None = None, *, method_map: bool = False,
+               **settings: Any) -> Image:
+        """One image of ``view`` (default: the scene's camera), with ``settings`` (by
+        keyword, one shading method) over the renderer's; ``method_map`` also makes its
+        ``--debug-methods`` map (``Image.method_map``). The settings that change the meshes
+        as loaded (``drop_invalid``) apply where the renderer is made."""
+        given = settings_given(settings)
+        scene = apply_overrides(self.scene if view is None
+                                else replace(self.scene, camera=view.camera), given)
+        check_tolerance(scene, {**self._given, **given})
+        (image,) = self.images([scene], method_maps=[method_map])
+        return image
+
+    def images(self, scenes: Sequence[Scene], depth: bool = True,
+               method_maps: Sequence[bool] = ()) -> Iterator[Image]:
+        """The images of one view in each of ``scenes`` (this renderer's scene in one camera,
+        differing in shading methods, materials and lights only: the shadings of a view),
+        rasterized once, each yielded once shaded (``pipeline.render.render_view``).
+
+        Parameters
+        ----------
+        scenes : the scenes (``scene_for``).
+        depth : compute the depth images (a file without a Z channel needs none).
+        method_maps : for each scene, whether its image gets a method map.
+        """
+        for scene in scenes:
+            validate_scene(scene)
+            check_camera(scene, self._meshes)
+        start = time.perf_counter()
+        objects = self._objects(scenes[0])
+        prepare_s = time.perf_counter() - start
+        for scene, result in zip(scenes, render_view(scenes, objects, depth, method_maps),
+                                 strict=True):
+            timings = {"load": self._load_s, "prepare": prepare_s, **result.timings_s}
+            self._load_s = prepare_s = 0.0
+            yield Image(result, scene.render.transparent, timings)
+
+    def _objects(self, scene: Scene) -> list[PreparedMesh]:
+        """The scene's objects prepared, once for each set of settings that changes them."""
+        key = (scene.render.crease_angle, scene.render.recompute_normals,
+               tuple((o.mesh, o.translate, o.rotate, o.scale, o.crease_angle)
+                     for o in scene.objects))
+        if key not in self._prepared:
+            self._prepared = {key: prepare_objects(scene, self._meshes)}
+        return self._prepared[key]
+
+
+def check_tolerance(scene: Scene, given: Mapping[str, Any]) -> None:
+    """Refuse a ``tolerance`` given where no method of ``scene`` takes one, as the command
+    line refuses ``--tolerance`` with Phong alone."""
+    ignored_method_options({k: v for k, v in given.items() if k == "tolerance"}, [scene],
+                           METHODS, spell)
+
+
+def render(source: Any, *, normals: Any = None, colors: Any = None, view: View | None = None,
+           method_map: bool = False, **settings: Any) -> Image:
+    """Render one image of ``source`` (``Renderer``'s sources and settings): the library's
+    ``polyshade render SOURCE -o IMAGE``.
+
+    Raises
+    ------
+    InputError
+        A bad source, mesh or setting, before any work.
+    """
+    return Renderer(source, normals=normals, colors=colors, **settings).render(
+        view, method_map=method_map)
