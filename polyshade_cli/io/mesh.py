@@ -30,7 +30,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from polyshade_cli.errors import InputError
+from polyshade_cli.errors import InputError, setting_name
 from polyshade_cli.files import check_regular_file
 from polyshade_cli.io.color import srgb_to_linear
 from polyshade_cli.io.meshdata import MeshData
@@ -287,10 +287,11 @@ def unique_rows(rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return ordered[new], inverse
 
 
-def drop_invalid_faces(data: MeshData, option: str = "--drop-invalid") -> MeshData:
+def drop_invalid_faces(data: MeshData) -> MeshData:
     """The mesh without the faces that use vertices with non-finite or huge coordinates or
     that have out-of-range indices, and without the vertices no face uses any more; a warning
-    says how many were dropped (naming the ``option`` that asked for it)."""
+    says how many were dropped."""
+    option = setting_name("drop_invalid")
     faces, vertex_count = data.faces, len(data.vertices)
     bad_vertex = ~np.isfinite(data.vertices).all(axis=1)
     bad_vertex |= (np.abs(np.nan_to_num(data.vertices)) > MAX_COORDINATE).any(axis=1)
@@ -353,9 +354,10 @@ def _counted(n: int, one: str, many: str | None = None) -> str:
     return f"{n:,} {one if n == 1 else many or one + 's'}"
 
 
-def check_mesh(data: MeshData, option: str = "--drop-invalid") -> None:
+def check_mesh(data: MeshData) -> None:
     """Reject meshes that cannot be rendered: no faces, bad indices, non-finite or huge
-    positions (the messages name the ``option`` that would drop such faces)."""
+    positions."""
+    option = setting_name("drop_invalid")
     path, faces = data.path, data.faces
     if len(faces) == 0:
         raise InputError(f"{path}: mesh has no faces")

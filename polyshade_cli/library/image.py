@@ -15,6 +15,7 @@ import numpy as np
 
 from polyshade_cli.errors import InputError
 from polyshade_cli.io.image import JPEG_SUFFIXES, check_output_path, write_image
+from polyshade_cli.library.keywords import in_keywords
 from polyshade_cli.pipeline.camera import Camera
 from polyshade_cli.pipeline.render import RenderResult, channel_header
 from polyshade_cli.scene.schema import JPEG_QUALITY, PNG_COMPRESSION
@@ -99,6 +100,7 @@ class Image:
         """(H, W, 4) uint16: the levels a 16-bit PNG stores."""
         return self._result.color.levels(16, alpha=True)
 
+    @in_keywords
     def save(self, path: str | Path, bit_depth: int = 8,
              png_compression: int = PNG_COMPRESSION, quality: int = JPEG_QUALITY,
              cancelled: threading.Event | None = None) -> bool:

@@ -14,14 +14,15 @@ command line's. A repeatable option takes one value or a sequence of them.
 from __future__ import annotations
 
 import difflib
+import functools
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import asdict
-from typing import Any
+from typing import Any, ParamSpec, TypeVar
 
 import numpy as np
 
-from polyshade_cli.errors import InputError
+from polyshade_cli.errors import InputError, spelling
 from polyshade_cli.scene import schema
 from polyshade_cli.scene.model import Light, Material
 from polyshade_cli.scene.values import ValueProblem, parse_text
@@ -32,6 +33,9 @@ SECTIONS = ("render", "camera", "material", "ambient", "lights")
 ``Renderer.turntable`` and ``Image.save`` take those)."""
 
 RUN_KEYWORDS = ("threads",)
+
+P = ParamSpec("P")
+R = TypeVar("R")
 """The command line's own settings that a render takes too."""
 
 
@@ -51,6 +55,23 @@ _BY_SETTING = {setting.name: key for key, setting in KEYWORDS.items()}
 def spell(name: str) -> str:
     """How the library names a setting (by schema name) in messages: its keyword."""
     return _BY_SETTING.get(name, name)
+
+
+
+def keyword_spelling(name: str, both: bool) -> str:
+    """The library's spelling of settings in messages (``errors.spelling``): keywords."""
+    return spell(name)
+
+
+def in_keywords(function: Callable[P, R]) -> Callable[P, R]:
+    """``function`` with the messages made while it runs naming settings by their keywords
+    (a public function of the library: the stages below name them as the caller spells
+    them, the command line by its flags)."""
+    @functools.wraps(function)
+    def wrapper(*args: P.args, **kwargs: P.kwargs) -> R:
+        with spelling(keyword_spelling):
+            return function(*args, **kwargs)
+    return wrapper
 
 
 def settings_given(keywords: Mapping[str, Any]) -> dict[str, Any]:

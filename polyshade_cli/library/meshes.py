@@ -18,17 +18,15 @@ from typing import Any
 
 import numpy as np
 
-from polyshade_cli.errors import InputError
+from polyshade_cli.errors import InputError, setting_name
 from polyshade_cli.io.color import srgb_to_linear
 from polyshade_cli.io.mesh import check_mesh, drop_invalid_faces, load_mesh
 from polyshade_cli.io.meshdata import MeshData
 from polyshade_cli.io.polygons import polygon_of_triangles, triangulate_polygons
+from polyshade_cli.library.keywords import in_keywords
 from polyshade_cli.scene.model import Scene, SceneObject
 from polyshade_cli.scene.reader import load_scene
 from polyshade_cli.shading import METHODS
-
-DROP_OPTION = "drop_invalid=True"
-"""How the library's messages name the setting that drops invalid faces."""
 
 MeshKey = Path | MeshData
 """What a scene object names its mesh by: a file, or the in-memory mesh itself."""
@@ -98,6 +96,7 @@ def as_mesh(value: Any, label: str, normals: Any = None, colors: Any = None) -> 
                      f"{type(value).__name__}")
 
 
+@in_keywords
 def mesh_data(vertices: Any, faces: Any, normals: Any = None, colors: Any = None,
               label: str = "mesh") -> MeshData:
     """A mesh of arrays, checked as a mesh file is.
@@ -130,7 +129,7 @@ def mesh_data(vertices: Any, faces: Any, normals: Any = None, colors: Any = None
                     normals=None if normals is None else _normals(normals, label, len(points)),
                     colors=None if colors is None else _colors(colors, label, len(points)),
                     polygons=polygons)
-    check_mesh(data, DROP_OPTION)
+    check_mesh(data)
     return data
 
 
@@ -142,7 +141,7 @@ def checked_meshes(scene: Scene, drop_invalid: bool) -> dict[MeshKey, MeshData]:
         if obj.mesh in meshes:
             continue
         if isinstance(obj.mesh, MeshData):
-            meshes[obj.mesh] = (drop_invalid_faces(obj.mesh, DROP_OPTION) if drop_invalid
+            meshes[obj.mesh] = (drop_invalid_faces(obj.mesh) if drop_invalid
                                 else obj.mesh)
         else:
             meshes[obj.mesh] = load_mesh(obj.mesh, drop_invalid=drop_invalid)
@@ -184,7 +183,8 @@ def _faces(value: Any, what: str, vertices: np.ndarray
                                     (np.asarray(r) >= len(vertices)).any() for r in rows]))
         raise InputError(f"{what}: {bad} polygon{'s' if bad != 1 else ''} with vertex "
                          f"indices out of range (the mesh has {len(vertices)} vertices; "
-                         f"{DROP_OPTION} cannot drop a polygon's corners)")
+                         f"{setting_name('drop_invalid')} does not drop a polygon given "
+                         "as arrays)")
     return triangulate_polygons(vertices, corners, sizes), polygon_of_triangles(sizes)
 
 

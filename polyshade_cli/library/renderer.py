@@ -16,7 +16,7 @@ from typing import Any
 from polyshade_cli.errors import InputError
 from polyshade_cli.io.meshdata import MeshData
 from polyshade_cli.library.image import Image
-from polyshade_cli.library.keywords import settings_given, spell
+from polyshade_cli.library.keywords import in_keywords, settings_given, spell
 from polyshade_cli.library.meshes import MeshKey, checked_meshes, scene_of
 from polyshade_cli.pipeline.prepare import PreparedMesh
 from polyshade_cli.pipeline.render import (
@@ -52,6 +52,7 @@ class Renderer:
         A bad source, mesh or setting (before any work).
     """
 
+    @in_keywords
     def __init__(self, source: Any, *, normals: Any = None, colors: Any = None,
                  meshes: Mapping[MeshKey, MeshData] | None = None, **settings: Any) -> None:
         start = time.perf_counter()
@@ -66,6 +67,7 @@ class Renderer:
         self._prepared: dict[tuple, list[PreparedMesh]] = {}
         self._load_s = time.perf_counter() - start
 
+    @in_keywords
     def turntable(self, n: int) -> list[View]:
         """``n`` views around the view-up axis through the focal point: view k turned by the
         azimuth + 360 k / n degrees (``polyshade render --turntable N``'s views)."""
@@ -75,6 +77,7 @@ class Renderer:
         return [View(name=str(k), camera=replace(camera, azimuth=camera.azimuth + 360.0 * k / n))
                 for k in range(n)]
 
+    @in_keywords
     def render(self, view: View | None = None, *, method_map: bool = False,
                **settings: Any) -> Image:
         """One image of ``view`` (default: the scene's camera), with ``settings`` (by
@@ -129,6 +132,7 @@ def check_tolerance(scene: Scene, given: Mapping[str, Any]) -> None:
                            METHODS, spell)
 
 
+@in_keywords
 def render(source: Any, *, normals: Any = None, colors: Any = None, view: View | None = None,
            method_map: bool = False, **settings: Any) -> Image:
     """Render one image of ``source`` (``Renderer``'s sources and settings): the library's

@@ -12,14 +12,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from polyshade_cli.conventions import unit_vector
-from polyshade_cli.errors import InputError
-from polyshade_cli.scene import schema
+from polyshade_cli.errors import InputError, setting_name
 from polyshade_cli.scene.model import CameraSettings
 
 # How camera problems are named: the option and the scene-file key.
-POSITION = schema.both_names("camera_position")
-VIEW_UP = schema.both_names("camera_view_up")
-DIRECTION = schema.both_names("camera_direction")
 FRAMING_MARGIN = 1.1  # the bounding sphere fills 1/1.1 of the shorter image side
 UP_VECTORS = {
     "+X": (1.0, 0.0, 0.0), "-X": (-1.0, 0.0, 0.0),
@@ -227,7 +223,8 @@ def orbit(offset: np.ndarray, view_up: np.ndarray, azimuth: float, elevation: fl
         offset = _rotate(offset, view_up, azimuth)
     fallback_up = view_up
     if elevation:
-        axis = _unit(np.cross(view_up, offset), f"{VIEW_UP} (parallel to the view direction)")
+        axis = _unit(np.cross(view_up, offset), f"{setting_name('camera_view_up', both=True)} "
+                     "(parallel to the view direction)")
         offset = _rotate(offset, axis, -elevation)
         fallback_up = _rotate(view_up, axis, -elevation)
     return offset, fallback_up
@@ -257,7 +254,8 @@ def build_camera(settings: CameraSettings, points: np.ndarray, width: int,
     world_up = np.array(UP_VECTORS[settings.up])
     focal = (np.array(settings.focal_point, dtype=np.float64) if settings.focal_point is not None
              else 0.5 * (lo + hi))
-    view_up = (_unit(np.array(settings.view_up, dtype=np.float64), VIEW_UP)
+    view_up = (_unit(np.array(settings.view_up, dtype=np.float64),
+                     setting_name("camera_view_up", both=True))
                if settings.view_up is not None else world_up)
     radius = float(np.sqrt(sum((c - f) ** 2 for c, f in zip(columns, focal, strict=True)
                                ).max())) * FRAMING_MARGIN
@@ -267,13 +265,14 @@ def build_camera(settings: CameraSettings, points: np.ndarray, width: int,
     if settings.position is not None:
         position = np.array(settings.position, dtype=np.float64)
     else:
-        towards_camera = (-_unit(np.array(settings.direction, dtype=np.float64), DIRECTION)
+        towards_camera = (-_unit(np.array(settings.direction, dtype=np.float64),
+                                  setting_name("camera_direction", both=True))
                           if settings.direction is not None
                           else framing_direction(columns, world_up, settings))
         position = focal + radius / np.sin(half_min) * towards_camera
     offset = position - focal
     if not np.linalg.norm(offset) > 0.0:
-        raise InputError(f"{POSITION}: equals the focal point")
+        raise InputError(f"{setting_name('camera_position', both=True)}: equals the focal point")
     offset, fallback_up = orbit(offset, view_up, settings.azimuth, settings.elevation)
     position = focal + offset
     forward = -offset / np.linalg.norm(offset)
@@ -283,7 +282,8 @@ def build_camera(settings: CameraSettings, points: np.ndarray, width: int,
     if np.linalg.norm(right) < 1e-9:
         right = np.cross(forward, fallback_up)
     if np.linalg.norm(right) < 1e-9:
-        raise InputError(f"{VIEW_UP}: is parallel to the view direction")
+        raise InputError(f"{setting_name('camera_view_up', both=True)}: is parallel to the "
+                         "view direction")
     right /= np.linalg.norm(right)
     up = np.cross(right, forward)
     depth = sum((c - p) * f for c, p, f in zip(columns, position, forward, strict=True))

@@ -8,7 +8,7 @@ from functools import cached_property
 
 import numpy as np
 
-from polyshade_cli.errors import InputError
+from polyshade_cli.errors import InputError, setting_name
 from polyshade_cli.io.image import alpha_levels, png_levels, png_pixels
 from polyshade_cli.pipeline.camera import Camera
 from polyshade_cli.pipeline.prepare import PreparedMesh
@@ -253,8 +253,9 @@ def data_channels(names: tuple[str, ...], frags: Fragments, sample_pixel: np.nda
         planes(points, 0.0, CHANNEL_NAMES["position"])
     if "id" in names:
         if len(frags.face) and max(int(local.max()), len(objects)) >= EXACT_FLOAT32:
-            raise InputError(f"--aov id: a triangle index of {int(local.max()):,} is not "
-                             "exact in float32 (at most 2^24 triangles an object)")
+            raise InputError(f"{setting_name('aov')} id: a triangle index of "
+                             f"{int(local.max()):,} is not exact in float32 (at most 2^24 "
+                             "triangles an object)")
         planes(np.stack([owner, local]).astype(np.float32), -1.0, CHANNEL_NAMES["id"])
     if "method" in names:
         planes(method_codes.astype(np.float32)[None], -1.0, CHANNEL_NAMES["method"])

@@ -28,7 +28,7 @@ from collections.abc import Callable, Mapping
 from dataclasses import dataclass, replace
 from typing import Any, NamedTuple
 
-from polyshade_cli.errors import InputError
+from polyshade_cli.errors import InputError, set_default_spelling
 from polyshade_cli.scene.model import (
     DATA_CHANNELS,
     DEFAULT_AMBIENT,
@@ -471,6 +471,15 @@ def both_names(name: str) -> str:
     cannot tell which the value came from: ``--camera-position / [camera] position``."""
     setting = BY_NAME[name]
     return f"{setting.flag} / [{setting.section}] {setting.toml}"
+
+
+def flag_spelling(name: str, both: bool) -> str:
+    """The command line's spelling of settings in messages (``errors.spelling``): a
+    setting's flag; with ``both``, its flag and scene-file key (``both_names``)."""
+    return both_names(name) if both else spell(name)
+
+
+set_default_spelling(flag_spelling)  # as messages named settings before the library
 
 
 def spell(name: str) -> str:

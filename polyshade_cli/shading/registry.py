@@ -27,7 +27,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from polyshade_cli.errors import InputError
+from polyshade_cli.errors import InputError, setting_name
 from polyshade_cli.scene import schema
 from polyshade_cli.scene.model import Material, RenderSettings, Scene
 
@@ -163,7 +163,8 @@ def ignored_method_options(given: Mapping[str, Any], scenes: list[Scene],
     if ("tolerance" not in (*given, *checked_elsewhere) and not used & set(owners)
             and any(scene.render.tolerance is not None for scene in scenes)):
         warnings.append("[render] tolerance: ignored, it applies to "
-                        + " or ".join(f"--shading {key}" for key in owners) + " only")
+                        + " or ".join(f"{setting_name('shading')} {key}" for key in owners)
+                        + " only")
     for name, owners in unused_method_options(given, scenes, methods):
         shown = " or ".join(f"{spell('shading')} {key}" for key in owners)
         if name in REFUSED_UNLESS_USED:

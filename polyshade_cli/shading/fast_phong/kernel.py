@@ -16,6 +16,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from polyshade_cli.conventions import dot3, unit_columns
+from polyshade_cli.errors import setting_name
 from polyshade_cli.pipeline.camera import Camera
 from polyshade_cli.pipeline.prepare import PreparedMesh
 from polyshade_cli.pipeline.raster.fragments import Fragments, present
@@ -104,8 +105,9 @@ def specular_model_problem(settings: RenderSettings, material: Material) -> str 
     """Why fast-phong cannot shade ``material`` under ``settings``, or None: its specular
     term is Blinn's."""
     if settings.specular_model != "blinn" and material.ks > 0.0:
-        return ("--shading fast-phong needs --specular-model blinn (its specular term is a "
-                "quadratic in N.H)")
+        return (f"{setting_name('shading')} fast-phong needs "
+                f"{setting_name('specular_model')} blinn (its specular term is a quadratic "
+                "in N.H)")
     return None
 
 
