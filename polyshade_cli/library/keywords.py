@@ -17,7 +17,7 @@ import difflib
 import functools
 import math
 from collections.abc import Callable, Mapping, Sequence
-from dataclasses import asdict
+from dataclasses import asdict, replace
 from typing import Any, ParamSpec, TypeVar
 
 import numpy as np
@@ -131,12 +131,24 @@ def _converted(setting: schema.Setting, key: str, value: Any) -> dict[str, Any]:
 
 def _parsed(setting: schema.Setting, key: str, value: Any) -> Any:
     """One value read as the command line reads its text (``_text``)."""
-    if isinstance(setting.kind, schema.LightSpec) and isinstance(value, Light):
-        return value
     try:
+        if isinstance(setting.kind, schema.LightSpec) and isinstance(value, Light):
+            return _light(value)
         return parse_text(setting.kind, _text(value), METHODS)
     except ValueProblem as problem:
         raise InputError(f"{key}: {problem}") from None
+
+
+def _light(light: Light) -> Light:
+    """A ``Light`` checked as the command line checks its text (and its attenuation as a
+    scene file's), so that a bad one is refused before any work."""
+    parsed = parse_text(schema.LightSpec(),
+                        f"{_text(light.type)}:{_text(light.vector)}:{_text(light.color)}")
+    attenuation = parse_text(schema.Vector(schema.INTENSITY), _text(light.attenuation))
+    if not any(attenuation):
+        raise ValueProblem(f"attenuation: expected a vector that is not all zeros, got "
+                           f"{light.attenuation!r}")
+    return replace(parsed, attenuation=attenuation)
 
 
 def _text(value: Any) -> str:

@@ -90,7 +90,7 @@ def as_mesh(value: Any, label: str, normals: Any = None, colors: Any = None) -> 
     if _is_trimesh(value):
         return _trimesh_data(value, label, normals, colors)
     if isinstance(value, (tuple, list)) and len(value) == 2:
-        return mesh_data(value[0], value[1], normals=normals, colors=colors, label=label)
+        return _arrays_mesh(value[0], value[1], normals, colors, label)
     raise InputError(f"{label}: expected a mesh or scene file path, a trimesh.Trimesh or "
                      "trimesh.Scene, (vertices, faces) arrays or a list of SceneObject, got "
                      f"{type(value).__name__}")
@@ -123,26 +123,35 @@ def mesh_data(vertices: Any, faces: Any, normals: Any = None, colors: Any = None
         indices, coordinates that are not finite or beyond the coordinate limit, colours
         out of range.
     """
-    points = _numbers(vertices, f"{label} vertices", (None, 3))
-    triangles, polygons = _faces(faces, f"{label} faces", points)
-    data = MeshData(path=label, vertices=points, faces=triangles,
-                    normals=None if normals is None else _normals(normals, label, len(points)),
-                    colors=None if colors is None else _colors(colors, label, len(points)),
-                    polygons=polygons)
+    data = _arrays_mesh(vertices, faces, normals, colors, label)
     check_mesh(data)
     return data
 
 
+def _arrays_mesh(vertices: Any, faces: Any, normals: Any, colors: Any, label: str
+                 ) -> MeshData:
+    """``mesh_data`` without the checks of indices and coordinates, which a renderer
+    makes once it knows whether ``drop_invalid`` drops the faces they refuse."""
+    points = _numbers(vertices, f"{label} vertices", (None, 3))
+    triangles, polygons = _faces(faces, f"{label} faces", points)
+    return MeshData(path=label, vertices=points, faces=triangles,
+                    normals=None if normals is None else _normals(normals, label, len(points)),
+                    colors=None if colors is None else _colors(colors, label, len(points)),
+                    polygons=polygons)
+
+
 def checked_meshes(scene: Scene, drop_invalid: bool) -> dict[MeshKey, MeshData]:
     """Every distinct mesh of ``scene``: files loaded (``io.mesh.load_mesh``), in-memory
-    ones as they are, with the faces ``drop_invalid`` drops dropped."""
+    ones as they are, with the faces ``drop_invalid`` drops dropped, each checked as a
+    file is (``io.mesh.check_mesh``)."""
     meshes: dict[MeshKey, MeshData] = {}
     for obj in scene.objects:
         if obj.mesh in meshes:
             continue
         if isinstance(obj.mesh, MeshData):
-            meshes[obj.mesh] = (drop_invalid_faces(obj.mesh) if drop_invalid
-                                else obj.mesh)
+            mesh = drop_invalid_faces(obj.mesh) if drop_invalid else obj.mesh
+            check_mesh(mesh)
+            meshes[obj.mesh] = mesh
         else:
             meshes[obj.mesh] = load_mesh(obj.mesh, drop_invalid=drop_invalid)
     return meshes
@@ -254,7 +263,7 @@ def _trimesh_data(mesh: Any, label: str, normals: Any, colors: Any) -> MeshData:
         face_colors = np.asarray(mesh.visual.face_colors)
         vertices, faces = vertices[faces.reshape(-1)], np.arange(3 * len(faces)).reshape(-1, 3)
         colors = np.repeat(face_colors, 3, axis=0)
-    return mesh_data(vertices, faces, normals=normals, colors=colors, label=label)
+    return _arrays_mesh(vertices, faces, normals, colors, label)
 
 
 def _scene_meshes(scene: Any) -> list[MeshData]:

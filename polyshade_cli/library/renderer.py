@@ -78,17 +78,30 @@ class Renderer:
                 for k in range(n)]
 
     @in_keywords
+    def scene_for(self, view: View | None = None, **settings: Any) -> Scene:
+        """The scene of one image of ``view`` (default: the scene's camera) with
+        ``settings`` (by keyword, one shading method) over the renderer's: what ``render``
+        renders, and what ``images`` takes.
+
+        Raises
+        ------
+        InputError
+            A bad setting (``render``'s messages).
+        """
+        given = settings_given(settings)
+        scene = apply_overrides(self.scene if view is None
+                                else replace(self.scene, camera=view.camera), given)
+        check_tolerance(scene, {**self._given, **given})
+        return scene
+
+    @in_keywords
     def render(self, view: View | None = None, *, method_map: bool = False,
                **settings: Any) -> Image:
         """One image of ``view`` (default: the scene's camera), with ``settings`` (by
         keyword, one shading method) over the renderer's; ``method_map`` also makes its
         ``--debug-methods`` map (``Image.method_map``). The settings that change the meshes
         as loaded (``drop_invalid``) apply where the renderer is made."""
-        given = settings_given(settings)
-        scene = apply_overrides(self.scene if view is None
-                                else replace(self.scene, camera=view.camera), given)
-        check_tolerance(scene, {**self._given, **given})
-        (image,) = self.images([scene], method_maps=[method_map])
+        (image,) = self.images([self.scene_for(view, **settings)], method_maps=[method_map])
         return image
 
     def images(self, scenes: Sequence[Scene], depth: bool = True,
@@ -99,11 +112,18 @@ class Renderer:
 
         Parameters
         ----------
-        scenes : the scenes (``scene_for``).
+        scenes : the scenes (``scene_for``), one view's.
         depth : compute the depth images (a file without a Z channel needs none).
         method_maps : for each scene, whether its image gets a method map.
         """
+        if not scenes:
+            return
         for scene in scenes:
+            if _rasterized(scene) != _rasterized(scenes[0]):
+                raise InputError("images: the scenes differ in what is rasterized (the "
+                                 "camera, resolution, samples, backface_culling, "
+                                 "perspective_correct or the objects' placement and "
+                                 "normals): render each view with its own call")
             validate_scene(scene)
             check_camera(scene, self._meshes)
         start = time.perf_counter()
@@ -117,12 +137,25 @@ class Renderer:
 
     def _objects(self, scene: Scene) -> list[PreparedMesh]:
         """The scene's objects prepared, once for each set of settings that changes them."""
-        key = (scene.render.crease_angle, scene.render.recompute_normals,
-               tuple((o.mesh, o.translate, o.rotate, o.scale, o.crease_angle)
-                     for o in scene.objects))
+        key = _prepared_key(scene)
         if key not in self._prepared:
             self._prepared = {key: prepare_objects(scene, self._meshes)}
         return self._prepared[key]
+
+
+def _prepared_key(scene: Scene) -> tuple:
+    """What the prepared objects depend on: normals' settings and the objects' placement."""
+    return (scene.render.crease_angle, scene.render.recompute_normals,
+            tuple((o.mesh, o.translate, o.rotate, o.scale, o.crease_angle)
+                  for o in scene.objects))
+
+
+def _rasterized(scene: Scene) -> tuple:
+    """What a view's rasterization depends on (the prepared objects, the camera and the
+    sampling), which the scenes of one ``Renderer.images`` call must share."""
+    settings = scene.render
+    return (_prepared_key(scene), scene.camera, settings.width, settings.height,
+            settings.samples, settings.backface_culling, settings.perspective_correct)
 
 
 def check_tolerance(scene: Scene, given: Mapping[str, Any]) -> None:
