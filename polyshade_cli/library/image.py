@@ -42,7 +42,7 @@ class Image:
         The code of the method whose formula shaded each pixel (``methods``), -1 where
         nothing is drawn (``aov`` has ``method``).
     camera : Camera
-        The camera: ``exr_world_to_camera()`` and ``exr_world_to_ndc()`` are the
+        The camera: ``exr_world_to_camera`` and ``exr_world_to_ndc`` are the
         matrices the EXR header holds.
     triangles, timings_s, shading_reports : dict
         What ``polyshade render --json`` reports: the triangle counts, the seconds of each

@@ -24,6 +24,7 @@ from polyshade_cli.io.mesh import check_mesh, drop_invalid_faces, load_mesh
 from polyshade_cli.io.meshdata import MeshData
 from polyshade_cli.io.polygons import polygon_of_triangles, triangulate_polygons
 from polyshade_cli.library.keywords import in_keywords
+from polyshade_cli.pipeline.transform import transform_mesh
 from polyshade_cli.scene.model import Scene, SceneObject
 from polyshade_cli.scene.reader import load_scene
 from polyshade_cli.shading import METHODS
@@ -172,7 +173,7 @@ def _faces(value: Any, what: str, vertices: np.ndarray
            ) -> tuple[np.ndarray, np.ndarray | None]:
     """Triangles (T, 3) int64 and the polygon of each (None if all are triangles) of
     ``faces`` (``mesh_data``)."""
-    rows = _rows(value)
+    rows = _rows(value, what)
     if rows is None:
         array = np.asarray(value) if not isinstance(value, np.ndarray) else value
         if array.dtype.kind not in "iu" or array.ndim != 2 or array.shape[1] < 3:
@@ -197,7 +198,7 @@ def _faces(value: Any, what: str, vertices: np.ndarray
     return triangulate_polygons(vertices, corners, sizes), polygon_of_triangles(sizes)
 
 
-def _rows(value: Any) -> list[np.ndarray] | None:
+def _rows(value: Any, what: str) -> list[np.ndarray] | None:
     """The polygons of a sequence of index sequences of varying lengths, each as an int64
     array; None if ``value`` is an array (or a sequence of equal lengths)."""
     if isinstance(value, np.ndarray) or not isinstance(value, Sequence):
@@ -207,7 +208,7 @@ def _rows(value: Any) -> list[np.ndarray] | None:
         return None
     for k, row in enumerate(rows):
         if row.ndim != 1 or row.dtype.kind not in "iu":
-            raise InputError(f"faces: polygon {k} is not a sequence of integer vertex "
+            raise InputError(f"{what}: polygon {k} is not a sequence of integer vertex "
                              f"indices (shape {row.shape} of {row.dtype})")
     return rows
 
@@ -276,10 +277,11 @@ def _scene_meshes(scene: Any) -> list[MeshData]:
         if not _is_trimesh(geometry):
             continue  # points and paths have no faces to render
         mesh = _trimesh_data(geometry, f"scene geometry {name!r}", None, None)
-        matrix = np.asarray(transform, dtype=np.float64)
-        faces = mesh.faces if np.linalg.det(matrix[:3, :3]) >= 0 else mesh.faces[:, ::-1]
-        meshes.append(replace(mesh, vertices=mesh.vertices @ matrix[:3, :3].T + matrix[:3, 3],
-                              faces=np.ascontiguousarray(faces)))
+        # the scene file's arithmetic (a mirror swaps the last two corners), so that the
+        # node's transform renders as an object's translate, rotate and scale do
+        vertices, faces, _ = transform_mesh(mesh.vertices, mesh.faces, None,
+                                            np.asarray(transform, dtype=np.float64))
+        meshes.append(replace(mesh, vertices=vertices, faces=np.ascontiguousarray(faces)))
     if not meshes:
         raise InputError("trimesh.Scene: no geometry with faces to render")
     return meshes
