@@ -23,15 +23,13 @@ The shared helpers sit at the top: ``errors``, ``conventions`` (array layouts, s
 colour spaces), ``files`` and ``shapes``.
 """
 
-from typing import Any
-
 __version__ = "0.1.0"
 
-__all__ = ["KEYWORDS", "METHODS", "Image", "InputError", "Light", "Material", "MeshData",
-           "Renderer", "Scene", "SceneObject", "View", "mesh_data", "render"]
+__all__ = ["KEYWORDS", "METHODS", "Image", "ImageWriter", "InputError", "Light", "Material",
+           "MeshData", "Renderer", "Scene", "SceneObject", "View", "mesh_data", "render"]
 
 
-def __getattr__(name: str) -> Any:
+def __getattr__(name: str) -> object:
     """The public names of ``library``, imported on first use."""
     if name in __all__:
         from polyshade_cli import library

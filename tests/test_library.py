@@ -598,3 +598,37 @@ def test_import_is_light_and_the_names_resolve_on_first_use():
     assert proc.returncode == 0, proc.stderr
     assert proc.stdout.split() == ["polyshade_cli.library.renderer",
                                    "polyshade_cli.library.image"]
+
+
+def test_a_loop_over_shadings_rasterizes_each_view_once(monkeypatch):
+    """``Renderer.render`` keeps the last view's rasterization: four shadings of one view
+    rasterize it once, a new view again, and the images are those of fresh renderers."""
+    import polyshade_cli.library.renderer as renderer_module
+
+    calls = []
+    real = renderer_module.rasterize_view
+    monkeypatch.setattr(renderer_module, "rasterize_view",
+                        lambda *args: calls.append(1) or real(*args))
+    sphere = trimesh.creation.icosphere(subdivisions=2)
+    r = ps.Renderer(sphere, resolution=(32, 24))
+    views = r.turntable(2)
+    for view in views:
+        for shading in ("flat", "gouraud", "phong", "fast-phong"):
+            image = r.render(view, shading=shading)
+            fresh = ps.Renderer(sphere, resolution=(32, 24)).render(view, shading=shading)
+            assert image.srgb8().tobytes() == fresh.srgb8().tobytes()
+    assert len(calls) == 2 + 8  # one a view, and one for each fresh renderer
+
+
+def test_an_image_writer_writes_what_save_writes_and_raises_a_failed_write(tmp_path):
+    """``ImageWriter`` saves on its thread the bytes ``save`` writes; a write that fails
+    (a folder in the output's place) raises its InputError by the end of the block."""
+    image = ps.render(trimesh.creation.box(), resolution=(24, 16))
+    with ps.ImageWriter() as save:
+        save(image, tmp_path / "queued.png")
+    assert image.save(tmp_path / "direct.png")
+    assert (tmp_path / "queued.png").read_bytes() == (tmp_path / "direct.png").read_bytes()
+    (tmp_path / "taken.png").mkdir()
+    with pytest.raises(ps.InputError, match="taken.png"):
+        with ps.ImageWriter() as save:
+            save(image, tmp_path / "taken.png")

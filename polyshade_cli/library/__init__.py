@@ -13,7 +13,7 @@ before the first image is written): the renderer's checks and its memory figure.
 
 from polyshade_cli.errors import InputError
 from polyshade_cli.io.meshdata import MeshData
-from polyshade_cli.library.image import Image
+from polyshade_cli.library.image import Image, ImageWriter
 from polyshade_cli.library.keywords import KEYWORDS
 from polyshade_cli.library.meshes import mesh_data
 from polyshade_cli.library.renderer import Renderer, render
@@ -30,8 +30,8 @@ from polyshade_cli.shading.registry import REFUSED_UNLESS_USED as REFUSED_UNLESS
 from polyshade_cli.shading.registry import ignored_method_options as ignored_method_options
 from polyshade_cli.shading.registry import unused_method_options as unused_method_options
 
-__all__ = ["KEYWORDS", "METHODS", "Image", "InputError", "Light", "Material", "MeshData",
-           "Renderer", "Scene", "SceneObject", "View", "mesh_data", "render"]
+__all__ = ["KEYWORDS", "METHODS", "Image", "ImageWriter", "InputError", "Light", "Material",
+           "MeshData", "Renderer", "Scene", "SceneObject", "View", "mesh_data", "render"]
 
 PLANNING = ["REFUSED_UNLESS_USED", "SAMPLE_BAND", "check_camera", "coincident_vertices",
             "face_normals", "ignored_method_options", "load_meshes", "unused_method_options",

@@ -10,11 +10,13 @@ from __future__ import annotations
 import tempfile
 import threading
 from pathlib import Path
+from types import TracebackType
 
 import numpy as np
 
 from polyshade_cli.errors import InputError
 from polyshade_cli.io.image import JPEG_SUFFIXES, check_output_path, write_image
+from polyshade_cli.io.writer import BackgroundWriter
 from polyshade_cli.library.keywords import in_keywords
 from polyshade_cli.pipeline.camera import Camera
 from polyshade_cli.pipeline.render import RenderResult, channel_header
@@ -163,3 +165,39 @@ class Image:
     def __repr__(self) -> str:
         height, width = self.depth.shape if self.depth is not None else self.color.shape[:2]
         return f"<polyshade Image {width}x{height}>"
+
+
+class ImageWriter:
+    """Saves images on a background thread while the caller renders the next ones, as the
+    command line writes its batches: every file is complete once the block ends.
+
+    ::
+
+        with ps.ImageWriter() as save:
+            for view in renderer.turntable(8):
+                save(renderer.render(view), f"out/{view.name}.png")
+
+    A write that fails raises its ``InputError`` from the next ``save`` or the end of the
+    block; leaving the block by an exception discards what is still queued (and the image
+    being written, left without a partial file). ``pending``: images that may wait besides
+    the one being written (the memory of that many images).
+    """
+
+    def __init__(self, pending: int = 1) -> None:
+        self._writer = BackgroundWriter(pending=pending)
+
+    def __call__(self, image: Image, path: str | Path, bit_depth: int = 8,
+                 png_compression: int = PNG_COMPRESSION, quality: int = JPEG_QUALITY
+                 ) -> None:
+        """Queue ``image.save(path, ...)``; waits while ``pending`` images wait."""
+        check_output_path(Path(path))
+        self._writer.submit(path, lambda cancelled: image.save(
+            path, bit_depth, png_compression, quality, cancelled))
+        self._writer.finished()
+
+    def __enter__(self) -> ImageWriter:
+        return self
+
+    def __exit__(self, kind: type[BaseException] | None, error: BaseException | None,
+                 trace: TracebackType | None) -> None:
+        self._writer.__exit__(kind, error, trace)

@@ -20,8 +20,10 @@ from polyshade_cli.library.keywords import in_keywords, settings_given, spell
 from polyshade_cli.library.meshes import MeshKey, checked_meshes, scene_of
 from polyshade_cli.pipeline.prepare import PreparedMesh
 from polyshade_cli.pipeline.render import (
+    RasterizedView,
     check_camera,
     prepare_objects,
+    rasterize_view,
     render_view,
     validate_scene,
 )
@@ -65,6 +67,7 @@ class Renderer:
                                                if o.mesh not in self._meshes))
         self._meshes.update(checked_meshes(missing, scene.render.drop_invalid))
         self._prepared: dict[tuple, list[PreparedMesh]] = {}
+        self._view: tuple[tuple, RasterizedView] | None = None
         self._load_s = time.perf_counter() - start
 
     @in_keywords
@@ -101,7 +104,8 @@ class Renderer:
         keyword, one shading method) over the renderer's; ``method_map`` also makes its
         ``--debug-methods`` map (``Image.method_map``). The settings that change the meshes
         as loaded (``drop_invalid``) apply where the renderer is made."""
-        (image,) = self.images([self.scene_for(view, **settings)], method_maps=[method_map])
+        (image,) = self._images([self.scene_for(view, **settings)], True, [method_map],
+                                keep_view=True)
         return image
 
     def images(self, scenes: Sequence[Scene], depth: bool = True,
@@ -116,6 +120,13 @@ class Renderer:
         depth : compute the depth images (a file without a Z channel needs none).
         method_maps : for each scene, whether its image gets a method map.
         """
+        return self._images(scenes, depth, method_maps, keep_view=False)
+
+    def _images(self, scenes: Sequence[Scene], depth: bool, method_maps: Sequence[bool],
+                keep_view: bool) -> Iterator[Image]:
+        """``images``; with ``keep_view``, the view's rasterization (one sample a pixel) is
+        kept for the next call that asks for the same view (``render`` in a loop over
+        shadings rasterizes each view once, as ``--shading all`` does)."""
         if not scenes:
             return
         for scene in scenes:
@@ -129,11 +140,26 @@ class Renderer:
         start = time.perf_counter()
         objects = self._objects(scenes[0])
         prepare_s = time.perf_counter() - start
-        for scene, result in zip(scenes, render_view(scenes, objects, depth, method_maps),
-                                 strict=True):
+        view, raster_s = (self._kept_view(scenes[0], objects)
+                          if keep_view and scenes[0].render.samples == 1 else (None, 0.0))
+        for scene, result in zip(scenes, render_view(scenes, objects, depth, method_maps,
+                                                     view), strict=True):
             timings = {"load": self._load_s, "prepare": prepare_s, **result.timings_s}
-            self._load_s = prepare_s = 0.0
+            timings["raster"] += raster_s
+            self._load_s = prepare_s = raster_s = 0.0
             yield Image(result, scene.render.transparent, timings)
+
+    def _kept_view(self, scene: Scene, objects: list[PreparedMesh]
+                   ) -> tuple[RasterizedView, float]:
+        """The rasterization of ``scene``'s view, the one kept if it is the same view, and
+        the seconds it took here (0 if kept); only the last view is kept."""
+        key = _rasterized(scene)
+        if self._view is None or self._view[0] != key:
+            self._view = None  # freed before the next one is made
+            start = time.perf_counter()
+            self._view = (key, rasterize_view(scene, objects))
+            return self._view[1], time.perf_counter() - start
+        return self._view[1], 0.0
 
     def _objects(self, scene: Scene) -> list[PreparedMesh]:
         """The scene's objects prepared, once for each set of settings that changes them."""

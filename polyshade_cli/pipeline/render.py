@@ -519,7 +519,8 @@ def check_finite(colors: np.ndarray) -> None:
 
 
 def render_view(scenes: Sequence[Scene], objects: list[PreparedMesh], depth: bool = True,
-                method_maps: Sequence[bool] = ()) -> Iterator[RenderResult]:
+                method_maps: Sequence[bool] = (), view: RasterizedView | None = None
+                ) -> Iterator[RenderResult]:
     """Render one view of the prepared ``objects`` in each of ``scenes``, yielding each
     image as soon as it is done: the one composer of the library, the command line and the
     study.
@@ -534,6 +535,8 @@ def render_view(scenes: Sequence[Scene], objects: list[PreparedMesh], depth: boo
     depth : compute each image's depth (``RenderResult.depth``; else None).
     method_maps : for each scene, whether its image gets a ``--debug-methods`` map
         (``method_map``); none where shorter.
+    view : the view rasterized already for ``scenes[0]`` (``rasterize_view``; one sample a
+        pixel), or None to rasterize it here.
 
     Yields
     ------
@@ -546,7 +549,7 @@ def render_view(scenes: Sequence[Scene], objects: list[PreparedMesh], depth: boo
         yield from _render_sampled(scenes, objects, depth, maps)
         return
     start = time.perf_counter()
-    view = rasterize_view(scenes[0], objects)
+    view = view or rasterize_view(scenes[0], objects)
     frags = view.fragments
     raster_s = time.perf_counter() - start
     depth_plane = depth_image(frags) if depth else None
