@@ -10,6 +10,9 @@ Sections (each a markdown table, medians of ``--repeats`` runs):
   what an oracle could have given to flat or Gouraud;
 - fast-phong against Phong by pixels per triangle;
 - batches: shadings x turntable views in one process against one process per image;
+- library: ``ps.render`` of a mesh in memory against the in-process stages, the
+  ``Renderer`` loop of the issue against the command line's batch, and the package's
+  import against the package before the library;
 - distributed: ``polyshade batch`` on 1 and 2 local Dask workers, Dask's cost per task and
   a batch of 1,000 images;
 - planning: ``polyshade batch`` planning 360,000 images, and 5,000 one-image jobs;
@@ -574,6 +577,255 @@ def batch_section(tmp: Path, repeats: int) -> str:
             + table(["mesh", "load", "prepare", "raster", "shade", "write"], splits))
 
 
+def library_mesh(tmp: Path) -> tuple[str, Path]:
+    """The library section's mesh: bunny.ply from ../shared/meshes, else a trimesh icosphere
+    (20,480 triangles) written as a PLY."""
+    if (SHARED / "bunny.ply").is_file():
+        return "bunny.ply", SHARED / "bunny.ply"
+    import trimesh
+
+    sphere = trimesh.creation.icosphere(subdivisions=5)
+    return (f"trimesh icosphere {len(sphere.faces)}",
+            write_ply(tmp / "trimesh-icosphere.ply", sphere.vertices, sphere.faces))
+
+
+def in_memory_runs(mesh: Path, size: tuple[int, int], repeats: int) -> dict[str, list[float]]:
+    """Seconds of ``ps.render`` of the mesh in memory, as ``(vertices, faces)`` and as a
+    ``trimesh.Trimesh``, and of ``render_scene`` with the file's meshes loaded (prepare,
+    raster and shade, no load), interleaved run by run after a warm-up round (Phong, 1
+    thread); the images checked equal."""
+    import trimesh
+
+    import polyshade_cli as ps
+
+    scene = scene_for(mesh, size)
+    meshes = load_meshes(scene)
+    data = meshes[mesh]
+    arrays = (data.vertices, data.faces)
+    tri = trimesh.load(mesh, process=False)
+    cases = {"ps.render((vertices, faces))": lambda: ps.render(arrays, resolution=size).color,
+             "ps.render(trimesh.Trimesh)": lambda: ps.render(tri, resolution=size).color,
+             "render_scene, mesh loaded": lambda: render_scene(scene, meshes).color.rgba}
+    runs: dict[str, list[float]] = {name: [] for name in cases}
+    images = {name: make() for name, make in cases.items()}  # the warm-up round
+    first = next(iter(images.values()))
+    for name, image in images.items():
+        assert np.array_equal(image, first), f"{name}: another image"
+    for k in range(repeats):
+        for name, make in rounds(cases, k):
+            start = time.perf_counter()
+            make()
+            runs[name].append(time.perf_counter() - start)
+    return runs
+
+
+def rounds(cases: dict, k: int) -> list:
+    """Round ``k``'s order of the cases' items: forward in even rounds, backward in odd ones
+    (ABC CBA ...), so that no case always runs first or after the same one."""
+    items = list(cases.items())
+    return items if k % 2 == 0 else items[::-1]
+
+
+LIBRARY_LOOP = """
+import json, sys, time
+from pathlib import Path
+import polyshade_cli as ps
+mesh, out, threaded = sys.argv[1], Path(sys.argv[2]), sys.argv[3] == "1"
+sums, pending = {}, []
+pool = None
+if threaded:
+    from concurrent.futures import ThreadPoolExecutor
+    pool = ThreadPoolExecutor(max_workers=1)
+r = ps.Renderer(mesh, resolution=(1024, 1024))
+for k, view in enumerate(r.turntable(8)):
+    for shading in ("flat", "gouraud", "phong", "fast-phong"):
+        img = r.render(view, shading=shading)
+        for key, v in img.timings_s.items():
+            sums[key] = sums.get(key, 0.0) + v
+        path = out / f"{k}-{shading}.png"
+        if pool is None:
+            start = time.perf_counter()
+            img.save(path)
+            sums["write"] = sums.get("write", 0.0) + time.perf_counter() - start
+        else:
+            pending.append(pool.submit(img.save, path))
+            # the CLI's bound: one image being written, one waiting
+            while len(pending) > 2 or (pending and pending[0].done()):
+                pending.pop(0).result()
+for future in pending:
+    future.result()
+print(json.dumps(sums))
+"""
+"""``python -c LIBRARY_LOOP MESH OUT THREADED``: the issue's ``Renderer`` loop, bunny's 8
+views x 4 shadings at 1024 x 1024 saved as PNGs, synchronously or (THREADED 1) each save
+handed to one worker thread; prints the stage seconds summed over the images."""
+
+LOOP_SHADINGS = ("flat", "gouraud", "phong", "fast-phong")
+
+TIMED_CPU_OF_CHILD = ("import resource, subprocess, sys, time; t = time.perf_counter(); "
+                      "p = subprocess.run(sys.argv[1:], check=True, capture_output=True, "
+                      "text=True); w = time.perf_counter() - t; "
+                      "u = resource.getrusage(resource.RUSAGE_CHILDREN); "
+                      "print(w, u.ru_maxrss, u.ru_utime + u.ru_stime); print(p.stdout)")
+"""Runs a command, prints its wall time (s), peak RSS (kB) and CPU time (s, user + system,
+every thread), then its stdout."""
+
+
+def measured_cpu(command: list[str]) -> tuple[float, float, float, str]:
+    """Wall seconds, peak RSS (bytes), CPU seconds and stdout of ``command``, in a process
+    of its own."""
+    proc = subprocess.run([sys.executable, "-c", TIMED_CPU_OF_CHILD, *command],
+                          capture_output=True, text=True, check=True)
+    head, _, out = proc.stdout.partition("\n")
+    wall, peak, cpu = head.split()
+    return float(wall), int(peak) * 1024.0, float(cpu), out
+
+
+def loop_runs(mesh: Path, tmp: Path, repeats: int
+              ) -> dict[str, list[tuple[float, float, float, dict]]]:
+    """Whole processes making the 32 images, interleaved run by run: the library loop
+    saving synchronously, the command line (``--turntable 8 --shading ...``), and the library
+    loop saving on a thread; wall seconds, peak RSS, CPU seconds and summed stage seconds of
+    each run. The outputs of the first round are checked byte-identical."""
+    exe = str(Path(sys.executable).with_name("polyshade"))
+    outs = {name: tmp / "loop" / name for name in ("library", "cli", "threaded")}
+    commands = {
+        "library": [sys.executable, "-c", LIBRARY_LOOP, str(mesh), str(outs["library"]), "0"],
+        "cli": [exe, "render", str(mesh), "--turntable", "8", "--shading",
+                ",".join(LOOP_SHADINGS), "-o", str(outs["cli"] / "{view}-{shading}.png"),
+                "--resolution", "1024,1024", "--json", "--quiet"],
+        "threaded": [sys.executable, "-c", LIBRARY_LOOP, str(mesh), str(outs["threaded"]),
+                     "1"]}
+    runs: dict[str, list[tuple[float, float, float, dict]]] = {name: [] for name in commands}
+    for k in range(repeats):
+        for name, command in rounds(commands, k):
+            outs[name].mkdir(parents=True, exist_ok=True)
+            wall, peak, cpu, out = measured_cpu(command)
+            stages = json.loads(out)
+            runs[name].append((wall, peak, cpu, stages.get("timings_s", stages)))
+        print(f"  loop round {k}: " + ", ".join(f"{name} {r[-1][0]:.2f} s"
+                                                for name, r in runs.items()), file=sys.stderr)
+        if k == 0:
+            for path in sorted(outs["cli"].iterdir()):
+                for name in ("library", "threaded"):
+                    assert (outs[name] / path.name).read_bytes() == path.read_bytes(), path
+    return runs
+
+
+def library_base() -> str:
+    """The commit before the library: the parent of the one that added
+    ``polyshade_cli/library``."""
+    added = subprocess.run(["git", "-C", str(ROOT), "log", "--diff-filter=A", "--format=%H",
+                            "--", "polyshade_cli/library/__init__.py"],
+                           capture_output=True, text=True, check=True).stdout.split()
+    return f"{added[-1][:12]}^"
+
+
+def import_runs(roots: dict[str, Path], repeats: int) -> tuple[dict[str, list[float]],
+                                                               dict[str, bool]]:
+    """Wall seconds of fresh ``python -P -c "import polyshade_cli"`` processes with the
+    package of each root (None: ``-c pass``, the interpreter alone), interleaved; and
+    whether each import imports NumPy."""
+    def command(root: Path | None, code: str) -> tuple[list[str], dict | None]:
+        env = dict(os.environ, PYTHONPATH=str(root)) if root else None
+        return [sys.executable, "-P", "-c", code if root else "pass"], env
+
+    runs: dict[str, list[float]] = {name: [] for name in roots}
+    for k in range(repeats):
+        for name, root in rounds(roots, k):
+            args, env = command(root, "import polyshade_cli")
+            start = time.perf_counter()
+            subprocess.run(args, env=env, check=True, capture_output=True)
+            runs[name].append(time.perf_counter() - start)
+    code = ("import sys, polyshade_cli; assert polyshade_cli.__file__.startswith(sys.argv[1]);"
+            " print('numpy' in sys.modules)")
+    numpy = {}
+    for name, root in roots.items():
+        if root:
+            args, env = command(root, code)
+            numpy[name] = subprocess.run([*args, str(root)], env=env, check=True,
+                                         capture_output=True, text=True).stdout.strip() == "True"
+    return runs, numpy
+
+
+def paired_ratio(a: list[float], b: list[float]) -> float:
+    """The median of the run-by-run ratios a / b of interleaved runs."""
+    return statistics.median(x / y for x, y in zip(a, b, strict=True))
+
+
+def library_section(tmp: Path, repeats: int) -> str:
+    """Issue 25's targets for the library: ``ps.render`` of a mesh in memory against the
+    in-process stages of its file (at most 1.05x), the ``Renderer`` loop of 8 views x 4
+    shadings saved as PNGs against ``polyshade render --turntable 8 --shading ...`` (at most
+    1.1x a image), and ``import polyshade_cli`` against the package before the library (at
+    most 1.2x); every measurement interleaved run by run, medians of at least 7."""
+    from ab import ROOT as NEW
+    from ab import checkout
+
+    repeats = max(repeats, 7)
+    name, mesh = library_mesh(tmp)
+    size = (1024, 1024)
+    memory = in_memory_runs(mesh, size, 3 * repeats)  # 0.2 s renders: more rounds
+    base_s = memory["render_scene, mesh loaded"]
+    rows = [[case, statistics.median(s), f"{paired_ratio(s, base_s):.3f}"]
+            for case, s in memory.items()]
+    text = (f"## The library (`import polyshade_cli as ps`, {name})\n\n"
+            f"In this process at {size[0]}x{size[1]} (Phong, 1 thread): `ps.render` of the "
+            "mesh already in memory (its checks, prepare, raster and shade) against "
+            "`pipeline.render.render_scene` of the file with its mesh loaded (prepare, raster "
+            f"and shade), after a warm-up round; {3 * repeats} interleaved rounds (in turn "
+            "forward and backward, as all the rounds here), the images "
+            "equal. Ratio: the median of the rounds' ratios (target at most 1.05).\n\n"
+            + table(["render", "median (s)", "/ render_scene"], rows))
+    loops = loop_runs(mesh, tmp, max(repeats, 7))
+    images = 8 * len(LOOP_SHADINGS)
+    walls = {k: [r[0] / images for r in v] for k, v in loops.items()}
+    cpus = {k: [r[2] / images for r in v] for k, v in loops.items()}
+    labels = {"library": "`Renderer` loop, `save` in the loop",
+              "cli": "`polyshade render --turntable 8 --shading flat,gouraud,phong,fast-phong`",
+              "threaded": "`Renderer` loop, `save` on a worker thread"}
+    stages = ("load", "prepare", "raster", "shade", "write")
+    rows = [[labels[k], statistics.median(walls[k]), f"{paired_ratio(walls[k], walls['cli']):.2f}",
+             statistics.median(cpus[k]), f"{paired_ratio(cpus[k], cpus['cli']):.2f}",
+             f"{statistics.median(r[1] for r in v) / 2**20:.0f}",
+             *(statistics.median(r[3][stage] for r in v) if stage in v[0][3] else ""
+               for stage in stages)]
+            for k, v in loops.items()]
+    text += (f"\n\nThe issue's loop (`r = ps.Renderer(MESH, resolution=(1024, 1024))`, "
+             "`r.render(view, shading=s).save(...)` for the 8 views of `r.turntable(8)` x 4 "
+             "shadings) against the command line making the same 32 PNGs (byte-identical, "
+             "checked), each run a fresh process: wall time a image with everything in it "
+             "(start-up, imports, load, render, write), nothing subtracted; "
+             f"{max(repeats, 7)} interleaved rounds, medians; ratio: the median of the "
+             "rounds' ratios to the command line (target at most 1.1). CPU: user and system "
+             "seconds of every thread of the process (the work, whatever overlaps and "
+             "whatever else runs on the machine). Stage seconds are "
+             "summed over the images; `r.render` rasterizes each view once a shading where "
+             "the command line rasterizes it once for its 4, and the command line's and the "
+             "worker thread's writes run beside the rendering (their sum is the writer "
+             "thread's time, not wall time; no write column when not measured in the "
+             "loop).\n\n"
+             + table(["run", "wall a image (s)", "/ command line", "CPU a image (s)",
+                      "CPU / command line", "peak RSS (MB)",
+                      *(f"{s} (s)" for s in stages)], rows))
+    base = library_base()
+    with checkout(base) as old:
+        runs, numpy = import_runs({"python": None, "old": old, "new": NEW},
+                                  max(repeats, 7) * 3)
+    rows = [["`python -P -c pass` (the interpreter alone)", statistics.median(runs["python"]),
+             "", ""],
+            [f"`import polyshade_cli` at {base} (before the library)",
+             statistics.median(runs["old"]), "1.00", numpy["old"]],
+            ["`import polyshade_cli`, this tree", statistics.median(runs["new"]),
+             f"{paired_ratio(runs['new'], runs['old']):.2f}", numpy["new"]]]
+    text += (f"\n\nImporting the package: fresh `python -P -c \"import polyshade_cli\"` "
+             f"processes with each tree's package first on `PYTHONPATH`, {len(runs['new'])} "
+             "interleaved rounds, medians; ratio: the median of the rounds' ratios to the "
+             "package before the library (target at most 1.2).\n\n"
+             + table(["process", "wall (s)", "/ before the library", "imports NumPy"], rows))
+    return text
+
+
 def samples_section(tmp: Path, repeats: int) -> str:
     """Anti-aliasing's cost: bunny at 1024 x 1024 in this process with ``samples`` N = 1 to
     4 (median raster and shade seconds of ``repeats`` renders), and the peak RSS of whole
@@ -1009,6 +1261,7 @@ def machine() -> str:
 
 
 def main() -> None:
+    global SHARED
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--repeats", type=int, default=3)
     parser.add_argument("--output", type=Path, default=ROOT / "docs" / "performance.md")
@@ -1016,10 +1269,13 @@ def main() -> None:
                         "ab with --base) and print it, without writing the report")
     parser.add_argument("--base", metavar="REV", help="add the A/B section: this tree "
                         "against commit REV, interleaved")
+    parser.add_argument("--meshes", type=Path, default=SHARED, help="the shared meshes' "
+                        "folder (bunny.ply, ...; default ../shared/meshes)")
     parser.add_argument("--one", nargs=5, metavar=("MESH", "W,H", "SHADING", "REPEATS",
                                                    "THREADS"),
                         help=argparse.SUPPRESS)
     args = parser.parse_args()
+    SHARED = args.meshes.resolve()
     if args.one:
         mesh, size, shading, repeats, threads = args.one
         w, h = (int(v) for v in size.split(","))
@@ -1041,9 +1297,9 @@ def main() -> None:
             print("# ab_section", file=sys.stderr)
             sections.append(ab_section(Path(tmp), max(args.repeats, 7), args.base))
             print(sections[-1] + "\n", flush=True)
-        for make in (batch_section, distributed_section, planning_section, renders_section,
-                     whole_process_section, png_section, samples_section, auto_section,
-                     checks_section, large_image_section,
+        for make in (batch_section, library_section, distributed_section, planning_section,
+                     renders_section, whole_process_section, png_section, samples_section,
+                     auto_section, checks_section, large_image_section,
                      adversarial_section, methods_section, fast_phong_section, threads_section,
                      scaling_section, stages_section):
             print(f"# {make.__name__}", file=sys.stderr)
