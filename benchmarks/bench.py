@@ -627,38 +627,30 @@ def rounds(cases: dict, k: int) -> list:
 
 
 LIBRARY_LOOP = """
-import json, sys, time
+import contextlib, json, sys, time
 from pathlib import Path
 import polyshade_cli as ps
 mesh, out, threaded = sys.argv[1], Path(sys.argv[2]), sys.argv[3] == "1"
-sums, pending = {}, []
-pool = None
-if threaded:
-    from concurrent.futures import ThreadPoolExecutor
-    pool = ThreadPoolExecutor(max_workers=1)
+sums = {}
 r = ps.Renderer(mesh, resolution=(1024, 1024))
-for k, view in enumerate(r.turntable(8)):
-    for shading in ("flat", "gouraud", "phong", "fast-phong"):
-        img = r.render(view, shading=shading)
-        for key, v in img.timings_s.items():
-            sums[key] = sums.get(key, 0.0) + v
-        path = out / f"{k}-{shading}.png"
-        if pool is None:
-            start = time.perf_counter()
-            img.save(path)
-            sums["write"] = sums.get("write", 0.0) + time.perf_counter() - start
-        else:
-            pending.append(pool.submit(img.save, path))
-            # the CLI's bound: one image being written, one waiting
-            while len(pending) > 2 or (pending and pending[0].done()):
-                pending.pop(0).result()
-for future in pending:
-    future.result()
+with ps.ImageWriter() if threaded else contextlib.nullcontext() as save:
+    for k, view in enumerate(r.turntable(8)):
+        for shading in ("flat", "gouraud", "phong", "fast-phong"):
+            img = r.render(view, shading=shading)
+            for key, v in img.timings_s.items():
+                sums[key] = sums.get(key, 0.0) + v
+            path = out / f"{k}-{shading}.png"
+            if save is None:
+                start = time.perf_counter()
+                img.save(path)
+                sums["write"] = sums.get("write", 0.0) + time.perf_counter() - start
+            else:
+                save(img, path)
 print(json.dumps(sums))
 """
 """``python -c LIBRARY_LOOP MESH OUT THREADED``: the issue's ``Renderer`` loop, bunny's 8
-views x 4 shadings at 1024 x 1024 saved as PNGs, synchronously or (THREADED 1) each save
-handed to one worker thread; prints the stage seconds summed over the images."""
+views x 4 shadings at 1024 x 1024 saved as PNGs, by ``Image.save`` in the loop or
+(THREADED 1) by an ``ImageWriter``; prints the stage seconds summed over the images."""
 
 LOOP_SHADINGS = ("flat", "gouraud", "phong", "fast-phong")
 
@@ -684,9 +676,9 @@ def measured_cpu(command: list[str]) -> tuple[float, float, float, str]:
 def loop_runs(mesh: Path, tmp: Path, repeats: int
               ) -> dict[str, list[tuple[float, float, float, dict]]]:
     """Whole processes making the 32 images, interleaved run by run: the library loop
-    saving synchronously, the command line (``--turntable 8 --shading ...``), and the library
-    loop saving on a thread; wall seconds, peak RSS, CPU seconds and summed stage seconds of
-    each run. The outputs of the first round are checked byte-identical."""
+    saving synchronously, the command line (``--turntable 8 --shading ...``), and the
+    library loop saving through an ``ImageWriter``; wall seconds, peak RSS, CPU seconds and
+    summed stage seconds of each run. The outputs of the first round are checked byte-identical."""
     exe = str(Path(sys.executable).with_name("polyshade"))
     outs = {name: tmp / "loop" / name for name in ("library", "cli", "threaded")}
     commands = {
@@ -783,7 +775,7 @@ def library_section(tmp: Path, repeats: int) -> str:
     cpus = {k: [r[2] / images for r in v] for k, v in loops.items()}
     labels = {"library": "`Renderer` loop, `save` in the loop",
               "cli": "`polyshade render --turntable 8 --shading flat,gouraud,phong,fast-phong`",
-              "threaded": "`Renderer` loop, `save` on a worker thread"}
+              "threaded": "`Renderer` loop, saved by `ImageWriter`"}
     stages = ("load", "prepare", "raster", "shade", "write")
     rows = [[labels[k], statistics.median(walls[k]), f"{paired_ratio(walls[k], walls['cli']):.2f}",
              statistics.median(cpus[k]), f"{paired_ratio(cpus[k], cpus['cli']):.2f}",
@@ -800,11 +792,10 @@ def library_section(tmp: Path, repeats: int) -> str:
              "rounds' ratios to the command line (target at most 1.1). CPU: user and system "
              "seconds of every thread of the process (the work, whatever overlaps and "
              "whatever else runs on the machine). Stage seconds are "
-             "summed over the images; `r.render` rasterizes each view once a shading where "
-             "the command line rasterizes it once for its 4, and the command line's and the "
-             "worker thread's writes run beside the rendering (their sum is the writer "
-             "thread's time, not wall time; no write column when not measured in the "
-             "loop).\n\n"
+             "summed over the images; `r.render` keeps a view's rasterization for the next "
+             "shading of it, as the command line rasterizes a view once for its 4; the "
+             "command line's and `ImageWriter`'s writes run beside the rendering (no write "
+             "column where they are not measured in the loop).\n\n"
              + table(["run", "wall a image (s)", "/ command line", "CPU a image (s)",
                       "CPU / command line", "peak RSS (MB)",
                       *(f"{s} (s)" for s in stages)], rows))
