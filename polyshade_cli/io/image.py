@@ -88,7 +88,20 @@ def check_output_path(path: Path) -> FolderFacts:
     if suffix not in SUPPORTED_OUTPUT_SUFFIXES:
         raise InputError(f"{path}: unsupported output format '{path.suffix}' "
                          f"(supported: {', '.join(SUPPORTED_OUTPUT_SUFFIXES)})")
+    if not _is_utf8(str(path)):
+        raise InputError(f"{os.fsencode(path)!r}: cannot write image: OpenImageIO takes file "
+                         "names in UTF-8 only")
     return check_writable_file(path, "image")
+
+
+def _is_utf8(text: str) -> bool:
+    """Whether ``text`` (a path, bytes the file system gave decoded with surrogate escapes)
+    is valid UTF-8."""
+    try:
+        text.encode("utf-8")
+    except UnicodeEncodeError:
+        return False
+    return True
 
 
 def check_output_paths(paths: Iterable[str]) -> None:
@@ -110,7 +123,7 @@ def _plainly_writable(path: str, name: str, facts: FolderFacts) -> bool:
     dot = name.rfind(".")
     return (0 < dot < len(name) - 1 and name[dot:].lower() in SUPPORTED_OUTPUT_SUFFIXES
             and (os.altsep is None or os.altsep not in name)
-            and len(os.fsencode(name)) <= facts.name_max
+            and len(os.fsencode(name)) <= facts.name_max and _is_utf8(name)
             and not (facts.exists and os.path.isdir(path)))
 
 
