@@ -659,8 +659,8 @@ CASES += [
          command="batch"),
     Case(REVIEW, "a batch job's scene naming the mesh m\\u0001.obj", scene_mesh_in_a_batch, 2,
          "its mesh 'DIR/m\\x01.obj': a control character (U+0001)", command="batch"),
-    Case(REVIEW, "an output name that is not UTF-8 (OpenImageIO takes UTF-8 only)",
-         output_named("a\udcff.png"), 2, "OpenImageIO takes file names in UTF-8 only"),
+    Case(REVIEW, "an output folder whose name is not UTF-8 (OpenImageIO takes UTF-8 only)",
+         output_named("q\udcff/a.png"), 2, "OpenImageIO takes folder names in UTF-8 only"),
 ]
 
 

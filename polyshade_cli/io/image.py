@@ -88,9 +88,9 @@ def check_output_path(path: Path) -> FolderFacts:
     if suffix not in SUPPORTED_OUTPUT_SUFFIXES:
         raise InputError(f"{path}: unsupported output format '{path.suffix}' "
                          f"(supported: {', '.join(SUPPORTED_OUTPUT_SUFFIXES)})")
-    if not _is_utf8(str(path)):
-        raise InputError(f"{os.fsencode(path)!r}: cannot write image: OpenImageIO takes file "
-                         "names in UTF-8 only")
+    if not _is_utf8(str(path.parent)):  # its temporary's own name is UTF-8 (temporaries)
+        raise InputError(f"{os.fsencode(path)!r}: cannot write image: OpenImageIO takes "
+                         "folder names in UTF-8 only")
     return check_writable_file(path, "image")
 
 
@@ -123,7 +123,7 @@ def _plainly_writable(path: str, name: str, facts: FolderFacts) -> bool:
     dot = name.rfind(".")
     return (0 < dot < len(name) - 1 and name[dot:].lower() in SUPPORTED_OUTPUT_SUFFIXES
             and (os.altsep is None or os.altsep not in name)
-            and len(os.fsencode(name)) <= facts.name_max and _is_utf8(name)
+            and len(os.fsencode(name)) <= facts.name_max
             and not (facts.exists and os.path.isdir(path)))
 
 
