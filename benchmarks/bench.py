@@ -16,6 +16,8 @@ Sections (each a markdown table, medians of ``--repeats`` runs):
 - distributed: ``polyshade batch`` on 1 and 2 local Dask workers, Dask's cost per task and
   a batch of 1,000 images;
 - planning: ``polyshade batch`` planning 360,000 images, and 5,000 one-image jobs;
+- rerun: ``polyshade batch`` of 1,000 images with nothing changed, beyond start-up, and
+  its decision per image;
 - whole process: ``polyshade render MESH -o out.png`` from a cold shell, with start-up
   (imports), load and write separately;
 - threads: the raster stage at 1 and 2 threads;
@@ -1237,6 +1239,65 @@ def planning_section(tmp: Path, repeats: int) -> str:
             + table(["manifest", "images", "wall (s)", "µs an image"], rows))
 
 
+def rerun_manifests(folder: Path) -> list[tuple[str, int, Path]]:
+    """Two manifests rendered once (tiny images): 10 OBJs with their MTLs x 4 shadings x
+    25 views, 1,000 images, and one image of the same kind; each with its images."""
+    folder.mkdir(parents=True, exist_ok=True)
+    vertices, faces = shapes.icosphere(1)[:2]
+    for k in range(10):
+        obj = folder / f"s{k}.obj"
+        lines = [f"mtllib s{k}.mtl", "usemtl m"]
+        lines += [f"v {x:.6f} {y:.6f} {z:.6f}" for x, y, z in vertices]
+        lines += [f"f {a + 1} {b + 1} {c + 1}" for a, b, c in faces]
+        obj.write_text("\n".join(lines) + "\n")
+        (folder / f"s{k}.mtl").write_text("newmtl m\nKd 0.7 0.3 0.2\n")
+    many = folder / "many.toml"
+    many.write_text('[[job]]\ninput = "s*.obj"\noutput = "out/{model}-{shading}-{view}.png"\n'
+                    'shading = ["flat", "gouraud", "phong", "fast-phong"]\nturntable = 25\n'
+                    "resolution = [16, 16]\n")
+    one = folder / "one.toml"
+    one.write_text('[[job]]\ninput = "s0.obj"\noutput = "one/s0.png"\n'
+                   "resolution = [16, 16]\n")
+    past = time.time_ns() - 10**10  # not "modified during the run" (record.RACY_S)
+    for path in folder.iterdir():
+        os.utime(path, ns=(past, past))
+    return [("1,000 images (10 OBJs + MTLs x 4 shadings x 25 views)", 1000, many),
+            ("1 image", 1, one)]
+
+
+def rerun_section(tmp: Path, repeats: int) -> str:
+    """``polyshade batch`` rerun with nothing changed: whole processes, interleaved, and
+    the decision's own seconds (``decide_s``) per image."""
+    exe = str(Path(sys.executable).with_name("polyshade"))
+    cases = rerun_manifests(tmp / "rerun")
+    for _, _, manifest in cases:
+        subprocess.run([exe, "batch", str(manifest), "--quiet"], check=True)
+    walls: dict[Path, list[float]] = {m: [] for _, _, m in cases}
+    decide: dict[Path, list[float]] = {m: [] for _, _, m in cases}
+    for _ in range(max(repeats, 3)):
+        for _, images, manifest in cases:
+            start = time.perf_counter()
+            proc = subprocess.run([exe, "batch", str(manifest), "--json", "--quiet"],
+                                  capture_output=True, text=True, check=True)
+            walls[manifest].append(time.perf_counter() - start)
+            report = json.loads(proc.stdout)
+            assert (report["images"], report["skipped"]) == (0, images), report
+            decide[manifest].append(report["decide_s"])
+    base = statistics.median(walls[cases[-1][2]])
+    rows = [[name, f"{images:,}", statistics.median(walls[m]),
+             statistics.median(walls[m]) - base,
+             f"{statistics.median(decide[m]) / images * 1e6:.1f}"]
+            for name, images, m in cases]
+    return ("## Rerunning a batch with nothing changed\n\n"
+            "`polyshade batch MANIFEST` once every image is up to date (its record beside "
+            "the manifest: docs/batch.md, \"Reruns\"): whole processes, interleaved, "
+            f"median of {max(repeats, 3)}; beyond start-up is the wall time over the "
+            "one-image manifest's; the decision is `--json`'s `decide_s` (the record "
+            "compared, the outputs and the files read looked at), per image.\n\n"
+            + table(["manifest", "images", "wall (s)", "beyond start-up (s)",
+                     "decision µs an image"], rows))
+
+
 def machine() -> str:
     model = "unknown CPU"
     try:
@@ -1289,6 +1350,7 @@ def main() -> None:
             sections.append(ab_section(Path(tmp), max(args.repeats, 7), args.base))
             print(sections[-1] + "\n", flush=True)
         for make in (batch_section, library_section, distributed_section, planning_section,
+                     rerun_section,
                      renders_section, whole_process_section, png_section, samples_section,
                      auto_section, checks_section, large_image_section,
                      adversarial_section, methods_section, fast_phong_section, threads_section,

@@ -192,6 +192,20 @@ def texture_outside(folder: Path) -> list[str]:
     return [str(folder / "root" / "m.toml"), "--quiet"]
 
 
+def batch_with_record(record: bytes | None) -> Callable[[Path], list[str]]:
+    """A manifest ``m.toml`` of one triangle's image beside a record of the last runs
+    holding ``record`` (None: a folder in its place)."""
+    def build(folder: Path) -> list[str]:
+        args = manifest_job('input = "t.obj"\noutput = "out.png"')(folder)
+        path = folder / ".m.toml.polyshade-record.json"
+        if record is None:
+            path.mkdir()
+        else:
+            path.write_bytes(record)
+        return args
+    return build
+
+
 def fifo(folder: Path) -> Path:
     os.mkfifo(folder / "pipe.ply")
     return folder / "pipe.ply"
@@ -590,6 +604,7 @@ CASES += [
 # what the independent review of issue 24's fixes found: files compared by identity, make's
 # archive groups, texture names with spaces, control characters a glob or a scene brings
 REVIEW = "review of issue 24's fixes"
+RERUN = "reruns: the record beside a manifest (issue 26)"
 
 
 def through_a_symlinked_folder(option: str, name: str) -> Callable[[Path], list[str]]:
@@ -661,6 +676,15 @@ CASES += [
          "its mesh 'DIR/m\\x01.obj': a control character (U+0001)", command="batch"),
     Case(REVIEW, "an output folder whose name is not UTF-8 (OpenImageIO takes UTF-8 only)",
          output_named("q\udcff/a.png"), 2, "OpenImageIO takes folder names in UTF-8 only"),
+    Case(RERUN, "a corrupt record of the last runs (every image renders, one warning)",
+         batch_with_record(b'{"format": 1, "outputs": {"o/t.png": '), 0,
+         "the record of the last runs is unreadable", command="batch"),
+    Case(RERUN, "a record nested 100,000 deep (JSON's recursion limit)",
+         batch_with_record(b"[" * 100_000), 0, "the record of the last runs is unreadable",
+         command="batch"),
+    Case(RERUN, "a folder where the record is (read and written: two warnings)",
+         batch_with_record(None), 0, "cannot write the record of this run",
+         command="batch"),
 ]
 
 

@@ -19,6 +19,7 @@ from conftest import write_obj
 from inprocess import run_cli
 
 from polyshade_cli import shapes
+from polyshade_cli.cli.record import record_path
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -48,6 +49,9 @@ def folder(tmp_path):
     v, f = shapes.cube()
     write_obj(tmp_path / "box.obj", v, f)
     (tmp_path / "m.toml").write_text(MANIFEST)
+    past = time.time_ns() - 10**10  # not "modified during the run" (record.RACY_S)
+    for path in tmp_path.iterdir():
+        os.utime(path, ns=(past, past))
     return tmp_path
 
 
@@ -81,8 +85,8 @@ def test_the_images_are_the_bytes_of_polyshade_render(folder):
 
 
 def test_a_second_run_renders_nothing_and_a_touched_mesh_only_its_images(folder):
-    """As make does: an output newer than every file it reads is skipped; ``--force``
-    renders all."""
+    """A rerun renders nothing, a mesh touched (dated later) only its images; ``--force``
+    renders all (tests/test_rerun.py has every reason)."""
     assert batch(folder, "--quiet").returncode == 0
     second = json.loads(batch(folder, "--json", "--quiet").stdout)
     assert (second["images"], second["skipped"]) == (0, 9)
@@ -180,14 +184,20 @@ def test_a_failing_job_is_reported_and_the_others_go_on(folder):
 
 
 def test_the_bundled_example_manifest_renders(tmp_path):
-    """scenes/batch.toml, in a copy of scenes/: every image, then nothing left to do."""
-    scenes = shutil.copytree(ROOT / "scenes", tmp_path / "scenes")
+    """scenes/batch.toml, in a copy of scenes/ without what a user's runs made there (its
+    images, the record): every image, then nothing left to do; the repository unchanged."""
+    before = sorted(p.relative_to(ROOT) for p in (ROOT / "scenes").rglob("*"))
+    scenes = shutil.copytree(ROOT / "scenes", tmp_path / "scenes",
+                             ignore=shutil.ignore_patterns("out", ".*.polyshade-record.*"))
+    for path in scenes.rglob("*"):  # a checkout's fresh mtimes would be recorded unknown
+        os.utime(path, ns=(time.time_ns() - 10**10,) * 2)
     report = json.loads(run_cli("batch", str(scenes / "batch.toml"), "--json",
                                 "--quiet").stdout)
     assert report["images"] == 13 and report["failed"] == []
     again = json.loads(run_cli("batch", str(scenes / "batch.toml"), "--json",
                                "--quiet").stdout)
     assert (again["images"], again["skipped"]) == (0, 13)
+    assert sorted(p.relative_to(ROOT) for p in (ROOT / "scenes").rglob("*")) == before
 
 
 def test_a_local_cluster_of_two_workers_writes_the_same_bytes(folder):
@@ -267,8 +277,9 @@ def test_a_worker_killed_in_a_task_loses_nothing(folder):
 @pytest.mark.slow
 def test_a_terminated_batch_keeps_its_finished_images_and_a_rerun_finishes(folder):
     """SIGTERM to the client while the workers render: exit 143 with one line, the finished
-    images kept, no partial or hidden file, no worker left; the same command again renders
-    the rest."""
+    images kept, no partial or hidden file, no worker left, the record of those reported
+    to the client whole; the same command again renders the rest (an image whose report
+    had not reached the client too: the record knows only what it was told)."""
     process = start_two_worker_batch(folder)
     deadline = time.monotonic() + 60
     while time.monotonic() < deadline and process.poll() is None:
@@ -280,9 +291,14 @@ def test_a_terminated_batch_keeps_its_finished_images_and_a_rerun_finishes(folde
     assert process.returncode == 143 and err.splitlines() == ["polyshade: terminated"]
     kept = sorted(p.name for p in (folder / "k").iterdir())
     assert kept and all(not name.startswith(".") for name in kept) and len(kept) < 8
+    path = record_path(folder / "k.toml")
+    recorded = ({Path(o).name for o in json.loads(path.read_text())["outputs"]}
+                if path.exists() else set())
+    assert recorded <= set(kept)
     again = json.loads(batch(folder, "--workers", "2", "--json", "--quiet",
                              manifest="k.toml").stdout)
-    assert again["skipped"] == len(kept) and again["images"] == 8 - len(kept)
+    assert again["skipped"] == len(recorded) and again["images"] == 8 - len(recorded)
+    assert len(list((folder / "k").iterdir())) == 8
 
 
 def test_a_scene_files_meshes_and_aliased_outputs_are_checked_too(folder):

@@ -42,6 +42,7 @@ from polyshade_cli.cli.manifest import Job, check_read_inside, control_character
 from polyshade_cli.cli.params import FloatRange, schema_options
 from polyshade_cli.cli.plan import PlannedImage, parse_template, plan_images, resolved
 from polyshade_cli.cli.progress import Progress
+from polyshade_cli.cli.record import Decision, Record, shown
 from polyshade_cli.cli.reports import image_report, one_line, run_report, warning_lines
 from polyshade_cli.errors import (
     InputError,
@@ -165,6 +166,8 @@ def render(ctx: click.Context, inputs: tuple[str, ...], output: tuple[str, ...],
 @cli.command(short_help="Render the jobs of a TOML manifest, skipping up-to-date images.")
 @click.argument("manifest", type=click.Path(path_type=Path))
 @click.option("--force", is_flag=True, help="Render every image, up to date or not.")
+@click.option("--dry-run", is_flag=True,
+              help="Render nothing: print each image that would render and why.")
 @click.option("--root", type=click.Path(path_type=Path), default=None,
               help="The folder the manifest's inputs and outputs must lie in [its own].")
 @click.option("--allow-outside", is_flag=True,
@@ -179,14 +182,14 @@ def render(ctx: click.Context, inputs: tuple[str, ...], output: tuple[str, ...],
 @schema_options(METHODS, ("max_pixels", "max_samples"))
 @click.option("--json", "as_json", is_flag=True, help="Print a JSON report on stdout.")
 @click.option("--quiet", "-q", is_flag=True, help="Print nothing but errors.")
-def batch(manifest: Path, force: bool, root: Path | None, allow_outside: bool,
+def batch(manifest: Path, force: bool, dry_run: bool, root: Path | None, allow_outside: bool,
           workers: int | None, scheduler: str | None, scheduler_file: Path | None,
           max_pixels: int, max_samples: int, as_json: bool, quiet: bool) -> None:
     """Render the jobs of MANIFEST (a TOML file: docs/batch.md): each job's inputs x
-    shadings x views, as `polyshade render` would, skipping the images whose output is
-    newer than every file they read (--force renders all), in this process or on a Dask
-    cluster. A job that fails is reported on one line and the others go on; the exit
-    status is then 1."""
+    shadings x views, as `polyshade render` would, skipping the images whose result would
+    not change (a record beside the manifest keeps what made each output; --force renders
+    all), in this process or on a Dask cluster. A job that fails is reported on one line
+    and the others go on; the exit status is then 1."""
     start = time.perf_counter()
     clusters = [o for o, v in (("--workers", workers), ("--scheduler", scheduler),
                                ("--scheduler-file", scheduler_file)) if v is not None]
@@ -198,15 +201,16 @@ def batch(manifest: Path, force: bool, root: Path | None, allow_outside: bool,
     planned = [plan_job(manifest, job, base, allow_outside, limits) for job in jobs]
     plans = [plan for plan, _ in planned]
     check_jobs_distinct(manifest, jobs, plans)
+    book = Record.of(manifest)
+    decision = book.decide(plans, force, ImageEncoding())
     ignored = [*(warning for _, warnings in planned for warning in warnings),
-               *unused_defaults(manifest, jobs, plans)]
+               *unused_defaults(manifest, jobs, plans), *filter(None, [book.warning])]
     if not quiet:
         for line in warning_lines(ignored):
             click.echo(line, err=True)
-    mtimes: dict[str | Path, int] = {}
-    todo = [plan if force else [i for i in plan if not up_to_date(i, mtimes)]
-            for plan in plans]
-    skipped = sum(len(p) for p in plans) - sum(len(p) for p in todo)
+    if dry_run:
+        return report_dry_run(decision, ignored, as_json, quiet)
+    todo, skipped = decision.todo, decision.skipped
     records: list[dict] = []
     failed: list[str] = []
 
@@ -215,7 +219,7 @@ def batch(manifest: Path, force: bool, root: Path | None, allow_outside: bool,
         progress.fail(f"polyshade: error: {failed[-1]}")
 
     with Progress(sum(len(p) for p in todo), sys.stderr, enabled=not quiet,
-                  skipped=skipped) as progress:
+                  skipped=skipped) as progress, book.saving(records):
         if clusters:
             run_on_cluster(jobs, todo, (workers, scheduler, scheduler_file),
                            None if allow_outside else base, records, progress, quiet, fail)
@@ -227,14 +231,16 @@ def batch(manifest: Path, force: bool, root: Path | None, allow_outside: bool,
                                 progress, quiet)
                     except InputError as error:
                         fail(job.label, error)
-    loaded = list(dict.fromkeys(w for r in records for w in r["warnings"]))
+    loaded = list(dict.fromkeys([*(w for r in records for w in r["warnings"]),
+                                 *filter(None, [book.unsaved])]))
     if not quiet:
         for line in warning_lines(loaded):
             click.echo(line, err=True)
     if as_json:
         click.echo(json.dumps({"images": len(records),
                                "outputs": [o for r in records for o in r["outputs"]],
-                               "skipped": skipped, "failed": failed,
+                               "skipped": skipped, "reasons": decision.counts(),
+                               "decide_s": round(decision.seconds, 6), "failed": failed,
                                "warnings": [*ignored, *loaded],
                                "wall_s": round(time.perf_counter() - start, 6),
                                "client_peak_rss_mb": round(peak_rss_mb(), 1),
@@ -245,6 +251,25 @@ def batch(manifest: Path, force: bool, root: Path | None, allow_outside: bool,
         click.echo(f"polyshade: {len(failed)} failed, {len(records)} images written",
                    err=True)
         raise click.exceptions.Exit(1)
+
+
+def report_dry_run(decision: Decision, warnings: list[str], as_json: bool, quiet: bool
+                   ) -> None:
+    """``batch --dry-run``: each image that would render and why, one line each on stdout
+    (``out/a.png: resolution changed``), or with ``as_json`` the counts by reason and the
+    images; the count of those up to date on stderr (not with ``quiet``)."""
+    if as_json:
+        click.echo(json.dumps({"dry_run": True, "images": len(decision.reasons),
+                               "skipped": decision.skipped, "reasons": decision.counts(),
+                               "decide_s": round(decision.seconds, 6), "warnings": warnings,
+                               "would_render": [{"output": output, "reason": text}
+                                                for output, (_, text)
+                                                in decision.reasons.items()]}))
+        return
+    for output, (_, text) in decision.reasons.items():
+        click.echo(one_line(f"{shown(output)}: {text}"))
+    if not quiet and decision.skipped:
+        click.echo(f"polyshade: {decision.skipped} images up to date", err=True)
 
 
 def run_on_cluster(jobs: list[Job], todo: list[list[PlannedImage]],
@@ -376,26 +401,6 @@ def check_jobs_distinct(manifest: Path, jobs: list[Job], plans: list[list[Planne
         (above, file), (below, other_file) = writers[clash[0]], writers[clash[1]]
         raise InputError(f"{manifest}: {file} of {above} would be both a file and the "
                          f"folder of {other_file} of {below}")
-
-
-def up_to_date(image: PlannedImage, mtimes: dict[str | Path, int]) -> bool:
-    """Whether the image's output is newer than every file it reads, as make decides:
-    its input and the meshes of its scene (a mesh's MTL and textures are not looked at);
-    ``mtimes`` keeps the times of the files read, which many images share."""
-    try:
-        made = os.stat(image.output).st_mtime_ns
-        read = [modified(image.source, mtimes),
-                *(modified(obj.mesh, mtimes) for obj in image.scene.objects)]
-    except OSError:
-        return False
-    return made > max(read)
-
-
-def modified(path: str | Path, mtimes: dict[str | Path, int]) -> int:
-    """The file's modification time (ns), kept in ``mtimes``."""
-    if path not in mtimes:
-        mtimes[path] = os.stat(path).st_mtime_ns
-    return mtimes[path]
 
 
 def run_job(plan: list[PlannedImage], root: Path | None, records: list[dict],

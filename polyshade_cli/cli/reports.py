@@ -66,7 +66,8 @@ def warning_lines(warnings: Sequence[str], shown: int = SHOWN_OF_A_KIND) -> list
 def image_report(written: WrittenImage, meshes: dict[Path, MeshData],
                  warnings: Sequence[str] = ()) -> dict:
     """The JSON record of one image, whose ``warnings`` are the run's ``warnings`` and those
-    of its scene's meshes."""
+    of its scene's meshes, and ``libraries`` the material libraries its meshes read (what
+    a batch's record watches besides the meshes: ``record.Record.wrote``)."""
     planned, result = written.planned, written.result
     scene = planned.scene
     timings = dict(result.timings_s, write=written.write_s)
@@ -87,6 +88,8 @@ def image_report(written: WrittenImage, meshes: dict[Path, MeshData],
         "threads": scene.render.threads,
         "warnings": [*warnings, *(w for path in dict.fromkeys(o.mesh for o in scene.objects)
                                   for w in meshes[path].warnings)],
+        "libraries": [str(library) for path in dict.fromkeys(o.mesh for o in scene.objects)
+                      for library in meshes[path].libraries],
         "timings_s": {k: round(v, 6) for k, v in timings.items()},
     }
 

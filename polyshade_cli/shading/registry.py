@@ -104,7 +104,7 @@ METHODS: dict[str, ShadingMethod] = {}
 
 RESERVED_REPORT_KEYS = frozenset({
     "outputs", "width", "height", "shading", "shading_by_object", "input", "triangles",
-    "camera", "threads", "warnings", "timings_s", "renders"})
+    "camera", "threads", "warnings", "libraries", "timings_s", "renders"})
 """The JSON report's own keys, which no method's report may take."""
 
 
