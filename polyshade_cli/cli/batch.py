@@ -42,7 +42,8 @@ class WrittenImage:
 
 def render_planned(plan: Sequence[PlannedImage], meshes: dict[Path, MeshData],
                    load_s: Sequence[float], encoding: ImageEncoding,
-                   on_written: Callable[[WrittenImage], None]) -> None:
+                   on_written: Callable[[WrittenImage], None],
+                   renderer: Callable[[PlannedImage], Renderer] | None = None) -> None:
     """Render and write every image of ``plan``, calling ``on_written`` (in this thread) for
     each one once its file is complete, in the plan's order.
 
@@ -53,6 +54,8 @@ def render_planned(plan: Sequence[PlannedImage], meshes: dict[Path, MeshData],
     load_s : seconds it took to load each input's meshes, by input index.
     encoding : how the outputs of sRGB levels (PNG, TIFF, JPEG) are encoded.
     on_written : called with each image written.
+    renderer : the ``Renderer`` of an input, given its first image (a worker keeps its
+        inputs' ones); by default a new one for each input.
     """
     def submit(image: PlannedImage, result: Image) -> None:
         writer.submit((image, result), _write_job(result, image, encoding))
@@ -64,17 +67,17 @@ def render_planned(plan: Sequence[PlannedImage], meshes: dict[Path, MeshData],
 
     with BackgroundWriter(pending=1, threaded=len(plan) > 1) as writer:
         for _, by_input in groupby(plan, key=lambda image: image.input_index):
-            _render_input(list(by_input), meshes, load_s, submit)
+            images = list(by_input)
+            _render_input(images, renderer(images[0]) if renderer is not None
+                          else Renderer(images[0].scene, meshes=meshes), load_s, submit)
         report(writer.close())
 
 
-def _render_input(images: list[PlannedImage], meshes: dict[Path, MeshData],
-                  load_s: Sequence[float], submit: Callable[[PlannedImage, Image], None]
-                  ) -> None:
-    """Render one input's images with one ``Renderer`` (its objects prepared once, each view
+def _render_input(images: list[PlannedImage], renderer: Renderer, load_s: Sequence[float],
+                  submit: Callable[[PlannedImage, Image], None]) -> None:
+    """Render one input's images with its ``Renderer`` (its objects prepared once, each view
     rasterized once for all its shadings), handing each to ``submit``; the input's first
     image counts its loading."""
-    renderer = Renderer(images[0].scene, meshes=meshes)
     loaded = False
     for _, by_view in groupby(images, key=lambda image: image.view_index):
         view = list(by_view)

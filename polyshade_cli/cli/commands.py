@@ -282,13 +282,9 @@ def run_on_cluster(jobs: list[Job], todo: list[list[PlannedImage]],
     (None: anywhere). The hidden temporaries of writers killed in a task are removed
     afterwards, those of this host's processes that are gone (``remove_dead_temporaries``:
     a worker still writing, here or on another machine, keeps its own)."""
-    from polyshade_cli.cli.distributed import connected, run_tasks
+    from polyshade_cli.cli.distributed import cluster_tasks, connected, run_tasks
 
-    tasks = []
-    for job, plan in zip(jobs, todo, strict=True):
-        for _, images in groupby(plan, key=lambda i: (i.input_index, i.view_index)):
-            images = list(images)
-            tasks.append((f"{job.label}, view {images[0].view}", images, root))
+    tasks = cluster_tasks(jobs, todo, root)
 
     def on_records(done: list[dict]) -> None:
         for record in done:

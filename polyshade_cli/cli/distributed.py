@@ -3,77 +3,190 @@ started with Dask's own ``dask scheduler`` / ``dask worker`` commands (``--sched
 ``--scheduler-file``). Dask (``pip install 'polyshade[distributed]'``) is imported here
 only, and only for those options.
 
-Work goes out in tasks of one input and view with all its shadings (``render_task``), so
-a worker's memory is bounded by one render, and the client keeps a bounded number of
-tasks in flight. Workers read the inputs and write the outputs themselves, on a filesystem
+Work goes out in tasks of a few views of one input with all their shadings
+(``render_task``), the client keeping a bounded number of tasks in flight. A worker keeps
+the inputs it prepared for its next tasks (``cached_input``) and sets its own malloc
+(``tune_malloc``), whatever Dask's nanny put in its environment.
+
+Workers read the inputs and write the outputs themselves, on a filesystem
 they share with the client; every output is written atomically, so a worker killed in a
 task leaves no partial file, and Dask runs the task again elsewhere.
 """
 
 from __future__ import annotations
 
+import ctypes
 import logging
+import os
 from collections import OrderedDict
 from collections.abc import Callable, Iterable, Iterator
 from contextlib import contextmanager
-from dataclasses import replace
+from dataclasses import dataclass, replace
+from itertools import groupby
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from polyshade_cli.cli.batch import WrittenImage, render_planned
-from polyshade_cli.cli.manifest import check_read_inside
+from polyshade_cli.cli.manifest import Job, check_read_inside
 from polyshade_cli.cli.plan import PlannedImage
 from polyshade_cli.cli.reports import image_report
 from polyshade_cli.errors import InputError, Interrupted, Terminated, signals_held
 from polyshade_cli.files import FILE_PROBLEMS, FileKind, file_status
 from polyshade_cli.io.image import ImageEncoding
 from polyshade_cli.io.meshdata import MeshData
-from polyshade_cli.library import check_camera, load_meshes
+from polyshade_cli.library import Renderer, check_camera
+from polyshade_cli.scene.model import Scene
 
-CACHED_MESHES = 4
-"""How many meshes a worker keeps loaded for its next tasks (most recently used)."""
+CACHED_INPUTS = 4
+"""How many inputs a worker keeps prepared for its next tasks (most recently used)."""
 
-_meshes: OrderedDict[tuple[Path, int, int], MeshData] = OrderedDict()
-"""The worker process's loaded meshes by (path, size, mtime): each mesh is loaded once per
-worker that needs it, and again if the file changes."""
+CACHED_BYTES = 1 << 30
+"""The arrays a worker's prepared inputs may hold together: the least recently used go
+first, beyond the one in use."""
+
+MMAP_THRESHOLD = 32 << 20
+"""The size from which a worker's allocations are mapped (glibc's ``M_MMAP_THRESHOLD``):
+the most glibc's own dynamic threshold rises to on 64-bit, which Dask's nanny turns off by
+setting ``MALLOC_TRIM_THRESHOLD_``. Below it a render's NumPy temporaries reuse the heap
+instead of being mapped, faulted in page by page and unmapped again."""
+
+TRIM_THRESHOLD = 2 * MMAP_THRESHOLD
+"""The free memory a worker's heap keeps at its top (``M_TRIM_THRESHOLD``): twice the
+mmap threshold, as glibc's dynamic rule sets it."""
+
+VIEWS_PER_TASK = 2
+"""How many views of one input a task renders (all their shadings): a task's last image is
+written after its renders, not beside the next one's, so larger tasks keep one worker
+busier; smaller ones balance the workers (docs/batch.md, "Measured")."""
+
+VIEWS_PER_TASK = 2
+"""How many views of one input a task renders (all their shadings): a task's last image is
+written after its renders, not beside the next one's, so larger tasks keep one worker
+busier; smaller ones balance the workers (docs/batch.md, "Measured")."""
+
+_M_TRIM_THRESHOLD, _M_MMAP_THRESHOLD = -1, -3  # glibc's malloc.h
+
+_malloc_set: dict[str, int] | None = None
+"""The malloc settings this process applied (``tune_malloc``), once."""
+
+
+@dataclass
+class _Prepared:
+    """An input a worker keeps: its meshes as loaded, the files they were read from with
+    their identities, its ``Renderer`` (objects prepared once) and its size in bytes."""
+
+    meshes: dict[Path, MeshData]
+    files: dict[Path, tuple[int, int, int]]
+    renderer: Renderer
+    nbytes: int
+
+
+_inputs: OrderedDict[tuple, _Prepared] = OrderedDict()
+"""The worker process's prepared inputs (``cached_input``)."""
 
 
 def render_task(images: list[PlannedImage], root: Path | None) -> list[dict]:
-    """Render and write the images of one input and view (run on a worker): their JSON
-    records (``image_report``) with the worker's address under ``worker``. The files the
-    meshes read must lie inside ``root`` (None: anywhere)."""
-    scene = images[0].scene
-    meshes = {obj.mesh: cached_mesh(obj.mesh, scene) for obj in scene.objects}
-    check_read_inside(meshes, root)
-    check_camera(scene, meshes)
-    images = [PlannedImage(source=i.source, input_index=0, view_index=0, scene=i.scene,
-                           shading=i.shading, view=i.view, output=i.output,
-                           method_map=i.method_map) for i in images]
+    """Render and write the images of one input and some of its views (run on a worker):
+    their JSON records (``image_report``) with the worker's address under ``worker``. The
+    files the meshes read must lie inside ``root`` (None: anywhere)."""
+    tune_malloc()
+    entry, load_s = cached_input(images)
+    check_read_inside(entry.meshes, root)
+    views = {image.view_index: k for k, image in
+             enumerate({i.view_index: i for i in images}.values())}
+    for image in {i.view_index: i for i in images}.values():
+        check_camera(image.scene, entry.meshes)
+    images = [replace(i, input_index=0, view_index=views[i.view_index]) for i in images]
     records: list[dict] = []
 
     def on_written(written: WrittenImage) -> None:
-        records.append(image_report(written, meshes))
+        records.append(image_report(written, entry.meshes))
 
-    render_planned(images, meshes, [0.0], ImageEncoding(), on_written)
+    render_planned(images, entry.meshes, [load_s], ImageEncoding(), on_written,
+                   renderer=lambda _: entry.renderer)
+    evict(entry)
     worker = worker_address()
     return [{**record, "worker": worker} for record in records]
 
 
-def cached_mesh(path: Path, scene: Any) -> MeshData:
-    """The mesh at ``path`` (of ``scene``), from this worker's cache if the file has not
-    changed since it was loaded."""
-    status = path.stat()
-    key = (path, status.st_size, status.st_mtime_ns)
-    mesh = _meshes.get(key)
-    if mesh is None:
-        loaded: dict[Path, MeshData] = {}
-        load_meshes(replace(scene, objects=tuple(o for o in scene.objects
-                                                 if o.mesh == path)), loaded)
-        mesh = _meshes[key] = loaded[path]
-    _meshes.move_to_end(key)
-    while len(_meshes) > CACHED_MESHES:
-        _meshes.popitem(last=False)
-    return mesh
+def tune_malloc() -> dict[str, int]:
+    """Set this process's glibc malloc for rendering, once (``MMAP_THRESHOLD``,
+    ``TRIM_THRESHOLD``), whatever the environment set: the settings applied by name, none
+    where the C library is not glibc."""
+    global _malloc_set
+    if _malloc_set is None:
+        _malloc_set = {}
+        try:
+            os.confstr("CS_GNU_LIBC_VERSION")
+            mallopt = ctypes.CDLL(None).mallopt
+        except (ValueError, OSError, AttributeError):  # not glibc
+            return _malloc_set
+        for name, option, value in (("M_MMAP_THRESHOLD", _M_MMAP_THRESHOLD, MMAP_THRESHOLD),
+                                    ("M_TRIM_THRESHOLD", _M_TRIM_THRESHOLD, TRIM_THRESHOLD)):
+            if mallopt(option, value) == 1:
+                _malloc_set[name] = value
+    return _malloc_set
+
+
+def cached_input(images: list[PlannedImage]) -> tuple[_Prepared, float]:
+    """The input of ``images`` (one input's) loaded and ready to render, from this worker's
+    cache if none of the files it read (meshes, MTL libraries) has changed since, and the
+    seconds its loading took here (0 from the cache)."""
+    scene = images[0].scene
+    smooth = frozenset(obj.mesh for image in images for obj in image.scene.objects
+                       if (obj.shading or image.scene.render.shading) != "flat")
+    key = (images[0].source, scene.objects, scene.render.drop_invalid, smooth)
+    entry = _inputs.get(key)
+    if entry is not None and any(identity(path) != known
+                                 for path, known in entry.files.items()):
+        del _inputs[key]
+        entry = None
+    load_s = 0.0
+    if entry is None:
+        entry, load_s = load_input(scene, smooth)
+        _inputs[key] = entry
+    _inputs.move_to_end(key)
+    return entry, load_s
+
+
+def load_input(scene: Scene, smooth: frozenset[Path]) -> tuple[_Prepared, float]:
+    """Load the meshes of ``scene`` (one input's) as ``batch`` loads them in one process
+    (``load_new_meshes``; ``smooth``: the meshes an interpolating method shades), with the
+    identities of the files read, and the seconds it took."""
+    from polyshade_cli.cli.commands import load_new_meshes
+
+    files = {obj.mesh: identity(obj.mesh) for obj in scene.objects}
+    meshes: dict[Path, MeshData] = {}
+    load_s = load_new_meshes(scene, meshes, set(smooth))
+    for mesh in meshes.values():
+        files.update((path, identity(path)) for path in mesh.libraries if path not in files)
+    renderer = Renderer(scene, meshes=meshes)
+    return _Prepared(meshes, files, renderer, 0), load_s
+
+
+def identity(path: Path) -> tuple[int, int, int]:
+    """What tells a file's versions apart: its size, modification time (ns) and inode."""
+    status = os.stat(path)
+    return status.st_size, status.st_mtime_ns, status.st_ino
+
+
+def evict(entry: _Prepared) -> None:
+    """Count the arrays ``entry`` holds now (its objects are prepared by its first render),
+    then drop the least recently used inputs beyond ``CACHED_INPUTS`` or ``CACHED_BYTES``;
+    the newest is kept."""
+    entry.nbytes = sum(array_bytes(vars(mesh)) for mesh in entry.meshes.values()) + sum(
+        array_bytes(vars(obj)) for objects in entry.renderer._prepared.values()
+        for obj in objects)
+    while len(_inputs) > 1 and (len(_inputs) > CACHED_INPUTS or sum(
+            e.nbytes for e in _inputs.values()) > CACHED_BYTES):
+        _inputs.popitem(last=False)
+
+
+def array_bytes(fields: dict[str, Any]) -> int:
+    """The bytes of the NumPy arrays among ``fields``."""
+    return sum(value.nbytes for value in fields.values() if isinstance(value, np.ndarray))
 
 
 def worker_address() -> str:
@@ -176,6 +289,23 @@ def local_cluster(workers: int) -> Iterator[Any]:
                 client.close()
             if cluster is not None:
                 cluster.close()
+
+
+def cluster_tasks(jobs: list[Job], todo: list[list[PlannedImage]], root: Path | None
+                  ) -> list[tuple[str, list[PlannedImage], Path | None]]:
+    """The tasks of the images ``todo`` of each job (``run_tasks``'s label, images and
+    root): ``VIEWS_PER_TASK`` views of one input each, with all their shadings."""
+    tasks = []
+    per_task = VIEWS_PER_TASK
+    for job, plan in zip(jobs, todo, strict=True):
+        for _, by_input in groupby(plan, key=lambda image: image.input_index):
+            views = [list(v) for _, v in groupby(by_input, key=lambda i: i.view_index)]
+            for k in range(0, len(views), per_task):
+                images = [image for view in views[k:k + per_task] for image in view]
+                names = ", ".join(str(view[0].view) for view in views[k:k + per_task])
+                label = "view" if len(views[k:k + per_task]) == 1 else "views"
+                tasks.append((f"{job.label}, {label} {names}", images, root))
+    return tasks
 
 
 def run_tasks(client: Any, tasks: Iterable[tuple[str, list[PlannedImage], Path | None]],
