@@ -13,8 +13,9 @@ Sections (each a markdown table, medians of ``--repeats`` runs):
 - library: ``ps.render`` of a mesh in memory against the in-process stages, the
   ``Renderer`` loop of the issue against the command line's batch, and the package's
   import against the package before the library;
-- distributed: ``polyshade batch`` on 1 and 2 local Dask workers, Dask's cost per task and
-  a batch of 1,000 images;
+- distributed: ``polyshade batch`` in one process against 1 and 2 local Dask workers
+  (wall, user, sys, page faults, stage sums), tasks of 1, 2 and 4 views, Dask's cost per
+  task and a batch of 1,000 images;
 - planning: ``polyshade batch`` planning 360,000 images, and 5,000 one-image jobs;
 - rerun: ``polyshade batch`` of 1,000 images with nothing changed, beyond start-up, and
   its decision per image;
@@ -1037,53 +1038,96 @@ def manifest_file(folder: Path, inputs: list[Path], shadings: list[str], views: 
     return path
 
 
+MEASURED_CHILD = ("import json, resource, subprocess, sys, time; t = time.perf_counter(); "
+                  "p = subprocess.run(sys.argv[1:], check=True, capture_output=True, "
+                  "text=True); w = time.perf_counter() - t; r = resource.getrusage("
+                  "resource.RUSAGE_CHILDREN); print(json.dumps([w, r.ru_utime, r.ru_stime, "
+                  "r.ru_minflt])); print(p.stdout)")
+"""Runs a command; prints its wall, user and sys seconds and minor page faults (its
+descendants' too: a local cluster's scheduler and workers), then its stdout."""
+
+VIEWS_PER_TASK_RUN = ("import sys; from polyshade_cli.cli import distributed; "
+                      "distributed.VIEWS_PER_TASK = int(sys.argv[1]); "
+                      "from polyshade_cli.cli.commands import main; main(sys.argv[2:])")
+"""``polyshade ARGS...`` with tasks of ``argv[1]`` views."""
+
+
+def measured_run(command: list[str]) -> tuple[list[float], dict]:
+    """Wall, user and sys seconds and minor page faults of ``command`` in a process of its
+    own, and its JSON report."""
+    proc = subprocess.run([sys.executable, "-c", MEASURED_CHILD, *command],
+                          capture_output=True, text=True, check=True)
+    head, _, out = proc.stdout.partition("\n")
+    return json.loads(head), json.loads(out) if out.strip() else {}
+
+
+def stage_sums(report: dict) -> float:
+    """The seconds of prepare, raster and shade summed over a batch report's images."""
+    return sum(r["timings_s"].get(k, 0.0) for r in report["renders"]
+               for k in ("prepare", "raster", "shade"))
+
+
 def distributed_section(tmp: Path, repeats: int) -> str:
-    """``polyshade batch`` on a local Dask cluster: 48 images (bunny.ply, armadillo.obj and
-    the 80k icosphere x 4 shadings x 4 views at 1024 x 1024) with 1 and 2 workers,
-    interleaved, against one ``polyshade render`` process per image; Dask's cost per task;
-    a batch of 1,000 small images with the client's peak memory."""
+    """``polyshade batch`` in one process against a local Dask cluster of 1 and 2 workers,
+    interleaved, on 96 images (the 80k icosphere, bunny.ply and armadillo.obj x 4 shadings
+    x 8 views at 1024 x 1024); tasks of 1, 2 and 4 views; the cluster's start-up; Dask's
+    cost per task; a batch of 1,000 small images with the client's peak memory."""
     exe = str(Path(sys.executable).with_name("polyshade"))
     inputs = [icosphere_file(tmp, 6)[1], *(SHARED / n for n in ("bunny.ply", "armadillo.obj")
                                             if (SHARED / n).is_file())]
     shadings = ["flat", "gouraud", "phong", "fast-phong"]
-    manifest = manifest_file(tmp / "dist", inputs, shadings, 4, (1024, 1024))
-    images = len(inputs) * len(shadings) * 4
-    walls: dict[int, list[float]] = {1: [], 2: []}
-    for _ in range(max(2, repeats // 2)):
-        for workers in walls:
-            walls[workers].append(measured([exe, "batch", str(manifest), "--workers",
-                                            str(workers), "--force", "--allow-outside",
-                                            "--quiet"])[0])
-    singles = [measured([exe, "render", str(mesh), "-o", str(tmp / "single.png"),
-                         "--shading", "phong", "--resolution", "1024,1024", "--quiet"])[0]
-               for mesh in inputs]
-    one, two = (statistics.median(walls[w]) for w in (1, 2))
-    single = statistics.median(singles)
-    per_task = float(subprocess.run([sys.executable, "-c", DASK_OVERHEAD, "1000"],
-                                    capture_output=True, text=True, check=True).stdout)
+    manifest = manifest_file(tmp / "dist", inputs, shadings, 8, (1024, 1024))
+    images = len(inputs) * len(shadings) * 8
+    batch = [exe, "batch", str(manifest), "--force", "--allow-outside", "--quiet", "--json"]
+    per_task = [sys.executable, "-c", VIEWS_PER_TASK_RUN]
+    cases = {"plain `polyshade batch`": batch,
+             "`--workers 1`": [*batch, "--workers", "1"],
+             "`--workers 2`": [*batch, "--workers", "2"],
+             "`--workers 2`, tasks of 1 view": [*per_task, "1", *batch[1:], "--workers", "2"],
+             "`--workers 2`, tasks of 4 views": [*per_task, "4", *batch[1:], "--workers", "2"]}
+    runs: dict[str, list[tuple[list[float], float]]] = {name: [] for name in cases}
+    for _ in range(max(3, repeats)):
+        for name, command in cases.items():
+            usage, report = measured_run(command)
+            runs[name].append((usage, stage_sums(report)))
+    start_up = [measured_run([exe, "batch", str(manifest), "--allow-outside", "--quiet",
+                              "--workers", n])[0] for n in ("1", "2")]
+    med = {name: [statistics.median(r[0][k] for r in rs) for k in range(4)]
+           + [statistics.median(r[1] for r in rs)] for name, rs in runs.items()}
+    plain = med["plain `polyshade batch`"]
+    rows = [[name, m[0], f"{plain[0] / m[0]:.2f}", m[1], m[2], f"{m[3] / 1e3:.0f}k",
+             m[4] / images, f"{m[4] / plain[4]:.2f}"] for name, m in med.items()]
+    dask_task = float(subprocess.run([sys.executable, "-c", DASK_OVERHEAD, "1000"],
+                                     capture_output=True, text=True, check=True).stdout)
+    one = med["`--workers 1`"]
+    worker_image = (one[1] + one[2] - start_up[0][1] - start_up[0][2]) / images
+    task_s = worker_image * images / (len(inputs) * 8 / 2)
     small = [write_ply(tmp / f"small{k}.ply", *shapes.icosphere(1 + k % 2)[:2])
              for k in range(10)]
     large = manifest_file(tmp / "large", small, shadings, 25, (64, 64))
-    wall, _, out = measured([exe, "batch", str(large), "--workers", "2", "--force",
-                             "--allow-outside", "--json", "--quiet"])
-    report = json.loads(out)
-    rows = [["one `polyshade render` process per image", "", images * single,
-             f"{1 / single:.2f}", ""],
-            ["`batch --workers 1`", 1, one, f"{images / one:.2f}", "1.00"],
-            ["`batch --workers 2`", 2, two, f"{images / two:.2f}", f"{one / two:.2f}"]]
+    (wall, *_), report = measured_run([exe, "batch", str(large), "--workers", "2", "--force",
+                                       "--allow-outside", "--json", "--quiet"])
     return (f"## Batch manifests on Dask (`polyshade batch MANIFEST --workers N`)\n\n"
             f"{images} images: {', '.join(p.name for p in inputs)} x {len(shadings)} "
-            "shadings x 4 views at 1024 x 1024, one task per input and view (its shadings "
-            "share a rasterization); wall time of whole processes, start-up and the "
-            f"cluster's included, medians of {len(walls[1])} interleaved runs. One process "
-            f"per image: the median of {len(singles)} single Phong renders, times the "
-            "images.\n\n"
-            + table(["run", "workers", "wall (s)", "images/s", "speed-up over 1 worker"],
+            "shadings x 8 views at 1024 x 1024, tasks of 2 views of one input (their "
+            "shadings share a rasterization) unless said; whole processes, start-up and the "
+            "cluster's included; user, sys and minor page faults of the process and all its "
+            "descendants (the cluster's scheduler, nannies and workers); medians of "
+            f"{len(runs[next(iter(runs))])} interleaved runs. Stage sum: prepare + raster + "
+            "shade seconds summed over the images (on the workers), per image.\n\n"
+            + table(["run", "wall (s)", "speed-up over plain batch", "user (s)", "sys (s)",
+                     "minor faults", "stage sum per image (s)", "against plain batch"],
                     rows)
-            + f"\n\nDask's own cost per task (1,000 trivial tasks on a local cluster of 2 "
-            f"workers): {per_task * 1e3:.2f} ms. A batch of {report['images']} images "
-            "(10 small icospheres x 4 shadings x 25 views at 64 x 64, `--workers 2`): "
-            f"{wall:.1f} s wall, client peak RSS {report['client_peak_rss_mb']:.0f} MB.")
+            + f"\n\nThe cluster's start-up and shutdown (a rerun with nothing to render): "
+            f"{start_up[0][0]:.2f} s wall with 1 worker, {start_up[1][0]:.2f} s with 2. "
+            f"A worker's CPU per image: {worker_image:.3f} s (the `--workers 1` run's user + "
+            f"sys less its start-up's, over the images), so {task_s:.2f} s a task of 2 views "
+            f"x 4 shadings. Dask's own cost per task (1,000 trivial tasks on a local cluster "
+            f"of 2 workers): {dask_task * 1e3:.2f} ms: the scheduler keeps up with about "
+            f"{task_s / dask_task:.0f} busy workers of such tasks. A batch of "
+            f"{report['images']} images (10 small icospheres x 4 shadings x 25 views at 64 x "
+            f"64, `--workers 2`): {wall:.1f} s wall, client peak RSS "
+            f"{report['client_peak_rss_mb']:.0f} MB.")
 
 
 def ab_section(tmp: Path, repeats: int, base: str) -> str:
