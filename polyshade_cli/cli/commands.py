@@ -34,8 +34,8 @@ from polyshade_cli.cli.guards import (
     Limits,
     check_memory,
     check_pixels,
+    load_new_meshes,
     memory_available,
-    winding_warning,
 )
 from polyshade_cli.cli.info import mesh_report, report_lines
 from polyshade_cli.cli.manifest import Job, check_read_inside, control_character, read_manifest
@@ -69,7 +69,6 @@ from polyshade_cli.library import (
     REFUSED_UNLESS_USED,
     check_camera,
     ignored_method_options,
-    load_meshes,
     unused_method_options,
     validate_scene,
 )
@@ -555,21 +554,6 @@ def read_input(path: Path) -> Scene:
     if path.suffix.lower() == ".toml":
         return load_scene(path, METHODS)
     return Scene(objects=(SceneObject(mesh=path),))
-
-
-def load_new_meshes(scene: Scene, meshes: dict[Path, MeshData], smooth: set[Path]) -> float:
-    """Load the scene's meshes that are not in ``meshes`` yet into it, those in ``smooth``
-    (shaded by a method that interpolates, whose images inconsistent winding spoils; flat
-    shading is not harmed) with the warning of ``winding_warning`` if it applies; return the
-    seconds it took, the check included."""
-    start = time.perf_counter()
-    new = [path for path in dict.fromkeys(o.mesh for o in scene.objects) if path not in meshes]
-    load_meshes(scene, meshes)
-    for path in new:
-        warning = winding_warning(meshes[path]) if path in smooth else None
-        if warning is not None:
-            meshes[path] = replace(meshes[path], warnings=(*meshes[path].warnings, warning))
-    return time.perf_counter() - start
 
 
 @cli.command(short_help="Describe meshes: counts, bounds, and whether they are well formed.")

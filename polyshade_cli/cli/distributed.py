@@ -26,9 +26,8 @@ from itertools import groupby
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
 from polyshade_cli.cli.batch import WrittenImage, render_planned
+from polyshade_cli.cli.guards import load_new_meshes
 from polyshade_cli.cli.manifest import Job, check_read_inside
 from polyshade_cli.cli.plan import PlannedImage
 from polyshade_cli.cli.reports import image_report
@@ -155,7 +154,6 @@ def load_input(scene: Scene, smooth: frozenset[Path]) -> tuple[_Prepared, float]
     """Load the meshes of ``scene`` (one input's) as ``batch`` loads them in one process
     (``load_new_meshes``; ``smooth``: the meshes an interpolating method shades), with the
     identities of the files read, and the seconds it took."""
-    from polyshade_cli.cli.commands import load_new_meshes
 
     files = {obj.mesh: identity(obj.mesh) for obj in scene.objects}
     meshes: dict[Path, MeshData] = {}
@@ -176,17 +174,10 @@ def evict(entry: _Prepared) -> None:
     """Count the arrays ``entry`` holds now (its objects are prepared by its first render),
     then drop the least recently used inputs beyond ``CACHED_INPUTS`` or ``CACHED_BYTES``;
     the newest is kept."""
-    entry.nbytes = sum(array_bytes(vars(mesh)) for mesh in entry.meshes.values()) + sum(
-        array_bytes(vars(obj)) for objects in entry.renderer._prepared.values()
-        for obj in objects)
+    entry.nbytes = entry.renderer.nbytes
     while len(_inputs) > 1 and (len(_inputs) > CACHED_INPUTS or sum(
             e.nbytes for e in _inputs.values()) > CACHED_BYTES):
         _inputs.popitem(last=False)
-
-
-def array_bytes(fields: dict[str, Any]) -> int:
-    """The bytes of the NumPy arrays among ``fields``."""
-    return sum(value.nbytes for value in fields.values() if isinstance(value, np.ndarray))
 
 
 def worker_address() -> str:

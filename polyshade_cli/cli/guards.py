@@ -1,16 +1,19 @@
 """Guards that refuse a render before it starts (outputs that would collide, images too
 large for ``--max-pixels``, ``--max-samples`` or the memory available) and warn of options
-that change nothing."""
+that change nothing, and the loading of a run's meshes with the warnings they call for
+(``load_new_meshes``: a client's and a Dask worker's alike)."""
 
 from __future__ import annotations
 
+import time
+from dataclasses import replace
 from pathlib import Path
 from typing import NamedTuple
 
 from polyshade_cli.cli.info import inconsistent_edges
 from polyshade_cli.errors import InputError
 from polyshade_cli.io.meshdata import MeshData
-from polyshade_cli.library import SAMPLE_BAND, winding_is_consistent
+from polyshade_cli.library import SAMPLE_BAND, load_meshes, winding_is_consistent
 from polyshade_cli.scene.model import Scene
 
 # Peak memory of a render, measured by make bench (docs/performance.md) with a margin: per
@@ -177,3 +180,18 @@ def winding_warning(mesh: MeshData) -> str | None:
         return None
     return (f"{mesh.path}: {count:,} edges are wound inconsistently (their two faces run "
             "them the same way): smooth shading shows dark patches there")
+
+
+def load_new_meshes(scene: Scene, meshes: dict[Path, MeshData], smooth: set[Path]) -> float:
+    """Load the scene's meshes that are not in ``meshes`` yet into it, those in ``smooth``
+    (shaded by a method that interpolates, whose images inconsistent winding spoils; flat
+    shading is not harmed) with the warning of ``winding_warning`` if it applies; return the
+    seconds it took, the check included."""
+    start = time.perf_counter()
+    new = [path for path in dict.fromkeys(o.mesh for o in scene.objects) if path not in meshes]
+    load_meshes(scene, meshes)
+    for path in new:
+        warning = winding_warning(meshes[path]) if path in smooth else None
+        if warning is not None:
+            meshes[path] = replace(meshes[path], warnings=(*meshes[path].warnings, warning))
+    return time.perf_counter() - start

@@ -13,6 +13,8 @@ from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import replace
 from typing import Any
 
+import numpy as np
+
 from polyshade_cli.errors import InputError
 from polyshade_cli.io.meshdata import MeshData
 from polyshade_cli.library.image import Image
@@ -160,6 +162,17 @@ class Renderer:
             self._view = (key, rasterize_view(scene, objects))
             return self._view[1], time.perf_counter() - start
         return self._view[1], 0.0
+
+    @property
+    def nbytes(self) -> int:
+        """The bytes of the arrays the renderer holds: its meshes, its prepared objects and
+        the view it keeps (what a cache of renderers counts)."""
+        held = [*self._meshes.values(), *(o for objects in self._prepared.values()
+                                          for o in objects)]
+        if self._view is not None:
+            held.append(self._view[1].fragments)
+        return sum(value.nbytes for item in held for value in vars(item).values()
+                   if isinstance(value, np.ndarray))
 
     def _objects(self, scene: Scene) -> list[PreparedMesh]:
         """The scene's objects prepared, once for each set of settings that changes them."""
