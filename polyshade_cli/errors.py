@@ -8,59 +8,17 @@ waits until the block ends. Whatever error follows a signal, the outcome is the 
 (``raise_received``). One raised where Python ignores exceptions (a finalizer or a
 weakref callback, such as those of the import system: "Exception ignored in ...") is sent
 again a moment later, from a thread, rather than lost.
-
-Messages name settings by ``setting_name``: as the caller spells them, the command line by
-its flags, the library by its keywords (``spelling``).
 """
 
 from __future__ import annotations
 
 import signal
 import sys
-from typing import TYPE_CHECKING
-
-if TYPE_CHECKING:  # nothing more is imported before the signal handlers are installed
-    from collections.abc import Callable
-
-    Speller = Callable[[str, bool], str]
 
 
 class InputError(ValueError):
     """Bad input or usage: the message names the file, option or argument and the problem
     (the command line's exit 2)."""
-
-
-_spellers: list[Speller] = [lambda name, both: name]
-"""How messages name settings (a ``Speller``: a setting's schema name, and ``both``: where a
-file or an option may have given it, to the words), the innermost ``spelling`` last."""
-
-
-def setting_name(name: str, both: bool = False) -> str:
-    """How a message names the setting ``name`` (``scene.schema``'s name): as the caller
-    spells it, the command line by its flag (with ``both``, its flag and scene-file key:
-    ``--camera-position / [camera] position``), the library by its keyword
-    (``camera_position``), as ``spelling`` last set it."""
-    return _spellers[-1](name, both)
-
-
-def set_default_spelling(speller: Speller) -> None:
-    """The spelling of settings where no ``spelling`` block runs: the command line's flags
-    (``scene.schema`` sets it)."""
-    _spellers[0] = speller
-
-
-class spelling:  # lower case: used as ``with spelling(speller):``
-    """Name settings by ``speller`` in the messages made while the block runs (the
-    library's keywords)."""
-
-    def __init__(self, speller: Speller) -> None:
-        self.speller = speller
-
-    def __enter__(self) -> None:
-        _spellers.append(self.speller)
-
-    def __exit__(self, *exc_info: object) -> None:
-        _spellers.pop()
 
 
 class Terminated(BaseException):

@@ -30,7 +30,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from polyshade_cli.errors import InputError, setting_name
+from polyshade_cli.errors import InputError
 from polyshade_cli.files import check_regular_file
 from polyshade_cli.io.color import srgb_to_linear
 from polyshade_cli.io.meshdata import MeshData
@@ -38,6 +38,7 @@ from polyshade_cli.io.obj import read_obj
 from polyshade_cli.io.off import check_off
 from polyshade_cli.io.ply import check_ply_elements, ply_faces, read_ply
 from polyshade_cli.scene.model import MAX_COORDINATE
+from polyshade_cli.scene.schema import setting_name
 
 if TYPE_CHECKING:
     import trimesh

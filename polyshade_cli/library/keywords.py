@@ -22,9 +22,10 @@ from typing import Any, ParamSpec, TypeVar
 
 import numpy as np
 
-from polyshade_cli.errors import InputError, spelling
+from polyshade_cli.errors import InputError
 from polyshade_cli.scene import schema
 from polyshade_cli.scene.model import Light, Material
+from polyshade_cli.scene.schema import spelling
 from polyshade_cli.scene.values import ValueProblem, parse_text
 from polyshade_cli.shading import METHODS
 

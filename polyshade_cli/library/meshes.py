@@ -18,7 +18,7 @@ from typing import Any
 
 import numpy as np
 
-from polyshade_cli.errors import InputError, setting_name
+from polyshade_cli.errors import InputError
 from polyshade_cli.io.color import srgb_to_linear
 from polyshade_cli.io.mesh import check_mesh, drop_invalid_faces, load_mesh
 from polyshade_cli.io.meshdata import MeshData
@@ -27,6 +27,7 @@ from polyshade_cli.library.keywords import in_keywords
 from polyshade_cli.pipeline.transform import transform_mesh
 from polyshade_cli.scene.model import Scene, SceneObject
 from polyshade_cli.scene.reader import load_scene
+from polyshade_cli.scene.schema import setting_name
 from polyshade_cli.shading import METHODS
 
 MeshKey = Path | MeshData

@@ -12,8 +12,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from polyshade_cli.conventions import unit_vector
-from polyshade_cli.errors import InputError, setting_name
+from polyshade_cli.errors import InputError
 from polyshade_cli.scene.model import CameraSettings
+from polyshade_cli.scene.schema import setting_name
 
 # How camera problems are named: the option and the scene-file key.
 FRAMING_MARGIN = 1.1  # the bounding sphere fills 1/1.1 of the shorter image side

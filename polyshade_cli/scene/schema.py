@@ -28,7 +28,7 @@ from collections.abc import Callable, Mapping
 from dataclasses import dataclass, replace
 from typing import Any, NamedTuple
 
-from polyshade_cli.errors import InputError, set_default_spelling
+from polyshade_cli.errors import InputError
 from polyshade_cli.scene.model import (
     DATA_CHANNELS,
     DEFAULT_AMBIENT,
@@ -479,7 +479,34 @@ def flag_spelling(name: str, both: bool) -> str:
     return both_names(name) if both else spell(name)
 
 
-set_default_spelling(flag_spelling)  # as messages named settings before the library
+Speller = Callable[[str, bool], str]
+"""Names a setting in a message: its schema name, and ``both`` (a file or an option may
+have given it), to the words."""
+
+_spellers: list[Speller] = [flag_spelling]
+"""How messages name settings, the innermost ``spelling`` last: the command line's flags
+where no ``spelling`` block runs."""
+
+
+def setting_name(name: str, both: bool = False) -> str:
+    """How a message names the setting ``name``: as the caller spells it, the command line
+    by its flag (with ``both``, its flag and scene-file key: ``--camera-position / [camera]
+    position``), the library by its keyword (``camera_position``: ``spelling``)."""
+    return _spellers[-1](name, both)
+
+
+class spelling:  # lower case: used as ``with spelling(speller):``
+    """Name settings by ``speller`` in the messages made while the block runs (the
+    library's keywords)."""
+
+    def __init__(self, speller: Speller) -> None:
+        self.speller = speller
+
+    def __enter__(self) -> None:
+        _spellers.append(self.speller)
+
+    def __exit__(self, *exc_info: object) -> None:
+        _spellers.pop()
 
 
 def spell(name: str) -> str:

@@ -27,9 +27,10 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from polyshade_cli.errors import InputError, setting_name
+from polyshade_cli.errors import InputError
 from polyshade_cli.scene import schema
 from polyshade_cli.scene.model import Material, RenderSettings, Scene
+from polyshade_cli.scene.schema import setting_name
 
 if TYPE_CHECKING:
     from polyshade_cli.pipeline.camera import Camera

@@ -16,12 +16,12 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from polyshade_cli.conventions import dot3, unit_columns
-from polyshade_cli.errors import setting_name
 from polyshade_cli.pipeline.camera import Camera
 from polyshade_cli.pipeline.prepare import PreparedMesh
 from polyshade_cli.pipeline.raster.fragments import Fragments, present
 from polyshade_cli.pipeline.raster.setup import SUBPIXEL
 from polyshade_cli.scene.model import Light, Material, RenderSettings
+from polyshade_cli.scene.schema import setting_name
 from polyshade_cli.shading.basic import (
     diffuse_colors,
     face_sides,
