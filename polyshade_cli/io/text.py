@@ -30,3 +30,14 @@ def read_rows(lines: list[str], dtype: type, **options) -> np.ndarray | None:
             return np.loadtxt(lines, dtype=dtype, ndmin=2, **options)
         except (ValueError, OverflowError, UserWarning):
             return None
+
+
+def is_ascii_number(word: str) -> bool:
+    """Whether NumPy reads ``word`` as a float (spelled in ASCII, without underscores)."""
+    if not word.isascii() or "_" in word:
+        return False
+    try:
+        np.float64(word)
+    except ValueError:
+        return False
+    return True
