@@ -268,7 +268,7 @@ CASES = [
                    + "0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n"), 2, "header declares 2 faces, file has 1"),
     Case(BAD, "truncated binary PLY",
          bytes_file("t.ply", binary_ply([(0, 0, 0), (1, 0, 0), (0, 1, 0)], [[0, 1, 2]])[:-5]),
-         2, "t.ply: cannot read mesh"),
+         2, "t.ply: header declares 1 faces, file has 0"),
     Case(BAD, "NaN, Inf and 1e400 coordinates",
          text_file("n.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nv nan 0 0\nv 1e400 0 0\n"
                    "f 1 2 3\nf 1 2 4\nf 1 2 5\n"), 2,
@@ -304,7 +304,7 @@ CASES = [
     Case(BAD, "shared: bad_truncated_ascii.ply", shared_file("bad_truncated_ascii.ply"), 2,
          "header declares 224 faces, file has 117", shared=True),
     Case(BAD, "shared: bad_truncated_binary.ply", shared_file("bad_truncated_binary.ply"), 2,
-         "cannot read mesh", shared=True),
+         "header declares 96966 faces, file has 48483", shared=True),
     Case(BAD, "shared: bad_nan_coords.obj", shared_file("bad_nan_coords.obj"), 2,
          "5 vertices have non-finite coordinates", shared=True),
     Case(AWKWARD, "degenerate (zero-area) faces",

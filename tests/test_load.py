@@ -273,7 +273,7 @@ def test_loads(name: str, vertices: int, faces: int) -> None:
         ("bad_nan_coords.obj", "5 vertices have non-finite coordinates (NaN or Inf; "
                                "--drop-invalid drops the faces that use them)"),
         ("bad_truncated_ascii.ply", "header declares 224 faces, file has 117"),
-        ("bad_truncated_binary.ply", "cannot read mesh: PLY is unexpected length!"),
+        ("bad_truncated_binary.ply", "header declares 96966 faces, file has 48483"),
         ("box.mtl", "unsupported mesh format '.mtl' (supported: .obj, .ply, .stl, .off)"),
     ],
 )
@@ -366,11 +366,22 @@ def test_directory_without_suffix(tmp_path: Path) -> None:
 
 
 def trimesh_read(path: Path) -> MeshData:
-    """The same file through trimesh alone (the general path)."""
-    from polyshade_cli.io.mesh import _concatenate, _read_trimeshes
+    """The same file read by trimesh's PLY reader (``trimesh.exchange.ply.load_ply``, whose
+    keyword arguments for a ``Trimesh`` hold what the file stores), an independent reading
+    to compare ours with."""
+    from trimesh.exchange.ply import load_ply
 
-    meshes, _ = _read_trimeshes(path, "ply")
-    return _concatenate(path, meshes)
+    from polyshade_cli.io.color import srgb_to_linear
+
+    with path.open("rb") as file:
+        read = load_ply(file)
+    colors = read.get("vertex_colors")
+    normals = read.get("vertex_normals")
+    return MeshData(path=path, vertices=np.asarray(read["vertices"], dtype=np.float64),
+                    faces=np.asarray(read["faces"], dtype=np.int64),
+                    normals=None if normals is None else np.asarray(normals, dtype=np.float64),
+                    colors=None if colors is None else srgb_to_linear(
+                        np.asarray(colors)[:, :3].astype(np.uint8)))
 
 
 def assert_same_mesh(a: MeshData, b: MeshData) -> None:
@@ -384,68 +395,64 @@ def assert_same_mesh(a: MeshData, b: MeshData) -> None:
 
 @pytest.mark.parametrize("name", ["bunny.ply", "vertex_colors_ascii.ply",
                                   "bad_nonmanifold_bunny_res4.ply"])
-def test_fast_ascii_ply_reads_what_trimesh_reads(name: str) -> None:
-    from polyshade_cli.io.ply import read_simple_ascii_ply
-
+def test_ascii_ply_reads_what_trimesh_reads(name: str) -> None:
     path = shared(name)
-    fast = read_simple_ascii_ply(path)
-    assert fast is not None
-    assert_same_mesh(fast, trimesh_read(path))
+    assert_same_mesh(load_mesh(path), trimesh_read(path))
 
 
-def test_fast_ascii_ply_with_normals_and_colours_and_its_fallbacks(tmp_path: Path) -> None:
-    from polyshade_cli.io.ply import read_simple_ascii_ply
+@pytest.mark.parametrize("name", ["horse.ply", "cow_binary_be.ply", "vertex_colors_binary.ply",
+                                  "igea_1m.ply"])
+def test_binary_ply_reads_what_trimesh_reads(name: str) -> None:
+    path = shared(name)
+    assert_same_mesh(load_mesh(path), trimesh_read(path))
 
+
+def test_ascii_ply_with_normals_and_colours_quads_truncation_and_garbage(tmp_path: Path
+                                                                         ) -> None:
     props = ("property double x\nproperty double y\nproperty double z\nproperty float nx\n"
              "property float ny\nproperty float nz\nproperty uchar red\nproperty uchar green\n"
              "property uchar blue\n")
     vertices = ["0 0 0 0 0 1 255 0 0", "1 0 0 0 0.6 0.8 0 128 0", "0 1 0.1 0 0 1 0 0 7",
                 "1 1 0.3 0.1 0.2 0.3 9 9 9"]
     good = write_ply(tmp_path / "good.ply", vertices, ["3 0 1 2", "3 1 3 2"], props)
-    fast = read_simple_ascii_ply(good)
-    assert fast is not None and fast.normals is not None and fast.colors is not None
-    assert_same_mesh(fast, trimesh_read(good))
-    assert_same_mesh(load_mesh(good), trimesh_read(good))
-    # anything else goes to trimesh: quads, truncation, garbage, binary
+    mesh = load_mesh(good)
+    assert mesh.normals is not None and mesh.colors is not None
+    assert_same_mesh(mesh, trimesh_read(good))
     quad = write_ply(tmp_path / "quad.ply", vertices, ["4 0 1 3 2"], props)
     short = write_ply(tmp_path / "short.ply", vertices, ["3 0 1 2", "3 1 3 2"], props)
     short.write_text(short.read_text().rsplit("3 1 3 2", 1)[0])  # the last face cut off
     garbage = write_ply(tmp_path / "garbage.ply", vertices, ["3 0 1 x", "3 1 3 2"], props)
-    for path in (quad, short, garbage):
-        assert read_simple_ascii_ply(path) is None
     assert len(load_mesh(quad).faces) == 2
     assert "header declares 2 faces, file has 1" in load_error(short)
     assert load_error(garbage)
 
 
-def test_fast_ascii_ply_leaves_textures_odd_indices_and_bad_headers_to_trimesh(
-        tmp_path: Path) -> None:
-    from polyshade_cli.io.ply import read_simple_ascii_ply
-
+def test_ascii_ply_textures_odd_indices_and_bad_headers(tmp_path: Path) -> None:
     vertices = ["0 0 0 0.1 0.2 255 0 0", "1 0 0 0.3 0.4 0 255 0", "0 1 0 0.5 0.6 0 0 255"]
     textured = write_ply(tmp_path / "uv.ply", vertices, ["3 0 1 2"], XYZ + (
         "\nproperty float s\nproperty float t\nproperty uchar red\nproperty uchar green\n"
         "property uchar blue"))
-    assert read_simple_ascii_ply(textured) is None  # trimesh makes a texture, not colours
-    assert load_mesh(textured).colors is None
+    assert load_mesh(textured).colors is None  # a textured file: its colours are not used
     # a value its declared type cannot hold (uchar 258; trimesh would wrap it to 2) is an error
     wrap = write_ply(tmp_path / "wrap.ply", [v.rsplit(" ", 5)[0] for v in vertices],
                      ["3 0 1 258"], XYZ)
     wrap.write_text(wrap.read_text().replace("list uchar int", "list uchar uchar"))
     assert load_error(wrap) == (f"{wrap}: 1 values of face index are not uchar integers "
                                 "(e.g. 258)")
-    # headers trimesh refuses are not read here either
+    # headers that are not PLY headers, each refused with its line
     plain = [v.rsplit(" ", 5)[0] for v in vertices]
     for bad in ("property list uchar vertex_indices", "property list uchar bogus vertex_indices"):
         path = write_ply(tmp_path / "bad.ply", plain, ["3 0 1 2"], XYZ)
         path.write_text(path.read_text().replace("property list uchar int vertex_indices", bad))
-        assert read_simple_ascii_ply(path) is None
+        assert load_error(path) == (f"{path}: cannot read mesh: header line 8: '{bad}' is not "
+                                    "a property of a known type")
     no_format = write_ply(tmp_path / "nofmt.ply", plain, ["3 0 1 2"], XYZ)
     no_format.write_text(no_format.read_text().replace("format ascii 1.0\n", ""))
-    assert read_simple_ascii_ply(no_format) is None
+    assert load_error(no_format) == f"{no_format}: cannot read mesh: the header has no format line"
     # rows of the wrong length, even with the right total
     split = write_ply(tmp_path / "split.ply", ["0 0 0 1", "0 0 1 0 0", "1 0"], ["3 0 1 2"], XYZ)
-    assert read_simple_ascii_ply(split) is None
+    assert load_error(split) == (f"{split}: line 10: vertex 0 has 4 values, its properties and "
+                                 "list counts make 3")
 
 
 # --- polygons and triangle strips in PLY -------------------------------------------------
@@ -693,11 +700,11 @@ def test_mixed_binary_ply_lists_long_runs_and_bad_files(tmp_path: Path) -> None:
     assert "vertex indices out of range (the mesh has 9 vertices" in load_error(far)
     cut = mixed_binary_ply(tmp_path / "c.ply", "<")
     cut.write_bytes(cut.read_bytes()[:-2])
-    assert load_error(cut) == f"{cut}: cannot read mesh: PLY is unexpected length!"
+    assert load_error(cut) == f"{cut}: header declares 3 faces, file has 2"
 
 
 def test_uniform_binary_ply_with_float_indices(tmp_path: Path) -> None:
-    """Lists of one length stay trimesh's; whole float indices load, fractional ones not."""
+    """Float indices of lists of one length: whole ones load, fractional ones not."""
     path = tmp_path / "u.ply"
     header = PLY_BINARY_HEADER.format(nv=3, nf=1).replace("uchar int", "uchar float")
     body = b"".join(struct.pack("<3f", *v) for v in [(0, 0, 0), (1, 0, 0), (0, 1, 0)])

@@ -1,20 +1,17 @@
 """Read a mesh file into a ``MeshData`` (``load_mesh``, the first step of every render).
 
-OBJ (and MTL) is read by ``obj``; PLY, STL and OFF by trimesh, except what ``ply.read_ply``
-reads itself: the common triangle-only ASCII layout, which trimesh's line-by-line parser
-reads slowly, and binary face lists of mixed lengths, which it refuses; it also checks the
-ASCII rows trimesh reads against the header. PLY polygons are triangulated again from
-trimesh's raw lists (``ply.ply_faces``; trimesh fans them; OFF polygons stay fanned) and PLY
-triangle strips are decoded. STL triangle soups are welded into shared vertices. OFF files
-are checked against their counts line first (``off.check_off``). The result holds triangles,
-the file's own vertex normals (zero rows, with a warning, where they are not finite) and its
-vertex colours in linear RGB. Every problem with the file is reported as an ``InputError``
-with one line naming the file, or as one of ``MeshData.warnings``: the warnings and log
-records of NumPy and trimesh raised while reading are dropped, so that nothing else reaches
-stderr.
+OBJ (and MTL) is read by ``obj``, PLY by ``ply`` (our own parser: ASCII and both binary byte
+orders, polygons triangulated in their plane, triangle strips decoded), STL and OFF by
+trimesh (OFF files checked against their counts line first, ``off.check_off``; OFF polygons
+stay fanned). STL triangle soups are welded into shared vertices. The result holds
+triangles, the file's own vertex normals (zero rows, with a warning, where they are not
+finite) and its vertex colours in linear RGB. Every problem with the file is reported as an
+``InputError`` with one line naming the file, or as one of ``MeshData.warnings``: the
+warnings and log records of NumPy and trimesh raised while reading are dropped, so that
+nothing else reaches stderr.
 
-Only attributes the file stores are kept: trimesh is never asked to compute normals (its
-normal code needs scipy, which polyshade does not depend on). trimesh itself is imported
+trimesh is only asked for what its public loader returns (vertices and faces: its STL and
+OFF readers store no normals or vertex colours), never to compute anything, and is imported
 only when a file needs it, so that importing this module stays cheap.
 """
 
@@ -32,11 +29,10 @@ import numpy as np
 
 from polyshade_cli.errors import InputError
 from polyshade_cli.files import check_regular_file
-from polyshade_cli.io.color import srgb_to_linear
 from polyshade_cli.io.meshdata import MeshData
 from polyshade_cli.io.obj import read_obj
 from polyshade_cli.io.off import check_off
-from polyshade_cli.io.ply import check_ply_elements, ply_faces, read_ply
+from polyshade_cli.io.ply import read_ply
 from polyshade_cli.scene.model import MAX_COORDINATE
 from polyshade_cli.scene.schema import setting_name
 
@@ -65,9 +61,10 @@ def load_mesh(path: Path, drop_invalid: bool = False) -> MeshData:
     ------
     InputError
         The file is missing or not a regular file, the format is unsupported or unreadable,
-        the PLY data is shorter than its header, the OFF rows contradict its counts line,
-        trimesh met NaN, infinite or out-of-range values where integers belong, or the mesh
-        has no faces, non-finite coordinates or out-of-range face indices.
+        the PLY data contradicts its header or is shorter than it declares, the OFF rows
+        contradict its counts line, trimesh met NaN, infinite or out-of-range values where
+        integers belong, or the mesh has no faces, non-finite coordinates or out-of-range
+        face indices.
     """
     check_regular_file(path)
     suffix = path.suffix.lower()
@@ -123,10 +120,11 @@ def _read(path: Path, suffix: str) -> MeshData:
     it."""
     if suffix == ".obj":
         return read_obj(path, _read_bytes(path))
+    if suffix == ".ply":
+        return read_ply(path, _read_bytes(path))
     if suffix == ".off":
         check_off(path, _read_bytes(path))
-    data = read_ply(path) if suffix == ".ply" else None
-    return data if data is not None else _read_with_trimesh(path, suffix)
+    return _concatenate(path, _read_trimeshes(path, suffix[1:]))
 
 
 def _read_bytes(path: Path) -> bytes:
@@ -137,16 +135,7 @@ def _read_bytes(path: Path) -> bytes:
         raise InputError(f"{path}: cannot open: {exc.strerror}") from None
 
 
-def _read_with_trimesh(path: Path, suffix: str) -> MeshData:
-    """A PLY, STL or OFF file through trimesh, PLY faces completed by ``ply``."""
-    meshes, ply_elements = _read_trimeshes(path, suffix[1:])
-    if ply_elements is None:
-        return _concatenate(path, meshes)
-    check_ply_elements(path, ply_elements)
-    return ply_faces(_concatenate(path, meshes), ply_elements)
-
-
-def _read_trimeshes(path: Path, file_type: str) -> tuple[list[trimesh.Trimesh], dict | None]:
+def _read_trimeshes(path: Path, file_type: str) -> list[trimesh.Trimesh]:
     """Parse the file with trimesh.
 
     Parameters
@@ -154,21 +143,17 @@ def _read_trimeshes(path: Path, file_type: str) -> tuple[list[trimesh.Trimesh], 
     path : Path
         A regular file.
     file_type : str
-        trimesh's name of its format: ``ply``, ``stl`` or ``off``.
+        trimesh's name of its format: ``stl`` or ``off``.
 
     Returns
     -------
-    meshes : list of trimesh.Trimesh
+    list of trimesh.Trimesh
         One per part; empty if the file has no faces.
-    ply_elements : dict or None
-        trimesh's raw PLY structure ``{name: {"length": n, "data": ...}}`` (None for other
-        formats), where ``data`` is a structured array (binary) or a dict of per-property
-        arrays (ASCII).
     """
     import trimesh  # imported here so that importing this module stays cheap
 
     # An open file rather than the path: then trimesh has no resolver and does not go
-    # looking for MTL files and textures.
+    # looking for other files.
     try:
         with path.open("rb") as file, warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always")
@@ -179,15 +164,8 @@ def _read_trimeshes(path: Path, file_type: str) -> tuple[list[trimesh.Trimesh], 
         raise InputError(f"{path}: cannot read mesh: {_one_line(exc)}") from None
     if any(BAD_CAST in str(w.message) for w in caught):
         raise InputError(f"{path}: {BAD_CAST_PROBLEM}")
-
     # The parts of a scene loaded from these formats all sit at the identity transform.
-    geometries = list(scene.geometry.values())
-    meshes = [g for g in geometries if isinstance(g, trimesh.Trimesh)]
-    ply_elements = next(
-        (g.metadata["_ply_raw"] for g in geometries if "_ply_raw" in g.metadata),
-        scene.metadata.get("_ply_raw"),  # where trimesh puts it when the PLY is empty
-    )
-    return meshes, ply_elements
+    return [g for g in scene.geometry.values() if isinstance(g, trimesh.Trimesh)]
 
 
 # NumPy's warning when trimesh casts a NaN, an infinity or a value beyond the type's range
@@ -205,55 +183,19 @@ def _one_line(exc: Exception) -> str:
 
 
 def _concatenate(path: Path, meshes: list[trimesh.Trimesh]) -> MeshData:
-    """Join the parts into one ``MeshData``, keeping only attributes every part has
-    (normals: any part, zero rows for the others)."""
+    """Join the parts into one ``MeshData`` of their vertices and faces (trimesh's STL and
+    OFF readers store neither vertex normals nor vertex colours)."""
     vertices = [np.asarray(m.vertices, dtype=np.float64) for m in meshes]
     offsets = np.cumsum([0] + [len(v) for v in vertices])[:-1]
     faces = [np.asarray(m.faces, dtype=np.int64).reshape(-1, 3) + o
              for m, o in zip(meshes, offsets, strict=True)]
-    normals = [_file_normals(m) for m in meshes]
-    colors = [_vertex_colors(m) for m in meshes]
-
-    def stack(parts: list[np.ndarray], width: int, dtype: type) -> np.ndarray:
-        return np.concatenate(parts) if parts else np.zeros((0, width), dtype=dtype)
-
-    has_normals = any(n is not None for n in normals)
-    has_colors = bool(meshes) and all(c is not None for c in colors)
     return MeshData(
         path=path,
-        vertices=stack(vertices, 3, np.float64),
-        faces=stack(faces, 3, np.int64),
-        normals=stack(
-            [np.zeros_like(v) if n is None else n for v, n in zip(vertices, normals, strict=True)],
-            3,
-            np.float64,
-        )
-        if has_normals
-        else None,
-        colors=srgb_to_linear(np.concatenate(colors)) if has_colors else None,
+        vertices=np.concatenate(vertices) if vertices else np.zeros((0, 3)),
+        faces=np.concatenate(faces) if faces else np.zeros((0, 3), dtype=np.int64),
+        normals=None,
+        colors=None,
     )
-
-
-def _file_normals(mesh: trimesh.Trimesh) -> np.ndarray | None:
-    """The (V, 3) float64 normals the loader stored, or None.
-
-    trimesh keeps loaded normals in its cache; ``mesh.vertex_normals`` would compute them
-    when absent (with scipy), so the cache is read directly.
-    """
-    normals = mesh._cache["vertex_normals"]
-    if normals is None or np.shape(normals) != np.shape(mesh.vertices):
-        return None
-    return np.asarray(normals, dtype=np.float64)
-
-
-def _vertex_colors(mesh: trimesh.Trimesh) -> np.ndarray | None:
-    """(V, 3) uint8 sRGB vertex colours stored in the file, or None."""
-    if getattr(mesh.visual, "kind", None) != "vertex":
-        return None
-    colors = np.asarray(mesh.visual.vertex_colors)
-    if colors.ndim != 2 or len(colors) != len(mesh.vertices) or colors.shape[1] < 3:
-        return None
-    return colors[:, :3].astype(np.uint8)
 
 
 def _weld_stl(data: MeshData) -> MeshData:
