@@ -10,7 +10,7 @@ SOURCES := pyproject.toml $(shell find polyshade_cli -name "*.py")
 SCENES := $(filter-out scenes/batch.toml,$(wildcard scenes/*.toml))
 RENDERS := $(patsubst scenes/%.toml,out/%.png,$(SCENES))
 
-.PHONY: render test test-fast bench study reliability lint clean docs
+.PHONY: render test test-fast golden bench study reliability lint clean docs
 .DELETE_ON_ERROR:
 
 render: $(RENDERS)
@@ -54,6 +54,10 @@ test: $(VENV)/.installed-test $(VENV)/.compiled
 test-fast: $(VENV)/.installed-test $(VENV)/.compiled
 	$(BIN)/ruff check .
 	HYPOTHESIS_PROFILE=fast $(BIN)/python -m pytest -m "not slow" -x --durations=5
+
+# The golden images of tests/test_golden.py made again, when a change of them is meant.
+golden: $(VENV)/.compiled
+	cd tests && ../$(BIN)/python -m golden.make_golden
 
 # make bench BASE=REV adds the A/B section: this tree against commit REV, interleaved.
 bench: $(VENV)/.compiled
