@@ -8,6 +8,8 @@ Sections (each a markdown table, medians of ``--repeats`` runs):
 - methods: every shading kernel alone on one visibility buffer, against Gouraud's;
 - auto: ``--shading auto``'s shade stage against Phong's, the pixels each method took and
   what an oracle could have given to flat or Gouraud;
+- auto constants: the cost constants of ``shading/auto/kernel.py`` beside today's
+  measurements of what they stand for, flagged when off by more than a quarter;
 - fast-phong against Phong by pixels per triangle;
 - batches: shadings x turntable views in one process against one process per image;
 - library: ``ps.render`` of a mesh in memory against the in-process stages, the
@@ -1010,6 +1012,194 @@ def auto_section(tmp: Path, repeats: int) -> str:
                      "max diff from Phong (levels)", "oracle flat or Gouraud %"], rows))
 
 
+def auto_band(mesh: Path) -> tuple:
+    """The fullest band of rows ``render_sampled_view`` shades at a time (4 x 4 samples a
+    pixel of 1024 x 1024: the case the constants were measured on) of ``mesh`` under the
+    default key light: its fragments, the prepared mesh, the sampled camera, the lighting
+    and the material."""
+    from polyshade_cli.pipeline.composite import band_rows  # not at the top: see auto_scenes
+    from polyshade_cli.pipeline.raster.fragments import visible_fragments
+    from polyshade_cli.pipeline.render import set_up_objects
+
+    scene = replace(scene_for(mesh, (1024, 1024)), lights=())
+    objects = prepare_objects(scene, load_meshes(scene))
+    camera = build_camera(scene.camera, objects[0].vertices, 1024, 1024)
+    sampled = replace(camera, width=4096, height=4096)
+    setup, _, _ = set_up_objects(objects, sampled, scene)
+    bands = [visible_fragments(setup, 4096, 4096, rows=(4 * first, 4 * rows))
+             for first, rows in band_rows(1024, 1024, 4)]
+    frags = max(bands, key=lambda f: len(f.face))
+    return frags, objects[0], sampled, scene_lighting(scene, sampled), scene.objects[0].material
+
+
+def with_light(lighting, light_type: str, vector: tuple[float, float, float]):
+    """``lighting`` (a ``shading.illumination.Lighting``) with a dim second light."""
+    from polyshade_cli.scene.model import Light
+
+    return replace(lighting, lights=(*lighting.lights,
+                                     Light(type=light_type, vector=vector, color=(0.3,) * 3)))
+
+
+def auto_cost_runs(mesh: Path, repeats: int) -> dict[str, list[float]]:
+    """The steps ``shade_auto`` pays for, timed interleaved ``repeats`` times after a
+    warm-up round on one band of ``mesh`` (``auto_band``), in seconds: Phong with one light
+    and with a second (directional or point), Gouraud; for the fragments of every other
+    face (a split) their gather (``Fragments.select``), Phong on them and their colours
+    scattered back; each fragment's method and flat colour gathered (the fill); the bounds
+    of the faces ``choose_methods`` bounds, and of 64 of them. Beside them (one value
+    each): the counts, the share of the bounded fragments the hopeful guess gives a method
+    at least as cheap as the bounds', and ``split_pays`` of each."""
+    from polyshade_cli.shading.auto import kernel as auto  # not at the top: see auto_scenes
+    from polyshade_cli.shading.basic import shade_gouraud, shade_phong
+
+    frags, mesh_, camera, lighting, material = auto_band(mesh)
+    directional = with_light(lighting, "directional", (0.0, 0.0, 1.0))
+    point = with_light(lighting, "point", tuple(float(c) for c in camera.position))
+    pixels = np.bincount(frags.face, minlength=len(mesh_.faces))
+    tried = np.flatnonzero(pixels >= auto.MIN_PIXELS)
+    back = np.zeros(len(pixels), dtype=bool)
+    back[frags.face[~frags.front]] = True
+    sides = np.where(back[tried], -1.0, 1.0)
+    mine = np.flatnonzero(frags.face % 2 == 0)
+    subset = frags.select(mine)
+    method = np.zeros(len(pixels), dtype=np.int8)
+    flat = np.zeros((3, len(pixels)), dtype=np.float32)
+    out = np.empty((3, len(frags.face)), dtype=np.float32)
+    colors = shade_phong(subset, mesh_, camera, lighting, material, {})[0]
+    tolerance = 1.0 / 255.0
+
+    def scatter() -> None:
+        for row, values in zip(out, colors, strict=True):
+            row[mine] = values
+
+    def bound(faces: np.ndarray, side: np.ndarray) -> None:
+        auto.bounded_methods(faces, side, mesh_, camera, frags.perspective_correct,
+                             lighting, material, tolerance)
+
+    steps = {
+        "phong": lambda: shade_phong(frags, mesh_, camera, lighting, material, {}),
+        "+ directional": lambda: shade_phong(frags, mesh_, camera, directional, material,
+                                             {}),
+        "+ point": lambda: shade_phong(frags, mesh_, camera, point, material, {}),
+        "gouraud": lambda: shade_gouraud(frags, mesh_, camera, lighting, material, {}),
+        "select": lambda: frags.select(mine),
+        "phong subset": lambda: shade_phong(subset, mesh_, camera, lighting, material, {}),
+        "scatter": scatter,
+        "fill": lambda: (np.take(method, frags.face), np.take(flat, frags.face, axis=1)),
+        "bounds": lambda: bound(tried, sides),
+        "bounds 64": lambda: bound(tried[:64], sides[:64]),
+    }
+    runs: dict[str, list[float]] = {name: [] for name in steps}
+    for _ in range(repeats + 1):
+        for name, step in steps.items():
+            start = time.perf_counter()
+            step()
+            runs[name].append(time.perf_counter() - start)
+    runs = {name: seconds[1:] for name, seconds in runs.items()}
+    guess = auto.hopeful_methods(tried, sides, mesh_, camera, lighting, material, tolerance)
+    bounded = auto.bounded_methods(tried, sides, mesh_, camera, frags.perspective_correct,
+                                   lighting, material, tolerance)[0]
+    verdicts = [auto.split_pays(np.bincount(m, weights=pixels[tried], minlength=3),
+                                len(frags.face), 1) for m in (guess, bounded)]
+    counts = {"pixels": len(frags.face), "mine": len(mine), "tried": len(tried),
+              "hopeful share": float(pixels[tried][guess <= bounded].sum()
+                                     / pixels[tried].sum()),
+              "guess pays": float(verdicts[0]), "bounds pay": float(verdicts[1])}
+    return {**runs, **{k: [v] for k, v in counts.items()}}
+
+
+def auto_ratios(runs: dict[str, list[float]]) -> dict[str, float]:
+    """The measured counterpart of each constant of ``auto_constants_section``, from
+    ``auto_cost_runs``: per-run ratios to Phong's seconds a fragment, medians."""
+    pixels, mine, tried = (runs[k][0] for k in ("pixels", "mine", "tried"))
+
+    def per_phong_pixel(name: str, count: float) -> float:
+        return statistics.median(s / count / (p / pixels)
+                                 for s, p in zip(runs[name], runs["phong"], strict=True))
+
+    select = per_phong_pixel("select", mine)
+    scatter = per_phong_pixel("scatter", mine)
+    table_ = per_phong_pixel("phong subset", mine) - 1.0  # Phong's per-call table
+    per_face = statistics.median((b - b64) / (tried - 64)
+                                 for b, b64 in zip(runs["bounds"], runs["bounds 64"],
+                                                   strict=True))
+    fixed = statistics.median(runs["bounds 64"]) - 64 * per_face
+    ratio = [b / g for b, g in zip(runs["phong"], runs["gouraud"], strict=True)]
+    return {
+        "GOURAUD_COST": per_phong_pixel("gouraud", pixels),
+        "phong_pixel_cost: a directional light": per_phong_pixel("+ directional", pixels)
+        - 1.0,
+        "phong_pixel_cost: a point light": per_phong_pixel("+ point", pixels) - 1.0,
+        "SPLIT_COST": select + scatter + table_,
+        "SPLIT_COST: select": select,
+        "SPLIT_COST: scatter": scatter,
+        "FILL_COST": per_phong_pixel("fill", pixels),
+        "MIN_PIXELS": per_phong_pixel("bounds", tried),
+        "PREVIEW_SAMPLE": fixed / per_face,
+        "PAY_MARGIN": float(np.subtract(*np.percentile(ratio, [75, 25]))
+                            / statistics.median(ratio)),
+        "hopeful guess": runs["hopeful share"][0],
+    }
+
+
+def auto_constants_section(tmp: Path, repeats: int) -> str:
+    """auto's cost constants (``shading/auto/kernel.py``) beside today's measurements of
+    them, on one band of a 4 x 4-sampled 1024 x 1024 view of the 80k icosphere and, with
+    ../shared, bunny.ply; a constant off by more than a quarter is flagged."""
+    from polyshade_cli.shading.auto import kernel as auto  # not at the top: see auto_scenes
+
+    in_code = {"GOURAUD_COST": auto.GOURAUD_COST,
+               "phong_pixel_cost: a directional light": auto.phong_pixel_cost(2) - 1.0,
+               "phong_pixel_cost: a point light": auto.phong_pixel_cost(2) - 1.0,
+               "SPLIT_COST": auto.SPLIT_COST, "SPLIT_COST: select": 0.27,
+               "SPLIT_COST: scatter": 0.1, "FILL_COST": auto.FILL_COST,
+               "MIN_PIXELS": auto.MIN_PIXELS, "PREVIEW_SAMPLE": auto.PREVIEW_SAMPLE,
+               "PAY_MARGIN": auto.PAY_MARGIN, "hopeful guess": 1.0}
+    rows, verdicts = [], []
+    meshes = [icosphere_file(tmp, 6)] + [(n, p) for n, p in shared_files() if n == "bunny.ply"]
+    for name, path in meshes:
+        runs = auto_cost_runs(path, max(repeats, 7))
+        measured_ = auto_ratios(runs)
+        verdicts.append(f"{name}: the guess says the split {pays(runs['guess pays'][0])}, "
+                        f"the bounds say it {pays(runs['bounds pay'][0])}")
+        for constant, value in in_code.items():
+            off = measured_[constant] / value - 1.0
+            rows.append([constant, value, name, f"{measured_[constant]:.3g}",
+                         f"{100 * off:+.0f}%", "off by more than a quarter"
+                         if abs(off) > 0.25 else ""])
+    return ("## auto's constants measured again (`python benchmarks/bench.py --only "
+            "auto_constants`)\n\n"
+            "The cost constants of `shading/auto/kernel.py` beside what they stand for, "
+            "measured on the fullest band of a 4 x 4-sampled 1024 x 1024 view (the fragments "
+            "`shade_auto` gets at once), every step interleaved run by run after a warm-up "
+            "round; medians of the runs' ratios, in units of a fragment of Phong's kernel "
+            "with one light.\n\n"
+            "- GOURAUD_COST: Gouraud's kernel, a fragment;\n"
+            "- phong_pixel_cost: Phong with a second light (dim directional, or a point "
+            "light at the camera) less Phong with one (the code's 0.45 + 0.55 a light);\n"
+            "- SPLIT_COST: a fragment of a subset (those of every other face) gathered "
+            "(`Fragments.select`, the docstring's 0.27), its colours scattered back (0.1), "
+            "and Phong's cost a fragment on the subset beyond its cost on all;\n"
+            "- FILL_COST: each fragment's method and flat colour gathered, a fragment of all;"
+            "\n"
+            "- MIN_PIXELS: the bounds of a face (those of MIN_PIXELS fragments or more) in "
+            "Phong fragments: the break-even if a bound saved a whole Phong fragment a "
+            "fragment;\n"
+            "- PREVIEW_SAMPLE: the faces whose bounds cost as much as the bounds' fixed cost "
+            "a call (from the bounds of all the faces and of 64);\n"
+            "- PAY_MARGIN: the spread of Phong / Gouraud from run to run (its interquartile "
+            "range over its median);\n"
+            "- hopeful guess: the share of the bounded faces' fragments the guess gives a "
+            "method at least as cheap as the bounds' (meant to be all).\n\n"
+            + table(["constant", "value in code", "mesh", "measured", "off by", "flag"], rows)
+            + "\n\nsplit_pays of the band with all its bounded faces: " + "; ".join(verdicts)
+            + ".")
+
+
+def pays(verdict: float) -> str:
+    return "pays" if verdict else "does not pay"
+
+
 DASK_OVERHEAD = """
 import sys, time
 from distributed import Client, LocalCluster
@@ -1396,7 +1586,7 @@ def main() -> None:
         for make in (batch_section, library_section, distributed_section, planning_section,
                      rerun_section,
                      renders_section, whole_process_section, png_section, samples_section,
-                     auto_section, checks_section, large_image_section,
+                     auto_section, auto_constants_section, checks_section, large_image_section,
                      adversarial_section, methods_section, fast_phong_section, threads_section,
                      scaling_section, stages_section):
             print(f"# {make.__name__}", file=sys.stderr)
