@@ -52,18 +52,31 @@ import numpy as np
 from polyshade_cli import shapes
 from polyshade_cli.pipeline.camera import build_camera
 from polyshade_cli.pipeline.raster.coverage import TILE
-from polyshade_cli.pipeline.render import (
-    load_meshes,
-    prepare_objects,
-    rasterize_objects,
-    rasterize_view,
-    render_sampled_view,
-    render_scene,
-    scene_lighting,
-    shade_view,
-)
 from polyshade_cli.scene.model import RenderSettings, Scene, SceneObject
 from polyshade_cli.shading import METHODS
+
+try:
+    from polyshade_cli.library.compose import (
+        load_meshes,
+        prepare_objects,
+        rasterize_objects,
+        rasterize_view,
+        render_sampled_view,
+        render_scene,
+        scene_lighting,
+        shade_view,
+    )
+except ImportError:  # ``--one`` in an older tree (the A/B section), whose composer it was
+    from polyshade_cli.pipeline.render import (
+        load_meshes,
+        prepare_objects,
+        rasterize_objects,
+        rasterize_view,
+        render_sampled_view,
+        render_scene,
+        scene_lighting,
+        shade_view,
+    )
 
 ROOT = Path(__file__).resolve().parents[1]
 SHARED = ROOT.parent / "shared" / "meshes"
@@ -203,13 +216,13 @@ def stage_times(mesh: Path, size: tuple[int, int], repeats: int) -> dict[str, fl
     """Median seconds of each step of prepare, raster and shade (Phong, 1 thread) for one
     mesh, in this process, after one warm-up render: the steps ``render_scene`` runs, called
     one by one."""
+    from polyshade_cli.library.compose import shade_view
     from polyshade_cli.pipeline.camera import build_camera
     from polyshade_cli.pipeline.clip import clip_triangles
     from polyshade_cli.pipeline.normals import face_normals, welded_crease_normals
     from polyshade_cli.pipeline.raster import visibility
     from polyshade_cli.pipeline.raster.fragments import pixel_barycentrics
     from polyshade_cli.pipeline.raster.setup import setup_triangles
-    from polyshade_cli.pipeline.render import shade_view
     from polyshade_cli.pipeline.transform import transform_mesh
 
     scene = scene_for(mesh, size)
@@ -769,7 +782,7 @@ def library_section(tmp: Path, repeats: int) -> str:
     text = (f"## The library (`import polyshade_cli as ps`, {name})\n\n"
             f"In this process at {size[0]}x{size[1]} (Phong, 1 thread): `ps.render` of the "
             "mesh already in memory (its checks, prepare, raster and shade) against "
-            "`pipeline.render.render_scene` of the file with its mesh loaded (prepare, raster "
+            "`library.compose.render_scene` of the file with its mesh loaded (prepare, raster "
             f"and shade), after a warm-up round; {3 * repeats} interleaved rounds (in turn "
             "forward and backward, as all the rounds here), the images "
             "equal. Ratio: the median of the rounds' ratios (target at most 1.05).\n\n"
@@ -878,7 +891,7 @@ def many_materials_obj(tmp: Path, materials: int, distinct_ns: bool) -> Path:
 
 def checks_section(tmp: Path, repeats: int) -> str:
     """What files of many materials cost to shade (the shade stage of ``polyshade render``,
-    256 x 256), and the winding check on igea_1m (``normals.winding_is_consistent``) in a
+    256 x 256), and the winding check on igea_1m (``topology.winding_is_consistent``) in a
     fresh process."""
     exe = str(Path(sys.executable).with_name("polyshade"))
     rows = []
@@ -901,7 +914,7 @@ def checks_section(tmp: Path, repeats: int) -> str:
     if (SHARED / "igea_1m.ply").is_file():
         code = ("import sys, time; from pathlib import Path; "
                 "from polyshade_cli.io.mesh import load_mesh; "
-                "from polyshade_cli.pipeline.normals import winding_is_consistent; "
+                "from polyshade_cli.pipeline.topology import winding_is_consistent; "
                 "m = load_mesh(Path(sys.argv[1])); t = time.perf_counter(); "
                 "winding_is_consistent(m.vertices, m.faces); print(time.perf_counter() - t)")
         times = [float(subprocess.run([sys.executable, "-c", code, str(SHARED / "igea_1m.ply")],
@@ -1017,9 +1030,9 @@ def auto_band(mesh: Path) -> tuple:
     pixel of 1024 x 1024: the case the constants were measured on) of ``mesh`` under the
     default key light: its fragments, the prepared mesh, the sampled camera, the lighting
     and the material."""
+    from polyshade_cli.library.compose import set_up_objects
     from polyshade_cli.pipeline.composite import band_rows  # not at the top: see auto_scenes
     from polyshade_cli.pipeline.raster.fragments import visible_fragments
-    from polyshade_cli.pipeline.render import set_up_objects
 
     scene = replace(scene_for(mesh, (1024, 1024)), lights=())
     objects = prepare_objects(scene, load_meshes(scene))

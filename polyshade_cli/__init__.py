@@ -16,11 +16,11 @@ The package is laid out as the pipeline it implements; each stage imports only f
 stages before it::
 
     scene (model, schema, reader) -> io (load and write) -> pipeline (prepare -> camera ->
-    clip -> raster) -> shading (registered methods) -> pipeline (composite; render
-    composes) -> library (render, Renderer, Image) -> study, cli
+    clip -> raster -> interpolate -> composite) -> shading (registered methods) -> library
+    (compose: the stages run for a scene; render, Renderer, Image) -> study, cli
 
 The shared helpers sit at the top: ``errors``, ``conventions`` (array layouts, spaces,
-colour spaces), ``files`` and ``shapes``.
+colour spaces), ``limits`` (the numeric limits of every input), ``files`` and ``shapes``.
 """
 
 __version__ = "0.1.0"

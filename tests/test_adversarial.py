@@ -31,13 +31,13 @@ from hypothesis import strategies as st
 from polyshade_cli import shapes
 from polyshade_cli.errors import InputError
 from polyshade_cli.io.meshdata import MeshData
+from polyshade_cli.library.compose import render_scene
 from polyshade_cli.pipeline.camera import Camera, build_camera
 from polyshade_cli.pipeline.clip import ScreenTriangles, clip_triangles
 from polyshade_cli.pipeline.raster.coverage import iter_fragments
 from polyshade_cli.pipeline.raster.fragments import Fragments, rasterize
 from polyshade_cli.pipeline.raster.setup import setup_triangles
 from polyshade_cli.pipeline.raster.visibility import resolve_visibility
-from polyshade_cli.pipeline.render import render_scene
 from polyshade_cli.scene.model import (
     CameraSettings,
     Light,

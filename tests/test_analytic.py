@@ -7,8 +7,8 @@ from pathlib import Path
 import numpy as np
 
 from polyshade_cli.io.meshdata import MeshData
+from polyshade_cli.library.compose import render_scene
 from polyshade_cli.pipeline.camera import build_camera
-from polyshade_cli.pipeline.render import render_scene
 from polyshade_cli.scene.model import (
     CameraSettings,
     Light,

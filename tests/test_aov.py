@@ -12,7 +12,7 @@ from conftest import write_obj
 from inprocess import run_cli
 
 from polyshade_cli import shapes
-from polyshade_cli.pipeline.render import (
+from polyshade_cli.library.compose import (
     METHOD_CODES,
     load_meshes,
     prepare_objects,

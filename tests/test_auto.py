@@ -23,7 +23,7 @@ from hypothesis import strategies as st
 from inprocess import run_cli
 
 from polyshade_cli import shapes
-from polyshade_cli.pipeline.render import METHOD_CODES, TABLEAU, render_scene
+from polyshade_cli.library.compose import METHOD_CODES, TABLEAU, render_scene
 from polyshade_cli.scene.model import (
     CameraSettings,
     Light,

@@ -435,7 +435,7 @@ def test_signals_during_start_up_end_with_one_line(tmp_path, sphere, command, si
 @pytest.mark.parametrize("debug", [False, True])
 def test_internal_errors_exit_1_with_one_line_and_a_traceback_only_with_debug(
         tmp_path, sphere, monkeypatch, debug):
-    import polyshade_cli.pipeline.render as render_module
+    import polyshade_cli.library.compose as render_module
 
     def broken(*args, **kwargs):
         raise ZeroDivisionError("simulated bug")

@@ -17,8 +17,8 @@ import pytest
 import polyshade_cli.pipeline.normals as normals_module
 import polyshade_cli.pipeline.raster.visibility as visibility
 from polyshade_cli.io.meshdata import MeshData
+from polyshade_cli.library.compose import render_scene
 from polyshade_cli.pipeline.normals import crease_normals, face_normals, welded_crease_normals
-from polyshade_cli.pipeline.render import render_scene
 from polyshade_cli.scene.model import RenderSettings, Scene, SceneObject
 from polyshade_cli.shapes import icosphere
 

@@ -16,7 +16,7 @@ from conftest import shared, write_obj
 from inprocess import run_cli
 
 from polyshade_cli import shapes
-from polyshade_cli.pipeline.render import render_scene
+from polyshade_cli.library.compose import render_scene
 from polyshade_cli.scene.model import (
     CameraSettings,
     Light,

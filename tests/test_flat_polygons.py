@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from polyshade_cli.io.mesh import load_mesh
-from polyshade_cli.pipeline.render import render_scene
+from polyshade_cli.library.compose import render_scene
 from polyshade_cli.scene.model import (
     CameraSettings,
     Light,

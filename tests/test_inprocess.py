@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 from inprocess import CliTimeout, run_cli
 
-import polyshade_cli.pipeline.render as render_module
+import polyshade_cli.library.compose as render_module
 from polyshade_cli import shapes
 from polyshade_cli.errors import InputError
 

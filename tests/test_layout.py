@@ -17,28 +17,33 @@ import pytest
 PACKAGE = Path(__file__).resolve().parents[1] / "polyshade_cli"
 
 STAGES = (
-    # the shared helpers and the scene model, which every stage may use
+    # the shared helpers and the numeric limits of every input, which every stage may use
     ("polyshade_cli", "polyshade_cli.errors", "polyshade_cli.conventions", "polyshade_cli.files",
-     "polyshade_cli.shapes", "polyshade_cli.scene"),
+     "polyshade_cli.shapes", "polyshade_cli.limits"),
+    ("polyshade_cli.scene",),
     ("polyshade_cli.io",),
     # a module of pipeline/ not listed below belongs here, the earliest of its stages
     ("polyshade_cli.pipeline", "polyshade_cli.pipeline.prepare",
-     "polyshade_cli.pipeline.transform", "polyshade_cli.pipeline.normals"),
+     "polyshade_cli.pipeline.transform", "polyshade_cli.pipeline.topology",
+     "polyshade_cli.pipeline.normals"),
     ("polyshade_cli.pipeline.camera",),
     ("polyshade_cli.pipeline.clip",),
     ("polyshade_cli.pipeline.raster",),
-    ("polyshade_cli.shading",),
+    ("polyshade_cli.pipeline.interpolate",),
     ("polyshade_cli.pipeline.composite",),
-    ("polyshade_cli.pipeline.render",),
+    ("polyshade_cli.shading",),
     ("polyshade_cli.library",),
     ("polyshade_cli.study",),
     ("polyshade_cli.cli", "polyshade_cli.__main__"),
 )
-"""The stages in the order the data flows through them: load (``io``) -> prepare -> camera
--> clip -> raster -> shade -> composite, composed by ``pipeline.render``; the library
-(``render``, ``Renderer``, ``Image``) on them, and the study and the command line last. A
-module belongs to the stage of its longest matching prefix; it may import its own stage's
-modules and those of earlier stages."""
+"""The stages, each importing only its own and earlier ones: the scene model and its
+settings (``scene``); the loaders and writers (``io``), which take their limits from
+``limits``, not from the scene; the pipeline, whose stages hand data on in the order they are
+listed (prepare -> camera -> clip -> raster -> interpolate) and end with ``composite``, which
+makes images of colours it is given: no module of ``pipeline/`` imports ``shading/``; the
+shading methods on the pipeline; the library (``compose`` runs the stages and the methods for
+a scene; ``render``, ``Renderer``, ``Image``) on them, and the study and the command line
+last. A module belongs to the stage of its longest matching prefix."""
 
 
 def module_name(path: Path) -> str:
@@ -163,7 +168,7 @@ def test_the_graph_is_read():
     """Non-vacuity: known edges are found, those inside functions included."""
     assert "polyshade_cli.pipeline.raster.setup" in GRAPH["polyshade_cli.pipeline.raster.coverage"]
     assert "polyshade_cli.shading.registry" in GRAPH["polyshade_cli.shading.basic"]
-    assert "polyshade_cli.shading" in GRAPH["polyshade_cli.pipeline.render"]
+    assert "polyshade_cli.shading" in GRAPH["polyshade_cli.library.compose"]
     tree = ast.parse("def f():\n    from polyshade_cli.study import plots\n"
                      "if TYPE_CHECKING:\n    import polyshade_cli.cli\n")
     assert imported_names(tree, "polyshade_cli.x", False) == {"polyshade_cli.study.plots"}
@@ -216,6 +221,22 @@ def test_the_command_line_renders_through_the_library(module):
     assert not stages, f"{module} imports {stages}: use polyshade_cli.library's names"
 
 
+def test_the_pipeline_lies_below_shading():
+    """No module of ``pipeline/`` ranks after the shading methods (``STAGES`` states it; this
+    keeps a module added to ``STAGES`` from breaking it unseen)."""
+    assert all(stage(m) < stage("polyshade_cli.shading")
+               for m in MODULES if m.startswith("polyshade_cli.pipeline"))
+
+
+def test_io_takes_no_constant_of_the_scene():
+    """The loaders and writers take their limits and defaults from ``limits``: no module of
+    ``io/`` imports ``scene.model``, the scene's vocabulary."""
+    assert not [m for m in MODULES if m.startswith("polyshade_cli.io")
+                and "polyshade_cli.scene.model" in GRAPH[m]]
+
+
 def test_few_modules_at_the_top_level():
+    """Only the entry points and the shared helpers of the first stage (errors, conventions,
+    limits, files, shapes) sit at the top; everything else is in a stage's package."""
     top = sorted(p.name for p in PACKAGE.glob("*.py"))
-    assert len(top) <= 6, top
+    assert len(top) <= 7, top

@@ -10,7 +10,7 @@ import pytest
 from inprocess import run_cli
 
 from polyshade_cli.io.mesh import load_mesh
-from polyshade_cli.pipeline.render import render_scene
+from polyshade_cli.library.compose import render_scene
 from polyshade_cli.scene import schema
 from polyshade_cli.scene.model import (
     CameraSettings,
@@ -158,7 +158,7 @@ def test_many_materials_shade_each_face_as_its_material_alone(tmp_path, shading)
     four distinct): every pixel equals, bit for bit, the render of the same mesh with its
     face's material on every face; the materials are shaded part by part
     (``prepare.mesh_of_faces``), each on the faces it shows."""
-    from polyshade_cli.pipeline.render import load_meshes, prepare_objects, rasterize_view
+    from polyshade_cli.library.compose import load_meshes, prepare_objects, rasterize_view
 
     n = 12
     xs, ys = np.meshgrid(np.linspace(-1, 1, n + 1), np.linspace(-1, 1, n + 1))

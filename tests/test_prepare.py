@@ -501,7 +501,7 @@ def test_pair_chunks_do_not_change_the_result(monkeypatch, chunk: int) -> None:
 def test_distinct_hashes_equals_counting_the_distinct_values(seed, n, repeats, low_bits):
     """The slot table's answer is exactly whether the hashes are all different: random hashes,
     hashes that differ only above the table's bits (every one in one slot), and copies."""
-    from polyshade_cli.pipeline.normals import distinct_hashes
+    from polyshade_cli.pipeline.topology import distinct_hashes
 
     rng = np.random.default_rng(seed)
     digest = rng.integers(0, 2**63, n, dtype=np.uint64)

@@ -14,11 +14,11 @@ from hypothesis import strategies as st
 
 from polyshade_cli import shapes
 from polyshade_cli.io.image import write_image
+from polyshade_cli.library.compose import render_scene
 from polyshade_cli.pipeline.camera import build_camera
 from polyshade_cli.pipeline.clip import clip_triangles
 from polyshade_cli.pipeline.raster.coverage import iter_fragments
 from polyshade_cli.pipeline.raster.setup import setup_triangles
-from polyshade_cli.pipeline.render import render_scene
 from polyshade_cli.scene.model import (
     CameraSettings,
     Light,

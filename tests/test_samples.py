@@ -13,12 +13,12 @@ from hypothesis import strategies as st
 
 from polyshade_cli import shapes
 from polyshade_cli.io.image import png_levels, png_pixels
+from polyshade_cli.library.compose import render_scene
 from polyshade_cli.pipeline import composite
 from polyshade_cli.pipeline.clip import clip_triangles
 from polyshade_cli.pipeline.composite import sample_ranks
 from polyshade_cli.pipeline.raster.fragments import visible_fragments
 from polyshade_cli.pipeline.raster.setup import setup_triangles
-from polyshade_cli.pipeline.render import render_scene
 from polyshade_cli.scene.model import (
     CameraSettings,
     Light,

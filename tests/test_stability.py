@@ -11,7 +11,7 @@ import numpy as np
 from conftest import write_obj
 
 from polyshade_cli import shapes
-from polyshade_cli.pipeline.render import render_scene
+from polyshade_cli.library.compose import render_scene
 from polyshade_cli.scene.model import (
     CameraSettings,
     Light,

@@ -14,8 +14,9 @@ from hypothesis import strategies as st
 from inprocess import run_cli
 
 from polyshade_cli.cli.params import FloatRange, click_type
+from polyshade_cli.limits import MAX_RESOLUTION
 from polyshade_cli.scene import schema
-from polyshade_cli.scene.model import MAX_RESOLUTION, UP_AXES, Light
+from polyshade_cli.scene.model import UP_AXES, Light
 from polyshade_cli.scene.values import ValueProblem, ascii_float, ascii_int, parse_text
 from polyshade_cli.shading import METHODS
 

@@ -10,10 +10,14 @@ from dataclasses import replace
 from pathlib import Path
 from typing import NamedTuple
 
-from polyshade_cli.cli.info import inconsistent_edges
 from polyshade_cli.errors import InputError
 from polyshade_cli.io.meshdata import MeshData
-from polyshade_cli.library import SAMPLE_BAND, load_meshes, winding_is_consistent
+from polyshade_cli.library import (
+    SAMPLE_BAND,
+    inconsistent_edges,
+    load_meshes,
+    winding_is_consistent,
+)
 from polyshade_cli.scene.model import Scene
 
 # Peak memory of a render, measured by make bench (docs/performance.md) with a margin: per
@@ -171,8 +175,8 @@ def winding_warning(mesh: MeshData) -> str | None:
     """A warning (one line) if ``mesh`` has inconsistently wound edges: two-sided lighting
     shades the faces wound the other way as seen from behind, with their normals turned,
     which shows as dark patches under smooth shading. The quick test
-    (``normals.winding_is_consistent``) clears ordinary meshes; the edges are counted
-    (``info.inconsistent_edges``) only for those it does not."""
+    (``topology.winding_is_consistent``) clears ordinary meshes; the edges are counted
+    (``topology.inconsistent_edges``) only for those it does not."""
     if not len(mesh.faces) or winding_is_consistent(mesh.vertices, mesh.faces):
         return None
     count = inconsistent_edges(mesh.vertices, mesh.faces)

@@ -15,7 +15,12 @@ from __future__ import annotations
 import numpy as np
 
 from polyshade_cli.io.meshdata import MeshData
-from polyshade_cli.library import coincident_vertices, face_normals
+from polyshade_cli.library import (
+    coincident_vertices,
+    connected_components,
+    edge_counts,
+    face_normals,
+)
 
 
 def mesh_report(mesh: MeshData) -> dict:
@@ -47,54 +52,6 @@ def mesh_report(mesh: MeshData) -> dict:
         "closed": boundary == 0 and non_manifold == 0,
         "warnings": list(mesh.warnings),
     }
-
-
-def inconsistent_edges(vertices: np.ndarray, faces: np.ndarray) -> int:
-    """The inconsistently wound edges (``edge_counts``) of faces (F, 3) of ``vertices``
-    (V, 3), vertices at one position welded."""
-    labels, positions = coincident_vertices(vertices)
-    return edge_counts(labels[faces], positions)[2]
-
-
-def edge_counts(faces: np.ndarray, vertex_count: int) -> tuple[int, int, int]:
-    """Boundary, non-manifold and inconsistently wound edges of triangles ``faces`` (F, 3).
-
-    An edge is an unordered pair of distinct vertices; a boundary edge has one triangle, a
-    non-manifold one more than two; an edge of two triangles is inconsistently wound when
-    both run it in the same direction (a consistently oriented surface runs it both ways)."""
-    start = faces.reshape(-1)
-    end = faces[:, [1, 2, 0]].reshape(-1)
-    proper = start != end
-    start, end = start[proper], end[proper]
-    undirected = np.minimum(start, end) * vertex_count + np.maximum(start, end)
-    order = np.argsort(undirected)  # one sort: the edges' runs, and their directed keys
-    keys = undirected[order]
-    offsets = np.flatnonzero(np.concatenate([[True], keys[1:] != keys[:-1]]))
-    counts = np.diff(np.append(offsets, len(keys)))
-    ranked = (start * vertex_count + end)[order]
-    # the two directed edges of each edge of two triangles, next to each other once sorted
-    pairs = offsets[counts == 2]
-    same_way = ranked[pairs] == ranked[pairs + 1]
-    return int((counts == 1).sum()), int((counts > 2).sum()), int(same_way.sum())
-
-
-def connected_components(faces: np.ndarray, vertex_count: int) -> int:
-    """How many sets of triangles are connected through shared vertices: each vertex takes
-    the smallest label among its triangles' until none changes (labels jump to their
-    label's label each round, so the rounds grow with the log of the longest path)."""
-    if not len(faces):
-        return 0
-    labels = np.arange(vertex_count)
-    while True:
-        smallest = labels[faces].min(axis=1)
-        updated = labels.copy()
-        for k in range(3):
-            np.minimum.at(updated, faces[:, k], smallest)
-        updated = updated[updated]
-        if np.array_equal(updated, labels):
-            break
-        labels = updated
-    return int(len(np.unique(labels[np.unique(faces)])))
 
 
 def report_lines(report: dict) -> list[str]:

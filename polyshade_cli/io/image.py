@@ -27,7 +27,7 @@ from polyshade_cli.errors import InputError, signals_held
 from polyshade_cli.files import check_regular_file
 from polyshade_cli.io.color import srgb8, srgb_encode
 from polyshade_cli.io.temporaries import remove_dead_temporaries, temporary_path
-from polyshade_cli.scene.schema import JPEG_QUALITY, PNG_COMPRESSION
+from polyshade_cli.limits import JPEG_QUALITY, PNG_COMPRESSION
 
 if TYPE_CHECKING:
     import OpenImageIO as oiio

@@ -33,7 +33,7 @@ from polyshade_cli.io.meshdata import MeshData
 from polyshade_cli.io.obj import read_obj
 from polyshade_cli.io.off import check_off
 from polyshade_cli.io.ply import read_ply
-from polyshade_cli.scene.model import MAX_COORDINATE
+from polyshade_cli.limits import MAX_COORDINATE
 from polyshade_cli.scene.schema import setting_name
 
 if TYPE_CHECKING:

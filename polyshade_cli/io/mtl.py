@@ -10,7 +10,7 @@ from pathlib import Path
 
 from polyshade_cli.files import FileKind, file_status
 from polyshade_cli.io.text import is_ascii_number
-from polyshade_cli.scene.model import MAX_EXPONENT
+from polyshade_cli.limits import MAX_EXPONENT
 
 TEXTURE_OPTIONS = {**dict.fromkeys(("-blendu", "-blendv", "-bm", "-boost", "-cc", "-clamp",
                                     "-imfchan", "-texres", "-type"), (1, 1)),

@@ -13,17 +13,20 @@ before the first image is written): the renderer's checks and its memory figure.
 
 from polyshade_cli.errors import InputError
 from polyshade_cli.io.meshdata import MeshData
+from polyshade_cli.library.compose import check_camera as check_camera
+from polyshade_cli.library.compose import load_meshes as load_meshes
+from polyshade_cli.library.compose import validate_scene as validate_scene
 from polyshade_cli.library.image import Image, ImageWriter
 from polyshade_cli.library.keywords import KEYWORDS
 from polyshade_cli.library.meshes import mesh_data
 from polyshade_cli.library.renderer import Renderer, render
 from polyshade_cli.pipeline.composite import SAMPLE_BAND as SAMPLE_BAND
-from polyshade_cli.pipeline.normals import coincident_vertices as coincident_vertices
 from polyshade_cli.pipeline.normals import face_normals as face_normals
-from polyshade_cli.pipeline.normals import winding_is_consistent as winding_is_consistent
-from polyshade_cli.pipeline.render import check_camera as check_camera
-from polyshade_cli.pipeline.render import load_meshes as load_meshes
-from polyshade_cli.pipeline.render import validate_scene as validate_scene
+from polyshade_cli.pipeline.topology import coincident_vertices as coincident_vertices
+from polyshade_cli.pipeline.topology import connected_components as connected_components
+from polyshade_cli.pipeline.topology import edge_counts as edge_counts
+from polyshade_cli.pipeline.topology import inconsistent_edges as inconsistent_edges
+from polyshade_cli.pipeline.topology import winding_is_consistent as winding_is_consistent
 from polyshade_cli.scene.model import Light, Material, Scene, SceneObject, View
 from polyshade_cli.shading import METHODS
 from polyshade_cli.shading.registry import REFUSED_UNLESS_USED as REFUSED_UNLESS_USED
@@ -34,5 +37,6 @@ __all__ = ["KEYWORDS", "METHODS", "Image", "ImageWriter", "InputError", "Light",
            "MeshData", "Renderer", "Scene", "SceneObject", "View", "mesh_data", "render"]
 
 PLANNING = ["REFUSED_UNLESS_USED", "SAMPLE_BAND", "check_camera", "coincident_vertices",
-            "face_normals", "ignored_method_options", "load_meshes", "unused_method_options",
-            "validate_scene", "winding_is_consistent"]
+            "connected_components", "edge_counts", "face_normals", "ignored_method_options",
+            "inconsistent_edges", "load_meshes", "unused_method_options", "validate_scene",
+            "winding_is_consistent"]

@@ -17,10 +17,10 @@ import numpy as np
 from polyshade_cli.errors import InputError
 from polyshade_cli.io.image import JPEG_SUFFIXES, check_output_path, write_image
 from polyshade_cli.io.writer import BackgroundWriter
+from polyshade_cli.library.compose import RenderResult, channel_header
 from polyshade_cli.library.keywords import in_keywords
+from polyshade_cli.limits import JPEG_QUALITY, PNG_COMPRESSION
 from polyshade_cli.pipeline.camera import Camera
-from polyshade_cli.pipeline.render import RenderResult, channel_header
-from polyshade_cli.scene.schema import JPEG_QUALITY, PNG_COMPRESSION
 
 
 class Image:

@@ -17,11 +17,7 @@ import numpy as np
 
 from polyshade_cli.errors import InputError
 from polyshade_cli.io.meshdata import MeshData
-from polyshade_cli.library.image import Image
-from polyshade_cli.library.keywords import in_keywords, settings_given, spell
-from polyshade_cli.library.meshes import MeshKey, checked_meshes, scene_of
-from polyshade_cli.pipeline.prepare import PreparedMesh
-from polyshade_cli.pipeline.render import (
+from polyshade_cli.library.compose import (
     RasterizedView,
     check_camera,
     prepare_objects,
@@ -29,6 +25,10 @@ from polyshade_cli.pipeline.render import (
     render_view,
     validate_scene,
 )
+from polyshade_cli.library.image import Image
+from polyshade_cli.library.keywords import in_keywords, settings_given, spell
+from polyshade_cli.library.meshes import MeshKey, checked_meshes, scene_of
+from polyshade_cli.pipeline.prepare import PreparedMesh
 from polyshade_cli.scene.model import Scene, View
 from polyshade_cli.scene.schema import apply_overrides
 from polyshade_cli.shading import METHODS
@@ -114,7 +114,7 @@ class Renderer:
                method_maps: Sequence[bool] = ()) -> Iterator[Image]:
         """The images of one view in each of ``scenes`` (this renderer's scene in one camera,
         differing in shading methods, materials and lights only: the shadings of a view),
-        rasterized once, each yielded once shaded (``pipeline.render.render_view``).
+        rasterized once, each yielded once shaded (``library.compose.render_view``).
 
         Parameters
         ----------

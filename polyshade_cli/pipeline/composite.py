@@ -11,10 +11,10 @@ import numpy as np
 from polyshade_cli.errors import InputError
 from polyshade_cli.io.image import alpha_levels, png_levels, png_pixels
 from polyshade_cli.pipeline.camera import Camera
+from polyshade_cli.pipeline.interpolate import interpolate_over_faces, polygon_planes
 from polyshade_cli.pipeline.prepare import PreparedMesh
 from polyshade_cli.pipeline.raster.fragments import Fragments, present
 from polyshade_cli.scene.schema import setting_name
-from polyshade_cli.shading.basic import interpolate_over_faces, polygon_planes
 
 
 @dataclass(frozen=True, eq=False)

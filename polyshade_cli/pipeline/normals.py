@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from polyshade_cli.pipeline.topology import coincident_vertices, row_hash
 from polyshade_cli.pipeline.transform import unit_rows
 
 FALLBACK_NORMAL = np.array([0.0, 0.0, 1.0])
@@ -354,71 +355,6 @@ def _cluster_order(vertex: np.ndarray, normals: np.ndarray) -> np.ndarray:
     digest = row_hash(normals)
     key = (vertex.astype(np.uint64) << np.uint64(64 - width)) | (digest >> np.uint64(width))
     return np.argsort(key)
-
-
-def row_hash(rows: np.ndarray) -> np.ndarray:
-    """A 64-bit hash (N,) uint64 of the exact bits of float rows (N, 3) (-0.0 as 0.0)."""
-    bits = (np.ascontiguousarray(rows, dtype=np.float64) + 0.0).view(np.uint64)
-    return _mix(_mix(_mix(bits[:, 0]) ^ bits[:, 1]) ^ bits[:, 2])
-
-
-def _mix(x: np.ndarray) -> np.ndarray:
-    """The splitmix64 finaliser: a bijection of uint64 that scatters every input bit."""
-    x = (x ^ (x >> np.uint64(30))) * np.uint64(0xBF58476D1CE4E5B9)
-    x = (x ^ (x >> np.uint64(27))) * np.uint64(0x94D049BB133111EB)
-    return x ^ (x >> np.uint64(31))
-
-
-def coincident_vertices(vertices: np.ndarray) -> tuple[np.ndarray, int]:
-    """Label vertices (V, 3) that share a position exactly: (V,) int64 labels in
-    ``range(count)`` and ``count``.
-
-    Files often repeat a position (patch seams, vertices split by trimesh at UV or normal
-    seams); normals must be averaged across such seams. One sort of a 64-bit hash of the
-    coordinates' bits, then an exact comparison of neighbours: a hash collision can at worst
-    leave two copies unmerged, never merge different positions.
-    """
-    digest = row_hash(vertices)
-    if distinct_hashes(digest):  # no two positions can be equal
-        return np.arange(len(vertices)), len(vertices)
-    bits = (np.ascontiguousarray(vertices, dtype=np.float64) + 0.0).view(np.uint64)
-    order = np.argsort(digest)
-    ordered = np.take(bits, order, axis=0)
-    new = np.ones(len(order), dtype=bool)
-    new[1:] = (ordered[1:] != ordered[:-1]).any(axis=1)
-    labels = np.empty(len(order), dtype=np.int64)
-    labels[order] = np.cumsum(new) - 1
-    return labels, int(new.sum())
-
-
-def distinct_hashes(digest: np.ndarray) -> bool:
-    """Whether the 64-bit hashes (N,) uint64 are all different. Only the hashes sharing a
-    slot of a table of at least 2 N slots (their low bits) are sorted and compared: a sort of
-    them all costs about twice as much."""
-    slots = 1 << max(2 * len(digest), 1).bit_length()
-    slot = (digest & np.uint64(slots - 1)).astype(np.intp)
-    rows = np.arange(len(digest))
-    owner = np.empty(slots, dtype=np.intp)
-    owner[slot] = rows  # one writer per slot wins: the others share it with the winner
-    crowded_slot = np.zeros(slots, dtype=bool)
-    crowded_slot[slot[owner[slot] != rows]] = True
-    shared = np.sort(digest[crowded_slot[slot]])
-    return not (shared[1:] == shared[:-1]).any()
-
-
-def winding_is_consistent(vertices: np.ndarray, faces: np.ndarray) -> bool:
-    """Whether no two faces (F, 3) run an edge the same way, vertices (V, 3) at one
-    position counting as one (as for the normals): on a consistently wound surface the two
-    faces of an edge run it in opposite directions. False also where more than two faces
-    share an edge (some two of them then run it alike). One in-place sort of the directed
-    edges' exact keys: 0.3 s for igea_1m's 10^6 faces in a fresh process (a hash table,
-    ``distinct_hashes``, is as fast warm but pays up to twice that in page faults)."""
-    labels, count = coincident_vertices(vertices)
-    welded = np.take(labels, faces) if count < len(labels) else faces
-    keys = (welded.ravel().astype(np.uint64) * np.uint64(count)
-            + np.roll(welded, -1, axis=1).ravel().astype(np.uint64))
-    keys.sort()
-    return not (keys[1:] == keys[:-1]).any()
 
 
 def welded_crease_normals(positions: np.ndarray, faces: np.ndarray, geometric: np.ndarray,

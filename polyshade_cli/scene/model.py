@@ -3,7 +3,8 @@
 Everything a render needs and nothing more: no scene graph, no plug-ins. Colours are linear
 RGB: surface colours in [0, 1], light and ambient intensities >= 0 (they may exceed 1). All
 positions and directions are in world space. The shading methods are the names registered in
-``shading.METHODS``; the settings' ranges and defaults are declared in ``scene.schema``.
+``shading.METHODS``; the settings' ranges and defaults are declared in ``scene.schema`` (the
+numeric limits in ``limits``).
 """
 
 from __future__ import annotations
@@ -21,18 +22,7 @@ SPECULAR_MODELS = ("blinn", "phong")
 UP_AXES = ("+X", "-X", "+Y", "-Y", "+Z", "-Z")
 LIGHT_TYPES = ("directional", "point")
 FAST_PHONG_EVALUATIONS = ("direct", "forward-difference")
-MAX_RESOLUTION = 16384  # largest accepted image width or height, in pixels
-# Bounds that keep every intermediate finite in float32 (|x| < 3e38):
-MAX_COORDINATE = 1e9  # positions, directions, translations
-MAX_THREADS = 256
 DATA_CHANNELS = ("depth", "normal", "position", "id", "method")  # --aov: an EXR's channels
-MAX_SAMPLES = 16  # --samples: 256 samples a pixel at most
-MAX_INTENSITY = 1e6  # light and ambient colours, ka, kd, ks, attenuation coefficients
-MAX_EXPONENT = 1e6  # specular exponent ns (beyond it x^ns is 0 or 1 in float32 anyway)
-SCALE_RANGE = (1e-6, 1e6)  # |scale| of an object
-VIEW_ANGLE_RANGE = (0.1, 179.0)  # degrees; narrower fields of view run out of depth precision
-ZOOM_RANGE = (1e-3, 1e3)  # of the camera's zoom factor
-MAX_TURNTABLE = 3600  # views of a turntable (a tenth of a degree apart)
 VIEW_NAME = r"[A-Za-z0-9_][A-Za-z0-9_.-]{0,63}"  # a view's name: part of a file name
 
 

@@ -23,10 +23,10 @@ from typing import Any, NoReturn
 from polyshade_cli.conventions import unit_vector
 from polyshade_cli.errors import InputError
 from polyshade_cli.files import FileKind, file_status
+from polyshade_cli.limits import SCALE_RANGE
 from polyshade_cli.scene import schema
 from polyshade_cli.scene.model import (
     LIGHT_TYPES,
-    SCALE_RANGE,
     VIEW_NAME,
     CameraSettings,
     Light,

@@ -29,10 +29,8 @@ from dataclasses import dataclass, replace
 from typing import Any, NamedTuple
 
 from polyshade_cli.errors import InputError
-from polyshade_cli.scene.model import (
-    DATA_CHANNELS,
-    DEFAULT_AMBIENT,
-    FAST_PHONG_EVALUATIONS,
+from polyshade_cli.limits import (
+    JPEG_QUALITY,
     MAX_COORDINATE,
     MAX_EXPONENT,
     MAX_INTENSITY,
@@ -40,10 +38,16 @@ from polyshade_cli.scene.model import (
     MAX_SAMPLES,
     MAX_THREADS,
     MAX_TURNTABLE,
-    SPECULAR_MODELS,
-    UP_AXES,
+    PNG_COMPRESSION,
     VIEW_ANGLE_RANGE,
     ZOOM_RANGE,
+)
+from polyshade_cli.scene.model import (
+    DATA_CHANNELS,
+    DEFAULT_AMBIENT,
+    FAST_PHONG_EVALUATIONS,
+    SPECULAR_MODELS,
+    UP_AXES,
     CameraSettings,
     Material,
     RenderSettings,
@@ -217,15 +221,6 @@ class Setting:
     multiple: bool = False
     implies: tuple[tuple[str, Any], ...] = ()
     shown_default: str | None = None
-
-
-PNG_COMPRESSION = 6
-"""The default zlib level of PNG outputs (``--png-compression``), chosen by measurement:
-benchmarks/bench.py's section on PNG compression gives each level's time and size."""
-
-
-JPEG_QUALITY = 90
-"""The default quality of JPEG outputs (``--quality``)."""
 
 
 MAX_SAMPLES_DEFAULT = 8192 * 8192 * 4

@@ -21,7 +21,7 @@ import numpy as np
 
 from polyshade_cli import shapes
 from polyshade_cli.io.meshdata import MeshData
-from polyshade_cli.pipeline.render import render_scene, scene_lighting
+from polyshade_cli.library.compose import render_scene, scene_lighting
 from polyshade_cli.scene.model import (
     CameraSettings,
     Light,

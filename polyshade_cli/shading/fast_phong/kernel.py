@@ -17,6 +17,7 @@ import numpy as np
 
 from polyshade_cli.conventions import dot3, unit_columns
 from polyshade_cli.pipeline.camera import Camera
+from polyshade_cli.pipeline.interpolate import interpolate_over_faces
 from polyshade_cli.pipeline.prepare import PreparedMesh
 from polyshade_cli.pipeline.raster.fragments import Fragments, present
 from polyshade_cli.pipeline.raster.setup import SUBPIXEL
@@ -25,7 +26,6 @@ from polyshade_cli.scene.schema import setting_name
 from polyshade_cli.shading.basic import (
     diffuse_colors,
     face_sides,
-    interpolate_over_faces,
     shade_phong,
 )
 from polyshade_cli.shading.fast_phong import taylor

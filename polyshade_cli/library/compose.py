@@ -1,7 +1,9 @@
-"""The renderer: composes the pipeline stages for a whole scene.
+"""The renderer's core: composes the pipeline stages and the shading methods for a whole
+scene.
 
-load -> prepare -> camera and projection -> clip -> rasterize -> shade -> composite, each
-object shaded by its registered method (``shading.METHODS``).
+load -> prepare -> camera and projection -> clip -> rasterize -> interpolate and shade ->
+composite, each object shaded by its registered method (``shading.METHODS``). It sits in the
+library, above ``shading/``, so that every module of ``pipeline/`` stays below the methods.
 """
 
 from __future__ import annotations
