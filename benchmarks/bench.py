@@ -431,7 +431,7 @@ def png_section(tmp: Path, repeats: int) -> str:
     after the Up filter polyshade uses, and at level 6 after libpng's default filter choice
     (each of the five filters tried per row)."""
     from polyshade_cli.io.image import png_pixels
-    from polyshade_cli.scene.reader import load_scene
+    from polyshade_cli.scene.sections import load_scene
 
     scenes = [("still-life.toml 640x480", load_scene(ROOT / "scenes" / "still-life.toml",
                                                      METHODS))]
@@ -929,7 +929,7 @@ def auto_scenes(tmp: Path) -> list[tuple[str, Scene]]:
     """The scenes of the auto section at 1024 x 1024: bunny.ply and fandisk.obj (with
     ../shared), the 80k icosphere, and the still-life scene with every object's shading
     left to ``--shading``."""
-    from polyshade_cli.cli.commands import read_input  # not at the top: the A/B section
+    from polyshade_cli.cli.plan import read_input  # not at the top: the A/B section
     # runs this file against older trees (``--one``), which must import what it imports
     meshes = [icosphere_file(tmp, 6)]
     meshes += [(name, SHARED / name) for name in ("bunny.ply", "fandisk.obj")
@@ -1251,7 +1251,7 @@ descendants' too: a local cluster's scheduler and workers), then its stdout."""
 
 VIEWS_PER_TASK_RUN = ("import sys; from polyshade_cli.cli import distributed; "
                       "distributed.VIEWS_PER_TASK = int(sys.argv[1]); "
-                      "from polyshade_cli.cli.commands import main; main(sys.argv[2:])")
+                      "from polyshade_cli.cli import main; main(sys.argv[2:])")
 """``polyshade ARGS...`` with tasks of ``argv[1]`` views."""
 
 

@@ -17,11 +17,11 @@ from polyshade_cli.errors import (
 
 
 def main() -> None:
-    """Run the command line (``cli.commands.main``) with the signals handled from here on."""
+    """Run the command line (``cli.entry.main``) with the signals handled from here on."""
     try:  # the handlers inside: a signal just after they are in place is one of theirs
         try:
             handle_signals()
-            from polyshade_cli.cli.commands import main as run
+            from polyshade_cli.cli.entry import main as run
         finally:
             raise_received()  # in place of an error an import made of the signal
         run()  # which handles the signals itself once it runs

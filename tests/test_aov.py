@@ -18,7 +18,7 @@ from polyshade_cli.library.compose import (
     prepare_objects,
     rasterize_view,
 )
-from polyshade_cli.scene.reader import load_scene
+from polyshade_cli.scene.sections import load_scene
 from polyshade_cli.shading import METHODS
 
 

@@ -330,7 +330,7 @@ def test_auto_with_several_objects_and_materials_stays_within_tolerance(tmp_path
     Phong, as it is, and with the sphere partly Gouraud's where the split is made to
     pay."""
     scene_file = Path(__file__).resolve().parents[1] / "scenes" / "still-life.toml"
-    from polyshade_cli.cli.commands import read_input
+    from polyshade_cli.cli.plan import read_input
 
     scene = read_input(scene_file)
     scene = replace(scene, render=replace(scene.render, samples=2),

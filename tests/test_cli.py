@@ -319,7 +319,7 @@ def test_drop_invalid_renders_the_valid_faces_with_a_warning(tmp_path):
 
 
 def test_memory_estimate_refuses_what_cannot_fit(tmp_path, sphere):
-    from polyshade_cli.cli.commands import check_memory
+    from polyshade_cli.cli.guards import check_memory
     from polyshade_cli.errors import InputError
     from polyshade_cli.io.mesh import load_mesh
     from polyshade_cli.scene.model import RenderSettings, Scene, SceneObject

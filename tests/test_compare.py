@@ -334,10 +334,10 @@ def test_compare_is_refused_before_reading_when_it_would_not_fit(tmp_path, monke
     """With 10 MB left beyond a band's needs, two 2000x2000 images compare in bands (their
     rows fail to read: the header only is whole), while a heat map (12 MB) and two
     interlaced PNGs' whole-image buffers (12 MB each) are refused from the headers."""
-    import polyshade_cli.cli.commands as commands
+    import polyshade_cli.cli.compare as compare
     from polyshade_cli.cli.compare import BAND_BYTES
 
-    monkeypatch.setattr(commands, "memory_available", lambda: BAND_BYTES + 10**7)
+    monkeypatch.setattr(compare, "memory_available", lambda: BAND_BYTES + 10**7)
     a = png_header(tmp_path / "a.png", 2000, 2000, interlaced)
     b = png_header(tmp_path / "b.png", 2000, 2000, interlaced)
     out = tmp_path / "heat.png"

@@ -21,9 +21,9 @@ from conftest import SHARED_MESHES, write_obj
 
 from polyshade_cli import shapes
 from polyshade_cli.cli import distributed
-from polyshade_cli.cli.commands import METHODS, plan_job
+from polyshade_cli.cli.batch import METHODS, plan_job
 from polyshade_cli.cli.guards import Limits
-from polyshade_cli.cli.manifest import read_manifest
+from polyshade_cli.scene.manifest import read_manifest
 
 pytestmark = pytest.mark.slow
 

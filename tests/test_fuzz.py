@@ -42,7 +42,7 @@ from inprocess import CliTimeout, run_cli
 from polyshade_cli.errors import InputError
 from polyshade_cli.io.mesh import SUPPORTED_MESH_SUFFIXES, load_mesh
 from polyshade_cli.io.meshdata import MeshData
-from polyshade_cli.scene import reader
+from polyshade_cli.scene import sections
 from polyshade_cli.scene.model import Scene
 from polyshade_cli.shading import METHODS
 
@@ -513,7 +513,7 @@ def run_case(name: str, data: bytes, extras: dict[str, bytes], drop_invalid: boo
     with tempfile.TemporaryDirectory() as folder:
         path = write_case(Path(folder), name, data, extras)
         if path.suffix.lower() == ".toml":
-            outcome = check_load(path, partial(reader.load_scene, methods=METHODS), check_scene)
+            outcome = check_load(path, partial(sections.load_scene, methods=METHODS), check_scene)
         else:
             outcome = check_load(path, partial(load_mesh, drop_invalid=drop_invalid),
                                  check_mesh)
@@ -534,7 +534,7 @@ def test_every_seed_loads(seed: str) -> None:
     with tempfile.TemporaryDirectory() as folder:
         path = write_case(Path(folder), name, data, extras)
         if name.endswith(".toml"):
-            scene = reader.load_scene(path, METHODS)
+            scene = sections.load_scene(path, METHODS)
             assert len(scene.objects) == 2 and len(scene.lights) == 2
         else:
             assert len(load_mesh(path).faces) >= 2

@@ -118,6 +118,8 @@ def test_a_second_run_renders_nothing_and_a_touched_mesh_only_its_images(folder)
      "unknown key [defaults] input"),
     ('[[job]]\ninput = "ball.obj"\n', "job[1].output: missing"),
     ('[defaults]\nresolution = [8, 8]\n', "no [[job]]"),
+    ('[job]\ninput = "ball.obj"\noutput = "o/a.png"\n',
+     "[job]: a job is an array table, written [[job]] (one for each job), not [job]"),
 ])
 def test_manifest_errors_are_refused_before_anything_renders(folder, text, message):
     """Exit 2, one line naming the manifest, the job and the key; nothing written."""

@@ -116,7 +116,7 @@ def test_the_scene_and_the_command_line_override_the_file(two_materials, tmp_pat
                                               (0.9, 0.5, 0.1)), atol=2e-6)
     scene_file = tmp_path / "s.toml"
     scene_file.write_text(f'[[object]]\nmesh = "{two_materials}"\nmaterial = {{ ns = 5 }}\n')
-    from polyshade_cli.scene.reader import load_scene
+    from polyshade_cli.scene.sections import load_scene
     from polyshade_cli.shading import METHODS
 
     assert load_scene(scene_file, METHODS).objects[0].material_given == {"ns"}

@@ -242,9 +242,9 @@ def test_saves_of_two_runs_merge_and_lose_nothing(folder):
 
 def plans_of(manifest: Path) -> list:
     """The jobs' plans of ``manifest``, as ``batch`` makes them."""
-    from polyshade_cli.cli.commands import METHODS, plan_job
+    from polyshade_cli.cli.batch import METHODS, plan_job
     from polyshade_cli.cli.guards import Limits
-    from polyshade_cli.cli.manifest import read_manifest
+    from polyshade_cli.scene.manifest import read_manifest
 
     limits = Limits(10**9, 10**12, 10**12)
     root = Path(os.path.realpath(manifest.parent))

@@ -210,7 +210,7 @@ def test_command_line_samples_equal_the_renderer(tmp_path, scene_meshes, suffix)
     from inprocess import run_cli
 
     from polyshade_cli.io.image import read_levels
-    from polyshade_cli.scene.reader import load_scene
+    from polyshade_cli.scene.sections import load_scene
     from polyshade_cli.shading import METHODS
 
     scene_file = tmp_path / "s.toml"

@@ -1,4 +1,5 @@
-"""Tests of polyshade_cli.scene.reader: TOML scene files into validated scenes."""
+"""Tests of polyshade_cli.scene.sections, fields and tomlfile: TOML scene files into
+validated scenes."""
 
 from __future__ import annotations
 
@@ -16,7 +17,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from polyshade_cli.errors import InputError
-from polyshade_cli.scene import reader
+from polyshade_cli.scene import sections, tomlfile
 from polyshade_cli.scene.model import (
     DEFAULT_AMBIENT,
     CameraSettings,
@@ -30,8 +31,8 @@ from polyshade_cli.shading import METHODS
 
 
 def load_scene(path: Path) -> Scene:
-    """``reader.load_scene`` with the registered shading methods."""
-    return reader.load_scene(path, METHODS)
+    """``sections.load_scene`` with the registered shading methods."""
+    return sections.load_scene(path, METHODS)
 
 # --- helpers -----------------------------------------------------------------------------------
 
@@ -413,6 +414,8 @@ BROKEN_SCENES = [
     ("", "[[object]]"),
     ("[render]\n", "[[object]]"),
     ("object = []\n", "[[object]]"),
+    ('[[job]]\ninput = "m.ply"\noutput = "m.png"\n',
+     "a batch manifest ([defaults], [[job]]), not a scene file: render it with polyshade batch"),
     ('[object]\nmesh = "m.ply"\n', "object: expected an array of tables"),
     ("[[object]]\nscale = 2\n", "object[1].mesh"),
     ('[[object]]\nmesh = "missing.ply"\n', "object[1].mesh: mesh file not found"),
@@ -706,7 +709,7 @@ def test_nesting_deeper_than_32_levels_is_refused(scene_folder: Path, text: str)
 ])
 def test_toml_depth_counts_tables_and_arrays(text: str, depth: int) -> None:
     assert tomllib.loads(text) is not None  # each is valid TOML
-    assert reader.toml_depth(text, 32) == depth
+    assert tomlfile.toml_depth(text, 32) == depth
 
 
 def test_32_levels_are_not_refused(scene_folder: Path) -> None:
@@ -734,8 +737,8 @@ def test_the_bundled_scenes_and_the_documented_example_are_within_the_limits() -
                         re.S)
     assert len(texts) >= 5
     for text in texts:
-        assert reader.toml_depth(text, reader.MAX_SCENE_DEPTH) <= 5
-        assert len(text.encode()) < reader.MAX_SCENE_BYTES // 100
+        assert tomlfile.toml_depth(text, tomlfile.MAX_SCENE_DEPTH) <= 5
+        assert len(text.encode()) < tomlfile.MAX_SCENE_BYTES // 100
 
 
 @pytest.mark.parametrize(("written", "stored"),

@@ -16,10 +16,10 @@ from conftest import write_obj
 
 from polyshade_cli import shapes
 from polyshade_cli.cli import main
-from polyshade_cli.cli.commands import render as render_command
+from polyshade_cli.cli.render import render as render_command
 from polyshade_cli.errors import InputError
 from polyshade_cli.io.image import srgb8
-from polyshade_cli.scene import reader, schema
+from polyshade_cli.scene import schema, sections
 from polyshade_cli.scene.model import (
     CameraSettings,
     Material,
@@ -98,7 +98,7 @@ def test_every_scene_file_key_of_the_schema_is_read(tmp_path):
             obj += f"material = {{ {key} = {value} }}\n" if section == "material" else ""
             path = tmp_path / f"{section}-{key}.toml"
             path.write_text(table + obj)
-            scene = reader.load_scene(path, METHODS)
+            scene = sections.load_scene(path, METHODS)
             where = {"render": scene.render, "camera": scene.camera,
                      "material": scene.objects[0].material}[section]
             field = setting.field if setting.field != "resolution" else "width"
@@ -107,7 +107,7 @@ def test_every_scene_file_key_of_the_schema_is_read(tmp_path):
             assert getattr(where, field) == expected, key
             path.write_text(table.replace(value, '"bad value"') + obj.replace(value, '"bad"'))
             with pytest.raises(InputError, match=key):
-                reader.load_scene(path, METHODS)
+                sections.load_scene(path, METHODS)
 
 
 def test_overrides_come_from_the_schema():

@@ -7,6 +7,7 @@ compared in bands of rows: only the heat map grows with their size."""
 
 from __future__ import annotations
 
+import json
 import math
 import os
 from dataclasses import dataclass
@@ -15,9 +16,10 @@ from pathlib import Path
 import click
 import numpy as np
 
-from polyshade_cli.cli.guards import check_fits
+from polyshade_cli.cli.guards import check_fits, memory_available
+from polyshade_cli.cli.params import FloatRange
 from polyshade_cli.errors import InputError
-from polyshade_cli.io.image import LevelsImage, check_output_path, open_levels
+from polyshade_cli.io.image import LevelsImage, check_output_path, open_levels, write_image
 
 BAND_PIXELS = 1 << 18
 """Pixels compared at a time, in bands of whole rows: the float64 temporaries of a band
@@ -181,3 +183,33 @@ def finite_threshold(ctx: click.Context, param: click.Parameter, value: float) -
     if not math.isfinite(value):
         raise click.BadParameter(f"expected a finite number >= 0, got {value}", ctx, param)
     return abs(value)
+
+
+@click.command(short_help="Compare two images: the largest and RMS difference in levels.")
+@click.argument("first", metavar="A", type=click.Path(path_type=Path, dir_okay=True))
+@click.argument("second", metavar="B", type=click.Path(path_type=Path, dir_okay=True))
+@click.option("--threshold", type=FloatRange(min=0.0), callback=finite_threshold, default=1.0,
+              show_default=True, metavar="LEVELS",
+              help="Exit 1 when some channel of some pixel differs by more than this many "
+                   "8-bit levels (a finite number >= 0).")
+@click.option("-o", "--output", "heat", type=click.Path(path_type=Path, dir_okay=True),
+              help="Write a heat map of the difference (.png, not A or B): red up to the "
+                   "threshold, yellow beyond.")
+@click.option("--json", "as_json", is_flag=True, help="Print a JSON report on stdout.")
+def compare(first: Path, second: Path, threshold: float, heat: Path | None,
+            as_json: bool) -> int:
+    """Compare images A and B of one size (PNG, TIFF or JPEG, or two EXRs): the largest and
+    the RMS difference of their colour channels in 8-bit levels (stored sRGB levels, an
+    EXR's linear values times 255) and how many pixels differ by more than the threshold.
+    Exit 0 when none does, 1 when some do, 2 on an error."""
+    if heat is not None:
+        check_heat_map(heat, (first, second))
+    difference = compare_images(first, second, threshold, heat is not None,
+                                memory_available())
+    if heat is not None:
+        write_image(heat, difference.heat, None, None)
+    if as_json:
+        click.echo(json.dumps(difference.report()))
+    else:
+        click.echo(difference.line())
+    return 1 if difference.max_levels > threshold else 0

@@ -26,16 +26,16 @@ from itertools import groupby
 from pathlib import Path
 from typing import Any
 
-from polyshade_cli.cli.batch import WrittenImage, render_planned
-from polyshade_cli.cli.guards import load_new_meshes
-from polyshade_cli.cli.manifest import Job, check_read_inside
+from polyshade_cli.cli.guards import check_read_inside, load_new_meshes
 from polyshade_cli.cli.plan import PlannedImage
+from polyshade_cli.cli.rendering import WrittenImage, render_planned
 from polyshade_cli.cli.reports import image_report
 from polyshade_cli.errors import InputError, Interrupted, Terminated, signals_held
 from polyshade_cli.files import FILE_PROBLEMS, FileKind, file_status
 from polyshade_cli.io.image import ImageEncoding
 from polyshade_cli.io.meshdata import MeshData
 from polyshade_cli.library import Renderer, check_camera
+from polyshade_cli.scene.manifest import Job
 from polyshade_cli.scene.model import Scene
 
 CACHED_INPUTS = 4

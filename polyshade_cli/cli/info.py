@@ -1,6 +1,7 @@
-"""``polyshade info MESH...``: what a mesh file holds and whether it is well formed.
+"""``polyshade info INPUT...``: what a mesh file holds (or each mesh of a scene file) and
+whether it is well formed.
 
-Counts from the triangles as ``render`` reads them (``io.mesh.load_mesh``): vertices,
+Counts from the triangles as ``render`` reads them (``library.load_meshes``): vertices,
 triangles (and the file's polygons they were triangulated from), bounds, stored normals and
 colours, the file's materials (with the terms they set: MTL Ka, Ks, Ns), degenerate
 triangles, and the edges: boundary edges (one triangle), non-manifold ones (more than two)
@@ -12,15 +13,24 @@ per face corner is closed)."""
 
 from __future__ import annotations
 
+import json
+from dataclasses import replace
+from pathlib import Path
+
+import click
 import numpy as np
 
+from polyshade_cli.cli.plan import read_input
+from polyshade_cli.cli.reports import one_line
 from polyshade_cli.io.meshdata import MeshData
 from polyshade_cli.library import (
     coincident_vertices,
     connected_components,
     edge_counts,
     face_normals,
+    load_meshes,
 )
+from polyshade_cli.scene import schema
 
 
 def mesh_report(mesh: MeshData) -> dict:
@@ -59,7 +69,8 @@ def report_lines(report: dict) -> list[str]:
     lo, hi = report["bounds"]
     stored = [name for name in ("normals", "colors") if report[name]]
     return [
-        f"{report['file']}",
+        (f"{report['scene']}: object[{report['object']}]: {report['file']}"
+         if "scene" in report else f"{report['file']}"),
         f"  {report['triangles']:,} triangles"
         + (f" (from {report['polygons']:,} polygons)"
            if report["polygons"] != report["triangles"] else "")
@@ -76,3 +87,38 @@ def report_lines(report: dict) -> list[str]:
         f"{report['degenerate_triangles']:,} degenerate triangles",
         *(f"  warning: {w}" for w in report["warnings"]),
     ]
+
+
+@click.command(short_help="Describe meshes: counts, bounds, and whether they are well formed.")
+@click.argument("inputs", metavar="INPUT...", nargs=-1, required=True,
+                type=click.Path(path_type=Path, dir_okay=True))
+@click.option("--json", "as_json", is_flag=True,
+              help="Print a JSON report on stdout (a list of them for several meshes).")
+@click.option("--drop-invalid", is_flag=True, help=schema.BY_NAME["drop_invalid"].help)
+def info(inputs: tuple[Path, ...], as_json: bool, drop_invalid: bool) -> None:
+    """Describe each INPUT (a mesh: .obj, .ply, .stl, .off; or a scene: .toml, each of its
+    objects' meshes) as render reads it: vertices, triangles and polygons, bounds, stored
+    normals and colours, materials, degenerate triangles, boundary, non-manifold and
+    inconsistently wound edges, connected components."""
+    reports = [report for path in inputs for report in input_reports(path, drop_invalid)]
+    if as_json:
+        click.echo(json.dumps(reports[0] if len(reports) == 1 else reports))
+        return
+    for report in reports:
+        for line in report_lines(report):
+            click.echo(one_line(line))
+
+
+def input_reports(path: Path, drop_invalid: bool) -> list[dict]:
+    """The reports of one input: a mesh's, or those of a scene file's objects (each naming
+    the scene and the object, K from 1), each mesh loaded once as render loads it (with
+    the scene's ``drop_invalid`` unless ``drop_invalid`` is given)."""
+    scene = read_input(path)
+    if drop_invalid:
+        scene = replace(scene, render=replace(scene.render, drop_invalid=True))
+    meshes = load_meshes(scene)
+    by_mesh = {mesh: mesh_report(data) for mesh, data in meshes.items()}
+    if scene.source is None:
+        return list(by_mesh.values())
+    return [{"scene": str(path), "object": k, **by_mesh[obj.mesh]}
+            for k, obj in enumerate(scene.objects, 1)]

@@ -17,8 +17,10 @@ from pathlib import Path
 from typing import Any
 
 from polyshade_cli.errors import InputError
-from polyshade_cli.scene.model import Scene
+from polyshade_cli.library import METHODS
+from polyshade_cli.scene.model import Scene, SceneObject
 from polyshade_cli.scene.schema import apply_overrides
+from polyshade_cli.scene.sections import load_scene
 
 TEMPLATE_FIELDS = ("model", "shading", "view", "width", "height")
 """The fields of an output template: the input's file name without its extension, the
@@ -252,3 +254,21 @@ def check_distinct_outputs(plan: Sequence[PlannedImage], template: OutputTemplat
         hint = (f"their {{{field}}} is the same" if field in template.fields
                 else f"put {{{field}}} in the output name")
         raise InputError(f"{template.text}: {what} would both write {path} ({hint})")
+
+
+def distinct_settings(plan: list[PlannedImage]) -> list[Scene]:
+    """The first image's scene of each set of images that share their render settings and
+    objects (``plan_images`` shares them across views), in plan order: what the checks that
+    ignore the camera need to see. (The plan keeps the scenes alive, so their ids are
+    theirs.)"""
+    first: dict[tuple[int, int], Scene] = {}
+    for image in plan:
+        first.setdefault((id(image.scene.render), id(image.scene.objects)), image.scene)
+    return list(first.values())
+
+
+def read_input(path: Path) -> Scene:
+    """A scene file, or a bare mesh as a one-object scene."""
+    if path.suffix.lower() == ".toml":
+        return load_scene(path, METHODS)
+    return Scene(objects=(SceneObject(mesh=path),))

@@ -6,7 +6,7 @@ import re
 from collections.abc import Sequence
 from pathlib import Path
 
-from polyshade_cli.cli.batch import WrittenImage
+from polyshade_cli.cli.rendering import WrittenImage
 from polyshade_cli.io.meshdata import MeshData
 from polyshade_cli.library import METHODS
 
@@ -35,6 +35,11 @@ WARNING_KINDS = (
 """The kinds of warnings whose text varies with more than their subject and numbers (the
 libraries, materials, options they name), by name: the loaders' (``io.obj``) and
 ``guards``'."""
+
+
+def plural(count: int, noun: str) -> str:
+    """``1 image``, ``2 images``: the count with its noun (an ``s`` added but for 1)."""
+    return f"{count:,} {noun}{'s' * (count != 1)}"
 
 
 def warning_kind(warning: str) -> str:
@@ -122,3 +127,12 @@ def run_report(records: list[dict], wall_s: float) -> dict:
         "warnings": list(dict.fromkeys(w for r in records for w in r["warnings"])),
         "renders": records,
     }
+
+
+def wrote_line(record: dict, show_view: bool, output: str | None = None) -> str:
+    """The line on stderr for one image written (naming its view if ``show_view``; its
+    output as ``output`` spells it, by default as the record does)."""
+    view = f", view {record['view']}" if show_view else ""
+    return (f"wrote {output or record['output']} ({record['width']}x{record['height']}, "
+            f"{record['shading']}{view}, {record['triangles']['input']} triangles, "
+            f"{record['timings_s']['total']:.2f} s)")

@@ -67,7 +67,7 @@ class MeshData:
     libraries : tuple of Path
         The material libraries of ``sources``: the files besides ``path`` whose contents
         the reading used (a texture file is only found to exist; it is never read), which
-        a batch keeps inside its root (``manifest.check_read_inside``).
+        a batch keeps inside its root (``cli.guards.check_read_inside``).
     """
 
     path: Path | str

@@ -26,8 +26,8 @@ from polyshade_cli.io.polygons import polygon_of_triangles, triangulate_polygons
 from polyshade_cli.library.keywords import in_keywords
 from polyshade_cli.pipeline.transform import transform_mesh
 from polyshade_cli.scene.model import Scene, SceneObject
-from polyshade_cli.scene.reader import load_scene
 from polyshade_cli.scene.schema import setting_name
+from polyshade_cli.scene.sections import load_scene
 from polyshade_cli.shading import METHODS
 
 MeshKey = Path | MeshData

@@ -7,7 +7,7 @@ help text, and the settings it conflicts with. From this one table
 - ``scene.values`` reads each kind's values as the command line spells them (``parse_text``),
 - ``cli.params`` makes the ``polyshade render`` options (click parameter types wrapping
   ``values``, and ranges),
-- ``scene.reader`` reads and validates the scene file's ``[render]``, ``[camera]``,
+- ``scene.sections`` reads and validates the scene file's ``[render]``, ``[camera]``,
   ``[ambient]`` and ``material`` tables,
 - ``apply_overrides`` applies the options given on the command line to a scene,
 - ``check_combinations`` refuses settings that contradict each other.
@@ -153,7 +153,7 @@ class Flag(NamedTuple):
 
 class LightSpec(NamedTuple):
     """``TYPE:X,Y,Z[:R,G,B]`` lights on the command line (``[[light]]`` tables in a scene
-    file, read by ``scene.reader``)."""
+    file, read by ``scene.sections``)."""
 
 
 class MaterialTerms(NamedTuple):

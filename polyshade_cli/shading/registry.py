@@ -157,7 +157,7 @@ def ignored_method_options(given: Mapping[str, Any], scenes: list[Scene],
     ``tolerance`` there. Raises ``InputError`` for the options of ``REFUSED_UNLESS_USED``:
     ``--tolerance`` with flat, Gouraud or Phong alone. ``spell`` names a setting as the
     user gave it (a flag; a manifest's key); ``checked_elsewhere`` names settings given
-    that are not checked here (a manifest's ``[defaults]``: ``commands.unused_defaults``)."""
+    that are not checked here (a manifest's ``[defaults]``: ``cli.batch.unused_defaults``)."""
     warnings = []
     used = {obj.shading or scene.render.shading for scene in scenes for obj in scene.objects}
     owners = [key for key, m in methods.items() if "tolerance" in m.options]

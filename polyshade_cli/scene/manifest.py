@@ -5,8 +5,9 @@ level, the ``[camera]`` keys in a ``camera`` table, ``light`` (an array of table
 ``ambient`` (a table) as in a scene file, and the batch keys ``shading`` (a method or a
 list), ``turntable`` and ``view`` (a name or a list); a job adds ``input`` (a mesh or scene
 file, a list, or glob patterns) and ``output`` (a template, as ``render -o`` takes). The
-values are read by the scene file's readers, so names, types, ranges and messages are the
-scene file's; a job's settings are then what the command line would give (``given``).
+values are read by the scene file's readers (``fields``, ``sections``), so names, types,
+ranges and messages are the scene file's; a job's settings are then what the command line
+would give (``given``).
 
 A manifest is data that may come from someone else: its inputs and outputs resolve inside
 its folder (or a root given on the command line), and an absolute path, a ``..`` or a
@@ -18,29 +19,28 @@ from __future__ import annotations
 import glob
 import os
 import re
-from collections.abc import Collection, Mapping
+from collections.abc import Collection
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 from polyshade_cli.errors import InputError
 from polyshade_cli.scene import schema
-from polyshade_cli.scene.model import VIEW_NAME
-from polyshade_cli.scene.reader import (
+from polyshade_cli.scene.fields import (
     Invalid,
     Reader,
     child_label,
-    parse_toml,
-    read_ambient,
     read_choice,
     read_fields,
-    read_light,
     read_string,
     read_table,
     reader_of,
     reject_unknown,
     section_fields,
 )
+from polyshade_cli.scene.model import VIEW_NAME
+from polyshade_cli.scene.sections import read_ambient, read_light
+from polyshade_cli.scene.tomlfile import parse_toml
 
 BATCH_KEYS = ("shading", "turntable", "view", "camera", "light", "ambient")
 """The keys of ``[defaults]`` and ``[[job]]`` besides the ``[render]`` keys."""
@@ -96,6 +96,9 @@ def read_manifest(path: Path, methods: Collection[str], root: Path | None = None
         reject_unknown(data, "", ("defaults", "job"))
         defaults = read_settings(data.get("defaults", {}), "[defaults]", methods, ())
         jobs = data.get("job")
+        if isinstance(jobs, dict):  # [job] where [[job]] was meant
+            raise Invalid("[job]: a job is an array table, written [[job]] (one for each "
+                          "job), not [job]")
         if not isinstance(jobs, list) or not jobs:
             raise Invalid("no [[job]]: a manifest needs at least one [[job]] with an input "
                           "and an output")
@@ -243,19 +246,6 @@ def resolve_inputs(pattern: str, label: str, folder: Path, root: Path,
             raise Invalid(f"{label}: {path!r} leads outside {str(root)!r} (a symlink?; "
                           "--allow-outside allows it)")
     return found
-
-
-def check_read_inside(meshes: Mapping[Path, Any], root: Path | None) -> None:
-    """Refuse meshes (loaded, by path) that read a file outside ``root`` (an OBJ's MTL
-    library: ``MeshData.libraries``; the texture files an MTL names are never read), unless
-    ``root`` is None (outside paths allowed): an ``InputError``."""
-    if root is None:
-        return
-    for path, mesh in meshes.items():
-        for source in mesh.libraries:
-            if not Path(os.path.realpath(source)).is_relative_to(root):
-                raise InputError(f"{path}: it reads {str(source)!r}, outside {str(root)!r} "
-                                 "(--allow-outside allows it)")
 
 
 def check_inside(text: str, label: str, folder: Path, root: Path, allow_outside: bool) -> None:
