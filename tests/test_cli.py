@@ -638,3 +638,20 @@ def test_shell_completion_offers_commands_options_and_choices(words, cword, expe
     proc = subprocess.run([sys.executable, "-m", "polyshade_cli"], env=env,
                           capture_output=True, text=True, timeout=60)
     assert proc.returncode == 0 and proc.stdout.splitlines() == [expected]
+
+
+def test_study_writes_into_the_checkouts_docs_or_asks_for_a_folder(tmp_path, monkeypatch):
+    """``polyshade study`` defaults to the docs/study of the checkout it runs from, whatever
+    the working folder; run from no checkout (an installed package) it needs -o."""
+    import polyshade_cli.cli.study as study
+
+    root = Path(__file__).resolve().parents[1]
+    assert study.checkout_study_folder(Path(study.__file__)) == root / "docs" / "study"
+    installed = tmp_path / "site-packages" / "polyshade_cli" / "cli" / "study.py"
+    assert study.checkout_study_folder(installed) is None
+    monkeypatch.setattr(study, "checkout_study_folder", lambda module: None)
+    proc = run_cli("study", "--quick", cwd=tmp_path)
+    assert proc.returncode == 2 and proc.stderr.splitlines() == [
+        "polyshade: error: -o/--output: required, polyshade runs from no source checkout "
+        "(whose docs/study is the default) (try 'polyshade study --help')"]
+    assert not (tmp_path / "docs").exists()

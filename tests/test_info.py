@@ -154,3 +154,25 @@ def test_info_takes_drop_invalid_as_its_error_suggests(tmp_path):
     report = json.loads(run_cli("info", str(path), "--drop-invalid", "--json").stdout)
     assert report["triangles"] == 1 and len(report["warnings"]) == 1
     assert "dropped 1 face using 1 vertex" in report["warnings"][0]
+
+
+def test_info_describes_each_object_of_a_scene_file_as_render_loads_it(tmp_path):
+    """A scene file: a report for each object (naming the scene and the object), a mesh two
+    objects share loaded once and reported for both; the scene's ``drop_invalid`` applies
+    as it does to render."""
+    path = tmp_path / "nan.obj"
+    path.write_text("v 0 0 0\nv 1 0 0\nv 0 1 0\nv nan 0 1\nf 1 2 3\nf 1 2 4\n")
+    v, f, _ = shapes.icosphere(0)
+    write_obj(tmp_path / "ball.obj", v, f)
+    scene = tmp_path / "s.toml"
+    scene.write_text('[render]\ndrop_invalid = true\n[[object]]\nmesh = "ball.obj"\n'
+                     '[[object]]\nmesh = "nan.obj"\n[[object]]\nmesh = "ball.obj"\n'
+                     "translate = [2, 0, 0]\n")
+    reports = json.loads(run_cli("info", str(scene), "--json").stdout)
+    assert [(r["scene"], r["object"], r["triangles"]) for r in reports] == [
+        (str(scene), 1, 20), (str(scene), 2, 1), (str(scene), 3, 20)]
+    lines = run_cli("info", str(scene)).stdout.splitlines()
+    assert lines[0] == f"{scene}: object[1]: {tmp_path / 'ball.obj'}"
+    scene.write_text('[[object]]\nmesh = "nan.obj"\n')
+    refused = run_cli("info", str(scene))
+    assert refused.returncode == 2 and "--drop-invalid" in refused.stderr

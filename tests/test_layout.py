@@ -16,6 +16,9 @@ import pytest
 
 PACKAGE = Path(__file__).resolve().parents[1] / "polyshade_cli"
 
+COMMANDS = ("render", "batch", "info", "compare", "study")
+"""The commands of ``polyshade``, each defined in ``cli/<name>.py``."""
+
 STAGES = (
     # the shared helpers and the numeric limits of every input, which every stage may use
     ("polyshade_cli", "polyshade_cli.errors", "polyshade_cli.conventions", "polyshade_cli.files",
@@ -34,6 +37,13 @@ STAGES = (
     ("polyshade_cli.shading",),
     ("polyshade_cli.library",),
     ("polyshade_cli.study",),
+    # what the commands share: options, planning, guards, rendering a plan, reports
+    tuple(f"polyshade_cli.cli.{name}" for name in (
+        "params", "plan", "guards", "rendering", "reports", "progress", "depfile", "record",
+        "distributed")),
+    # one module for each command
+    tuple(f"polyshade_cli.cli.{name}" for name in COMMANDS),
+    # the entry point gathering them (a module of cli/ not listed above belongs here)
     ("polyshade_cli.cli", "polyshade_cli.__main__"),
 )
 """The stages, each importing only its own and earlier ones: the scene model and its
@@ -43,7 +53,9 @@ listed (prepare -> camera -> clip -> raster -> interpolate) and end with ``compo
 makes images of colours it is given: no module of ``pipeline/`` imports ``shading/``; the
 shading methods on the pipeline; the library (``compose`` runs the stages and the methods for
 a scene; ``render``, ``Renderer``, ``Image``) on them, and the study and the command line
-last. A module belongs to the stage of its longest matching prefix."""
+last: the modules the commands share, a module for each command, and the entry point that
+gathers them (``cli.entry``; ``cli/__init__`` re-exports its ``main``). A module belongs to
+the stage of its longest matching prefix."""
 
 
 def module_name(path: Path) -> str:
@@ -233,6 +245,16 @@ def test_io_takes_no_constant_of_the_scene():
     ``io/`` imports ``scene.model``, the scene's vocabulary."""
     assert not [m for m in MODULES if m.startswith("polyshade_cli.io")
                 and "polyshade_cli.scene.model" in GRAPH[m]]
+
+
+def test_each_command_is_defined_in_its_own_module():
+    """``polyshade``'s commands are ``COMMANDS``, each defined in the module of its name
+    (the entry point only gathers them)."""
+    from polyshade_cli.cli.entry import cli
+
+    assert sorted(cli.commands) == sorted(COMMANDS)
+    for name, command in cli.commands.items():
+        assert command.callback.__module__ == f"polyshade_cli.cli.{name}", name
 
 
 def test_few_modules_at_the_top_level():

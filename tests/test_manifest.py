@@ -183,6 +183,25 @@ def test_a_failing_job_is_reported_and_the_others_go_on(folder):
     report = json.loads(proc.stdout)
     assert len(report["failed"]) == 1 and [Path(o).name for o in report["outputs"]] == ["a.png"]
     assert (folder / "o" / "a.png").exists() and not (folder / "o" / "b.png").exists()
+    assert proc.stderr.splitlines()[-1] == "polyshade: 1 failed, 1 image written"
+
+
+def test_outputs_are_shown_as_the_manifest_was_given(folder):
+    """Given ``sub/m.toml`` from the folder above, the wrote lines name ``sub/o/...``, as
+    ``render`` names its outputs as given; given absolute, they are absolute."""
+    sub = folder / "sub"
+    sub.mkdir()
+    shutil.copy(folder / "box.obj", sub / "box.obj")
+    (sub / "m.toml").write_text('[[job]]\ninput = "box.obj"\noutput = "o/b.png"\n'
+                                'resolution = [8, 8]\n')
+    for path in sub.iterdir():  # not "modified during the run" (record.RACY_S)
+        os.utime(path, ns=(time.time_ns() - 10**10,) * 2)
+    relative = run_cli("batch", "sub/m.toml", cwd=folder)
+    assert relative.stderr.startswith("wrote sub/o/b.png (8x8, ")
+    absolute = run_cli("batch", str(sub / "m.toml"), "--force", cwd=folder)
+    assert absolute.stderr.startswith(f"wrote {sub / 'o' / 'b.png'} (8x8, ")
+    again = run_cli("batch", "sub/m.toml", cwd=folder)
+    assert again.stderr == "polyshade: 1 image up to date\n"
 
 
 def test_the_bundled_example_manifest_renders(tmp_path):
