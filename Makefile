@@ -5,6 +5,9 @@
 PYTHON ?= python3
 VENV := .venv
 BIN := $(VENV)/bin
+# setuptools warns of every editable install in a box of asterisks ("Editable installation"):
+# a warning, filtered by its text, so that a new warning of setuptools still shows
+PIP := PYTHONWARNINGS="ignore:Editable installation:UserWarning" $(BIN)/python -m pip
 SOURCES := pyproject.toml $(shell find polyshade_cli -name "*.py")
 # scenes/batch.toml is a manifest for polyshade batch, not a scene
 SCENES := $(filter-out scenes/batch.toml,$(wildcard scenes/*.toml))
@@ -20,7 +23,7 @@ $(BIN)/python:
 	$(BIN)/python -m pip install --quiet --upgrade pip
 
 $(VENV)/.installed: $(BIN)/python pyproject.toml
-	$(BIN)/python -m pip install --quiet -e .
+	$(PIP) install --quiet -e .
 	touch $@
 
 # The package's bytecode, compiled whenever a source changes: where PYTHONDONTWRITEBYTECODE is
@@ -30,7 +33,7 @@ $(VENV)/.compiled: $(SOURCES) $(VENV)/.installed
 	touch $@
 
 $(VENV)/.installed-test: $(VENV)/.installed
-	$(BIN)/python -m pip install --quiet -e '.[test]'
+	$(PIP) install --quiet -e '.[test]'
 	touch $@
 
 out:
@@ -64,7 +67,7 @@ bench: $(VENV)/.compiled
 	$(BIN)/python benchmarks/bench.py $(if $(BASE),--base $(BASE))
 
 $(VENV)/.installed-study: $(VENV)/.installed
-	$(BIN)/python -m pip install --quiet -e '.[study]'
+	$(PIP) install --quiet -e '.[study]'
 	touch $@
 
 # Speed against accuracy on analytic scenes: docs/study/ (results.csv and the pictures).
@@ -79,7 +82,8 @@ lint: $(VENV)/.installed-test
 	$(BIN)/ruff check .
 
 clean:
-	rm -rf out .pytest_cache
+	rm -rf out .pytest_cache scenes/out/batch scenes/.batch.toml.polyshade-record.json \
+		scenes/.batch.toml.polyshade-record.lock
 
 # Pictures in the docs, each made by a command anyone can rerun.
 docs: docs/methods.png docs/still-life.png docs/data-channels.md

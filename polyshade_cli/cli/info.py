@@ -36,12 +36,13 @@ from polyshade_cli.scene import schema
 def mesh_report(mesh: MeshData) -> dict:
     """The facts of a loaded mesh, as ``polyshade info --json`` prints them."""
     vertices, faces = mesh.vertices, mesh.faces
-    used = np.unique(faces)
+    used = np.zeros(len(vertices), dtype=bool)  # a mask, not np.unique: no sort nor hash
+    used[faces] = True
     labels, positions = coincident_vertices(vertices)  # seams are not edges of the surface
     welded = labels[faces]
     boundary, non_manifold, inconsistent = edge_counts(welded, positions)
-    lo = vertices[used].min(axis=0) if len(used) else np.zeros(3)
-    hi = vertices[used].max(axis=0) if len(used) else np.zeros(3)
+    lo = vertices[used].min(axis=0) if used.any() else np.zeros(3)
+    hi = vertices[used].max(axis=0) if used.any() else np.zeros(3)
     return {
         "file": str(mesh.path),
         "vertices": int(len(vertices)),
