@@ -1,5 +1,7 @@
-"""Compositing (the resolve stage): from shaded visible pixels to full images (colour with
-alpha, depth, data channels), and the resolve of several samples a pixel."""
+"""Compositing: the shaded visible fragments made full images (colour with alpha over the
+background, depth, data channels), the samples of a pixel box-filtered into it
+(``--samples``); the depth resolve that picks the visible fragments is
+``raster.visibility``'s."""
 
 from __future__ import annotations
 
@@ -13,7 +15,7 @@ from polyshade_cli.io.image import alpha_levels, png_levels, png_pixels
 from polyshade_cli.pipeline.camera import Camera
 from polyshade_cli.pipeline.interpolate import interpolate_over_faces, polygon_planes
 from polyshade_cli.pipeline.prepare import PreparedMesh
-from polyshade_cli.pipeline.raster.fragments import Fragments, present
+from polyshade_cli.pipeline.raster.fragments import Fragments, compact_indices
 from polyshade_cli.scene.schema import setting_name
 
 
@@ -271,7 +273,7 @@ def shading_normals(mesh: PreparedMesh, face: np.ndarray, frags: Fragments, meth
     renormalized (the face normal where they cancel), in screen space for fast-phong (its
     quadratics are), with the fragments' barycentrics for the others."""
     if method == "flat":
-        used, lookup = present(face, len(mesh.faces))
+        used, lookup = compact_indices(face, len(mesh.faces))
         if mesh.polygons is None:
             normal = mesh.face_normals[used]
         else:

@@ -12,7 +12,7 @@ from __future__ import annotations
 import numpy as np
 
 from polyshade_cli.pipeline.prepare import PreparedMesh
-from polyshade_cli.pipeline.raster.fragments import present
+from polyshade_cli.pipeline.raster.fragments import compact_indices
 
 
 def interpolate_over_faces(values: np.ndarray, faces: np.ndarray, face: np.ndarray,
@@ -57,7 +57,7 @@ def polygon_planes(mesh: PreparedMesh, faces: np.ndarray, od: np.ndarray
     wanted = np.zeros(int(polygons.max()) + 1, dtype=bool)
     wanted[polygons[faces]] = True
     members = np.flatnonzero(wanted[polygons])  # every triangle of those polygons
-    _, number = present(polygons[members], len(wanted))
+    _, number = compact_indices(polygons[members], len(wanted))
     owner = number[polygons[members]]
     count = int(owner.max()) + 1
     corners = mesh.faces[members]

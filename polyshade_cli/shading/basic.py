@@ -18,7 +18,7 @@ from polyshade_cli.pipeline.interpolate import (
     polygon_planes,
 )
 from polyshade_cli.pipeline.prepare import PreparedMesh
-from polyshade_cli.pipeline.raster.fragments import Fragments, present
+from polyshade_cli.pipeline.raster.fragments import Fragments, compact_indices
 from polyshade_cli.scene.model import Material
 from polyshade_cli.shading.illumination import Lighting, illuminate, needs_points
 from polyshade_cli.shading.registry import Options, Shaded, ShadingMethod, register
@@ -47,7 +47,7 @@ def shade_flat(frags: Fragments, mesh: PreparedMesh, camera: Camera, lighting: L
     its corners' diffuse colours. A polygon is a face, or, for the triangles of a quad or an
     n-gon of the file (``mesh.polygons``), that polygon (``polygon_planes``): its triangles
     show one value, as the text's constant-intensity shading gives each polygon."""
-    faces, lookup = present(frags.face, len(mesh.faces))
+    faces, lookup = compact_indices(frags.face, len(mesh.faces))
     intensity = flat_colors(faces, face_sides(frags, lookup, len(faces)), mesh, camera,
                             lighting, material)
     return np.take(intensity, lookup[frags.face], axis=1), {}
@@ -74,9 +74,9 @@ def shade_gouraud(frags: Fragments, mesh: PreparedMesh, camera: Camera, lighting
                   material: Material, options: Options) -> Shaded:
     """Intensity interpolation: the illumination model at the vertices (vertex normal, L and
     V at the vertex), intensities interpolated over the face."""
-    faces, face_lookup = present(frags.face, len(mesh.faces))
+    faces, face_lookup = compact_indices(frags.face, len(mesh.faces))
     corners = mesh.faces[faces]  # (n, 3), only the faces drawn
-    used, lookup = present(corners, len(mesh.vertices))
+    used, lookup = compact_indices(corners, len(mesh.vertices))
     points = mesh.vertices[used].T
     to_viewer = camera.to_viewer(points)
     normals = mesh.vertex_normals[used].T

@@ -107,9 +107,10 @@ def visible_fragments(setup: RasterSetup, width: int, height: int,
     )
 
 
-def present(indices: np.ndarray, size: int) -> tuple[np.ndarray, np.ndarray]:
-    """The distinct values of ``indices`` (any shape) in ``range(size)``, ascending, and a
-    (size,) int64 lookup from value to its position among them (-1 where absent)."""
+def compact_indices(indices: np.ndarray, size: int) -> tuple[np.ndarray, np.ndarray]:
+    """``indices`` (any shape, values in ``range(size)``) compacted: their distinct values,
+    ascending, and a (size,) int64 lookup from a value to its position among them (-1
+    where absent), so that ``lookup[indices]`` numbers them from 0 (a mask, no sort)."""
     mask = np.zeros(size, dtype=bool)
     mask[indices.ravel()] = True
     used = np.flatnonzero(mask)
@@ -141,7 +142,7 @@ def pixel_barycentrics(setup: RasterSetup, r: np.ndarray, pixel: np.ndarray, wid
     """Screen-space and (if ``perspective_correct``, else None) perspective-correct
     barycentrics (3, P) float32 at the centres of the pixels ``pixel`` (P,) in their
     triangles ``r`` (P,)."""
-    used, lookup = present(r, len(setup.area))
+    used, lookup = compact_indices(r, len(setup.area))
     planes = barycentric_planes(setup, used)
     local = np.take(lookup, r)
 

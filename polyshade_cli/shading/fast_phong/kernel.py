@@ -19,7 +19,7 @@ from polyshade_cli.conventions import dot3, unit_columns
 from polyshade_cli.pipeline.camera import Camera
 from polyshade_cli.pipeline.interpolate import interpolate_over_faces
 from polyshade_cli.pipeline.prepare import PreparedMesh
-from polyshade_cli.pipeline.raster.fragments import Fragments, present
+from polyshade_cli.pipeline.raster.fragments import Fragments, compact_indices
 from polyshade_cli.pipeline.raster.setup import SUBPIXEL
 from polyshade_cli.scene.model import Light, Material, RenderSettings
 from polyshade_cli.scene.schema import setting_name
@@ -209,7 +209,7 @@ def fast_phong_setup(frags: Fragments, mesh: PreparedMesh, camera: Camera,
 def triangle_frames(frags: Fragments, mesh: PreparedMesh, camera: Camera) -> TriangleFrames:
     """Corners, normals and the affine normal's expansion of the faces present in
     ``frags``."""
-    faces, lookup = present(frags.face, len(mesh.faces))
+    faces, lookup = compact_indices(frags.face, len(mesh.faces))
     n = len(faces)
     corners = np.take(np.ascontiguousarray(mesh.faces.T), faces, axis=1)  # (3, n)
     world = np.take(np.ascontiguousarray(mesh.vertices.T), corners, axis=1).swapaxes(0, 1)
