@@ -58,7 +58,7 @@ test-fast: $(VENV)/.installed-test $(VENV)/.compiled
 	$(BIN)/ruff check .
 	HYPOTHESIS_PROFILE=fast $(BIN)/python -m pytest -m "not slow" -x --durations=5
 
-# The golden images of tests/test_golden.py made again, when a change of them is meant.
+# The golden images of tests/cli/test_golden.py made again, when a change of them is meant.
 golden: $(VENV)/.compiled
 	cd tests && ../$(BIN)/python -m golden.make_golden
 

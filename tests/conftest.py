@@ -11,15 +11,17 @@ import numpy as np
 import pytest
 from hypothesis import settings
 
+REPO = Path(__file__).resolve().parents[1]
+"""The repository: the tests mirror its package (``tests/io/`` tests ``polyshade_cli/io/``)."""
+
 # ../shared/meshes: real and deliberately broken meshes, in a folder beside the repository
 # that CI and the developers have; the tests that read them are skipped without it
-SHARED_MESHES = Path(__file__).resolve().parents[2] / "shared" / "meshes"
+SHARED_MESHES = REPO.parent / "shared" / "meshes"
 SHARED_ABSENT = "../shared/meshes not found (a user's clone has no ../shared; CI has it)"
 
 # `make test` is the gate every change passes: the same examples every run ("gate"). To look
 # for new failures, run with random examples: HYPOTHESIS_PROFILE=explore make test. `make
-# test-fast`, the edit loop, runs the property tests with a tenth of their examples ("fast":
-# the gate's examples, scaled below since a test's own @settings overrides any profile).
+# test-fast`, the edit loop, runs the property tests with a tenth of their examples ("fast").
 FAST_EXAMPLES = 0.1
 settings.register_profile("gate", derandomize=True)
 settings.register_profile("explore", derandomize=False)
@@ -28,16 +30,11 @@ PROFILE = os.environ.get("HYPOTHESIS_PROFILE", "gate")
 settings.load_profile(PROFILE)
 
 
-def pytest_collection_modifyitems(items) -> None:
-    """With the "fast" profile, every property test runs ``FAST_EXAMPLES`` of its examples
-    (its own ``@settings(max_examples=...)`` or the default 100), at least one."""
-    if PROFILE != "fast":
-        return
-    for test in {id(item.obj): item.obj for item in items if hasattr(item, "obj")}.values():
-        own = getattr(test, "_hypothesis_internal_use_settings", None)  # hypothesis's own
-        if getattr(test, "is_hypothesis_test", False) and own is not None:
-            test._hypothesis_internal_use_settings = settings(
-                own, max_examples=max(1, round(own.max_examples * FAST_EXAMPLES)))
+def examples(gate: int) -> int:
+    """A property test's ``max_examples``: ``gate`` in the gate's profile, a tenth of it (at
+    least one) in the "fast" one (a test's own ``@settings`` overrides any profile's, so the
+    count is scaled where it is given)."""
+    return max(1, round(gate * FAST_EXAMPLES)) if PROFILE == "fast" else gate
 
 
 def write_obj(path: Path, vertices, faces, normals=None) -> Path:

@@ -1,7 +1,7 @@
 """The catalogue of bad and awkward inputs, and the script that writes docs/reliability.md.
 
 Each ``Case`` builds its input files in a fresh folder and runs ``polyshade render`` on them;
-``tests/test_reliability.py`` asserts every expected outcome, and
+``tests/cli/test_reliability.py`` asserts every expected outcome, and
 
     python tests/reliability.py            (or: make reliability)
 
@@ -23,12 +23,11 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
+from conftest import REPO, SHARED_MESHES
 from inprocess import run_cli
 
 from polyshade_cli.io.temporaries import Writer, host_id, process_start, temporary_path
 
-REPO = Path(__file__).resolve().parents[1]
-SHARED_MESHES = REPO.parent / "shared" / "meshes"
 TRIANGLE = "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n"
 PLY_HEADER = ("ply\nformat {fmt} 1.0\nelement vertex {nv}\nproperty float x\nproperty float y\n"
               "property float z\nelement face {nf}\nproperty list uchar int vertex_indices\n"
@@ -728,7 +727,7 @@ def test_functions(path: Path) -> list[tuple[str, str, str]]:
         decorators = [ast.unparse(d) for d in node.decorator_list]
         if not any(d.startswith("given") for d in decorators):
             continue
-        examples = re.search(r"max_examples=(\d+)", " ".join(decorators))
+        examples = re.search(r"max_examples=(?:examples\()?(\d+)", " ".join(decorators))
         doc = (ast.get_docstring(node) or "").split("\n\n")[0].replace("\n", " ")
         found.append((node.name, doc, examples.group(1) if examples else "100"))
     return found
@@ -738,7 +737,7 @@ def report() -> str:
     """docs/reliability.md: every case's outcome, then the suite's property tests."""
     rows = ["# Reliability", "",
             "Made by `make reliability` (`tests/reliability.py`) from the catalogue that "
-            "`tests/test_reliability.py` asserts. Each case is one run of `polyshade render "
+            "`tests/cli/test_reliability.py` asserts. Each case is one run of `polyshade render "
             "INPUT -o out.png`, or of the command its name begins with; `DIR` stands for "
             "the folder of the case's files. Exit status 2 "
             "means one line on stderr naming the file and the problem, no traceback, and no "
@@ -763,15 +762,20 @@ def report() -> str:
              "Generated inputs, run by `make test` with the number of examples given (hypothesis "
              "keeps the failing examples it finds in its database and replays them first).", "",
              "| test | examples | what it checks |", "|---|---|---|"]
-    for path in sorted((REPO / "tests").glob("test_*.py")):
+    for path in sorted((REPO / "tests").rglob("test_*.py")):
+        shown = path.relative_to(REPO / "tests").as_posix()
         for name, doc, examples in test_functions(path):
-            rows.append(f"| `{path.name}::{name}` | {examples} | {doc} |")
-    rows += ["", "Faults, tested in `tests/test_cli.py`: SIGTERM and SIGINT in the middle of a "
-             "batch (exit 143 / 130, no partial or temporary file), four processes writing one "
-             "output at once (one complete file, byte-identical to a single writer's), internal "
-             "errors (exit 1, one line, the traceback only with `--debug`); in "
-             "`tests/test_cli_property.py`: identical PNG and EXR bytes across thread counts "
-             "and chunk sizes.", ""]
+            rows.append(f"| `{shown}::{name}` | {examples} | {doc} |")
+    rows += ["", "Faults, tested in `tests/cli/test_cli.py`: SIGTERM and SIGINT in the middle "
+             "of a batch (exit 143 / 130, no partial or temporary file), four processes writing "
+             "one output at once (one complete file, byte-identical to a single writer's), "
+             "internal errors (exit 1, one line, the traceback only with `--debug`); in "
+             "`tests/cli/test_signals.py`: signals at seeded random moments of `render`, "
+             "`batch` and `batch --workers 2` (one line, only complete images, no process "
+             "left); in `tests/io/test_temporaries.py`: concurrent runs writing one output and "
+             "a worker killed while it writes a long name; in `tests/cli/test_depfile.py`: "
+             "names through GNU make; in `tests/cli/test_cli_property.py`: identical PNG and "
+             "EXR bytes across thread counts and chunk sizes.", ""]
     return "\n".join(rows)
 
 

@@ -9,7 +9,7 @@ paragraph says.
 
 What GNU Make 4.3 reads back as the same file (measured for every ASCII punctuation
 character, space, tab, control characters and non-ASCII ones, at the start, middle and end
-of a name, as a target, a prerequisite and in an ``-MP`` rule: tests/test_depfile_make.py):
+of a name, as a target, a prerequisite and in an ``-MP`` rule: tests/cli/test_depfile.py):
 
 - written as they are: letters, digits, non-ASCII characters (UTF-8; bytes that are not
   UTF-8 as the file system gave them), ``! " ' ( ) + , - . / < > @ ] ^ _ ` { } ~ &`` (but

@@ -1,4 +1,4 @@
-"""The golden images of ``tests/test_golden.py``: a dozen 128 x 96 renders of the bundled
+"""The golden images of ``tests/cli/test_golden.py``: a dozen 128 x 96 renders of the bundled
 meshes and scenes, and the command that makes them again.
 
 ``make golden`` (``cd tests && python -m golden.make_golden``) renders every case of

@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 import OpenImageIO as oiio
 import pytest
-from conftest import shared, write_obj
+from conftest import REPO, examples, shared, write_obj
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from inprocess import run_cli
@@ -114,7 +114,7 @@ lights_st = st.lists(st.one_of(
     min_size=1, max_size=2)
 
 
-@settings(max_examples=150, deadline=None,
+@settings(max_examples=examples(150), deadline=None,
           suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(kind=st.sampled_from(["sphere", "torus", "cube", "field"]),
        detail=st.integers(0, 2), noise=st.sampled_from([0.0, 1e-3, 0.05, 0.3]),
@@ -329,7 +329,7 @@ def test_auto_with_several_objects_and_materials_stays_within_tolerance(tmp_path
     fill) with every object auto, 2 x 2 samples a pixel: within a level of every object
     Phong, as it is, and with the sphere partly Gouraud's where the split is made to
     pay."""
-    scene_file = Path(__file__).resolve().parents[1] / "scenes" / "still-life.toml"
+    scene_file = REPO / "scenes" / "still-life.toml"
     from polyshade_cli.cli.plan import read_input
 
     scene = read_input(scene_file)

@@ -13,6 +13,7 @@ from collections.abc import Iterator
 from pathlib import Path
 
 import pytest
+from conftest import REPO, examples
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
@@ -618,7 +619,7 @@ def test_valid_document_loads(property_folder: Path) -> None:
     assert isinstance(load_scene(path), Scene)
 
 
-@settings(max_examples=400, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=examples(400), deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(data=st.data())
 def test_mutated_scene_loads_or_fails_cleanly(property_folder: Path, data: st.DataObject) -> None:
     """A valid scene document with values replaced by generated ones of every TOML type:
@@ -646,7 +647,7 @@ def test_mutated_scene_loads_or_fails_cleanly(property_folder: Path, data: st.Da
 
 
 def test_documented_view_example_loads(tmp_path: Path) -> None:
-    doc = (Path(__file__).parents[1] / "docs" / "scene-format.md").read_text(encoding="utf-8")
+    doc = (REPO / "docs" / "scene-format.md").read_text(encoding="utf-8")
     example = doc.split("## `[[view]]`", 1)[1].split("```toml\n", 1)[1].split("```", 1)[0]
     touch(tmp_path / "meshes" / "bunny.ply")
     loaded = load_scene(write(tmp_path / "bunny-views.toml", example))
@@ -655,7 +656,7 @@ def test_documented_view_example_loads(tmp_path: Path) -> None:
 
 
 def test_documented_example_loads(tmp_path: Path) -> None:
-    doc = (Path(__file__).parents[1] / "docs" / "scene-format.md").read_text(encoding="utf-8")
+    doc = (REPO / "docs" / "scene-format.md").read_text(encoding="utf-8")
     example = doc.split("## Example", 1)[1].split("```toml\n", 1)[1].split("```", 1)[0]
     touch(tmp_path / "meshes" / "bunny.ply")
     touch(tmp_path / "meshes" / "floor.obj")
@@ -731,7 +732,7 @@ def test_a_file_larger_than_1_mib_is_refused(scene_folder: Path) -> None:
 
 
 def test_the_bundled_scenes_and_the_documented_example_are_within_the_limits() -> None:
-    root = Path(__file__).resolve().parents[1]
+    root = REPO
     texts = [p.read_text() for p in sorted((root / "scenes").glob("*.toml"))]
     texts += re.findall(r"```toml\n(.*?)```", (root / "docs/scene-format.md").read_text(),
                         re.S)

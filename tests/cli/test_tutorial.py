@@ -6,14 +6,14 @@ from __future__ import annotations
 import shutil
 import subprocess
 import sys
-from pathlib import Path
 
 import pytest
 import trimesh
+from conftest import REPO
 
 from polyshade_cli import shapes
 
-TUTORIAL = Path(__file__).resolve().parents[1] / "docs" / "tutorial.md"
+TUTORIAL = REPO / "docs" / "tutorial.md"
 
 
 def tutorial_makefile() -> str:

@@ -34,7 +34,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import shared
+from conftest import examples, shared
 from hypothesis import HealthCheck, currently_in_test_context, event, given, note, settings
 from hypothesis import strategies as st
 from inprocess import CliTimeout, run_cli
@@ -48,7 +48,7 @@ from polyshade_cli.shading import METHODS
 
 TIME_LIMIT_S = 10.0  # per load; the seeds below load in milliseconds
 
-FUZZ = settings(max_examples=150, deadline=None, derandomize=True, database=None,
+FUZZ = settings(max_examples=examples(150), deadline=None, derandomize=True, database=None,
                 suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
 
 
@@ -613,7 +613,7 @@ def shared_case(request) -> tuple[str, bytes, dict[str, bytes]]:
         other: shared(other).read_bytes() for other in SHARED_CASES[name]}
 
 
-@settings(FUZZ, max_examples=40)
+@settings(FUZZ, max_examples=examples(40))
 @given(ops=OPS, companion_ops=st.lists(OP, max_size=2), drop_invalid=st.booleans())
 def test_mutated_shared_files(shared_case, ops, companion_ops, drop_invalid: bool) -> None:
     """Mutations of real files (and of their MTL files) load or fail cleanly."""

@@ -9,6 +9,7 @@ from __future__ import annotations
 from decimal import Decimal, localcontext
 
 import numpy as np
+from conftest import examples
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -241,7 +242,7 @@ def test_forward_difference_float32_drift_is_real_and_bounded():
 finite = st.floats(-1e4, 1e4, allow_nan=False, allow_infinity=False)
 
 
-@settings(max_examples=300, deadline=None)
+@settings(max_examples=examples(300), deadline=None)
 @given(corners=st.lists(st.tuples(finite, finite), min_size=3, max_size=3),
        kind=st.sampled_from(["any", "repeat", "collinear"]), t=st.floats(-2, 2))
 def test_pixel_form_is_finite_for_any_finite_triangle(corners, kind, t):

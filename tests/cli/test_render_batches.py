@@ -19,7 +19,7 @@ import numpy as np
 import OpenImageIO as oiio
 import pytest
 import trimesh
-from conftest import write_obj
+from conftest import REPO, write_obj
 from inprocess import run_cli
 
 from polyshade_cli import shapes
@@ -399,7 +399,7 @@ def test_no_depfile_is_written_when_the_render_fails(tmp_path, meshes):
 
 def readme_makefile() -> str:
     """The README's Makefile example (its first ``make`` block)."""
-    readme = (Path(__file__).resolve().parents[1] / "README.md").read_text()
+    readme = (REPO / "README.md").read_text()
     return readme.split("```make\n", 1)[1].split("```", 1)[0]
 
 

@@ -25,6 +25,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import examples
 from hypothesis import assume, example, given, settings
 from hypothesis import strategies as st
 
@@ -583,7 +584,7 @@ def test_the_examples_reach_their_regimes():
     assert inside["crossing"] > 0 and inside["behind"] > 0 and inside["offset"] > 5e6
 
 
-@settings(max_examples=250, deadline=None)
+@settings(max_examples=examples(250), deadline=None)
 @given(case=case_strategy())
 @with_regimes
 def test_fragment_counts_equal_the_exact_ray_crossings(case):
@@ -633,7 +634,7 @@ def test_fragment_counts_equal_the_exact_ray_crossings(case):
     assert culled.front.all()
 
 
-@settings(max_examples=100, deadline=None)
+@settings(max_examples=examples(100), deadline=None)
 @given(case=case_strategy(modes=("inside",), orthographic=False, max_angle=120.0,
                           focal=(-2.0, 0.0)))
 def test_a_closed_mesh_around_the_camera_covers_every_pixel(case):
@@ -659,7 +660,7 @@ def test_a_closed_mesh_around_the_camera_covers_every_pixel(case):
     assert np.isfinite(frags.depth).all() and (frags.depth >= camera.near * (1 - 1e-3)).all()
 
 
-@settings(max_examples=150, deadline=None)
+@settings(max_examples=examples(150), deadline=None)
 @given(width=st.integers(1, 24), height=st.integers(1, 24),
        x=st.tuples(st.integers(-12, 40), st.integers(1, 60)),
        y=st.tuples(st.integers(-12, 40), st.integers(1, 60)),
@@ -766,7 +767,7 @@ MATERIALS = st.builds(
     ks=st.sampled_from([0.0, 0.5, 1e6]), ns=st.sampled_from([0.0, 0.5, 1.0, 40.0, 1024.0, 1e6]))
 
 
-@settings(max_examples=100, deadline=None)
+@settings(max_examples=examples(100), deadline=None)
 @given(case=case_strategy(max_size=(24, 18)),
        places=st.lists(st.sampled_from(LIGHT_PLACES), min_size=1, max_size=3),
        power=st.floats(-3.0, 6.0),

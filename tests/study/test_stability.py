@@ -1,8 +1,9 @@
 """Where each method holds and where it breaks, on small scenes (issue: the failure map).
 
 Fast Phong's regions (Taylor divergence, fallback, forward-difference drift) are in
-test_fast_phong_render.py, test_fast_phong_bound.py and test_fastphong.py; perspective-correct
-interpolation in test_render.py. These are flat shading's, Gouraud's and Mach bands'.
+shading/test_fast_phong_render.py, shading/test_fast_phong_bound.py and
+shading/test_fast_phong_taylor.py; perspective-correct interpolation in
+library/test_compose.py. These are flat shading's, Gouraud's and Mach bands'.
 """
 
 from __future__ import annotations

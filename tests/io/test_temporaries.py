@@ -14,7 +14,7 @@ import time
 from pathlib import Path
 
 import pytest
-from conftest import write_obj
+from conftest import REPO, examples, write_obj
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from inprocess import run_cli
@@ -33,8 +33,6 @@ from polyshade_cli.io.temporaries import (
     this_writer,
     writer_gone,
 )
-
-ROOT = Path(__file__).resolve().parents[1]
 
 
 def named(length: int, char: str, suffix: str) -> str:
@@ -79,7 +77,7 @@ NAMES = st.text(st.characters(codec="utf-8", exclude_characters="/\0"), min_size
     lambda name: name not in (".", "..") and len(name.encode()) <= NAME_MAX)
 
 
-@settings(max_examples=200, deadline=None)
+@settings(max_examples=examples(200), deadline=None)
 @given(name=NAMES)
 def test_any_output_name_gives_a_temporary_that_records_its_writer(name):
     """Any file name up to 255 bytes of UTF-8: its temporary's name fits in 255 bytes,
@@ -296,7 +294,7 @@ def paused_env(tmp_path: Path) -> tuple[dict[str, str], Path]:
     control.mkdir()
     (hook / "sitecustomize.py").write_text(PAUSE_HOOK)
     env = {**os.environ, "POLYSHADE_TEST_PAUSE": str(control),
-           "PYTHONPATH": os.pathsep.join([str(hook), str(ROOT)])}
+           "PYTHONPATH": os.pathsep.join([str(hook), str(REPO)])}
     return env, control
 
 

@@ -17,7 +17,7 @@ import numpy as np
 import OpenImageIO as oiio
 import pytest
 import trimesh
-from conftest import write_obj
+from conftest import examples, write_obj
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from hypothesis.extra import numpy as hnp
@@ -554,7 +554,7 @@ def arrays(draw) -> tuple[np.ndarray, np.ndarray | list[list[int]], np.ndarray |
     return vertices, faces, colors
 
 
-@settings(max_examples=60, deadline=None,
+@settings(max_examples=examples(60), deadline=None,
           suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
 @given(arrays(), st.sampled_from(["flat", "phong", "gouraud"]))
 def test_arrays_render_or_raise_input_error_and_stay_unchanged(mesh, shading):

@@ -7,7 +7,7 @@ import json
 
 import numpy as np
 import pytest
-from conftest import write_obj
+from conftest import examples, write_obj
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from inprocess import run_cli
@@ -21,7 +21,7 @@ def info(path) -> dict:
     return json.loads(proc.stdout)
 
 
-@settings(max_examples=15, deadline=None)
+@settings(max_examples=examples(15), deadline=None)
 @given(level=st.integers(0, 3), flips=st.integers(0, 3), copies=st.integers(1, 3),
        seed=st.integers(0, 2**31 - 1))
 def test_spheres_are_closed_and_flipped_triangles_show_their_three_edges(

@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 import OpenImageIO as oiio
 import pytest
-from conftest import write_obj
+from conftest import examples, write_obj
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -217,7 +217,7 @@ def closed_mesh_write_counts(vertices, faces, camera) -> tuple[np.ndarray, np.nd
     return front, back
 
 
-@settings(max_examples=25, deadline=None)
+@settings(max_examples=examples(25), deadline=None)
 @given(azimuth=st.floats(-180, 180), elevation=st.floats(-89, 89),
        distance=st.floats(1.5, 20.0), angle=st.floats(10.0, 120.0),
        shape=st.sampled_from(["sphere", "torus"]))

@@ -9,8 +9,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import SHARED_MESHES as MESHES
-from conftest import shared
+from conftest import REPO, SHARED_MESHES, examples, shared
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -24,7 +23,6 @@ from polyshade_cli.pipeline.normals import (
 from polyshade_cli.pipeline.prepare import PreparedMesh, prepare_mesh
 from polyshade_cli.pipeline.transform import object_transform, transform_mesh
 
-REPO = Path(__file__).resolve().parents[1]
 IDENTITY = np.eye(4)
 
 
@@ -388,7 +386,7 @@ def meshes(draw) -> MeshData:
 angles = st.one_of(st.sampled_from([0.0, 45.0, 60.0, 90.0, 180.0]), st.floats(0.0, 180.0))
 
 
-@settings(max_examples=300, deadline=None)
+@settings(max_examples=examples(300), deadline=None)
 @given(mesh=meshes(), angle=angles)
 def test_crease_normals_properties(mesh: MeshData, angle: float) -> None:
     """Random meshes and crease angles: unit normals equal to the definition corner by
@@ -421,7 +419,7 @@ def test_crease_normals_properties(mesh: MeshData, angle: float) -> None:
         assert np.all(dots >= np.cos(np.radians(angle)) - 1e-9)
 
 
-@settings(max_examples=100, deadline=None)
+@settings(max_examples=examples(100), deadline=None)
 @given(mesh=meshes(), angle=angles, rotate=st.tuples(*[st.floats(-180, 180)] * 3))
 def test_prepare_keeps_positions(mesh: MeshData, angle: float, rotate) -> None:
     """Random meshes, transforms and crease angles: prepared positions are the transformed
@@ -474,7 +472,7 @@ from polyshade_cli.pipeline.transform import object_transform
 matrix = object_transform((1, 2, 3), (10, 20, 30), (1, -1, 2))
 for name in ("suzanne.obj", "horse.ply", "vertex_colors_binary.ply", "fandisk.obj", "box.obj"):
     for recompute in (False, True):
-        prepare_mesh(load_mesh(Path({str(MESHES)!r}) / name), matrix, 60.0, recompute)
+        prepare_mesh(load_mesh(Path({str(SHARED_MESHES)!r}) / name), matrix, 60.0, recompute)
 assert not attempts, attempts
 assert "scipy" not in sys.modules
 """
@@ -495,7 +493,7 @@ def test_pair_chunks_do_not_change_the_result(monkeypatch, chunk: int) -> None:
         np.testing.assert_array_equal(got, want)
 
 
-@settings(max_examples=60, deadline=None)
+@settings(max_examples=examples(60), deadline=None)
 @given(seed=st.integers(0, 2**31 - 1), n=st.integers(0, 3000), repeats=st.integers(0, 3),
        low_bits=st.booleans())
 def test_distinct_hashes_equals_counting_the_distinct_values(seed, n, repeats, low_bits):

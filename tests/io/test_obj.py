@@ -8,7 +8,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import shared
+from conftest import examples, shared
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -42,7 +42,7 @@ def star_polygon(rng: np.random.Generator, n: int) -> np.ndarray:
 # --- triangulation -----------------------------------------------------------------------
 
 
-@settings(max_examples=150, deadline=None)
+@settings(max_examples=examples(150), deadline=None)
 @given(seed=st.integers(0, 2**31 - 1), n=st.integers(4, 40))
 def test_concave_polygons_are_covered_exactly_by_same_facing_triangles(seed, n):
     """Random concave (star-shaped) polygons in random planes: the triangles all face the

@@ -2,6 +2,7 @@
 
 import numpy as np
 import pytest
+from conftest import examples
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -44,7 +45,7 @@ def grid_mesh(nx: int, ny: int, x0: float, y0: float, x1: float, y1: float,
     return pts.reshape(-1, 2), np.array(faces)
 
 
-@settings(max_examples=60, deadline=None)
+@settings(max_examples=examples(60), deadline=None)
 @given(nx=st.integers(1, 7), ny=st.integers(1, 7), seed=st.integers(0, 2**31 - 1),
        snap=st.booleans())
 def test_grid_covers_every_pixel_exactly_once(nx, ny, seed, snap):
@@ -60,7 +61,7 @@ def test_grid_covers_every_pixel_exactly_once(nx, ny, seed, snap):
     assert counts.min() == 1 and counts.max() == 1
 
 
-@settings(max_examples=60, deadline=None)
+@settings(max_examples=examples(60), deadline=None)
 @given(n=st.integers(3, 40), seed=st.integers(0, 2**31 - 1), on_centre=st.booleans())
 def test_triangle_fan_inside_image_has_no_overdraw(n, seed, on_centre):
     """A closed fan around a centre vertex writes each pixel inside its outline exactly once
@@ -171,7 +172,7 @@ def test_large_triangle_is_tiled_without_gaps():
     np.testing.assert_array_equal(counts, inside.astype(int))
 
 
-@settings(max_examples=25, deadline=None)
+@settings(max_examples=examples(25), deadline=None)
 @given(seed=st.integers(0, 2**31 - 1), threads=st.integers(2, 5))
 def test_threads_do_not_change_the_visibility_buffer(seed, threads):
     """Random overlapping triangles of every size, resolved by one thread and by several:
@@ -191,7 +192,7 @@ def test_threads_do_not_change_the_visibility_buffer(seed, threads):
     np.testing.assert_array_equal(one, resolve_visibility(setup, 200, 150, threads=threads))
 
 
-@settings(max_examples=40, deadline=None)
+@settings(max_examples=examples(40), deadline=None)
 @given(seed=st.integers(0, 2**31 - 1))
 def test_row_spans_of_big_triangles_equal_the_edge_function_test(seed):
     """Big triangles (fat ones, slivers, corners far off screen) are rasterized by row spans;
@@ -225,7 +226,7 @@ def test_row_spans_of_big_triangles_equal_the_edge_function_test(seed):
     assert got == expected
 
 
-@settings(max_examples=25, deadline=None)
+@settings(max_examples=examples(25), deadline=None)
 @given(seed=st.integers(0, 2**31 - 1), perspective=st.booleans())
 def test_occlusion_culling_of_back_faces_changes_nothing(seed, perspective):
     """Back faces are skipped where the front faces already resolved hide them; the visibility
@@ -261,7 +262,7 @@ def test_occlusion_culling_of_back_faces_changes_nothing(seed, perspective):
                                   resolve_visibility(setup, width, height, occlusion=False))
 
 
-@settings(max_examples=40, deadline=None)
+@settings(max_examples=examples(40), deadline=None)
 @given(seed=st.integers(0, 2**31 - 1), perspective=st.booleans(),
        on_centres=st.booleans())
 def test_tiny_triangle_path_equals_the_tiles(seed, perspective, on_centres):

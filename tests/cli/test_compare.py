@@ -7,12 +7,12 @@ import json
 import shutil
 import subprocess
 import sys
-from pathlib import Path
 
 import numpy as np
 import OpenImageIO as oiio
 import pytest
 import trimesh
+from conftest import REPO, examples
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from inprocess import run_cli
@@ -63,7 +63,7 @@ def test_a_threshold_of_minus_zero_is_zero(tmp_path, zero):
     assert report["threshold"] == 0 and str(report["threshold"]) == "0.0"
 
 
-@settings(max_examples=30, deadline=None)
+@settings(max_examples=examples(30), deadline=None)
 @given(seed=st.integers(0, 2**31 - 1), changed=st.integers(1, 20),
        threshold=st.sampled_from([0.0, 1.0, 2.5, 7.0]), bits=st.sampled_from([8, 16]))
 def test_the_report_counts_exactly_the_changed_pixels(tmp_path_factory, seed, changed,
@@ -152,7 +152,7 @@ def test_the_readme_regression_check_passes_on_the_same_image_and_fails_on_anoth
     """The README's Makefile of section 'Comparing images', run by make: it passes against a
     reference rendered the same way and fails, leaving the heat map, against one rendered
     with another method."""
-    readme = (Path(__file__).resolve().parents[1] / "README.md").read_text()
+    readme = (REPO / "README.md").read_text()
     makefile = readme.split("## Comparing images", 1)[1].split("```make\n", 1)[1]
     makefile = makefile.split("```", 1)[0].replace("polyshade ",
                                                     f"{sys.executable} -m polyshade_cli ")

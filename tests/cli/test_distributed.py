@@ -17,7 +17,7 @@ from collections.abc import Iterator
 from pathlib import Path
 
 import pytest
-from conftest import SHARED_MESHES, write_obj
+from conftest import REPO, SHARED_MESHES, write_obj
 
 from polyshade_cli import shapes
 from polyshade_cli.cli import distributed
@@ -102,7 +102,8 @@ def test_an_external_dask_worker_sets_the_malloc_the_renderer_needs(tmp_path, ba
     file = tmp_path / "scheduler.json"
     # the worker imports ``probe`` from this file, as a local cluster's spawned ones do
     quiet = {"stdout": subprocess.DEVNULL, "stderr": subprocess.DEVNULL,
-             "env": dict(os.environ, PYTHONPATH=str(Path(__file__).parent))}
+             "env": dict(os.environ, PYTHONPATH=os.pathsep.join(
+                 [str(Path(__file__).parent), str(REPO / "tests")]))}
     processes = [subprocess.Popen([dask, "scheduler", "--scheduler-file", str(file),
                                    "--host", "127.0.0.1", "--port", "0", "--no-dashboard"],
                                   **quiet)]

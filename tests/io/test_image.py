@@ -7,6 +7,7 @@ from types import SimpleNamespace
 import numpy as np
 import OpenImageIO as oiio
 import pytest
+from conftest import examples
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -152,7 +153,7 @@ def test_srgb8_of_nan_is_zero():
     assert srgb8(np.array([np.nan, 0.5], dtype=np.float32)).tolist() == [0, 188]
 
 
-@settings(max_examples=60, deadline=None)
+@settings(max_examples=examples(60), deadline=None)
 @given(seed=st.integers(0, 2**32 - 1), bits=st.sampled_from([8, 16]),
        transparent=st.booleans(),
        background=st.tuples(*[st.floats(0.0, 1.0, width=32)] * 3))

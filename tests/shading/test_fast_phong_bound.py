@@ -11,6 +11,7 @@ barycentric grid, and compares the worst difference with the bound.
 from __future__ import annotations
 
 import numpy as np
+from conftest import examples
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -84,7 +85,7 @@ vectors = st.tuples(*[st.floats(-1, 1)] * 3).map(np.array).filter(
     lambda v: np.linalg.norm(v) > 0.1)
 
 
-@settings(max_examples=300, deadline=None)
+@settings(max_examples=examples(300), deadline=None)
 @given(size=st.floats(0.001, 0.3), spread=st.floats(0.0, 0.4), tilt=vectors,
        jitter=st.lists(vectors, min_size=3, max_size=3), light_dir=vectors,
        point=st.booleans(), light_distance=st.floats(0.3, 5.0),

@@ -30,7 +30,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import pytest
-from conftest import write_obj
+from conftest import examples, write_obj
 from hypothesis import HealthCheck, event, given, settings
 from hypothesis import strategies as st
 from inprocess import run_cli
@@ -299,7 +299,7 @@ NAMES = st.text(st.sampled_from([*CHARS, "a", "b", "."]), min_size=1, max_size=6
     lambda name: name not in (".", ".."))
 
 
-@settings(max_examples=100, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=examples(100), deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(st.lists(NAMES, min_size=1, max_size=3, unique=True))
 def test_random_names_are_refused_or_read_back_by_make(names):
     """Random names of punctuation, space, tab and non-ASCII characters, each as the found
@@ -326,7 +326,7 @@ GROUP_NAMES = st.tuples(st.sampled_from(["", "./"]), st.text(
     lambda name: name.removeprefix("./") not in (".", ".."))
 
 
-@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=examples(60), deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(st.lists(GROUP_NAMES, min_size=2, max_size=4, unique_by=make_name))
 def test_random_names_in_one_rule_are_refused_or_read_back_by_make(names):
     """Random names of parentheses and what make reads around them, in one rule: as its

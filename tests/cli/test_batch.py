@@ -15,13 +15,11 @@ import time
 from pathlib import Path
 
 import pytest
-from conftest import write_obj
+from conftest import REPO, write_obj
 from inprocess import run_cli
 
 from polyshade_cli import shapes
 from polyshade_cli.cli.record import record_path
-
-ROOT = Path(__file__).resolve().parents[1]
 
 MANIFEST = """
 [defaults]
@@ -86,7 +84,7 @@ def test_the_images_are_the_bytes_of_polyshade_render(folder):
 
 def test_a_second_run_renders_nothing_and_a_touched_mesh_only_its_images(folder):
     """A rerun renders nothing, a mesh touched (dated later) only its images; ``--force``
-    renders all (tests/test_rerun.py has every reason)."""
+    renders all (tests/cli/test_record.py has every reason)."""
     assert batch(folder, "--quiet").returncode == 0
     second = json.loads(batch(folder, "--json", "--quiet").stdout)
     assert (second["images"], second["skipped"]) == (0, 9)
@@ -207,8 +205,8 @@ def test_outputs_are_shown_as_the_manifest_was_given(folder):
 def test_the_bundled_example_manifest_renders(tmp_path):
     """scenes/batch.toml, in a copy of scenes/ without what a user's runs made there (its
     images, the record): every image, then nothing left to do; the repository unchanged."""
-    before = sorted(p.relative_to(ROOT) for p in (ROOT / "scenes").rglob("*"))
-    scenes = shutil.copytree(ROOT / "scenes", tmp_path / "scenes",
+    before = sorted(p.relative_to(REPO) for p in (REPO / "scenes").rglob("*"))
+    scenes = shutil.copytree(REPO / "scenes", tmp_path / "scenes",
                              ignore=shutil.ignore_patterns("out", ".*.polyshade-record.*"))
     for path in scenes.rglob("*"):  # a checkout's fresh mtimes would be recorded unknown
         os.utime(path, ns=(time.time_ns() - 10**10,) * 2)
@@ -218,9 +216,10 @@ def test_the_bundled_example_manifest_renders(tmp_path):
     again = json.loads(run_cli("batch", str(scenes / "batch.toml"), "--json",
                                "--quiet").stdout)
     assert (again["images"], again["skipped"]) == (0, 13)
-    assert sorted(p.relative_to(ROOT) for p in (ROOT / "scenes").rglob("*")) == before
+    assert sorted(p.relative_to(REPO) for p in (REPO / "scenes").rglob("*")) == before
 
 
+@pytest.mark.slow
 def test_a_local_cluster_of_two_workers_writes_the_same_bytes(folder):
     """--workers 2: a LocalCluster of two worker processes renders the manifest; every file
     equals the cluster-free run's byte for byte; each record names its worker."""
@@ -376,7 +375,8 @@ def test_the_batch_progress_bar_counts_failures_skips_and_rate():
                     "2.0/s  3.0 s  ~3.0 s left")
 
 
-@pytest.mark.parametrize("workers", [[], ["--workers", "1"]])
+@pytest.mark.parametrize("workers", [[], pytest.param(["--workers", "1"],
+                                                       marks=pytest.mark.slow)])
 def test_an_mtl_library_outside_the_root_fails_its_input(folder, workers):
     """An OBJ whose ``mtllib`` leads out of the manifest's folder: its input fails with one
     line when it is loaded (exit 1), nothing of it written; --allow-outside allows it."""

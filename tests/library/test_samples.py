@@ -7,7 +7,7 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
-from conftest import write_obj
+from conftest import examples, write_obj
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -149,7 +149,7 @@ def test_sample_ranks():
     assert sorted(ranks.tolist()) == list(range(16))
 
 
-@settings(max_examples=40, deadline=None)
+@settings(max_examples=examples(40), deadline=None)
 @given(seed=st.integers(0, 2**32 - 1), cuts=st.lists(st.integers(1, 47), max_size=5),
        perspective=st.booleans())
 def test_bands_cover_what_the_whole_image_covers(seed, cuts, perspective):

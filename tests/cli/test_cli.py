@@ -22,13 +22,12 @@ from pathlib import Path
 import numpy as np
 import OpenImageIO as oiio
 import pytest
-from conftest import write_obj
+from conftest import REPO, write_obj
 from inprocess import CliRun, run_cli
 
 from polyshade_cli import shapes
 from polyshade_cli.io.image import png_pixels
 
-REPO = Path(__file__).resolve().parents[1]
 SCENES = REPO / "scenes"
 
 
@@ -645,7 +644,7 @@ def test_study_writes_into_the_checkouts_docs_or_asks_for_a_folder(tmp_path, mon
     the working folder; run from no checkout (an installed package) it needs -o."""
     import polyshade_cli.cli.study as study
 
-    root = Path(__file__).resolve().parents[1]
+    root = REPO
     assert study.checkout_study_folder(Path(study.__file__)) == root / "docs" / "study"
     installed = tmp_path / "site-packages" / "polyshade_cli" / "cli" / "study.py"
     assert study.checkout_study_folder(installed) is None

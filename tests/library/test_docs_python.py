@@ -11,6 +11,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import REPO
 
 import polyshade_cli as ps
 from polyshade_cli.library.keywords import KEYWORDS
@@ -18,8 +19,7 @@ from polyshade_cli.scene import schema
 from polyshade_cli.scene.schema import Setting
 from polyshade_cli.shading import METHODS
 
-ROOT = Path(__file__).resolve().parents[1]
-PAGES = [ROOT / "README.md", ROOT / "docs" / "python.md"]
+PAGES = [REPO / "README.md", REPO / "docs" / "python.md"]
 FENCE = re.compile(r"^```(\S*)\n(.*?)^```$", re.DOTALL | re.MULTILINE)
 
 
@@ -32,7 +32,7 @@ def python_blocks(path: Path) -> list[str]:
 def test_the_python_blocks_run_in_order(page, tmp_path, monkeypatch):
     blocks = python_blocks(page)
     assert blocks, f"{page.name} has no ```python block"
-    shutil.copytree(ROOT / "scenes", tmp_path / "scenes")
+    shutil.copytree(REPO / "scenes", tmp_path / "scenes")
     monkeypatch.chdir(tmp_path)  # outputs land in tmp_path, meshes read from its copy
     namespace: dict = {"__name__": "__docs__"}
     for k, code in enumerate(blocks):
@@ -41,7 +41,7 @@ def test_the_python_blocks_run_in_order(page, tmp_path, monkeypatch):
 
 
 def test_the_readme_python_section_is_short_and_links_the_docs():
-    text = (ROOT / "README.md").read_text()
+    text = (REPO / "README.md").read_text()
     start = text.index("**From Python**")
     end = text.index("(docs/python.md)", start)
     section = text[start:text.index("\n", end)]
@@ -98,7 +98,7 @@ def default_text(setting: Setting) -> str | None:
 
 def table_rows() -> dict[str, tuple[str, str]]:
     """docs/python.md's keyword table: keyword to (value, default) cells, in its order."""
-    text = (ROOT / "docs" / "python.md").read_text()
+    text = (REPO / "docs" / "python.md").read_text()
     table = text.split("| keyword | value | default |\n|---|---|---|\n", 1)[1].split("\n\n")[0]
     rows = {}
     for line in table.splitlines():
@@ -125,8 +125,8 @@ def test_the_keyword_table_gives_each_value_and_default(key):
 
 # --- the API edges the pages rely on ------------------------------------------------------
 
-CUBE = ROOT / "scenes" / "meshes" / "cube.obj"
-SPHERE = ROOT / "scenes" / "meshes" / "sphere.ply"
+CUBE = REPO / "scenes" / "meshes" / "cube.obj"
+SPHERE = REPO / "scenes" / "meshes" / "sphere.ply"
 
 
 def test_images_rasterize_once_and_match_render():

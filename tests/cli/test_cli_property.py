@@ -9,7 +9,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import write_obj
+from conftest import examples, write_obj
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from inprocess import run_cli
@@ -74,7 +74,7 @@ def check_outcome(code: int, err: str, out: Path) -> None:
     assert not [p for p in out.parent.iterdir() if p.name.startswith(".")]
 
 
-@settings(max_examples=120, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=examples(120), deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(options=st.lists(BROKEN_OPTIONS, min_size=1, max_size=3))
 def test_broken_options_exit_2_with_one_line_and_write_nothing(folder, options):
     """Up to three generated option values (numbers, NaN, 1e400, wrong counts, random
@@ -115,7 +115,7 @@ TOML_VALUES = st.one_of(
 )
 
 
-@settings(max_examples=80, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=examples(80), deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(section=st.sampled_from(sorted(VALID_SCENE)), data=st.data())
 def test_broken_scene_files_exit_2_with_one_line_and_write_nothing(folder, section, data):
     """A valid scene with one key of any section set to a wrong type, range or path (or an
