@@ -29,7 +29,9 @@ def main() -> None:
             f"```\n{info.rstrip()}\n```\n\n"
             "OpenEXR stores the channels sorted by name; readers find them by name. The "
             "meaning of each group is in `polyshade:channels`, the method of each code of "
-            "`method` in `polyshade:methods`.\n")
+            "`method` in `polyshade:methods`: every registered method has a code, but the "
+            "channel holds those of formulas only (flat, Gouraud, Phong, fast-phong), never "
+            "`auto`'s, which shades each triangle by one of the others and names it.\n")
     (ROOT / "docs" / "data-channels.md").write_text(text)
 
 

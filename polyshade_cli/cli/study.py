@@ -15,7 +15,8 @@ from polyshade_cli.errors import InputError
               default=None, help="Folder for the results [the docs/study folder of the "
                                  "source checkout polyshade runs from; required when it "
                                  "runs from no checkout].")
-@click.option("--quick", is_flag=True, help="A small sweep (under two minutes), for CI.")
+@click.option("--quick", is_flag=True,
+              help="A small sweep (seconds: the test suite runs it), for CI.")
 @click.option("--quiet", is_flag=True, help="No progress lines on stderr.")
 def study(out_dir: Path | None, quick: bool, quiet: bool) -> None:
     """Measure every method's speed against its accuracy on analytic scenes: results.csv,

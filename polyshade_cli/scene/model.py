@@ -116,7 +116,7 @@ class RenderSettings:
     fast_phong_tolerance: float = 1.0 / 255.0  # fast-phong: error above which exact Phong is used
     fast_phong_eval: str = "direct"  # fast-phong: "direct" or "forward-difference"
     tolerance: float | None = None  # auto (and fast-phong): the error allowed, in 8-bit levels
-    threads: int = 1  # rasterization threads (the CLI's default is the available cores)
+    threads: int = 1  # rasterization threads (the CLI's default as well)
     drop_invalid: bool = False  # drop faces using non-finite/huge vertices instead of refusing
     samples: int = 1  # anti-aliasing: samples x samples samples a pixel, box-filtered
     aov: tuple[str, ...] = ()  # data channels of an EXR beside colour and depth (DATA_CHANNELS)
