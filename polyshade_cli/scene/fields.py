@@ -19,6 +19,7 @@ from typing import Any, NoReturn
 from polyshade_cli.limits import SCALE_RANGE
 from polyshade_cli.scene import schema
 from polyshade_cli.scene.model import Vec3
+from polyshade_cli.scene.values import hex_color
 
 _BARE_KEY = re.compile(r"[A-Za-z0-9_-]+")
 _MAX_SHOWN_CHARS = 60
@@ -193,6 +194,18 @@ def read_vec3(value: object, label: str, rng: schema.Number | _Magnitude = ANY) 
     return (x, y, z)
 
 
+def read_color(value: object, label: str, rng: schema.Number) -> Vec3:
+    """Read a colour: an array of three numbers within ``rng`` (linear RGB), or an sRGB hex
+    colour ``"#rrggbb"`` (the colour one sees, decoded to linear: ``values.hex_color``)."""
+    if isinstance(value, str):
+        color = hex_color(value)
+        if color is None:
+            fail(label, f"an array of 3 items, each {rng.text}, or an sRGB colour "
+                        "\"#rrggbb\"", value)
+        return color
+    return read_vec3(value, label, rng)
+
+
 def read_integer(value: object, label: str, rng: schema.Integer) -> int:
     """Read an integer within ``rng``."""
     if (not isinstance(value, int) or isinstance(value, bool) or value < rng.lo
@@ -232,6 +245,8 @@ def reader_of(kind: schema.Kind, methods: Collection[str]) -> Reader:
             return partial(read_number, rng=kind)
         case schema.Vector(nonzero=True):
             return partial(read_nonzero_vec3, rng=kind.component)
+        case schema.Vector(what="R,G,B"):
+            return partial(read_color, rng=kind.component)
         case schema.Vector():
             return partial(read_vec3, rng=kind.component)
         case schema.Integer():

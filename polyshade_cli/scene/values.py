@@ -173,13 +173,30 @@ def _described_range(lo: float, hi: float) -> str:
     return f"{lo}<=x<={hi}"
 
 
+HEX_COLOR = re.compile(r"#([0-9a-fA-F]{6})")
+"""An sRGB colour as colour pickers and web pages write it: ``#rrggbb``."""
+
+
+def hex_color(text: str) -> tuple[float, float, float] | None:
+    """The linear RGB of the sRGB colour ``#rrggbb`` (the colour one sees: ``#333333`` is
+    a dark grey, 0.033 linear), or None if ``text`` is not one."""
+    match = HEX_COLOR.fullmatch(text.strip())
+    if match is None:
+        return None
+    levels = (int(match[1][k:k + 2], 16) / 255.0 for k in (0, 2, 4))
+    r, g, b = (c / 12.92 if c <= 0.04045 else ((c + 0.055) / 1.055) ** 2.4 for c in levels)
+    return r, g, b
+
+
 def _vector(kind: schema.Vector, text: str) -> tuple[float, float, float]:
-    """Three comma-separated finite numbers, each in the component's range."""
+    """Three comma-separated finite numbers, each in the component's range; for a colour
+    (``R,G,B``), also an sRGB hex colour (``hex_color``)."""
     if isinstance(text, tuple):
         return text
     lo, hi, what = kind.component.lo, kind.component.hi, kind.what
+    color = hex_color(str(text)) if what == "R,G,B" else None
     try:
-        numbers = tuple(ascii_float(v) for v in str(text).split(","))
+        numbers = color or tuple(ascii_float(v) for v in str(text).split(","))
     except ValueError:
         raise ValueProblem(f"expected {what}, got {text!r}") from None
     if len(numbers) != 3 or not all(math.isfinite(v) for v in numbers):

@@ -8,6 +8,7 @@ import math
 from pathlib import Path
 
 import click
+import OpenImageIO as oiio
 import pytest
 from hypothesis import given
 from hypothesis import strategies as st
@@ -297,3 +298,32 @@ def test_ranges_of_integers_say_what_clicks_int_range_says(kind, text):
     """For integers of at most 18 digits, the outcome of click's own ``IntRange``."""
     assert (outcome(lambda t: parse_text(kind, t), text)
             == outcome(lambda t: click.IntRange(kind.lo, kind.hi).convert(t, None, None), text))
+
+
+def test_a_colour_may_be_an_srgb_hex_colour_on_the_command_line_and_in_scene_files(tmp_path):
+    """``--background '#333333'`` and ``background = "#333333"``: the colour one sees,
+    decoded to linear RGB, so the PNG stores level 0x33 where nothing is drawn; a malformed
+    one is refused with the kind's message."""
+    from polyshade_cli.scene.values import hex_color
+
+    assert hex_color("#000000") == (0.0, 0.0, 0.0) and hex_color("#FFFFFF") == (1.0, 1.0, 1.0)
+    assert hex_color("#333333")[0] == pytest.approx(0.0331048, abs=1e-6)
+    assert hex_color("#33333") is None and hex_color("333333") is None
+    mesh = tmp_path / "t.obj"
+    mesh.write_text("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n")
+    (tmp_path / "s.toml").write_text(f'[render]\nbackground = "#336699"\n[[object]]\n'
+                                     f'mesh = "{mesh}"\n')
+    for args, expected in ((["--background", "#333333"], (0x33, 0x33, 0x33)),
+                           ([], (0x33, 0x66, 0x99))):
+        source = str(tmp_path / ("s.toml" if not args else "t.obj"))
+        out = tmp_path / f"bg{len(args)}.png"
+        proc = run_cli("render", source, "-o", str(out), "--resolution", "4,4", *args)
+        assert proc.returncode == 0, proc.stderr
+        corner = oiio.ImageBuf(str(out)).getpixel(0, 0)
+        assert tuple(round(c * 255) for c in corner[:3]) == expected
+    proc = run_cli("render", str(mesh), "-o", str(tmp_path / "x.png"), "--background", "#33")
+    assert proc.returncode == 2 and "--background" in proc.stderr
+    (tmp_path / "s.toml").write_text(f'[render]\nbackground = "#3366"\n[[object]]\n'
+                                     f'mesh = "{mesh}"\n')
+    proc = run_cli("render", str(tmp_path / "s.toml"), "-o", str(tmp_path / "y.png"))
+    assert proc.returncode == 2 and 'or an sRGB colour "#rrggbb"' in proc.stderr
