@@ -85,8 +85,12 @@ clean:
 	rm -rf out .pytest_cache scenes/out/batch scenes/.batch.toml.polyshade-record.json \
 		scenes/.batch.toml.polyshade-record.lock
 
-# Pictures in the docs, each made by a command anyone can rerun.
-docs: docs/methods.png docs/still-life.png docs/data-channels.md
+# Pictures and generated pages in the docs, each made by a command anyone can rerun.
+docs: docs/methods.png docs/still-life.png docs/data-channels.md docs/cli.md
+
+# docs/cli.md: every command and option, from the settings schema and the commands.
+docs/cli.md: docs/make_cli_reference.py $(SOURCES) $(VENV)/.compiled
+	$(BIN)/python docs/make_cli_reference.py
 
 docs/methods.png: docs/make_methods_picture.py scenes/meshes/torus.ply $(SOURCES) $(VENV)/.compiled
 	$(BIN)/python docs/make_methods_picture.py
