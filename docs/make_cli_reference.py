@@ -308,8 +308,10 @@ def reference() -> str:
     commands = list(cli.commands.values())
     lines += [f"| [`{c.name}`](#{anchor(c)}) | {c.short_help} |" for c in commands]
     lines += ["", "Choices are case-insensitive (`--shading Phong`, `--up y`). Colours are "
-              "linear RGB in [0, 1]. Options given to `render` override the scene file's "
-              "settings ([scene-format.md](scene-format.md)).", ""]
+              "linear RGB in [0, 1] (`0.2,0.2,0.2`, stored in a PNG as level 124), or the "
+              "sRGB colour one sees as `#rrggbb` (`--background '#333333'`, stored as level "
+              "0x33; in scene files `\"#333333\"` too). Options given to `render` override "
+              "the scene file's settings ([scene-format.md](scene-format.md)).", ""]
     for command in commands:
         lines += command_section(command)
     lines += combinations()
