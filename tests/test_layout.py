@@ -39,8 +39,8 @@ STAGES = (
     ("polyshade_cli.study",),
     # what the commands share: options, planning, guards, rendering a plan, reports
     tuple(f"polyshade_cli.cli.{name}" for name in (
-        "params", "plan", "guards", "rendering", "reports", "progress", "depfile", "record",
-        "distributed")),
+        "params", "plan", "guards", "rendering", "reports", "compare_report", "progress",
+        "depfile", "record", "distributed")),
     # one module for each command
     tuple(f"polyshade_cli.cli.{name}" for name in COMMANDS),
     # the entry point gathering them (a module of cli/ not listed above belongs here)

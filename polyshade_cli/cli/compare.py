@@ -1,25 +1,48 @@
-"""``polyshade compare A B``: how far apart two images are, in 8-bit levels.
+"""``polyshade compare A B``: how far apart two images are, in 8-bit levels; or two folders'
+images paired by relative path (``compare_folders``), with an HTML report
+(``compare_report``).
 
 For a Makefile's regression check: the largest and the RMS difference of the colour channels
 (those of R, G, B and A that both images hold, ``io.image.open_levels``), how many pixels
 differ by more than a threshold, and a heat map of the difference. The images are read and
-compared in bands of rows: only the heat map grows with their size."""
+compared in bands of rows: only the heat map grows with their size.
+
+Of two folders, a pair passes when its images differ by at most the threshold. It fails when
+they differ by more, when the image is in REFERENCE_DIR only (missing: a CI run that stopped
+producing an image must not pass) or when the two cannot be compared (sizes differ, a file
+that cannot be read: the pair's status is ``error``, with the reason). An image in NEW_DIR
+only (extra) is reported and does not fail: it has no reference yet."""
 
 from __future__ import annotations
 
 import json
 import math
 import os
-from dataclasses import dataclass
+from collections import Counter
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import click
 import numpy as np
 
+from polyshade_cli.cli.compare_report import (
+    FAILING,
+    STATUSES,
+    report_html,
+    write_page,
+    write_pictures,
+)
 from polyshade_cli.cli.guards import check_fits, memory_available
 from polyshade_cli.cli.params import FloatRange
 from polyshade_cli.errors import InputError
-from polyshade_cli.io.image import LevelsImage, check_output_path, open_levels, write_image
+from polyshade_cli.io.image import (
+    SUPPORTED_OUTPUT_SUFFIXES,
+    LevelsImage,
+    check_output_path,
+    check_writable_file,
+    open_levels,
+    write_image,
+)
 
 BAND_PIXELS = 1 << 18
 """Pixels compared at a time, in bands of whole rows: the float64 temporaries of a band
@@ -185,7 +208,140 @@ def finite_threshold(ctx: click.Context, param: click.Parameter, value: float) -
     return abs(value)
 
 
-@click.command(short_help="Compare two images: the largest and RMS difference in levels.")
+@dataclass(frozen=True)
+class PairResult:
+    """The outcome of one relative path.
+
+    Attributes
+    ----------
+    path : the relative path, with ``/`` between folders.
+    status : one of ``STATUSES``.
+    difference : the comparison, when both images were compared.
+    message : why the pair could not be compared (``error``), else "".
+    """
+
+    path: str
+    status: str
+    difference: Difference | None = None
+    message: str = ""
+
+    @property
+    def failed(self) -> bool:
+        """Whether the pair fails the run (exit 1)."""
+        return self.status in FAILING
+
+    def report(self) -> dict:
+        """The pair's JSON report: its path and status, the comparison's figures
+        (``Difference.report``) or the error's message."""
+        out: dict = {"path": self.path, "status": self.status}
+        if self.difference is not None:
+            out.update(self.difference.report())
+        if self.message:
+            out["error"] = self.message
+        return out
+
+    def line(self) -> str:
+        """One line for people: ``fail     a/b.png: max 3.00 levels, ...``."""
+        detail = {"missing": "in REFERENCE_DIR only", "extra": "in NEW_DIR only",
+                  "error": self.message}.get(self.status)
+        if detail is None:
+            detail = self.difference.line() if self.difference is not None else ""
+        return f"{self.status:<8} {self.path}: {detail}"
+
+
+def check_folders(reference: Path, new: Path, report: Path | None) -> None:
+    """Refuse anything but two folders, and a report folder that overlaps either (its
+    images would land among those compared) or that cannot be made: before anything is
+    read or written."""
+    for path in (reference, new):
+        if not path.is_dir():
+            raise InputError(f"{path}: not a folder (compare two images or two folders)")
+    if report is None:
+        return
+    if report.exists() and not report.is_dir():
+        raise InputError(f"{report}: the report is a folder, and this is a file")
+    target = report.resolve()
+    for path in (reference, new):
+        folder = path.resolve()
+        if target.is_relative_to(folder) or folder.is_relative_to(target):
+            raise InputError(f"{report}: the report folder overlaps the folder compared "
+                             f"{path}")
+    check_writable_file(report / "index.html", "report")
+
+
+def images_in(folder: Path) -> set[str]:
+    """The relative paths (``/`` between folders) of the images under ``folder``: the
+    files with a supported suffix, in any case (``SUPPORTED_OUTPUT_SUFFIXES``)."""
+    found = set()
+    for top, _, names in os.walk(folder):
+        for name in names:
+            if os.path.splitext(name)[1].lower() in SUPPORTED_OUTPUT_SUFFIXES:
+                found.add(Path(top, name).relative_to(folder).as_posix())
+    return found
+
+
+def compare_folders(reference: Path, new: Path, threshold: float,
+                    report: Path | None = None) -> list[PairResult]:
+    """Compare the images of ``reference`` and ``new`` paired by relative path, in the
+    order of their paths; with ``report``, write each pair's pictures there as it goes
+    (``write_pictures``) and ``index.html`` at the end.
+
+    Raises
+    ------
+    InputError
+        No image in ``reference`` (nothing to check against), or a report that cannot be
+        written.
+    """
+    ours, theirs = images_in(reference), images_in(new)
+    if not ours:
+        raise InputError(f"{reference}: no image in the reference folder (supported: "
+                         f"{', '.join(SUPPORTED_OUTPUT_SUFFIXES)})")
+    results, pictures = [], {}
+    for index, path in enumerate(sorted(ours | theirs), start=1):
+        result = (compare_pair(reference / path, new / path, path, threshold,
+                               report is not None) if path in ours and path in theirs
+                  else PairResult(path, "missing" if path in ours else "extra"))
+        if report is not None:
+            heat = result.difference.heat if result.difference is not None else None
+            pictures[path] = write_pictures(report, index,
+                                            reference / path if path in ours else None,
+                                            new / path if path in theirs else None, heat)
+            if heat is not None:  # written: not held for the whole run
+                result = replace(result, difference=replace(result.difference, heat=None))
+        results.append(result)
+    if report is not None:
+        write_page(report / "index.html",
+                   report_html(results, pictures, summary_line(results), threshold))
+    return results
+
+
+def compare_pair(reference: Path, new: Path, path: str, threshold: float,
+                 heat: bool) -> PairResult:
+    """The outcome of the relative ``path``, the images ``reference`` and ``new`` (its heat
+    map with ``heat``): ``error`` with the reason when they cannot be compared."""
+    try:
+        difference = compare_images(reference, new, threshold, heat, memory_available())
+    except InputError as exc:
+        return PairResult(path, "error", message=str(exc))
+    return PairResult(path, "fail" if difference.max_levels > threshold else "pass",
+                      difference)
+
+
+def totals(results: list[PairResult]) -> dict:
+    """The run's counts: of pairs, of each status, and of the failures."""
+    counts = Counter(r.status for r in results)
+    return {"images": len(results), **{s: counts[s] for s in STATUSES},
+            "failed": sum(r.failed for r in results)}
+
+
+def summary_line(results: list[PairResult]) -> str:
+    """The last line for people: ``2 of 5 failed (1 fail, 1 missing, 1 extra, 2 pass)``."""
+    counts = totals(results)
+    parts = ", ".join(f"{counts[s]} {s}" for s in STATUSES if counts[s])
+    return f"{counts['failed']} of {counts['images']} failed ({parts})"
+
+
+@click.command(short_help="Compare two images, or two folders of images, in levels.")
 @click.argument("first", metavar="A", type=click.Path(path_type=Path, dir_okay=True))
 @click.argument("second", metavar="B", type=click.Path(path_type=Path, dir_okay=True))
 @click.option("--threshold", type=FloatRange(min=0.0), callback=finite_threshold, default=1.0,
@@ -194,14 +350,30 @@ def finite_threshold(ctx: click.Context, param: click.Parameter, value: float) -
                    "8-bit levels (a finite number >= 0).")
 @click.option("-o", "--output", "heat", type=click.Path(path_type=Path, dir_okay=True),
               help="Write a heat map of the difference (.png, not A or B): red up to the "
-                   "threshold, yellow beyond.")
+                   "threshold, yellow beyond. Two images only.")
+@click.option("--report", type=click.Path(path_type=Path, file_okay=True), metavar="DIR",
+              help="Two folders only: write an HTML report into DIR (index.html, and the "
+                   "images and heat maps as PNGs), the failures first. DIR must not "
+                   "overlap A or B.")
 @click.option("--json", "as_json", is_flag=True, help="Print a JSON report on stdout.")
 def compare(first: Path, second: Path, threshold: float, heat: Path | None,
-            as_json: bool) -> int:
+            report: Path | None, as_json: bool) -> int:
     """Compare images A and B of one size (PNG, TIFF or JPEG, or two EXRs): the largest and
     the RMS difference of their colour channels in 8-bit levels (stored sRGB levels, an
     EXR's linear values times 255) and how many pixels differ by more than the threshold.
-    Exit 0 when none does, 1 when some do, 2 on an error."""
+    Exit 0 when none does, 1 when some do, 2 on an error.
+
+    With A and B two folders (REFERENCE_DIR, NEW_DIR): their images (by suffix, in subfolders
+    too) paired by relative path, one line each and a total (--json: a list of reports
+    and the totals). A pair fails when its images differ by more than the threshold,
+    when the image is in REFERENCE_DIR only (missing) or when the two cannot be compared
+    (error: sizes differ, unreadable); one in NEW_DIR only (extra) is reported and does
+    not fail. Exit 0 when none fails, 1 when some do, 2 on an error."""
+    if first.is_dir() or second.is_dir():
+        return _compare_folders(first, second, threshold, heat, report, as_json)
+    if report is not None:
+        raise InputError(f"{report}: --report is for two folders (-o writes the heat map "
+                         "of two images)")
     if heat is not None:
         check_heat_map(heat, (first, second))
     difference = compare_images(first, second, threshold, heat is not None,
@@ -213,3 +385,21 @@ def compare(first: Path, second: Path, threshold: float, heat: Path | None,
     else:
         click.echo(difference.line())
     return 1 if difference.max_levels > threshold else 0
+
+
+def _compare_folders(reference: Path, new: Path, threshold: float, heat: Path | None,
+                     report: Path | None, as_json: bool) -> int:
+    """The folder mode of ``compare``: its refusals, its lines or JSON, its exit status."""
+    if heat is not None:
+        raise InputError(f"{heat}: -o is for two images (--report DIR writes the heat maps "
+                         "of two folders)")
+    check_folders(reference, new, report)
+    results = compare_folders(reference, new, threshold, report)
+    if as_json:
+        click.echo(json.dumps({"images": [r.report() for r in results],
+                               "totals": totals(results)}))
+    else:
+        for result in results:
+            click.echo(result.line())
+        click.echo(summary_line(results))
+    return 1 if any(r.failed for r in results) else 0

@@ -7,6 +7,7 @@ import json
 import shutil
 import subprocess
 import sys
+from html.parser import HTMLParser
 
 import numpy as np
 import OpenImageIO as oiio
@@ -348,3 +349,181 @@ def test_compare_is_refused_before_reading_when_it_would_not_fit(tmp_path, monke
     else:
         assert "cannot read image" in proc.stderr
     assert not out.exists()
+
+
+def folders_to_compare(tmp_path):
+    """REFERENCE and NEW folders of one identical, one changed (one pixel by 128 levels, in a
+    subfolder, its name needing escapes in HTML), one missing and one extra image."""
+    reference, new = tmp_path / "reference", tmp_path / "new"
+    base = gradient()
+    changed = base.copy()
+    changed[5, 7, 0] = (int(changed[5, 7, 0]) + 128) % 256
+    for folder, pixels in ((reference, base), (new, changed)):
+        (folder / "sub").mkdir(parents=True)
+        write_png(folder / "same.png", base)
+        write_png(folder / "sub" / "changed <&>.png", pixels)
+    write_png(reference / "gone.png", base)
+    write_png(new / "extra.png", base)
+    return reference, new
+
+
+def test_folders_pair_images_by_relative_path_and_fail_on_changed_and_missing(tmp_path):
+    reference, new = folders_to_compare(tmp_path)
+    proc = run_cli("compare", str(reference), str(new))
+    assert proc.returncode == 1 and proc.stderr == ""
+    assert proc.stdout.splitlines() == [
+        "extra    extra.png: in NEW_DIR only",
+        "missing  gone.png: in REFERENCE_DIR only",
+        "pass     same.png: max 0.00 levels, RMS 0.000, 0 of 192 pixels over 1",
+        f"fail     sub/changed <&>.png: max 128.00 levels, RMS {128 / np.sqrt(576):.3f}, "
+        "1 of 192 pixels over 1",
+        "2 of 4 failed (1 fail, 1 missing, 1 extra, 1 pass)"]
+    report = json.loads(run_cli("compare", str(reference), str(new), "--json").stdout)
+    assert [(r["path"], r["status"]) for r in report["images"]] == [
+        ("extra.png", "extra"), ("gone.png", "missing"), ("same.png", "pass"),
+        ("sub/changed <&>.png", "fail")]
+    assert report["images"][3]["max_levels"] == 128.0 and report["images"][3]["over"] == 1
+    assert report["totals"] == {"images": 4, "fail": 1, "missing": 1, "error": 0,
+                                "extra": 1, "pass": 1, "failed": 2}
+
+
+@pytest.mark.parametrize("case, status", [
+    ("identical", 0), ("extra only", 0), ("changed", 1), ("missing", 1), ("sizes", 1)])
+def test_the_folder_exit_status(tmp_path, case, status):
+    """Identical folders and an extra image pass; a changed image, a missing one and a
+    pair that cannot be compared (sizes differ: status error) fail."""
+    reference, new = tmp_path / "reference", tmp_path / "new"
+    reference.mkdir(), new.mkdir()
+    write_png(reference / "a.png", gradient())
+    other = {"identical": gradient(), "extra only": gradient(), "changed": 255 - gradient(),
+             "sizes": gradient(width=17), "missing": None}[case]
+    if other is not None:
+        write_png(new / "a.png", other)
+    if case == "extra only":
+        write_png(new / "b.png", gradient())
+    proc = run_cli("compare", str(reference), str(new), "--json")
+    assert proc.returncode == status and proc.stderr == ""
+    if case == "sizes":
+        assert "sizes differ (16x12 and 17x12)" in json.loads(proc.stdout)["images"][0]["error"]
+
+
+@pytest.mark.parametrize("case, needle", [
+    ("file and folder", "not a folder (compare two images or two folders)"),
+    ("report inside reference", "the report folder overlaps the folder compared"),
+    ("report inside new", "the report folder overlaps the folder compared"),
+    ("report is a file", "the report is a folder, and this is a file"),
+    ("heat map", "-o is for two images"),
+    ("empty reference", "no image in the reference folder"),
+])
+def test_bad_folder_inputs_exit_2_with_one_line_and_nothing_written(tmp_path, case, needle):
+    reference, new = folders_to_compare(tmp_path)
+    first, second, extra = reference, new, []
+    report = {"report inside reference": reference / "report",
+              "report inside new": new / "sub" / "report",
+              "report is a file": reference / "same.png"}.get(case, tmp_path / "report")
+    if case == "file and folder":
+        second = new / "same.png"
+    elif case == "heat map":
+        extra = ["-o", str(tmp_path / "heat.png")]
+    elif case == "empty reference":
+        first = tmp_path / "empty"
+        first.mkdir()
+    before = sorted(tmp_path.rglob("*"))
+    proc = run_cli("compare", str(first), str(second), "--report", str(report), *extra)
+    assert proc.returncode == 2 and proc.stdout == ""
+    assert len(proc.stderr.splitlines()) == 1 and needle in proc.stderr
+    assert sorted(tmp_path.rglob("*")) == before
+
+
+def test_report_refused_for_two_images(tmp_path):
+    a = write_png(tmp_path / "a.png", gradient())
+    proc = run_cli("compare", str(a), str(a), "--report", str(tmp_path / "report"))
+    assert proc.returncode == 2 and "--report is for two folders" in proc.stderr
+    assert not (tmp_path / "report").exists()
+
+
+class ReportPage(HTMLParser):
+    """The sections of a report's page: each one's status (its class), its heading and
+    its images' sources."""
+
+    def __init__(self):
+        super().__init__()
+        self.sections: list[dict] = []
+        self._in_heading = False
+
+    def handle_starttag(self, tag, attrs):
+        attrs = dict(attrs)
+        if tag == "section":
+            self.sections.append({"status": attrs["class"].split()[1], "heading": "",
+                                  "images": []})
+        elif tag == "h2":
+            self._in_heading = True
+        elif tag == "img":
+            self.sections[-1]["images"].append(attrs["src"])
+
+    def handle_endtag(self, tag):
+        if tag == "h2":
+            self._in_heading = False
+
+    def handle_data(self, data):
+        if self._in_heading:
+            self.sections[-1]["heading"] += data
+
+
+def write_report(tmp_path):
+    """Compare ``folders_to_compare`` with a report; the report's folder and parsed page."""
+    reference, new = folders_to_compare(tmp_path)
+    report = tmp_path / "out" / "report"
+    proc = run_cli("compare", str(reference), str(new), "--report", str(report))
+    assert proc.returncode == 1 and proc.stderr == ""
+    page = ReportPage()
+    page.feed((report / "index.html").read_text(encoding="utf-8"))
+    return report, page
+
+
+def test_the_report_lists_the_failures_first_with_images_that_exist(tmp_path):
+    """The failures (changed, missing) first, then the extra and the passing image; each
+    section shows the images it has (a heat map where two were compared), as PNGs in the
+    report's folder that match the images compared."""
+    report, page = write_report(tmp_path)
+    assert [(s["status"], s["heading"]) for s in page.sections] == [
+        ("fail", "fail sub/changed <&>.png"), ("missing", "missing gone.png"),
+        ("extra", "extra extra.png"), ("pass", "pass same.png")]
+    roles = [[src.rsplit("-", 1)[1] for src in s["images"]] for s in page.sections]
+    assert roles == [["reference.png", "new.png", "heat.png"], ["reference.png"],
+                     ["new.png"], ["reference.png", "new.png", "heat.png"]]
+    for section in page.sections:
+        for src in section["images"]:
+            assert not src.startswith("/") and (report / src).is_file()
+    fail = page.sections[0]["images"]
+    reference_png, heat_png = (oiio.ImageBuf(str(report / src)).get_pixels(oiio.UINT8)
+                               for src in (fail[0], fail[2]))
+    np.testing.assert_array_equal(reference_png, gradient())
+    assert heat_png[5, 7].tolist() == [255, 255, 0] and heat_png.sum() == 2 * 255
+
+
+def headless_chromium() -> str | None:
+    """A headless Chromium on PATH, or None."""
+    return shutil.which("chromium-headless-shell") or shutil.which("chromium")
+
+
+@pytest.mark.skipif(headless_chromium() is None,
+                    reason="needs chromium or chromium-headless-shell on PATH")
+def test_headless_chromium_renders_the_report_failures_first(tmp_path):
+    """Chromium loads the report and writes a screenshot (kept under the test's folder), in
+    which the red badge of the failures is drawn above the green one of the passing image."""
+    report, _ = write_report(tmp_path)
+    shot = tmp_path / "screenshot.png"
+    subprocess.run([headless_chromium(), "--headless", f"--screenshot={shot}",
+                    "--window-size=1200,1600", "--no-sandbox", "--disable-gpu",
+                    "--disable-background-networking", "--no-first-run",
+                    f"--user-data-dir={tmp_path / 'profile'}",
+                    (report / "index.html").as_uri()],
+                   check=True, capture_output=True, timeout=120)
+    pixels = oiio.ImageBuf(str(shot)).get_pixels(oiio.UINT8)[..., :3].astype(int)
+
+    def rows_of(colour):
+        return np.flatnonzero((np.abs(pixels - colour).sum(axis=2) < 12).any(axis=1))
+
+    red, green = rows_of((0xc0, 0x39, 0x2b)), rows_of((0x1e, 0x84, 0x49))
+    assert len(red) and len(green) and red.min() < green.min()
