@@ -75,7 +75,7 @@ def _displayed(levels: np.ndarray, channels: tuple[str, ...], linear: bool) -> n
     if linear:
         if alpha is not None:
             with np.errstate(divide="ignore", invalid="ignore"):
-                rgb = np.where(alpha[..., None] > 0, rgb / alpha[..., None], 0.0)
+                rgb = np.where(alpha[..., None] > 0, rgb / (alpha[..., None] / 255.0), 0.0)
         rgb = srgb8(np.nan_to_num(rgb / 255.0).astype(np.float32)).astype(np.float64)
     parts = [rgb] if alpha is None else [rgb, alpha[..., None]]
     return np.rint(np.clip(np.nan_to_num(np.concatenate(parts, axis=2)), 0, 255)

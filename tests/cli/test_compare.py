@@ -527,3 +527,22 @@ def test_headless_chromium_renders_the_report_failures_first(tmp_path):
 
     red, green = rows_of((0xc0, 0x39, 0x2b)), rows_of((0x1e, 0x84, 0x49))
     assert len(red) and len(green) and red.min() < green.min()
+
+
+def test_the_report_shows_an_exr_encoded_to_srgb_and_unpremultiplied(tmp_path):
+    """Linear 0.5 at alpha 1 shows as sRGB level 188; premultiplied 0.25 at alpha 0.5 as
+    the same colour, half transparent."""
+    rgba = np.zeros((2, 3, 4), dtype=np.float32)
+    rgba[0] = (0.5, 0.5, 0.5, 1.0)
+    rgba[1] = (0.25, 0.25, 0.25, 0.5)
+    for name in ("reference", "new"):
+        (tmp_path / name).mkdir()
+        write_exr(tmp_path / name / "x.exr", rgba)
+    proc = run_cli("compare", str(tmp_path / "reference"), str(tmp_path / "new"), "--report",
+                   str(tmp_path / "report"))
+    assert proc.returncode == 0
+    from polyshade_cli.io.image import read_levels
+
+    shown, _ = read_levels(tmp_path / "report" / "images" / "0001-new.png")  # as stored
+    assert shown[0, 0].tolist() == [188, 188, 188, 255]
+    assert shown[1, 0].tolist() == [188, 188, 188, 128]
