@@ -87,7 +87,7 @@ being the line printed on stderr.
 with `--dry-run`, `{"dry_run": true, "images", "skipped", "reasons", "would_render"}`
 ([batch.md](batch.md)). `info --json` prints one object per mesh (a list of them for
 several meshes), `compare --json` one of the comparison."""
-"""The JSON report, as README.md describes it."""
+"""The JSON report, as docs/usage.md describes it."""
 
 
 def number_text(kind: schema.Number) -> str:

@@ -226,7 +226,7 @@ class Setting:
 MAX_SAMPLES_DEFAULT = 8192 * 8192 * 4
 """The default ``--max-samples``: the largest image ``--max-pixels`` allows, at 2 x 2 samples.
 At this bound, 4096 x 4096 at ``--samples 4``, the bunny renders in 15 s on a 2-core machine
-(README.md); ``--samples 16`` there (4.3 G samples) would run for minutes. A smaller bound would
+(docs/usage.md); ``--samples 16`` there (4.3 G samples) would run for minutes. A smaller bound would
 refuse renders that work today; a larger one would let such typos run on, unbounded in
 practice: the banded sampling keeps the memory low, so no memory guard stops them."""
 

@@ -627,8 +627,8 @@ def test_camera_direction_and_zoom_from_a_scene_file_or_the_command_line(tmp_pat
     ("polyshade render x.ply --shading flat,go", 4, "plain,flat,gouraud"),
 ])
 def test_shell_completion_offers_commands_options_and_choices(words, cword, expected):
-    """The README's completion (click's, through polyshade's own entry point): the script it
-    prints, and the completions of a command, an option and a choice."""
+    """docs/usage.md's shell completion (click's, through polyshade's own entry point): the
+    script it prints, and the completions of a command, an option and a choice."""
     env = dict(os.environ, _POLYSHADE_COMPLETE="bash_source")
     script = subprocess.run([sys.executable, "-m", "polyshade_cli"], env=env,
                             capture_output=True, text=True, timeout=60)

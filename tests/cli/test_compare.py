@@ -149,12 +149,12 @@ def test_bad_inputs_exit_2_with_one_line_and_no_heat_map(tmp_path, case, needle)
 
 @pytest.mark.slow
 @pytest.mark.skipif(shutil.which("make") is None, reason="needs make")
-def test_the_readme_regression_check_passes_on_the_same_image_and_fails_on_another(tmp_path):
-    """The README's Makefile of section 'Comparing images', run by make: it passes against a
+def test_the_usage_regression_check_passes_on_the_same_image_and_fails_on_another(tmp_path):
+    """docs/usage.md's Makefile of section 'Comparing images', run by make: it passes against a
     reference rendered the same way and fails, leaving the heat map, against one rendered
     with another method."""
-    readme = (REPO / "README.md").read_text()
-    makefile = readme.split("## Comparing images", 1)[1].split("```make\n", 1)[1]
+    usage = (REPO / "docs" / "usage.md").read_text()
+    makefile = usage.split("## Comparing images", 1)[1].split("```make\n", 1)[1]
     makefile = makefile.split("```", 1)[0].replace("polyshade ",
                                                     f"{sys.executable} -m polyshade_cli ")
     (tmp_path / "Makefile").write_text(makefile)

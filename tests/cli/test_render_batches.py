@@ -397,16 +397,16 @@ def test_no_depfile_is_written_when_the_render_fails(tmp_path, meshes):
         proc.stderr)
 
 
-def readme_makefile() -> str:
-    """The README's Makefile example (its first ``make`` block)."""
-    readme = (REPO / "README.md").read_text()
-    return readme.split("```make\n", 1)[1].split("```", 1)[0]
+def usage_makefile() -> str:
+    """docs/usage.md's Makefile example (its first ``make`` block)."""
+    usage = (REPO / "docs" / "usage.md").read_text()
+    return usage.split("```make\n", 1)[1].split("```", 1)[0]
 
 
 @pytest.mark.slow
 @pytest.mark.skipif(shutil.which("make") is None, reason="needs make")
-def test_the_readme_makefile_rerenders_what_a_changed_material_touches_only(tmp_path):
-    """The README's Makefile, run by make -j2 in a folder of an OBJ with its MTL and
+def test_the_usage_makefile_rerenders_what_a_changed_material_touches_only(tmp_path):
+    """docs/usage.md's Makefile, run by make -j2 in a folder of an OBJ with its MTL and
     texture, and a PLY: everything is made once, nothing the second time, and touching the
     MTL re-renders the OBJ's image alone."""
     textured_scene(tmp_path)
@@ -414,7 +414,7 @@ def test_the_readme_makefile_rerenders_what_a_changed_material_touches_only(tmp_
     ball = tmp_path / "meshes" / "ball.ply"
     trimesh.Trimesh(v, f, process=False).export(ball)
     polyshade = f"{sys.executable} -m polyshade_cli render"
-    (tmp_path / "Makefile").write_text(readme_makefile().replace("polyshade render",
+    (tmp_path / "Makefile").write_text(usage_makefile().replace("polyshade render",
                                                                  polyshade))
 
     def make() -> dict[str, int]:

@@ -5,12 +5,12 @@ tracebacks; an interrupted PNG made libpng print "No IDATs written into file").
 
 Each moment is drawn from a seeded ``random.Random`` (``moments``): the signal, and its delay
 after the process has its handlers in place (polyshade's first statements; before them the
-interpreter's own handling applies, README.md "Exit status"), uniform over the length of a
-complete run. SIGINT goes to the process group, as the terminal's Ctrl-C does; SIGTERM to
-the process. Every run must end with 130 or 143 (or 0, when the signal came after the end)
-and exactly one line on stderr, leave no partial or hidden file, only images identical to a
-complete run's, and no process of its local cluster. ``POLYSHADE_SIGNAL_RUNS`` (default 4)
-sets the runs of each test, for a longer campaign."""
+interpreter's own handling applies, docs/usage.md "The JSON report and exit status"), uniform
+over the length of a complete run. SIGINT goes to the process group, as the terminal's Ctrl-C
+does; SIGTERM to the process. Every run must end with 130 or 143 (or 0, when the signal came
+after the end) and exactly one line on stderr, leave no partial or hidden file, only images
+identical to a complete run's, and no process of its local cluster. ``POLYSHADE_SIGNAL_RUNS``
+(default 4) sets the runs of each test, for a longer campaign."""
 
 from __future__ import annotations
 

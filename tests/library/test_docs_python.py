@@ -46,7 +46,7 @@ def test_the_readme_python_section_is_short_and_links_the_docs():
     end = text.index("(docs/python.md)", start)
     section = text[start:text.index("\n", end)]
     assert len(section.splitlines()) <= 15
-    assert text.index("polyshade compare out/phong.png") < start  # after the quick start
+    assert text.index("\n## Quick start\n") < start  # after the quick start
 
 
 # --- the keyword table --------------------------------------------------------------------
