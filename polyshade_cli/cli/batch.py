@@ -16,6 +16,12 @@ from pathlib import Path
 
 import click
 
+from polyshade_cli.cli.contact_sheet import (
+    Cell,
+    cell_of,
+    check_contact_sheet,
+    write_contact_sheet,
+)
 from polyshade_cli.cli.guards import (
     Limits,
     check_jobs_distinct,
@@ -34,7 +40,7 @@ from polyshade_cli.cli.plan import (
     read_input,
 )
 from polyshade_cli.cli.progress import Progress
-from polyshade_cli.cli.record import Decision, Record, shown
+from polyshade_cli.cli.record import Decision, Record, record_path, shown
 from polyshade_cli.cli.rendering import WrittenImage, make_folders, render_planned
 from polyshade_cli.cli.reports import (
     image_report,
@@ -73,11 +79,18 @@ from polyshade_cli.scene.manifest import Job, control_character, read_manifest
 @click.option("--scheduler-file", type=click.Path(path_type=Path), default=None,
               help="Render on the Dask cluster whose scheduler wrote this file.")
 @schema_options(METHODS, ("max_pixels", "max_samples"))
+@click.option("--contact-sheet", type=click.Path(dir_okay=False, path_type=Path),
+              default=None, metavar="FILE.png",
+              help="Also write FILE.png after the images: one grid of the thumbnails of every "
+                   "image of the manifest, those rendered in this run and those skipped as up "
+                   "to date (not those of failed jobs), each captioned with its model, "
+                   "shading and view.")
 @click.option("--json", "as_json", is_flag=True, help="Print a JSON report on stdout.")
 @click.option("--quiet", "-q", is_flag=True, help="Print nothing but errors.")
 def batch(manifest: Path, force: bool, dry_run: bool, root: Path | None, allow_outside: bool,
           workers: int | None, scheduler: str | None, scheduler_file: Path | None,
-          max_pixels: int, max_samples: int, as_json: bool, quiet: bool) -> None:
+          max_pixels: int, max_samples: int, contact_sheet: Path | None, as_json: bool,
+          quiet: bool) -> None:
     """Render the jobs of MANIFEST (a TOML file: docs/batch.md): each job's inputs x
     shadings x views, as `polyshade render` would, skipping the images whose result would
     not change (a record beside the manifest keeps what made each output; --force renders
@@ -96,6 +109,8 @@ def batch(manifest: Path, force: bool, dry_run: bool, root: Path | None, allow_o
     check_jobs_distinct(manifest, jobs, plans)
     book = Record.of(manifest)
     decision = book.decide(plans, force, ImageEncoding())
+    if contact_sheet is not None:
+        check_sheet(contact_sheet, manifest, plans)
     ignored = [*(warning for _, warnings in planned for warning in warnings),
                *unused_defaults(manifest, jobs, plans), *filter(None, [book.warning])]
     if not quiet:
@@ -128,6 +143,9 @@ def batch(manifest: Path, force: bool, dry_run: bool, root: Path | None, allow_o
                         run_job(list(images), None if allow_outside else base, wrote)
                     except InputError as error:
                         fail(job.label, error)
+    if contact_sheet is not None:
+        write_contact_sheet(contact_sheet, sheet_cells(plans, decision, records),
+                            ImageEncoding().compression)
     loaded = list(dict.fromkeys([*(w for r in records for w in r["warnings"]),
                                  *filter(None, [book.unsaved])]))
     if not quiet:
@@ -148,6 +166,30 @@ def batch(manifest: Path, force: bool, dry_run: bool, root: Path | None, allow_o
         click.echo(f"polyshade: {len(failed)} failed, {plural(len(records), 'image')} "
                    "written", err=True)
         raise click.exceptions.Exit(1)
+
+
+def check_sheet(sheet: Path, manifest: Path, plans: list[list[PlannedImage]]) -> None:
+    """Refuse a ``--contact-sheet`` that is not a PNG or is a file the run writes (an
+    image, the record) or reads (the manifest, an input, a scene file's mesh), before
+    anything renders (``check_contact_sheet``)."""
+    images = [image for plan in plans for image in plan]
+    written = [*(f for image in images for f in image.files),
+               str(record_path(manifest)),
+               str(record_path(manifest).with_suffix(".lock"))]
+    read = [str(manifest), *(image.source for image in images),
+            *(str(obj.mesh) for image in images for obj in image.scene.objects)]
+    check_contact_sheet(sheet, written, list(dict.fromkeys(read)))
+
+
+def sheet_cells(plans: list[list[PlannedImage]], decision: Decision, records: list[dict]
+                ) -> list[Cell]:
+    """The contact sheet's cells: every image of the manifest rendered in this run (a
+    report in ``records``) or skipped as up to date (not in ``decision.todo``), in the
+    manifest's order (whatever order a cluster finished them in)."""
+    rendered = {record["output"] for record in records}
+    todo = {image.output for plan in decision.todo for image in plan}
+    return [cell_of(image) for plan in plans for image in plan
+            if image.output in rendered or image.output not in todo]
 
 
 def report_dry_run(decision: Decision, warnings: list[str], as_json: bool, quiet: bool

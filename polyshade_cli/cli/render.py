@@ -13,6 +13,11 @@ from pathlib import Path
 import click
 from click.core import ParameterSource
 
+from polyshade_cli.cli.contact_sheet import (
+    cell_of,
+    check_contact_sheet,
+    write_contact_sheet,
+)
 from polyshade_cli.cli.depfile import check_depfile_paths, files_found, write_depfile
 from polyshade_cli.cli.guards import (
     Limits,
@@ -44,7 +49,7 @@ Examples:
   polyshade render scenes/still-life.toml -o still-life.png --json
   polyshade render a.obj b.ply -o 'out/{model}.png' --shading flat
   polyshade render bunny.ply -o 'out/{model}-{shading}-{view:02d}.png' \\
-      --shading all --turntable 8 --depfile out/bunny.d
+      --shading all --turntable 8 --depfile out/bunny.d --contact-sheet out/sheet.png
   polyshade render teapot.obj -o t.png --camera-azimuth-angle 30 \\
       --light directional:1,1,1 --light point:0,3,0:1,0.8,0.6 --material ks=0.6,ns=80
 """
@@ -94,21 +99,28 @@ def render(ctx: click.Context, inputs: tuple[str, ...], output: tuple[str, ...],
     written = [f for image in plan for f in image.files]
     if depfile is not None:
         check_depfile_paths(depfile, written, inputs, found)
+    sheet = opts["contact_sheet"]
+    if sheet is not None:
+        check_contact_sheet(sheet, [*written, *([str(depfile)] if depfile else [])],
+                            [*inputs, *found])
     make_folders(plan, depfile)
     quiet = opts["quiet"]
     if not quiet:
         for line in warning_lines([*ignored, *(w for mesh in meshes.values()
                                                for w in mesh.warnings)]):
             click.echo(line, err=True)
-    records = []
+    records, cells = [], []
     show_view = any(image.view != 0 for image in plan)
     with Progress(len(plan), sys.stderr, enabled=not quiet) as progress:
         def on_written(written: WrittenImage) -> None:
             records.append(image_report(written, meshes, ignored))
+            cells.append(cell_of(written.planned))
             progress.advance(None if quiet else one_line(wrote_line(records[-1], show_view)))
         encoding = ImageEncoding(int(opts["bit_depth"]), opts["png_compression"],
                                  opts["quality"])
         render_planned(plan, meshes, load_s, encoding, on_written)
+    if sheet is not None:
+        write_contact_sheet(sheet, cells, encoding.compression)
     if depfile is not None:
         write_depfile(depfile, written, inputs, found)
     if opts["as_json"]:

@@ -144,7 +144,8 @@ class ViewName(NamedTuple):
 
 
 class OutputFile(NamedTuple):
-    """A file the command line writes besides its images (``--depfile``)."""
+    """A file the command line writes besides its images (``--depfile``,
+    ``--contact-sheet``)."""
 
 
 class Flag(NamedTuple):
@@ -360,6 +361,9 @@ SETTINGS: tuple[Setting, ...] = (
     Setting("depfile", "run", "depfile", OutputFile(),
             "Write a Make dependency file: the images as targets, every file read as "
             "prerequisites (as cc -MD -MP).", flag="--depfile"),
+    Setting("contact_sheet", "run", "contact_sheet", OutputFile(),
+            "Also write FILE.png after the images: one grid of their thumbnails, each "
+            "captioned with its model, shading and view.", flag="--contact-sheet"),
     Setting("debug_methods", "run", "debug_methods", Flag(),
             "Also write NAME.methods.png beside each image NAME.EXT: each pixel in the colour "
             "of the method whose formula shaded it (flat grey, Gouraud blue, Phong green, "
