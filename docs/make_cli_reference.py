@@ -37,7 +37,7 @@ TOPICS: dict[str, tuple[str, ...]] = {
                                           "recompute_normals", "perspective_correct",
                                           "backface_culling"),
     "Anti-aliasing and data channels": ("samples", "aov", "debug_methods"),
-    "Batches and templates": ("turntable", "view", "depfile"),
+    "Batches and templates": ("turntable", "view", "depfile", "contact_sheet"),
     "Checks and limits": ("drop_invalid", "max_pixels", "max_samples", "threads"),
     "Reports": ("as_json", "quiet", "debug"),
 }
