@@ -40,7 +40,7 @@ STAGES = (
     # what the commands share: options, planning, guards, rendering a plan, reports
     tuple(f"polyshade_cli.cli.{name}" for name in (
         "params", "plan", "guards", "rendering", "reports", "compare_report", "progress",
-        "depfile", "record", "distributed")),
+        "depfile", "record", "distributed", "contact_sheet")),
     # one module for each command
     tuple(f"polyshade_cli.cli.{name}" for name in COMMANDS),
     # the entry point gathering them (a module of cli/ not listed above belongs here)
