@@ -95,6 +95,10 @@ docs/cli.md: docs/make_cli_reference.py $(SOURCES) $(VENV)/.compiled
 docs/methods.png: docs/make_methods_picture.py scenes/meshes/torus.ply $(SOURCES) $(VENV)/.compiled
 	$(BIN)/python docs/make_methods_picture.py
 
+# The study's chart again from its results.csv, without measuring again (make study does).
+docs/study/speed-vs-accuracy.png: docs/make_study_plots.py docs/study/results.csv polyshade_cli/study/plots.py $(VENV)/.installed-study $(VENV)/.compiled
+	$(BIN)/python docs/make_study_plots.py
+
 docs/data-channels.md: docs/make_data_channels.py scenes/still-life.toml $(SOURCES) $(VENV)/.compiled
 	$(BIN)/python docs/make_data_channels.py
 

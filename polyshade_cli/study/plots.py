@@ -50,28 +50,150 @@ def style(label: str) -> str:
 
 
 def speed_vs_accuracy(rows: list[dict], out: Path) -> None:
-    """``speed-vs-accuracy.png`` and ``.svg``: a panel per scene."""
+    """``speed-vs-accuracy.png`` and ``.svg``: ``speed_vs_accuracy_figure``."""
+    fig = speed_vs_accuracy_figure(rows)
+    for ext in ("png", "svg"):
+        fig.savefig(out / f"speed-vs-accuracy.{ext}", dpi=DPI)
+    pyplot().close(fig)
+
+
+DPI = 110
+"""The pictures' resolution (dots per inch)."""
+
+
+def speed_vs_accuracy_figure(rows: list[dict]):
+    """A column per scene (at the sweep's first size) of three panels: error against
+    triangles, time against triangles (the same x axis), and the Pareto front of time
+    against error, labelled; one legend right of them all."""
     plt = pyplot()
     scenes = list(dict.fromkeys(r["scene"] for r in rows))
-    fig, axes = plt.subplots(1, len(scenes), figsize=(5.5 * len(scenes), 4.5), squeeze=False)
-    for ax, scene in zip(axes[0], scenes, strict=True):
-        for method, series in by_method(rows, scene).items():
-            t = [r["time_s"] for r in series]
-            e = [max(r["rms_error_levels"], 1e-3) for r in series]
-            ax.plot(t, e, style(method), color=study_methods()[method].color, label=method)
-            for r, x, y in zip(series, t, e, strict=True):
-                if method == "phong":
-                    ax.annotate(f"{int(r['triangles'])}", (x, y), fontsize=7,
-                                textcoords="offset points", xytext=(4, 4))
-        ax.set(xscale="log", yscale="log", xlabel="render time (s, raster + shade)",
-               ylabel="RMS error (8-bit levels)", title=scene)
-        ax.axhline(1.0, color="k", lw=0.5, ls=":")
-        ax.grid(True, which="both", lw=0.3)
-        ax.legend(fontsize=8)
-    fig.tight_layout()
-    for ext in ("png", "svg"):
-        fig.savefig(out / f"speed-vs-accuracy.{ext}", dpi=110)
-    plt.close(fig)
+    fig, axes = plt.subplots(3, len(scenes), figsize=(4.6 * len(scenes) + 1.6, 11.5),
+                             dpi=DPI, squeeze=False, gridspec_kw={"hspace": 0.35})
+    fronts = []
+    for k, scene in enumerate(scenes):
+        series = by_method(rows, scene)
+        error_ax, time_ax, front_ax = axes[:, k]
+        time_ax.sharex(error_ax)
+        error_panel(error_ax, series, scene)
+        time_panel(time_ax, series)
+        fronts.append(front_panel(front_ax, series))
+        for ax in axes[:, k]:
+            plain_log_ticks(ax)
+        triangle_ticks(time_ax, series)
+    handles, labels = axes[0, 0].get_legend_handles_labels()
+    fig.subplots_adjust(left=0.06, right=1 - 1.5 / fig.get_figwidth(), top=0.95, bottom=0.05,
+                        wspace=0.28)
+    fig.legend(handles, labels, loc="upper left", bbox_to_anchor=(1 - 1.4 / fig.get_figwidth(),
+                                                                  0.95), title="method")
+    for ax, front in zip(axes[2], fronts, strict=True):
+        label_front(ax, front)
+    return fig
+
+
+def error_panel(ax, series: dict[str, list[dict]], scene: str) -> None:
+    """RMS error against triangles, a line per method, the one-level line dotted."""
+    for method, points in series.items():
+        ax.plot([r["triangles"] for r in points],
+                [max(r["rms_error_levels"], FLOOR) for r in points], style(method), ms=4,
+                color=study_methods()[method].color, label=method)
+    ax.axhline(1.0, color="k", lw=0.6, ls=":")
+    ax.set(xscale="log", yscale="log", ylabel="RMS error (8-bit levels)",
+           title=f"{scene}\nerror: lower is better (dotted: 1 level)")
+    ax.grid(True, which="major", lw=0.3)
+
+
+def time_panel(ax, series: dict[str, list[dict]]) -> None:
+    """Render time against triangles, a line per method."""
+    for method, points in series.items():
+        ax.plot([r["triangles"] for r in points], [r["time_s"] for r in points],
+                style(method), ms=4, color=study_methods()[method].color)
+    ax.set(xscale="log", yscale="log", xlabel="triangles", ylabel="render time (s)",
+           title="time: about constant to 20k triangles, then grows")
+    ax.grid(True, which="major", lw=0.3)
+
+
+def pareto_front(points: list[dict]) -> list[dict]:
+    """The rows no other row beats in both time and RMS error, fastest first (of equal
+    errors, the faster)."""
+    front: list[dict] = []
+    for row in sorted(points, key=lambda r: (r["time_s"], r["rms_error_levels"])):
+        if not front or row["rms_error_levels"] < front[-1]["rms_error_levels"]:
+            front.append(row)
+    return front
+
+
+def front_panel(ax, series: dict[str, list[dict]]) -> list[dict]:
+    """Every run as a faint dot in its method's colour, the Pareto front (``pareto_front``)
+    as a black line through its runs (dots in their methods' colours), which are returned
+    (with their method) for ``label_front`` to name once the layout is set."""
+    runs = [(r, method) for method, points in series.items() for r in points]
+    for r, method in runs:
+        ax.plot(r["time_s"], max(r["rms_error_levels"], FLOOR), "o", ms=3, alpha=0.35,
+                color=study_methods()[method].color)
+    front = pareto_front([dict(r, method=m) for r, m in runs])
+    ax.plot([r["time_s"] for r in front], [max(r["rms_error_levels"], FLOOR) for r in front],
+            "-", color="k", lw=1)
+    for r in front:
+        ax.plot(r["time_s"], max(r["rms_error_levels"], FLOOR), "o", ms=5, mec="k", mew=0.6,
+                color=study_methods()[r["method"]].color)
+    times = [r["time_s"] for r, _ in runs]
+    errors = [max(r["rms_error_levels"], FLOOR) for r, _ in runs]
+    ax.set(xscale="log", yscale="log", xlim=(min(times) / 2.8, max(times) * 1.3),
+           ylim=(min(errors) / 5, max(errors) * 1.5), xlabel="render time (s)",
+           ylabel="RMS error (8-bit levels)", title="Pareto front: the best error for the time")
+    ax.grid(True, which="major", lw=0.3)
+    return front
+
+
+def triangles_text(count: float) -> str:
+    """A triangle count in three figures at most: ``80``, ``5.1k``, ``1.3M``."""
+    for scale, suffix in ((1e6, "M"), (1e3, "k")):
+        if count >= scale:
+            return f"{count / scale:.2g}{suffix}" if count < 10 * scale else \
+                f"{count / scale:.0f}{suffix}"
+    return f"{count:.0f}"
+
+
+LABEL_PT = 9.5
+"""The height (points) each label of the front is given: labels are at least this apart."""
+
+
+def label_front(ax, front: list[dict]) -> None:
+    """Name each run of the front ``method triangles``, right-aligned below-left of it (no
+    run lies there: it would beat the front), each at least ``LABEL_PT`` below the last."""
+    to_points = 72 / ax.figure.dpi
+    last_top = np.inf
+    for r in front:
+        x, y = ax.transData.transform((r["time_s"], max(r["rms_error_levels"], FLOOR)))
+        top = min(y * to_points - 2, last_top - LABEL_PT)
+        ax.annotate(f"{r['method']} {triangles_text(r['triangles'])}",
+                    (r["time_s"], max(r["rms_error_levels"], FLOOR)), fontsize=7,
+                    textcoords="offset points", xytext=(-4, top - y * to_points),
+                    ha="right", va="top", color=study_methods()[r["method"]].color,
+                    arrowprops={"arrowstyle": "-", "lw": 0.6, "color": "0.3"}
+                    if top < y * to_points - 2.5 else None)
+        last_top = top
+
+
+def triangle_ticks(ax, series: dict[str, list[dict]]) -> None:
+    """The shared triangle axis ticked at the sweep's counts (``triangles_text``)."""
+    from matplotlib.ticker import FixedLocator, FuncFormatter, NullLocator
+
+    counts = sorted({r["triangles"] for points in series.values() for r in points})
+    ax.xaxis.set_major_locator(FixedLocator(counts))
+    ax.xaxis.set_major_formatter(FuncFormatter(lambda v, _: triangles_text(v)))
+    ax.xaxis.set_minor_locator(NullLocator())
+
+
+def plain_log_ticks(ax) -> None:
+    """Log axes labelled at 1, 2, 5 times the powers of ten in plain numbers, minor ticks
+    unlabelled."""
+    from matplotlib.ticker import FuncFormatter, LogLocator, NullFormatter
+
+    for axis in (ax.xaxis, ax.yaxis):
+        axis.set_major_locator(LogLocator(subs=(1.0, 2.0, 5.0)))
+        axis.set_major_formatter(FuncFormatter(lambda v, _: f"{v:,.6g}"))
+        axis.set_minor_formatter(NullFormatter())
 
 
 FLOOR = 1e-3
