@@ -1,7 +1,9 @@
 """The HTML report of ``polyshade compare REFERENCE_DIR NEW_DIR --report DIR``, as Blender's
-render tests write theirs: ``index.html``, a self-contained page (no script) with a section
-per pair, the failures first, each with its figures and its reference, new image and heat
-map side by side, written as PNGs into ``DIR/images`` and linked relatively."""
+render tests write theirs: ``index.html``, a self-contained page with a section per pair,
+the failures first, each with its figures and its reference, new image and heat map side by
+side, written as PNGs into ``DIR/images`` and linked relatively. The page reads the same
+without JavaScript; its one inline script (``PAGE_SCRIPT``) only records, once loaded, what
+the browser shows, for a headless browser's test to read from the DOM."""
 
 from __future__ import annotations
 
@@ -121,6 +123,26 @@ img { width: 30vw; max-width: 640px; height: auto; image-rendering: pixelated;
 """
 
 
+PAGE_SCRIPT = """
+addEventListener("load", function () {
+  var images = Array.prototype.slice.call(document.images);
+  var sections = Array.prototype.slice.call(document.querySelectorAll("section.pair"));
+  sections.sort(function (a, b) {
+    return a.getBoundingClientRect().top - b.getBoundingClientRect().top;
+  });
+  var body = document.body.dataset;
+  body.imagesTotal = images.length;
+  body.imagesLoaded = images.filter(function (img) {
+    return img.complete && img.naturalWidth > 0;
+  }).length;
+  body.shownOrder = sections.map(function (s) { return s.dataset.status; }).join(" ");
+});
+"""
+"""Sets, once the page has loaded, ``data-images-total``, ``data-images-loaded`` (those
+complete and of a width) and ``data-shown-order`` (the pairs' statuses from the top of the
+page down, as laid out) on ``<body>``."""
+
+
 def report_html(results: list[ReportedPair], pictures: dict[str, dict[str, str]],
                 summary: str, threshold: float) -> str:
     """The report's page: the ``summary``, then a section per pair, the failures first (in
@@ -130,7 +152,8 @@ def report_html(results: list[ReportedPair], pictures: dict[str, dict[str, str]]
     sections = "\n".join(_section(r, pictures.get(r.path, {})) for r in ordered)
     title = html.escape(f"polyshade compare: {summary}")
     return (f"<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n"
-            f"<title>{title}</title>\n<style>{PAGE_STYLE}</style>\n</head>\n<body>\n"
+            f"<title>{title}</title>\n<style>{PAGE_STYLE}</style>\n"
+            f"<script>{PAGE_SCRIPT}</script>\n</head>\n<body>\n"
             f"<h1>{title}</h1>\n<p>Threshold {threshold:g} levels; the failures first.</p>\n"
             f"{sections}\n</body>\n</html>\n")
 
@@ -143,7 +166,7 @@ def _section(result: ReportedPair, links: dict[str, str]) -> str:
         f'<figure><a href="{src}"><img src="{src}" alt="{role} of {name}"></a>'
         f"<figcaption>{role}</figcaption></figure>"
         for role, src in ((role, html.escape(quote(link))) for role, link in links.items()))
-    return (f'<section class="pair {result.status}">\n'
+    return (f'<section class="pair {result.status}" data-status="{result.status}">\n'
             f'<h2><span class="status">{result.status}</span> {name}</h2>\n'
             f'<p class="figures">{figures}</p>\n<div class="row">{images}</div>\n</section>')
 

@@ -502,24 +502,55 @@ def test_the_report_lists_the_failures_first_with_images_that_exist(tmp_path):
     assert heat_png[5, 7].tolist() == [255, 255, 0] and heat_png.sum() == 2 * 255
 
 
+CHROMIUM_NAMES = ("chromium-headless-shell", "/usr/lib/chromium/chromium-headless-shell",
+                  "chromium")
+"""Debian's headless shell (on PATH, or where its package puts it), then Chromium."""
+
+
 def headless_chromium() -> str | None:
-    """A headless Chromium on PATH, or None."""
-    return shutil.which("chromium-headless-shell") or shutil.which("chromium")
+    """The first of ``CHROMIUM_NAMES`` there is, or None."""
+    return next(filter(None, map(shutil.which, CHROMIUM_NAMES)), None)
 
 
-@pytest.mark.skipif(headless_chromium() is None,
-                    reason="needs chromium or chromium-headless-shell on PATH")
-def test_headless_chromium_renders_the_report_failures_first(tmp_path):
-    """Chromium loads the report and writes a screenshot (kept under the test's folder), in
-    which the red badge of the failures is drawn above the green one of the passing image."""
-    report, _ = write_report(tmp_path)
+def chromium(tmp_path, page, *options: str) -> str:
+    """Run the headless Chromium on ``page`` with ``options`` (its profile in
+    ``tmp_path``); its standard output."""
+    return subprocess.run([headless_chromium(), "--headless", "--no-sandbox", "--disable-gpu",
+                           "--disable-background-networking", "--no-first-run",
+                           f"--user-data-dir={tmp_path / 'profile'}",
+                           "--window-size=1200,1600", *options, page.as_uri()],
+                          check=True, capture_output=True, text=True, timeout=120).stdout
+
+
+class BodyAttributes(HTMLParser):
+    """The attributes of a page's ``<body>``."""
+
+    def __init__(self):
+        super().__init__()
+        self.attributes: dict[str, str | None] = {}
+
+    def handle_starttag(self, tag, attrs):
+        if tag == "body":
+            self.attributes = dict(attrs)
+
+
+@pytest.mark.skipif(headless_chromium() is None, reason="needs chromium-headless-shell "
+                    "(Debian's package; .ci/run installs it) or chromium")
+def test_headless_chromium_loads_every_image_of_the_report_failures_first(tmp_path):
+    """Chromium loads the report: its DOM, once the page has loaded, says every image
+    loaded and the pairs are laid out failures first; its screenshot (kept under the
+    test's folder) draws the red badge of the failures above the green one of the passing
+    image."""
+    report, page = write_report(tmp_path)
+    body = BodyAttributes()
+    body.feed(chromium(tmp_path, report / "index.html", "--dump-dom",
+                       "--virtual-time-budget=10000"))
+    total = sum(len(s["images"]) for s in page.sections)
+    assert (body.attributes["data-images-loaded"], body.attributes["data-images-total"]) == (
+        str(total), str(total)) == ("8", "8")
+    assert body.attributes["data-shown-order"] == "fail missing extra pass"
     shot = tmp_path / "screenshot.png"
-    subprocess.run([headless_chromium(), "--headless", f"--screenshot={shot}",
-                    "--window-size=1200,1600", "--no-sandbox", "--disable-gpu",
-                    "--disable-background-networking", "--no-first-run",
-                    f"--user-data-dir={tmp_path / 'profile'}",
-                    (report / "index.html").as_uri()],
-                   check=True, capture_output=True, timeout=120)
+    chromium(tmp_path, report / "index.html", f"--screenshot={shot}")
     pixels = oiio.ImageBuf(str(shot)).get_pixels(oiio.UINT8)[..., :3].astype(int)
 
     def rows_of(colour):
@@ -527,6 +558,10 @@ def test_headless_chromium_renders_the_report_failures_first(tmp_path):
 
     red, green = rows_of((0xc0, 0x39, 0x2b)), rows_of((0x1e, 0x84, 0x49))
     assert len(red) and len(green) and red.min() < green.min()
+    (report / page.sections[0]["images"][2]).unlink()  # the count is the browser's
+    body.feed(chromium(tmp_path, report / "index.html", "--dump-dom",
+                       "--virtual-time-budget=10000"))
+    assert body.attributes["data-images-loaded"] == "7"
 
 
 def test_the_report_shows_an_exr_encoded_to_srgb_and_unpremultiplied(tmp_path):
