@@ -111,19 +111,35 @@ def inconsistent_edges(vertices: np.ndarray, faces: np.ndarray) -> int:
 
 
 def connected_components(faces: np.ndarray, vertex_count: int) -> int:
-    """How many sets of triangles are connected through shared vertices: each vertex takes
-    the smallest label among its triangles' until none changes (labels jump to their
-    label's label each round, so the rounds grow with the log of the longest path)."""
+    """How many sets of triangles ``faces`` (F, 3) are connected through shared vertices.
+
+    A vectorized union-find on the triangles' edges: each round hooks the larger root of
+    every edge whose two ends have different roots to the smaller one (of several writes to
+    one root, one wins: the others are retried), then pointer jumping makes every vertex
+    point at its root, and only the edges still joining two trees are kept. Parents only
+    ever point at smaller vertices, so no cycle forms; no ``ufunc.at`` (0.7 s on igea_1m)."""
     if not len(faces):
         return 0
-    labels = np.arange(vertex_count)
+    parent = np.arange(vertex_count)
+    start = faces[:, :2].ravel()
+    end = faces[:, 1:].ravel()
+    while len(start):
+        root_start, root_end = parent[start], parent[end]
+        apart = root_start != root_end
+        start, end = start[apart], end[apart]
+        root_start, root_end = root_start[apart], root_end[apart]
+        parent[np.maximum(root_start, root_end)] = np.minimum(root_start, root_end)
+        parent = roots(parent)
+    used = np.zeros(vertex_count, dtype=bool)
+    used[faces] = True
+    return int(np.count_nonzero(used & (parent == np.arange(vertex_count))))
+
+
+def roots(parent: np.ndarray) -> np.ndarray:
+    """Pointer jumping: each vertex's root in the forest ``parent`` (V,) (a root is its own
+    parent), each vertex jumping to its parent's parent until none moves."""
     while True:
-        smallest = labels[faces].min(axis=1)
-        updated = labels.copy()
-        for k in range(3):
-            np.minimum.at(updated, faces[:, k], smallest)
-        updated = updated[updated]
-        if np.array_equal(updated, labels):
-            break
-        labels = updated
-    return int(len(np.unique(labels[np.unique(faces)])))
+        grand = parent[parent]
+        if np.array_equal(grand, parent):
+            return parent
+        parent = grand
