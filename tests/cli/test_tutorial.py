@@ -62,6 +62,36 @@ def test_the_tutorial_makefile_renders_checks_and_catches_a_change(tmp_path):
     assert (tmp_path / "out" / "ball.checked").exists()
 
 
+def tutorial_commands(heading: str) -> list[str]:
+    """The commands of the ``sh`` blocks of the tutorial's section ``heading``, comments
+    dropped."""
+    section = TUTORIAL.read_text().split(f"\n## {heading}\n", 1)[1].split("\n## ", 1)[0]
+    script = "".join(block.split("```", 1)[0] for block in section.split("```sh\n")[1:])
+    return [line.split("  #", 1)[0].rstrip() for line in script.splitlines()
+            if line.strip() and not line.startswith("#")]
+
+
+@pytest.mark.slow
+@pytest.mark.skipif(not (Path(sys.executable).parent / "polyshade").is_file(),
+                    reason="needs the polyshade command beside the interpreter")
+def test_the_tutorial_one_mesh_commands_run_on_the_shipped_meshes(tmp_path):
+    commands = tutorial_commands("2. One mesh")
+    assert len(commands) == 5 and all(c.startswith("polyshade ") for c in commands)
+    for command in commands:  # only meshes the repository ships
+        assert all((REPO / word).is_file() for word in command.split()
+                   if word.startswith("scenes/")), command
+    shutil.copytree(REPO / "scenes" / "meshes", tmp_path / "scenes" / "meshes")
+    path = f"{Path(sys.executable).parent}{os.pathsep}{os.environ['PATH']}"
+    proc = subprocess.run(["bash", "-euo", "pipefail", "-c", "\n".join(commands)],
+                          cwd=tmp_path, capture_output=True, text=True, timeout=300,
+                          env={**os.environ, "PATH": path})
+    assert proc.returncode == 0, proc.stderr
+    assert "closed" in proc.stdout
+    written = {p.name for p in tmp_path.glob("*.*")}
+    assert {"torus.png", "cube.png", "torus.exr", "torus-phong.png", "torus-flat.png",
+            "torus-gouraud.png"} <= written
+
+
 # --- the README's Install and Quick start -------------------------------------------------
 
 README = REPO / "README.md"
