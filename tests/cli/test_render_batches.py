@@ -397,10 +397,10 @@ def test_no_depfile_is_written_when_the_render_fails(tmp_path, meshes):
         proc.stderr)
 
 
-def usage_makefile() -> str:
-    """docs/usage.md's Makefile example (its first ``make`` block)."""
+def usage_makefile(index: int = 0) -> str:
+    """docs/usage.md's Makefile example: its ``make`` block ``index`` (from 0)."""
     usage = (REPO / "docs" / "usage.md").read_text()
-    return usage.split("```make\n", 1)[1].split("```", 1)[0]
+    return usage.split("```make\n")[1 + index].split("```", 1)[0]
 
 
 @pytest.mark.slow
@@ -431,6 +431,36 @@ def test_the_usage_makefile_rerenders_what_a_changed_material_touches_only(tmp_p
     (tmp_path / "meshes" / "box.mtl").touch()
     second = make()
     assert second["ball.png"] == first["ball.png"] and second["box.png"] > first["box.png"]
+    assert make() == second
+
+
+@pytest.mark.slow
+@pytest.mark.skipif(shutil.which("make") is None, reason="needs make")
+def test_the_usage_one_process_makefile_notices_a_deleted_image(tmp_path):
+    """docs/usage.md's one-process Makefile (its second ``make`` block), on a small sphere
+    as meshes/bunny.ply at 64 x 48: one run makes all 40 images (every method, 8 views),
+    a second nothing, and a deleted image, any of the 40, is made again."""
+    text = usage_makefile(1)
+    assert "SHADINGS := " + " ".join(METHODS) + "\n" in text  # every method, as --shading all
+    (tmp_path / "meshes").mkdir()
+    v, f, _ = shapes.icosphere(1)
+    trimesh.Trimesh(v, f, process=False).export(tmp_path / "meshes" / "bunny.ply")
+    (tmp_path / "Makefile").write_text(text.replace(
+        "polyshade render", f"{sys.executable} -m polyshade_cli render").replace(
+        "--quiet", "--quiet --resolution 64,48"))
+
+    def make() -> dict[str, int]:
+        subprocess.run(["make", "-s", "-j2"], cwd=tmp_path, check=True, capture_output=True,
+                       timeout=120)
+        return {p.name: p.stat().st_mtime_ns for p in (tmp_path / "out").glob("*.png")}
+
+    first = make()
+    assert len(first) == 40 and "bunny-fast-phong-07.png" in first
+    assert make() == first  # up to date: nothing done
+    (tmp_path / "out" / "bunny-gouraud-05.png").unlink()
+    second = make()
+    assert sorted(second) == sorted(first)
+    assert all(second[name] > first[name] for name in first)  # one run made them all again
     assert make() == second
 
 
