@@ -14,6 +14,8 @@ import sys
 import time
 from pathlib import Path
 
+import numpy as np
+import OpenImageIO as oiio
 import pytest
 from conftest import REPO, write_obj
 from inprocess import run_cli
@@ -213,6 +215,10 @@ def test_the_bundled_example_manifest_renders(tmp_path):
     report = json.loads(run_cli("batch", str(scenes / "batch.toml"), "--json",
                                 "--quiet").stdout)
     assert report["images"] == 13 and report["failed"] == []
+    views = [oiio.ImageBuf(str(scenes / "out" / "batch" / f"still-life-phong-{k}.png"))
+             .get_pixels(oiio.UINT8).astype(int) for k in range(3)]
+    for a, b in ((0, 1), (1, 2), (0, 2)):  # the turntable's views differ
+        assert (np.abs(views[a] - views[b]).max(axis=2) > 16).mean() > 0.05
     again = json.loads(run_cli("batch", str(scenes / "batch.toml"), "--json",
                                "--quiet").stdout)
     assert (again["images"], again["skipped"]) == (0, 13)
