@@ -52,6 +52,7 @@ def mesh_report(mesh: MeshData) -> dict:
         "bounds": [lo.tolist(), hi.tolist()],
         "normals": mesh.normals is not None,
         "colors": mesh.colors is not None,
+        "color_sources": list(mesh.color_sources) if mesh.colors is not None else [],
         "materials": {m.name: ({} if m.kd is None else {"Kd": list(m.kd)}) | m.terms
                       for m in mesh.materials},
         "degenerate_triangles": int((~face_normals(vertices, faces).any(axis=1)).sum()),
@@ -65,10 +66,17 @@ def mesh_report(mesh: MeshData) -> dict:
     }
 
 
+# where the colours come from (``MeshData.color_sources``), as the report says it
+COLOR_SOURCES = {("vertex",): "per vertex", ("mtl_kd",): "from MTL Kd",
+                 ("vertex", "mtl_kd"): "per vertex times MTL Kd"}
+
+
 def report_lines(report: dict) -> list[str]:
     """The report for people, a line each."""
     lo, hi = report["bounds"]
-    stored = [name for name in ("normals", "colors") if report[name]]
+    stored = ["normals"] if report["normals"] else []
+    if report["colors"]:
+        stored.append(f"colors ({COLOR_SOURCES[tuple(report['color_sources'])]})")
     return [
         (f"{report['scene']}: object[{report['object']}]: {report['file']}"
          if "scene" in report else f"{report['file']}"),

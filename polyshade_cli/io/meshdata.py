@@ -68,6 +68,10 @@ class MeshData:
         The material libraries of ``sources``: the files besides ``path`` whose contents
         the reading used (a texture file is only found to exist; it is never read), which
         a batch keeps inside its root (``cli.guards.check_read_inside``).
+    color_sources : tuple of str
+        Where ``colors`` come from, when there are any: ``"vertex"`` (the file's or the
+        caller's per-vertex colours) and ``"mtl_kd"`` (an OBJ's MTL ``Kd``, per material),
+        both when an OBJ has both (their product).
     """
 
     path: Path | str
@@ -81,3 +85,4 @@ class MeshData:
     warnings: tuple[str, ...] = ()
     sources: tuple[Path, ...] = ()
     libraries: tuple[Path, ...] = ()
+    color_sources: tuple[str, ...] = ("vertex",)

@@ -82,7 +82,8 @@ def read_obj(path: Path, raw: bytes) -> MeshData:
     -------
     MeshData
         ``normals`` zero where a corner has no ``vn`` (None if none has); ``colors`` from
-        MTL ``Kd`` (white where a face has no material; None if no material has a colour);
+        MTL ``Kd`` (white where a face has no material; None if no material has a colour)
+        times the ``v`` statements' colours, ``color_sources`` saying which;
         ``warnings`` about the material libraries. No faces give an empty mesh.
 
     Raises
@@ -130,6 +131,8 @@ def read_obj(path: Path, raw: bytes) -> MeshData:
         path=path, vertices=vertices, faces=triangulate_polygons(vertices, inverse, sizes),
         normals=_normal_rows(vn, unique[:, 1]) if has_normals else None,
         colors=colors,
+        color_sources=(("vertex",) if vertex_colors is not None else ())
+        + (("mtl_kd",) if use_colors else ()),
         polygons=polygon_of_triangles(sizes), face_materials=face_materials,
         materials=file_materials,
         warnings=tuple(warnings), sources=tuple(dict.fromkeys(sources)),

@@ -176,3 +176,35 @@ def test_info_describes_each_object_of_a_scene_file_as_render_loads_it(tmp_path)
     scene.write_text('[[object]]\nmesh = "nan.obj"\n')
     refused = run_cli("info", str(scene))
     assert refused.returncode == 2 and "--drop-invalid" in refused.stderr
+
+
+@pytest.mark.parametrize("kd, vertex_colors, sources, said", [
+    (True, False, ["mtl_kd"], "colors (from MTL Kd)"),
+    (False, True, ["vertex"], "colors (per vertex)"),
+    (True, True, ["vertex", "mtl_kd"], "colors (per vertex times MTL Kd)"),
+    (False, False, [], "positions only"),
+])
+def test_the_report_says_where_an_objs_colours_come_from(tmp_path, kd, vertex_colors,
+                                                          sources, said):
+    """MTL ``Kd``, the ``v`` statements' colours, both or neither: ``colors`` as before in
+    the JSON report, ``color_sources`` saying which, and the text report's stored line."""
+    term = "Kd 0.8 0.1 0.1" if kd else "Ks 0.5 0.5 0.5"
+    (tmp_path / "m.mtl").write_text(f"newmtl red\n{term}\n")
+    rgb = " 0.2 0.6 0.2" if vertex_colors else ""
+    (tmp_path / "t.obj").write_text(
+        f"mtllib m.mtl\nv 0 0 0{rgb}\nv 1 0 0{rgb}\nv 0 1 0{rgb}\nusemtl red\nf 1 2 3\n")
+    report = info(tmp_path / "t.obj")
+    assert report["colors"] == bool(sources) and report["color_sources"] == sources
+    assert f"  stored: {said}\n" in run_cli("info", str(tmp_path / "t.obj")).stdout
+
+
+def test_a_plys_vertex_colours_are_per_vertex(tmp_path):
+    header = ("ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\n"
+              "property float z\nproperty uchar red\nproperty uchar green\n"
+              "property uchar blue\nelement face 1\nproperty list uchar int vertex_indices\n"
+              "end_header\n")
+    (tmp_path / "c.ply").write_text(header + "0 0 0 255 0 0\n1 0 0 0 255 0\n0 1 0 0 0 255\n"
+                                    "3 0 1 2\n")
+    report = info(tmp_path / "c.ply")
+    assert report["colors"] and report["color_sources"] == ["vertex"]
+    assert "  stored: colors (per vertex)\n" in run_cli("info", str(tmp_path / "c.ply")).stdout
