@@ -29,6 +29,8 @@ def reference_components(faces: np.ndarray, vertex_count: int) -> int:
 @given(st.integers(1, 40).flatmap(lambda v: st.tuples(
     st.just(v), st.lists(st.tuples(*[st.integers(0, v - 1)] * 3), max_size=40))))
 def test_components_match_a_plain_union_find(case: tuple[int, list]) -> None:
+    """Random triangle soups over a few vertices (some unused): the vectorized union-find
+    counts the components a plain one-edge-at-a-time union-find counts."""
     vertex_count, rows = case
     faces = np.array(rows, dtype=np.int64).reshape(-1, 3)
     assert connected_components(faces, vertex_count) == reference_components(faces,
