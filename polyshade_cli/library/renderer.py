@@ -131,14 +131,15 @@ class Renderer:
         shadings rasterizes each view once, as ``--shading all`` does)."""
         if not scenes:
             return
+        view = _rasterized(scenes[0])
         for scene in scenes:
-            if _rasterized(scene) != _rasterized(scenes[0]):
+            if _rasterized(scene) != view:
                 raise InputError("images: the scenes differ in what is rasterized (the "
                                  "camera, resolution, samples, backface_culling, "
                                  "perspective_correct or the objects' placement and "
                                  "normals): render each view with its own call")
             validate_scene(scene)
-            check_camera(scene, self._meshes)
+        check_camera(scenes[0], self._meshes)  # one camera: the scenes share it
         start = time.perf_counter()
         objects = self._objects(scenes[0])
         prepare_s = time.perf_counter() - start
